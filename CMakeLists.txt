@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.20)
+project(waymark VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(WAYMARK_NATIVE "Compile for the building machine's CPU (-march=native)" ON)
+option(WAYMARK_WERROR "Treat compiler warnings as errors" OFF)
+option(WAYMARK_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(WAYMARK_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+# CGAL ships its own FindOpenMesh.cmake, which shadows OpenMesh's config: ask for the config.
+find_package(OpenMesh CONFIG REQUIRED)
+find_package(assimp REQUIRED)
+find_package(CGAL REQUIRED)
+
+# Flags shared by every Waymark target.
+add_library(waymark_flags INTERFACE)
+target_compile_options(waymark_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter
+  # GCC 12 reports false "maybe-uninitialized" positives inside its AVX-512 intrinsics
+  # headers when Eigen is inlined with -march=native.
+  -Wno-maybe-uninitialized)
+if(WAYMARK_WERROR)
+  target_compile_options(waymark_flags INTERFACE -Werror)
+endif()
+if(WAYMARK_NATIVE)
+  target_compile_options(waymark_flags INTERFACE -march=native)
+endif()
+target_include_directories(waymark_flags INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(waymark_flags INTERFACE Eigen3::Eigen Threads::Threads)
+
+add_subdirectory(core)
+add_subdirectory(scene)
+add_subdirectory(planning)
+add_subdirectory(pipeline)
+
+if(WAYMARK_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(WAYMARK_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,9 @@
+add_library(waymark_pipeline STATIC
+  commands.cpp
+  plan_output.cpp)
+target_link_libraries(waymark_pipeline PUBLIC waymark_planning waymark_scene waymark_core waymark_flags
+  nlohmann_json::nlohmann_json CLI11::CLI11)
+
+add_executable(waymark main.cpp)
+target_link_libraries(waymark PRIVATE waymark_pipeline)
+set_target_properties(waymark PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

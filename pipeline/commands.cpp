@@ -1,0 +1,255 @@
+#include "pipeline/commands.h"
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "planning/movingai.h"
+#include "planning/route.h"
+#include "pipeline/plan_output.h"
+#include "scene/anchors.h"
+#include "scene/scene.h"
+
+namespace waymark {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct GlobalOptions {
+  int threads = 0;
+  bool quiet = false;
+};
+
+const char* inside_test_name(const MeshChecks& c) {
+  return c.solid() ? "exact parity (closed, consistently oriented, no self-intersections)"
+                   : "nearest-face normal sign (mesh is open or broken)";
+}
+
+// ---- inspect ----------------------------------------------------------------------------
+struct InspectOptions {
+  std::string scene;
+  bool json = false;
+};
+
+int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& out) {
+  TimingContext timing;
+  SceneLoadOptions lo;
+  lo.threads = g.threads;
+  Scene scene = load_scene(o.scene, lo, &timing);
+  std::vector<Anchor> anchors;
+  std::string anchor_error;
+  if (scene.target()) {
+    try {
+      anchors = target_anchors(scene);
+    } catch (const Error& e) {
+      anchor_error = e.what();
+    }
+  }
+  if (o.json) {
+    json j;
+    j["scene"] = o.scene;
+    j["objects"] = json::array();
+    for (const auto& obj : scene.objects) {
+      const auto& c = obj.checks;
+      j["objects"].push_back(
+          {{"name", obj.spec.name},
+           {"mesh", obj.spec.mesh.string()},
+           {"triangles", c.triangles},
+           {"vertices", c.vertices},
+           {"bounds", {{"min", {round_to(obj.box.min.x(), 4), round_to(obj.box.min.y(), 4), round_to(obj.box.min.z(), 4)}},
+                       {"max", {round_to(obj.box.max.x(), 4), round_to(obj.box.max.y(), 4), round_to(obj.box.max.z(), 4)}}}},
+           {"checks",
+            {{"closed", c.closed}, {"manifold", c.manifold}, {"consistently_oriented", c.consistently_oriented},
+             {"outward_oriented", c.outward_oriented}, {"self_intersecting", c.self_intersecting},
+             {"degenerate_faces", c.degenerate_faces}, {"boundary_edges", c.boundary_edges},
+             {"components", c.components}, {"volume_m3", round_to(c.volume_m3, 6)}}},
+           {"inside_test", c.solid() ? "parity" : "nearest_normal"},
+           {"target", obj.spec.target},
+           {"action", obj.spec.target ? json(action_name(obj.spec.action)) : json(nullptr)}});
+    }
+    json an = json::array();
+    for (const auto& a : anchors)
+      an.push_back({{"position", {round_to(a.position.x(), 4), round_to(a.position.y(), 4), round_to(a.position.z(), 4)}},
+                    {"facing_deg", round_to(a.facing_deg, 2)},
+                    {"source", a.source}});
+    j["anchors"] = an;
+    if (!anchor_error.empty()) j["anchor_error"] = anchor_error;
+    j["triangles"] = scene.triangle_count();
+    out << j.dump(2) << "\n";
+    return 0;
+  }
+  out << "scene " << o.scene << ": " << scene.objects.size() << " objects, " << scene.triangle_count()
+      << " triangles\n";
+  out << std::fixed << std::setprecision(3);
+  for (const auto& obj : scene.objects) {
+    out << "\n  " << obj.spec.name << (obj.spec.target ? std::string("  [target: ") + action_name(obj.spec.action) + "]" : "")
+        << "\n    mesh        " << obj.spec.mesh.string() << "\n    triangles   " << obj.checks.triangles
+        << " (" << obj.checks.vertices << " vertices, " << obj.checks.components << " components)"
+        << "\n    bounds      [" << obj.box.min.x() << ", " << obj.box.min.y() << ", " << obj.box.min.z() << "] – ["
+        << obj.box.max.x() << ", " << obj.box.max.y() << ", " << obj.box.max.z() << "] m"
+        << "\n    checks      " << obj.checks.summary();
+    if (obj.checks.volume_m3 > 0) out << ", volume " << obj.checks.volume_m3 << " m³";
+    out << "\n    inside test " << inside_test_name(obj.checks) << "\n";
+  }
+  if (scene.target()) {
+    out << "\n  anchors of \"" << scene.target()->spec.name << "\":\n";
+    if (!anchor_error.empty()) out << "    none: " << anchor_error << "\n";
+    for (std::size_t i = 0; i < anchors.size(); ++i) {
+      const auto& a = anchors[i];
+      out << "    [" << i << "] pelvis (" << a.position.x() << ", " << a.position.y() << ", " << a.position.z()
+          << ") facing " << std::setprecision(1) << a.facing_deg << "°" << std::setprecision(3) << "  ("
+          << a.source << ", surface " << a.surface_height << " m)\n";
+    }
+  }
+  return 0;
+}
+
+// ---- plan -------------------------------------------------------------------------------
+struct PlanCliOptions {
+  std::string scene, out_dir, movingai_map, movingai_scen;
+  double voxel = 0.05, radius = 0.25, spacing = 1.5;
+  int anchor = 0;
+  bool json = false;
+};
+
+int run_movingai(const PlanCliOptions& o, std::ostream& out) {
+  MovingAiMap map = read_movingai_map(o.movingai_map);
+  std::vector<MovingAiScenario> scen = read_movingai_scenarios(o.movingai_scen);
+  AStar astar;
+  const GridView view = map.view();
+  for (std::size_t i = 0; i < scen.size(); ++i) {
+    const auto& s = scen[i];
+    if (s.map_width != map.width || s.map_height != map.height)
+      throw Error(o.movingai_scen + ": scenario " + std::to_string(i) + " is for a " + std::to_string(s.map_width) +
+                  "x" + std::to_string(s.map_height) + " map, but " + o.movingai_map + " is " +
+                  std::to_string(map.width) + "x" + std::to_string(map.height));
+    if (!view.inside(s.start_x, s.start_y) || !view.inside(s.goal_x, s.goal_y))
+      throw Error(o.movingai_scen + ": scenario " + std::to_string(i) + " has a start or goal outside the map");
+    auto t0 = std::chrono::steady_clock::now();
+    AStarResult r = astar.search(view, {s.start_x, s.start_y}, {s.goal_x, s.goal_y});
+    auto t1 = std::chrono::steady_clock::now();
+    json line = {{"id", i},
+                 {"length", r.found ? json(r.length) : json(nullptr)},
+                 {"optimal", s.optimal},
+                 {"expanded", r.expanded},
+                 {"micros", std::chrono::duration_cast<std::chrono::microseconds>(t1 - t0).count()}};
+    out << line.dump() << "\n";
+  }
+  return 0;
+}
+
+int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  if (!o.movingai_map.empty() || !o.movingai_scen.empty()) {
+    if (o.movingai_map.empty() || o.movingai_scen.empty())
+      throw Error("--movingai and --scen go together", ErrorKind::Input);
+    return run_movingai(o, out);
+  }
+  if (o.scene.empty()) throw Error("plan: give a SCENE file (or --movingai MAP --scen SCEN)");
+  if (o.out_dir.empty()) throw Error("plan: give an output folder with -o DIR");
+  TimingContext timing;
+  SceneLoadOptions lo;
+  lo.threads = g.threads;
+  Scene scene = load_scene(o.scene, lo, &timing);
+  PlanOptions po;
+  po.voxel = o.voxel;
+  po.body_radius = o.radius;
+  po.anchor_index = o.anchor;
+  po.milestones.spacing = o.spacing;
+  po.threads = g.threads;
+  ScenePlan plan = plan_scene(scene, po, &timing);
+  json j = plan_to_json(scene, plan, po, &timing);
+  std::string svg = plan_to_svg(scene, plan);
+  ensure_output_dir(o.out_dir);
+  AtomicOutputSet files;
+  files.add(fs::path(o.out_dir) / "plan.json", j.dump(2) + "\n");
+  files.add(fs::path(o.out_dir) / "plan.svg", svg);
+  files.commit();
+  if (!g.quiet)
+    for (const auto& w : plan.warnings) err << "waymark: warning: " << w << "\n";
+  if (o.json) {
+    out << j.dump() << "\n";
+  } else if (!g.quiet) {
+    out << std::fixed << std::setprecision(2);
+    out << "planned " << o.scene << " -> " << o.out_dir << "/plan.json, plan.svg\n";
+    out << "  target \"" << scene.target()->spec.name << "\" (" << action_name(scene.target()->spec.action)
+        << "), anchor (" << plan.anchor.position.x() << ", " << plan.anchor.position.z() << ") facing "
+        << plan.anchor.facing_deg << "°, " << plan.anchors.size() << " candidate(s)\n";
+    for (const auto& leg : plan.legs)
+      out << "  leg " << leg.name << ": " << leg.length << " m, " << leg.milestones.size() << " guide milestones, "
+          << leg.expanded << " cells expanded\n";
+    double total = 0;
+    for (const auto& [name, secs] : timing.stages()) total += secs;
+    out << "  time " << std::setprecision(1) << total * 1000 << " ms (";
+    bool first = true;
+    for (const auto& [name, secs] : timing.stages()) {
+      out << (first ? "" : ", ") << name << " " << secs * 1000;
+      first = false;
+    }
+    out << ")\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
+  CLI::App app{"Waymark: long human motions in cluttered 3D scenes, and their penetration of the scene"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "waymark 0.1.0");
+  GlobalOptions g;
+  app.add_option("--threads", g.threads, "Worker threads (default: all cores; results do not depend on it)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("-q,--quiet", g.quiet, "Print nothing but errors");
+
+  InspectOptions io;
+  CLI::App* inspect = app.add_subcommand("inspect", "Show a scene's objects, mesh checks and anchors");
+  inspect->add_option("SCENE", io.scene, "Scene file (JSON)")->required();
+  inspect->add_flag("--json", io.json, "Machine-readable output");
+
+  PlanCliOptions po;
+  CLI::App* plan = app.add_subcommand("plan", "Plan the walking path and guide milestones of a scene");
+  plan->add_option("SCENE", po.scene, "Scene file (JSON)");
+  plan->add_option("-o,--out", po.out_dir, "Output folder for plan.json and plan.svg");
+  plan->add_option("--voxel", po.voxel, "Voxel / map cell size in metres")->capture_default_str()->check(CLI::PositiveNumber);
+  plan->add_option("--radius", po.radius, "Body radius for inflation in metres")->capture_default_str()->check(CLI::NonNegativeNumber);
+  plan->add_option("--spacing", po.spacing, "Guide milestone spacing in metres")->capture_default_str()->check(CLI::PositiveNumber);
+  plan->add_option("--anchor", po.anchor, "Which anchor candidate to approach (0 = best)")->capture_default_str();
+  plan->add_flag("--json", po.json, "Print plan.json to stdout as one line");
+  plan->add_option("--movingai", po.movingai_map, "Moving AI .map file (benchmark mode)");
+  plan->add_option("--scen", po.movingai_scen, "Moving AI .map.scen file (benchmark mode)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    out << app.help();
+    return 0;
+  } catch (const CLI::CallForAllHelp& e) {
+    out << app.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::CallForVersion& e) {
+    out << e.what() << "\n";
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    err << "waymark: error: " << e.what() << "\n";
+    err << "run 'waymark --help' for usage\n";
+    return 2;
+  }
+  try {
+    if (inspect->parsed()) return run_inspect(io, g, out);
+    if (plan->parsed()) return run_plan(po, g, out, err);
+  } catch (const Error& e) {
+    err << "waymark: error: " << e.what() << "\n";
+    return static_cast<int>(e.kind());
+  } catch (const std::exception& e) {
+    err << "waymark: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace waymark

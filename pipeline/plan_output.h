@@ -1,0 +1,20 @@
+#pragma once
+// Outputs of `waymark plan`: plan.json (grid geometry, anchors, legs with paths and guide
+// milestones, warnings, timings) and plan.svg (top-down map: occupancy, inflation, paths,
+// milestones, start / target / end).
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "core/timing.h"
+#include "planning/route.h"
+
+namespace waymark {
+
+nlohmann::json plan_to_json(const Scene& scene, const ScenePlan& plan, const PlanOptions& options,
+                            const TimingContext* timing);
+std::string plan_to_svg(const Scene& scene, const ScenePlan& plan);
+
+// Rounds to `digits` decimals so outputs are stable and readable.
+double round_to(double v, int digits);
+
+}  // namespace waymark

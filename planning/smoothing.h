@@ -1,0 +1,19 @@
+#pragma once
+// Line-of-sight string pulling on a grid. Points are in continuous cell coordinates (cell
+// (x, y) spans [x, x+1) × [y, y+1); its centre is (x + 0.5, y + 0.5)). A segment has line
+// of sight when every cell it passes through — including both cells beside a corner it
+// crosses exactly — is free.
+#include <Eigen/Core>
+#include <vector>
+
+#include "planning/astar.h"
+
+namespace waymark {
+
+bool line_of_sight(const GridView& grid, const Eigen::Vector2d& a, const Eigen::Vector2d& b);
+
+// Keeps the first and last cell and every cell where the straight line from the last kept
+// point would lose sight of the next cell. Returns cell-centre coordinates.
+std::vector<Eigen::Vector2d> string_pull(const GridView& grid, const std::vector<Eigen::Vector2i>& cells);
+
+}  // namespace waymark

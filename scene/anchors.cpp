@@ -1,0 +1,302 @@
+#include "scene/anchors.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+#include "scene/scene.h"
+#include "scene/walkable_map.h"
+
+namespace waymark {
+
+namespace {
+
+struct HeightField {
+  Eigen::Vector2d origin;
+  double cell = 0.02;
+  int w = 0, h = 0;
+  std::vector<double> top;      // -inf where no geometry
+  std::vector<double> normal_y; // |n.y| of the triangle giving the top
+  std::size_t idx(int c, int r) const { return static_cast<std::size_t>(r) * w + c; }
+  Eigen::Vector2d centre(int c, int r) const { return origin + cell * Eigen::Vector2d(c + 0.5, r + 0.5); }
+};
+
+HeightField top_height_field(const TriangleMesh& mesh, double cell) {
+  Aabb3 b = bounds(mesh);
+  HeightField hf;
+  hf.cell = cell;
+  hf.origin = Eigen::Vector2d(b.min.x() - cell, b.min.z() - cell);
+  hf.w = static_cast<int>(std::ceil((b.max.x() - b.min.x()) / cell)) + 2;
+  hf.h = static_cast<int>(std::ceil((b.max.z() - b.min.z()) / cell)) + 2;
+  hf.top.assign(static_cast<std::size_t>(hf.w) * hf.h, -std::numeric_limits<double>::infinity());
+  hf.normal_y.assign(hf.top.size(), 0.0);
+  for (const auto& f : mesh.faces) {
+    const Eigen::Vector3d& a = mesh.vertices[static_cast<std::size_t>(f[0])];
+    const Eigen::Vector3d& bb = mesh.vertices[static_cast<std::size_t>(f[1])];
+    const Eigen::Vector3d& c = mesh.vertices[static_cast<std::size_t>(f[2])];
+    Eigen::Vector3d n = (bb - a).cross(c - a);
+    double nn = n.norm();
+    if (nn == 0 || n.y() == 0) continue;
+    const double ny = std::abs(n.y()) / nn;
+    Eigen::Vector2d p0(a.x(), a.z()), p1(bb.x(), bb.z()), p2(c.x(), c.z());
+    double area2 = (p1 - p0).x() * (p2 - p0).y() - (p1 - p0).y() * (p2 - p0).x();
+    int c0 = std::max(0, static_cast<int>(std::floor((std::min({p0.x(), p1.x(), p2.x()}) - hf.origin.x()) / cell)));
+    int c1 = std::min(hf.w - 1, static_cast<int>(std::floor((std::max({p0.x(), p1.x(), p2.x()}) - hf.origin.x()) / cell)));
+    int r0 = std::max(0, static_cast<int>(std::floor((std::min({p0.y(), p1.y(), p2.y()}) - hf.origin.y()) / cell)));
+    int r1 = std::min(hf.h - 1, static_cast<int>(std::floor((std::max({p0.y(), p1.y(), p2.y()}) - hf.origin.y()) / cell)));
+    for (int r = r0; r <= r1; ++r)
+      for (int col = c0; col <= c1; ++col) {
+        Eigen::Vector2d q = hf.centre(col, r);
+        auto ef = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v, const Eigen::Vector2d& p) {
+          return (v.x() - u.x()) * (p.y() - u.y()) - (v.y() - u.y()) * (p.x() - u.x());
+        };
+        double e0 = ef(p0, p1, q), e1 = ef(p1, p2, q), e2 = ef(p2, p0, q);
+        bool in = area2 > 0 ? (e0 >= 0 && e1 >= 0 && e2 >= 0) : (e0 <= 0 && e1 <= 0 && e2 <= 0);
+        if (!in) continue;
+        double y = a.y() - (n.x() * (q.x() - a.x()) + n.z() * (q.y() - a.z())) / n.y();
+        std::size_t i = hf.idx(col, r);
+        if (y > hf.top[i]) {
+          hf.top[i] = y;
+          hf.normal_y[i] = ny;
+        }
+      }
+  }
+  return hf;
+}
+
+struct Region {
+  std::vector<int> cells;   // indices into the height field
+  std::vector<int> fitting; // cells where the footprint fits
+  double height = 0;        // mean surface height (world y)
+};
+
+}  // namespace
+
+std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double floor,
+                                 const std::optional<Eigen::Vector2d>& approach_hint,
+                                 const AnchorFinderOptions& opt, std::string* why) {
+  const bool lie = action == Action::Lie;
+  const double hmin = lie ? 0.25 : 0.20, hmax = lie ? 0.90 : 0.80;
+  const double footprint = lie ? 0.20 : 0.12;
+  std::vector<Anchor> out;
+  if (mesh.empty()) {
+    if (why) *why = "the mesh is empty";
+    return out;
+  }
+  HeightField hf = top_height_field(mesh, opt.cell);
+  const std::size_t n = hf.top.size();
+
+  // 1. Seat-like cells and their regions (4-connected, heights within 3 cm).
+  std::vector<int> label(n, -1);
+  std::vector<Region> regions;
+  auto seat_like = [&](std::size_t i) {
+    double hgt = hf.top[i] - floor;
+    return std::isfinite(hf.top[i]) && hgt >= hmin && hgt <= hmax && hf.normal_y[i] >= 0.9;
+  };
+  for (int r = 0; r < hf.h; ++r)
+    for (int c = 0; c < hf.w; ++c) {
+      std::size_t s = hf.idx(c, r);
+      if (label[s] >= 0 || !seat_like(s)) continue;
+      Region reg;
+      std::vector<int> stack{static_cast<int>(s)};
+      label[s] = static_cast<int>(regions.size());
+      while (!stack.empty()) {
+        int i = stack.back();
+        stack.pop_back();
+        reg.cells.push_back(i);
+        int ci = i % hf.w, ri = i / hf.w;
+        const int dc[4] = {1, -1, 0, 0}, dr[4] = {0, 0, 1, -1};
+        for (int k = 0; k < 4; ++k) {
+          int cc = ci + dc[k], rr = ri + dr[k];
+          if (cc < 0 || rr < 0 || cc >= hf.w || rr >= hf.h) continue;
+          std::size_t j = hf.idx(cc, rr);
+          if (label[j] >= 0 || !seat_like(j)) continue;
+          if (std::abs(hf.top[j] - hf.top[static_cast<std::size_t>(i)]) > 0.03) continue;
+          label[j] = label[s];
+          stack.push_back(static_cast<int>(j));
+        }
+      }
+      std::sort(reg.cells.begin(), reg.cells.end());
+      regions.push_back(std::move(reg));
+    }
+  if (regions.empty()) {
+    if (why)
+      *why = "no near-horizontal surface between " + std::to_string(hmin).substr(0, 4) + " and " +
+             std::to_string(hmax).substr(0, 4) + " m above the floor";
+    return out;
+  }
+
+  // 2. Erode each region by the footprint: cells at least `footprint` from any cell outside.
+  struct Scored {
+    std::size_t region;
+    double score;
+  };
+  std::vector<Scored> usable;
+  for (std::size_t ri = 0; ri < regions.size(); ++ri) {
+    Region& reg = regions[ri];
+    std::vector<std::uint8_t> outside(n, 1);
+    double hsum = 0;
+    for (int i : reg.cells) {
+      outside[static_cast<std::size_t>(i)] = 0;
+      hsum += hf.top[static_cast<std::size_t>(i)];
+    }
+    reg.height = hsum / static_cast<double>(reg.cells.size());
+    std::vector<double> d2 = squared_distance_transform(outside, hf.w, hf.h, 1);
+    const double need = footprint / opt.cell;
+    for (int i : reg.cells)
+      if (d2[static_cast<std::size_t>(i)] >= need * need) reg.fitting.push_back(i);
+    if (reg.fitting.empty()) continue;
+    const double area = static_cast<double>(reg.cells.size()) * opt.cell * opt.cell;
+    const double hgt = reg.height - floor;
+    double score = std::min(area, lie ? 4.0 : 0.6);
+    if (!lie && (hgt < 0.35 || hgt > 0.75)) score *= 0.5;
+    if (lie) {
+      // Long extent along the principal axis.
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (int i : reg.cells) mean += hf.centre(i % hf.w, i / hf.w);
+      mean /= static_cast<double>(reg.cells.size());
+      double lo = 1e9, hi = -1e9;
+      Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+      for (int i : reg.cells) {
+        Eigen::Vector2d d = hf.centre(i % hf.w, i / hf.w) - mean;
+        cov += d * d.transpose();
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+      Eigen::Vector2d axis = es.eigenvectors().col(1);
+      for (int i : reg.cells) {
+        double t = (hf.centre(i % hf.w, i / hf.w) - mean).dot(axis);
+        lo = std::min(lo, t);
+        hi = std::max(hi, t);
+      }
+      if (hi - lo < 1.4) continue;
+    }
+    usable.push_back({ri, score});
+  }
+  if (usable.empty()) {
+    if (why)
+      *why = lie ? "no surface at lying height is large enough to lie on (at least 1.4 m long and 0.4 m wide)"
+                 : "no surface at sitting height is wide enough to sit on (a 0.24 m wide seat)";
+    return out;
+  }
+  std::stable_sort(usable.begin(), usable.end(), [](const Scored& a, const Scored& b) { return a.score > b.score; });
+
+  for (const Scored& sc : usable) {
+    const Region& reg = regions[sc.region];
+    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+    for (int i : reg.fitting) centroid += hf.centre(i % hf.w, i / hf.w);
+    centroid /= static_cast<double>(reg.fitting.size());
+
+    // 3. The back: cells within 0.6 m of the region that rise 0.15 m above it.
+    Eigen::Vector2d back = Eigen::Vector2d::Zero();
+    double back_weight = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(hf.top[i]) || hf.top[i] < reg.height + 0.15) continue;
+      Eigen::Vector2d p = hf.centre(static_cast<int>(i) % hf.w, static_cast<int>(i) / hf.w);
+      Eigen::Vector2d d = p - centroid;
+      double dist = d.norm();
+      if (dist > 0.6 || dist < 1e-6) continue;
+      back += (hf.top[i] - reg.height) * d / dist;
+      back_weight += hf.top[i] - reg.height;
+    }
+    Eigen::Vector2d facing;
+    bool has_back = back_weight > 0 && back.norm() > 0.3 * back_weight;
+    if (has_back) {
+      facing = -back.normalized();
+    } else if (approach_hint && (*approach_hint - centroid).norm() > 1e-6) {
+      facing = (*approach_hint - centroid).normalized();
+    } else {
+      facing = Eigen::Vector2d(0, 1);
+    }
+    const double surface = reg.height;
+
+    if (lie) {
+      Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+      for (int i : reg.fitting) {
+        Eigen::Vector2d d = hf.centre(i % hf.w, i / hf.w) - centroid;
+        cov += d * d.transpose();
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+      Eigen::Vector2d axis = es.eigenvectors().col(1).normalized();
+      for (int sgn : {1, -1}) {
+        Anchor a;
+        a.position = Eigen::Vector3d(centroid.x(), surface + opt.pelvis_offset_lie, centroid.y());
+        a.facing_deg = facing_deg_of(sgn * axis);
+        a.surface_height = surface - floor;
+        a.score = sc.score;
+        a.source = "finder";
+        out.push_back(a);
+      }
+      continue;
+    }
+
+    // 4. Sitting positions spread along the seat (perpendicular to the facing).
+    Eigen::Vector2d side(facing.y(), -facing.x());
+    double lo = 1e9, hi = -1e9;
+    for (int i : reg.fitting) {
+      double t = (hf.centre(i % hf.w, i / hf.w) - centroid).dot(side);
+      lo = std::min(lo, t);
+      hi = std::max(hi, t);
+    }
+    const double span = hi - lo;
+    const int count = std::max(1, static_cast<int>(std::floor(span / opt.candidate_spacing)) + 1);
+    std::vector<double> offsets;
+    if (count == 1) {
+      offsets.push_back(0.5 * (lo + hi));
+    } else {
+      for (int k = 0; k < count; ++k) offsets.push_back(lo + span * k / (count - 1));
+    }
+    // Centre first, then outwards, so candidate 0 is the middle of the seat.
+    const double mid = 0.5 * (lo + hi);
+    std::stable_sort(offsets.begin(), offsets.end(),
+                     [mid](double a, double b) { return std::abs(a - mid) < std::abs(b - mid) - 1e-9; });
+    for (double t : offsets) {
+      // Depth centre of the fitting cells at this position along the seat.
+      double dsum = 0;
+      int dn = 0;
+      for (int i : reg.fitting) {
+        Eigen::Vector2d d = hf.centre(i % hf.w, i / hf.w) - centroid;
+        if (std::abs(d.dot(side) - t) <= opt.cell) {
+          dsum += d.dot(facing);
+          ++dn;
+        }
+      }
+      double depth = dn ? dsum / dn : 0.0;
+      Eigen::Vector2d p = centroid + t * side + depth * facing;
+      Anchor a;
+      a.position = Eigen::Vector3d(p.x(), surface + opt.pelvis_offset_sit, p.y());
+      a.facing_deg = facing_deg_of(facing);
+      a.surface_height = surface - floor;
+      a.score = sc.score;
+      a.source = "finder";
+      out.push_back(a);
+    }
+  }
+  return out;
+}
+
+std::vector<Anchor> target_anchors(const Scene& scene, const AnchorFinderOptions& options) {
+  const SceneObject* t = scene.target();
+  if (!t) throw Error(scene.file.path.string() + ": no object has \"target\": true", ErrorKind::Plan);
+  if (t->spec.anchor) {
+    Anchor a;
+    a.position = t->spec.anchor->position;
+    a.facing_deg = t->spec.anchor->facing_deg;
+    a.surface_height = a.position.y() - scene.file.floor;
+    a.score = 1;
+    a.source = "scene file";
+    return {a};
+  }
+  std::optional<Eigen::Vector2d> hint;
+  if (scene.file.start) hint = scene.file.start->position;
+  std::string why;
+  std::vector<Anchor> found = find_anchors(t->world, t->spec.action, scene.file.floor, hint, options, &why);
+  if (found.empty())
+    throw Error(scene.file.path.string() + ": target object \"" + t->spec.name + "\" has no usable anchor to " +
+                    action_name(t->spec.action) + " on: " + why + " (give one with \"anchor\" in the scene file)",
+                ErrorKind::Plan);
+  return found;
+}
+
+}  // namespace waymark

@@ -1,0 +1,127 @@
+#include "scene/mesh_io.h"
+
+// OpenMesh's IO header must come before the mesh kernel.
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Core/System/omstream.hh>
+#include <algorithm>
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <cctype>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace waymark {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string lower_extension(const fs::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+struct DoubleTraits : public OpenMesh::DefaultTraits {
+  typedef OpenMesh::Vec3d Point;
+};
+using OMTriMesh = OpenMesh::TriMesh_ArrayKernelT<DoubleTraits>;
+
+TriangleMesh load_with_openmesh(const fs::path& path) {
+  // OpenMesh reports non-manifold faces and the like on its own streams; Waymark's mesh
+  // checks report them properly, so keep the library quiet.
+  omerr().disable();
+  omlog().disable();
+  omout().disable();
+  OMTriMesh om;
+  OpenMesh::IO::Options opt;
+  if (!OpenMesh::IO::read_mesh(om, path.string(), opt))
+    throw Error(path.string() + ": cannot parse mesh file (OpenMesh reader failed)");
+  TriangleMesh mesh;
+  mesh.vertices.reserve(om.n_vertices());
+  for (auto vh : om.vertices()) {
+    const auto& p = om.point(vh);
+    mesh.vertices.emplace_back(p[0], p[1], p[2]);
+  }
+  mesh.faces.reserve(om.n_faces());
+  for (auto fh : om.faces()) {
+    std::array<int, 3> f{};
+    int k = 0;
+    for (auto vh : om.fv_range(fh)) {
+      if (k < 3) f[static_cast<std::size_t>(k)] = vh.idx();
+      ++k;
+    }
+    if (k == 3) mesh.faces.push_back(f);
+  }
+  return mesh;
+}
+
+void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
+                 TriangleMesh& mesh) {
+  aiMatrix4x4 m = parent * node->mTransformation;
+  for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+    const aiMesh* am = scene->mMeshes[node->mMeshes[i]];
+    if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    int base = static_cast<int>(mesh.vertices.size());
+    for (unsigned v = 0; v < am->mNumVertices; ++v) {
+      aiVector3D p = m * am->mVertices[v];
+      mesh.vertices.emplace_back(p.x, p.y, p.z);
+    }
+    for (unsigned f = 0; f < am->mNumFaces; ++f) {
+      const aiFace& face = am->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      mesh.faces.push_back({base + static_cast<int>(face.mIndices[0]),
+                            base + static_cast<int>(face.mIndices[1]),
+                            base + static_cast<int>(face.mIndices[2])});
+    }
+  }
+  for (unsigned c = 0; c < node->mNumChildren; ++c) append_node(scene, node->mChildren[c], m, mesh);
+}
+
+TriangleMesh load_with_assimp(const fs::path& path) {
+  Assimp::Importer importer;
+  // Drop points and lines; keep triangles. Textures are not needed and may be absent.
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene = importer.ReadFile(
+      path.string(), aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  if (!scene || !scene->mRootNode)
+    throw Error(path.string() + ": cannot parse mesh file (" + importer.GetErrorString() + ")");
+  TriangleMesh mesh;
+  append_node(scene, scene->mRootNode, aiMatrix4x4(), mesh);
+  return mesh;
+}
+
+}  // namespace
+
+bool is_supported_mesh_extension(const std::string& ext) {
+  static const char* kExt[] = {".obj", ".off", ".ply", ".stl", ".gltf", ".glb", ".fbx"};
+  return std::any_of(std::begin(kExt), std::end(kExt), [&](const char* e) { return ext == e; });
+}
+
+TriangleMesh load_mesh(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(path.string() + ": mesh file not found");
+  if (!fs::is_regular_file(path, ec)) throw Error(path.string() + ": mesh path is not a regular file");
+  if (fs::file_size(path, ec) == 0) throw Error(path.string() + ": mesh file is empty");
+  std::string ext = lower_extension(path);
+  TriangleMesh raw;
+  if (ext == ".obj" || ext == ".off" || ext == ".ply" || ext == ".stl") {
+    raw = load_with_openmesh(path);
+  } else if (ext == ".gltf" || ext == ".glb" || ext == ".fbx") {
+    raw = load_with_assimp(path);
+  } else {
+    throw Error(path.string() + ": unsupported mesh format '" + ext +
+                "' (expected .obj, .off, .ply, .stl, .gltf, .glb or .fbx)");
+  }
+  for (std::size_t i = 0; i < raw.vertices.size(); ++i)
+    if (!raw.vertices[i].allFinite())
+      throw Error(path.string() + ": vertex " + std::to_string(i + 1) + " has a non-finite coordinate");
+  TriangleMesh mesh = weld_identical_vertices(raw);
+  if (mesh.empty()) throw Error(path.string() + ": mesh has no triangles");
+  return mesh;
+}
+
+}  // namespace waymark

@@ -1,0 +1,69 @@
+#pragma once
+// The scene file (JSON, `formats.md`): parsed with strict validation. Unknown keys, wrong
+// types, out-of-range values and bad transforms are waymark::Error naming the file and the
+// key path (`objects[2].rotation_deg`). Mesh paths are resolved relative to the scene file
+// and must exist. `units` and `up` describe the mesh files; every position, anchor, floor
+// and bound in the scene file itself is in metres, Y up.
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace waymark {
+
+enum class Action { Sit, Lie };
+const char* action_name(Action a);
+
+enum class UpAxis { Y, Z };
+
+struct AnchorSpec {
+  Eigen::Vector3d position;  // pelvis target, world, metres
+  double facing_deg = 0;     // yaw about +y; 0 faces +z, 90 faces +x
+};
+
+struct SceneObjectSpec {
+  std::string name;
+  std::filesystem::path mesh;  // absolute (resolved against the scene file's folder)
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+  bool target = false;
+  Action action = Action::Sit;
+  std::optional<AnchorSpec> anchor;
+};
+
+struct FloorPose {
+  Eigen::Vector2d position;          // x, z on the floor
+  std::optional<double> facing_deg;  // 0 faces +z
+};
+
+struct Bounds2 {
+  Eigen::Vector2d min, max;  // x, z
+};
+
+struct SceneFile {
+  std::filesystem::path path;
+  double unit_scale = 1.0;  // mesh units -> metres
+  UpAxis up = UpAxis::Y;
+  double floor = 0.0;
+  std::vector<SceneObjectSpec> objects;
+  std::optional<FloorPose> start, end;
+  std::optional<Bounds2> bounds;
+
+  // Index of the object with "target": true, or -1.
+  int target_index() const;
+};
+
+SceneFile parse_scene_file(const std::filesystem::path& path);
+// Parses text as if read from `path` (used by tests and fuzzers).
+SceneFile parse_scene_text(const std::string& text, const std::filesystem::path& path);
+
+// Rotation of "rotation_deg": [x, y, z]: about world X first, then Y, then Z
+// (R = Rz · Ry · Rx).
+Eigen::Matrix3d euler_xyz_deg(const Eigen::Vector3d& deg);
+// Unit floor direction (x, z) of a yaw; 0° = +z, 90° = +x.
+Eigen::Vector2d facing_vector(double facing_deg);
+double facing_deg_of(const Eigen::Vector2d& dir);
+
+}  // namespace waymark
