@@ -44,6 +44,7 @@ add_subdirectory(core)
 add_subdirectory(scene)
 add_subdirectory(planning)
 add_subdirectory(pipeline)
+add_subdirectory(examples)
 
 if(WAYMARK_BUILD_TESTS)
   enable_testing()

@@ -162,7 +162,8 @@ int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out,
   po.milestones.spacing = o.spacing;
   po.threads = g.threads;
   ScenePlan plan = plan_scene(scene, po, &timing);
-  json j = plan_to_json(scene, plan, po, &timing);
+  // plan.json holds no timings, so the same inputs give byte-identical files.
+  json j = plan_to_json(scene, plan, po, nullptr);
   std::string svg = plan_to_svg(scene, plan);
   ensure_output_dir(o.out_dir);
   AtomicOutputSet files;
@@ -172,7 +173,8 @@ int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out,
   if (!g.quiet)
     for (const auto& w : plan.warnings) err << "waymark: warning: " << w << "\n";
   if (o.json) {
-    out << j.dump() << "\n";
+    json with_timing = plan_to_json(scene, plan, po, &timing);
+    out << with_timing.dump() << "\n";
   } else if (!g.quiet) {
     out << std::fixed << std::setprecision(2);
     out << "planned " << o.scene << " -> " << o.out_dir << "/plan.json, plan.svg\n";

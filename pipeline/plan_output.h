@@ -1,7 +1,8 @@
 #pragma once
 // Outputs of `waymark plan`: plan.json (grid geometry, anchors, legs with paths and guide
 // milestones, warnings, timings) and plan.svg (top-down map: occupancy, inflation, paths,
-// milestones, start / target / end).
+// milestones, start / target / end). `timing` may be null; plan.json is written without it
+// so that the same inputs give byte-identical files.
 #include <nlohmann/json.hpp>
 #include <string>
 

@@ -17,19 +17,18 @@ double octile_distance(int dx, int dy) {
   return (hi - lo) + kSqrt2 * lo;
 }
 
-void AStar::reset(std::size_t n) {
-  if (g_.size() != n) {
-    g_.assign(n, 0);
-    f_.assign(n, 0);
-    parent_.assign(n, -1);
-    stamp_.assign(n, 0);
-    closed_.assign(n, 0);
-    heap_pos_.assign(n, -1);
+void AStar::reset(int width, int height) {
+  const int pw = width + 2, ph = height + 2;
+  const std::size_t n = static_cast<std::size_t>(pw) * ph;
+  if (pw != pw_ || ph != ph_) {
+    pw_ = pw;
+    ph_ = ph;
+    nodes_.assign(n, Node{0, -1, 0, 0, -1});
+    padded_.assign(n, 1);
     generation_ = 0;
   }
   if (++generation_ == 0) {  // wrapped: clear the stamps once
-    std::fill(stamp_.begin(), stamp_.end(), 0);
-    std::fill(closed_.begin(), closed_.end(), 0);
+    for (Node& nd : nodes_) nd.stamp = nd.closed = 0;
     generation_ = 1;
   }
   heap_.clear();
@@ -37,109 +36,111 @@ void AStar::reset(std::size_t n) {
 
 // Lower f first; among equal f the larger g (nearer the goal), which expands fewer nodes
 // on open ground; then the lower index, so the order is fully deterministic.
-bool AStar::less(int a, int b) const {
-  if (f_[static_cast<std::size_t>(a)] != f_[static_cast<std::size_t>(b)])
-    return f_[static_cast<std::size_t>(a)] < f_[static_cast<std::size_t>(b)];
-  if (g_[static_cast<std::size_t>(a)] != g_[static_cast<std::size_t>(b)])
-    return g_[static_cast<std::size_t>(a)] > g_[static_cast<std::size_t>(b)];
-  return a < b;
+bool AStar::before(const HeapEntry& a, const HeapEntry& b) {
+  if (a.f != b.f) return a.f < b.f;
+  if (a.g != b.g) return a.g > b.g;
+  return a.node < b.node;
 }
 
 void AStar::sift_up(std::size_t i) {
-  const int node = heap_[i];
+  const HeapEntry e = heap_[i];
   while (i > 0) {
     std::size_t p = (i - 1) / 2;
-    if (!less(node, heap_[p])) break;
+    if (!before(e, heap_[p])) break;
     heap_[i] = heap_[p];
-    heap_pos_[static_cast<std::size_t>(heap_[i])] = static_cast<int>(i);
+    nodes_[static_cast<std::size_t>(heap_[i].node)].heap_pos = static_cast<int>(i);
     i = p;
   }
-  heap_[i] = node;
-  heap_pos_[static_cast<std::size_t>(node)] = static_cast<int>(i);
+  heap_[i] = e;
+  nodes_[static_cast<std::size_t>(e.node)].heap_pos = static_cast<int>(i);
 }
 
 void AStar::sift_down(std::size_t i) {
-  const int node = heap_[i];
+  const HeapEntry e = heap_[i];
   const std::size_t n = heap_.size();
   for (;;) {
     std::size_t c = 2 * i + 1;
     if (c >= n) break;
-    if (c + 1 < n && less(heap_[c + 1], heap_[c])) ++c;
-    if (!less(heap_[c], node)) break;
+    if (c + 1 < n && before(heap_[c + 1], heap_[c])) ++c;
+    if (!before(heap_[c], e)) break;
     heap_[i] = heap_[c];
-    heap_pos_[static_cast<std::size_t>(heap_[i])] = static_cast<int>(i);
+    nodes_[static_cast<std::size_t>(heap_[i].node)].heap_pos = static_cast<int>(i);
     i = c;
   }
-  heap_[i] = node;
-  heap_pos_[static_cast<std::size_t>(node)] = static_cast<int>(i);
-}
-
-void AStar::heap_push(int node) {
-  heap_.push_back(node);
-  sift_up(heap_.size() - 1);
-}
-
-void AStar::heap_decrease(int node) { sift_up(static_cast<std::size_t>(heap_pos_[static_cast<std::size_t>(node)])); }
-
-int AStar::heap_pop() {
-  const int top = heap_.front();
-  heap_pos_[static_cast<std::size_t>(top)] = -1;
-  const int last = heap_.back();
-  heap_.pop_back();
-  if (!heap_.empty()) {
-    heap_[0] = last;
-    sift_down(0);
-  }
-  return top;
+  heap_[i] = e;
+  nodes_[static_cast<std::size_t>(e.node)].heap_pos = static_cast<int>(i);
 }
 
 AStarResult AStar::search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal) {
   AStarResult res;
   if (!grid.free(start.x(), start.y()) || !grid.free(goal.x(), goal.y())) return res;
-  const std::size_t n = static_cast<std::size_t>(grid.width) * grid.height;
-  reset(n);
-  const int w = grid.width;
-  const int s = start.y() * w + start.x(), t = goal.y() * w + goal.x();
-  auto visit = [&](int node, double g, int parent) {
-    const std::size_t u = static_cast<std::size_t>(node);
-    g_[u] = g;
-    f_[u] = g + octile_distance(node % w - goal.x(), node / w - goal.y());
-    parent_[u] = parent;
-    stamp_[u] = generation_;
-  };
-  visit(s, 0.0, -1);
-  heap_push(s);
-  static const int dx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
-  static const int dy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  reset(grid.width, grid.height);
+  const int pw = pw_;
+  for (int y = 0; y < grid.height; ++y) {
+    const std::uint8_t* src = grid.blocked + static_cast<std::size_t>(y) * grid.width;
+    std::uint8_t* dst = padded_.data() + static_cast<std::size_t>(y + 1) * pw + 1;
+    for (int x = 0; x < grid.width; ++x) dst[x] = src[x] != 0;
+  }
+  const std::uint8_t* blocked = padded_.data();
+  const int s = (start.y() + 1) * pw + start.x() + 1, t = (goal.y() + 1) * pw + goal.x() + 1;
+  const int gx = goal.x() + 1, gy = goal.y() + 1;
+  const std::uint32_t gen = generation_;
+  auto h = [&](int node) { return octile_distance(node % pw - gx, node / pw - gy); };
+
+  Node& sn = nodes_[static_cast<std::size_t>(s)];
+  sn.g = 0;
+  sn.parent = -1;
+  sn.stamp = gen;
+  heap_.push_back({h(s), 0.0, s});
+  sn.heap_pos = 0;
+  // Neighbour offsets: 4 straight, then 4 diagonals with the two straight steps they need.
+  const int straight[4] = {1, -1, pw, -pw};
+  const int diag[4][3] = {{pw + 1, 1, pw}, {-pw + 1, 1, -pw}, {pw - 1, -1, pw}, {-pw - 1, -1, -pw}};
   while (!heap_.empty()) {
-    const int cur = heap_pop();
-    const std::size_t cu = static_cast<std::size_t>(cur);
-    closed_[cu] = generation_;
+    const HeapEntry top = heap_.front();
+    const int cur = top.node;
+    nodes_[static_cast<std::size_t>(cur)].heap_pos = -1;
+    heap_.front() = heap_.back();
+    heap_.pop_back();
+    if (!heap_.empty()) sift_down(0);
+    Node& cn = nodes_[static_cast<std::size_t>(cur)];
+    cn.closed = gen;
     ++res.expanded;
     if (cur == t) break;
-    const int cx = cur % w, cy = cur / w;
-    for (int k = 0; k < 8; ++k) {
-      const int nx = cx + dx[k], ny = cy + dy[k];
-      if (!grid.free(nx, ny)) continue;
-      if (k >= 4 && (!grid.free(cx + dx[k], cy) || !grid.free(cx, cy + dy[k]))) continue;
-      const int nb = ny * w + nx;
-      const std::size_t nu = static_cast<std::size_t>(nb);
-      if (closed_[nu] == generation_) continue;
-      const double g = g_[cu] + (k >= 4 ? kSqrt2 : 1.0);
-      if (stamp_[nu] != generation_) {
-        visit(nb, g, cur);
-        heap_push(nb);
-      } else if (g < g_[nu]) {
-        visit(nb, g, cur);
-        heap_decrease(nb);
+    auto relax = [&](int nb, double cost) {
+      Node& nn = nodes_[static_cast<std::size_t>(nb)];
+      if (nn.closed == gen) return;
+      const double g = cn.g + cost;
+      if (nn.stamp != gen) {
+        nn.g = g;
+        nn.parent = cur;
+        nn.stamp = gen;
+        heap_.push_back({g + h(nb), g, nb});
+        sift_up(heap_.size() - 1);
+      } else if (g < nn.g) {
+        nn.g = g;
+        nn.parent = cur;
+        const std::size_t pos = static_cast<std::size_t>(nn.heap_pos);
+        heap_[pos].f = g + h(nb);
+        heap_[pos].g = g;
+        sift_up(pos);
       }
+    };
+    for (int k = 0; k < 4; ++k) {
+      const int nb = cur + straight[k];
+      if (!blocked[nb]) relax(nb, 1.0);
+    }
+    for (int k = 0; k < 4; ++k) {
+      const int nb = cur + diag[k][0];
+      if (!blocked[nb] && !blocked[cur + diag[k][1]] && !blocked[cur + diag[k][2]]) relax(nb, kSqrt2);
     }
   }
-  if (stamp_[static_cast<std::size_t>(t)] != generation_ || closed_[static_cast<std::size_t>(t)] != generation_)
-    return res;
+  const Node& tn = nodes_[static_cast<std::size_t>(t)];
+  if (tn.stamp != gen || tn.closed != gen) return res;
   res.found = true;
-  res.length = g_[static_cast<std::size_t>(t)];
-  for (int v = t; v >= 0; v = parent_[static_cast<std::size_t>(v)]) res.cells.emplace_back(v % w, v / w);
+  res.length = tn.g;
+  for (int v = t; v >= 0; v = nodes_[static_cast<std::size_t>(v)].parent)
+    res.cells.emplace_back(v % pw - 1, v / pw - 1);
   std::reverse(res.cells.begin(), res.cells.end());
   return res;
 }

@@ -28,20 +28,27 @@ class AStar {
   AStarResult search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal);
 
  private:
-  void reset(std::size_t n);
-  void heap_push(int node);
-  void heap_decrease(int node);
-  int heap_pop();
+  struct Node {
+    double g;
+    int parent;
+    std::uint32_t stamp;  // generation in which g/parent are valid
+    std::uint32_t closed;  // generation in which the node was closed
+    int heap_pos;
+  };
+  struct HeapEntry {
+    double f, g;
+    int node;
+  };
+  void reset(int width, int height);
+  static bool before(const HeapEntry& a, const HeapEntry& b);
   void sift_up(std::size_t i);
   void sift_down(std::size_t i);
-  bool less(int a, int b) const;
 
-  std::vector<double> g_, f_;
-  std::vector<int> parent_;
-  std::vector<std::uint32_t> stamp_;   // generation in which g_/parent_ are valid
-  std::vector<std::uint32_t> closed_;  // generation in which the node was closed
-  std::vector<int> heap_pos_;
-  std::vector<int> heap_;
+  // The grid with a one-cell blocked border, so neighbour tests need no bounds checks.
+  int pw_ = 0, ph_ = 0;
+  std::vector<std::uint8_t> padded_;
+  std::vector<Node> nodes_;
+  std::vector<HeapEntry> heap_;
   std::uint32_t generation_ = 0;
 };
 

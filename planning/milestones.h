@@ -20,7 +20,7 @@ struct GuideMilestone {
 struct MilestoneOptions {
   double spacing = 1.5;
   double prune_radius = 0.5;
-  double merge_radius = 0.3;
+  double merge_radius = 0.5;
   int min_count = 3;
 };
 

@@ -21,12 +21,12 @@ std::string fmt_point(const Eigen::Vector2d& p) {
 
 GridView view_of(const WalkableMap& m) { return {m.blocked.data(), m.geom.width, m.geom.height}; }
 
-// Names the objects whose footprint holds the floor point p, for error messages.
-std::string obstacle_names(const Scene& scene, const Eigen::Vector2d& p, double cell) {
+// Names the objects whose footprint is within `reach` of the floor point p, for messages.
+std::string obstacle_names(const Scene& scene, const Eigen::Vector2d& p, double reach) {
   std::string names;
   for (const auto& o : scene.objects) {
-    if (p.x() >= o.box.min.x() - cell && p.x() <= o.box.max.x() + cell && p.y() >= o.box.min.z() - cell &&
-        p.y() <= o.box.max.z() + cell) {
+    if (p.x() >= o.box.min.x() - reach && p.x() <= o.box.max.x() + reach && p.y() >= o.box.min.z() - reach &&
+        p.y() <= o.box.max.z() + reach) {
       names += (names.empty() ? "\"" : ", \"") + o.spec.name + "\"";
     }
   }
@@ -68,14 +68,15 @@ Eigen::Vector2i place_endpoint(const Scene& scene, const ScenePlan& plan, const 
   if (best_c.x() < 0 || best > opt.max_snap) {
     std::ostringstream s;
     s << file << what << " " << fmt_point(p) << " is closer than the body radius (" << opt.body_radius
-      << " m) to obstacle " << obstacle_names(scene, p, g.cell) << ", with no free space within " << opt.max_snap
+      << " m) to obstacle " << obstacle_names(scene, p, opt.body_radius + g.cell) << ", with no free space within " << opt.max_snap
       << " m";
     throw Error(s.str(), ErrorKind::Plan);
   }
   *snapped = g.centre(best_c.x(), best_c.y());
   std::ostringstream s;
   s.precision(2);
-  s << what << " " << fmt_point(p) << " is within the body radius of " << obstacle_names(scene, p, g.cell)
+  s << what << " " << fmt_point(p) << " is within the body radius of "
+    << obstacle_names(scene, p, opt.body_radius + g.cell)
     << "; the path starts from the nearest free point " << fmt_point(*snapped) << " (" << best << " m away)";
   warnings->push_back(s.str());
   return best_c;
@@ -147,9 +148,17 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
   const std::string target_name = scene.target()->spec.name;
   bool found = false;
   Eigen::Vector2i approach_c(0, 0);
+  // Sitting: straight ahead of the seat. Lying: the anchor faces along the bed, so the
+  // approach is beside it, on the side towards the start.
+  double base_deg = plan.anchor.facing_deg;
+  if (scene.target()->spec.action == Action::Lie) {
+    const Eigen::Vector2d to_start = scene.file.start->position - anchor2;
+    const Eigen::Vector2d left = facing_vector(base_deg - 90), right = facing_vector(base_deg + 90);
+    base_deg += left.dot(to_start) > right.dot(to_start) ? -90 : 90;
+  }
   for (int k = 0; k <= 12 && !found; ++k) {
     const double ang = (k % 2 ? 1 : -1) * 15.0 * ((k + 1) / 2);
-    const Eigen::Vector2d dir = facing_vector(plan.anchor.facing_deg + ang);
+    const Eigen::Vector2d dir = facing_vector(base_deg + ang);
     for (double d = g.cell; d <= 2.0 + 1e-9 && !found; d += g.cell) {
       const Eigen::Vector2d p = anchor2 + d * dir;
       if (!g.contains(p)) break;

@@ -41,16 +41,17 @@ bool line_of_sight(const GridView& grid, const Eigen::Vector2d& a, const Eigen::
 std::vector<Eigen::Vector2d> string_pull(const GridView& grid, const std::vector<Eigen::Vector2i>& cells) {
   std::vector<Eigen::Vector2d> out;
   if (cells.empty()) return out;
-  auto centre = [](const Eigen::Vector2i& c) { return Eigen::Vector2d(c.x() + 0.5, c.y() + 0.5); };
-  Eigen::Vector2d anchor = centre(cells.front());
-  out.push_back(anchor);
-  for (std::size_t i = 1; i + 1 < cells.size(); ++i) {
-    if (!line_of_sight(grid, anchor, centre(cells[i + 1]))) {
-      anchor = centre(cells[i]);
-      out.push_back(anchor);
-    }
+  auto centre = [&](std::size_t i) { return Eigen::Vector2d(cells[i].x() + 0.5, cells[i].y() + 0.5); };
+  // From each kept point, jump to the farthest later cell still in sight (scanning back
+  // from the end, so a path that loses and regains sight is still pulled straight).
+  std::size_t i = 0;
+  out.push_back(centre(0));
+  while (i + 1 < cells.size()) {
+    std::size_t j = cells.size() - 1;
+    while (j > i + 1 && !line_of_sight(grid, centre(i), centre(j))) --j;
+    out.push_back(centre(j));
+    i = j;
   }
-  if (cells.size() > 1) out.push_back(centre(cells.back()));
   return out;
 }
 

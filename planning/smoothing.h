@@ -12,8 +12,8 @@ namespace waymark {
 
 bool line_of_sight(const GridView& grid, const Eigen::Vector2d& a, const Eigen::Vector2d& b);
 
-// Keeps the first and last cell and every cell where the straight line from the last kept
-// point would lose sight of the next cell. Returns cell-centre coordinates.
+// Keeps the first and last cell; from each kept cell jumps to the farthest later cell of the
+// path in line of sight. Returns cell-centre coordinates.
 std::vector<Eigen::Vector2d> string_pull(const GridView& grid, const std::vector<Eigen::Vector2i>& cells);
 
 }  // namespace waymark

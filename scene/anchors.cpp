@@ -23,13 +23,15 @@ struct HeightField {
   Eigen::Vector2d centre(int c, int r) const { return origin + cell * Eigen::Vector2d(c + 0.5, r + 0.5); }
 };
 
-HeightField top_height_field(const TriangleMesh& mesh, double cell) {
+// `margin` empty cells surround the mesh so that region closing and erosion see the
+// object's outer edge as an edge.
+HeightField top_height_field(const TriangleMesh& mesh, double cell, int margin) {
   Aabb3 b = bounds(mesh);
   HeightField hf;
   hf.cell = cell;
-  hf.origin = Eigen::Vector2d(b.min.x() - cell, b.min.z() - cell);
-  hf.w = static_cast<int>(std::ceil((b.max.x() - b.min.x()) / cell)) + 2;
-  hf.h = static_cast<int>(std::ceil((b.max.z() - b.min.z()) / cell)) + 2;
+  hf.origin = Eigen::Vector2d(b.min.x() - margin * cell, b.min.z() - margin * cell);
+  hf.w = static_cast<int>(std::ceil((b.max.x() - b.min.x()) / cell)) + 2 * margin;
+  hf.h = static_cast<int>(std::ceil((b.max.z() - b.min.z()) / cell)) + 2 * margin;
   hf.top.assign(static_cast<std::size_t>(hf.w) * hf.h, -std::numeric_limits<double>::infinity());
   hf.normal_y.assign(hf.top.size(), 0.0);
   for (const auto& f : mesh.faces) {
@@ -85,10 +87,11 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
     if (why) *why = "the mesh is empty";
     return out;
   }
-  HeightField hf = top_height_field(mesh, opt.cell);
+  const int kBridge = 3;
+  HeightField hf = top_height_field(mesh, opt.cell, kBridge + static_cast<int>(std::ceil(footprint / opt.cell)) + 2);
   const std::size_t n = hf.top.size();
 
-  // 1. Seat-like cells and their regions (4-connected, heights within 3 cm).
+  // 1. Seat-like cells and their regions (heights within 5 cm, gaps up to kBridge cells).
   std::vector<int> label(n, -1);
   std::vector<Region> regions;
   auto seat_like = [&](std::size_t i) {
@@ -107,16 +110,18 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
         stack.pop_back();
         reg.cells.push_back(i);
         int ci = i % hf.w, ri = i / hf.w;
-        const int dc[4] = {1, -1, 0, 0}, dr[4] = {0, 0, 1, -1};
-        for (int k = 0; k < 4; ++k) {
-          int cc = ci + dc[k], rr = ri + dr[k];
-          if (cc < 0 || rr < 0 || cc >= hf.w || rr >= hf.h) continue;
-          std::size_t j = hf.idx(cc, rr);
-          if (label[j] >= 0 || !seat_like(j)) continue;
-          if (std::abs(hf.top[j] - hf.top[static_cast<std::size_t>(i)]) > 0.03) continue;
-          label[j] = label[s];
-          stack.push_back(static_cast<int>(j));
-        }
+        // Neighbours up to kBridge cells away, so seams between cushions (a few cm of
+        // lower or steep surface) do not split a seat.
+        for (int dr = -kBridge; dr <= kBridge; ++dr)
+          for (int dc = -kBridge; dc <= kBridge; ++dc) {
+            int cc = ci + dc, rr = ri + dr;
+            if (cc < 0 || rr < 0 || cc >= hf.w || rr >= hf.h) continue;
+            std::size_t j = hf.idx(cc, rr);
+            if (label[j] >= 0 || !seat_like(j)) continue;
+            if (std::abs(hf.top[j] - hf.top[static_cast<std::size_t>(i)]) > 0.05) continue;
+            label[j] = label[s];
+            stack.push_back(static_cast<int>(j));
+          }
       }
       std::sort(reg.cells.begin(), reg.cells.end());
       regions.push_back(std::move(reg));
@@ -132,19 +137,42 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
   struct Scored {
     std::size_t region;
     double score;
+    Eigen::Vector2d centroid, back;
+    bool has_back;
+  };
+  // The back: cells within 0.6 m of the seat that rise 0.15 m above it, weighted by how
+  // much; it counts when it is one-sided (armrests on both sides cancel out).
+  auto find_back = [&](const Region& reg, const Eigen::Vector2d& centroid, Eigen::Vector2d* back) {
+    *back = Eigen::Vector2d::Zero();
+    double weight = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(hf.top[i]) || hf.top[i] < reg.height + 0.15) continue;
+      Eigen::Vector2d d = hf.centre(static_cast<int>(i) % hf.w, static_cast<int>(i) / hf.w) - centroid;
+      double dist = d.norm();
+      if (dist > 0.6 || dist < 1e-6) continue;
+      *back += (hf.top[i] - reg.height) * d / dist;
+      weight += hf.top[i] - reg.height;
+    }
+    return weight > 0 && back->norm() > 0.3 * weight;
   };
   std::vector<Scored> usable;
   for (std::size_t ri = 0; ri < regions.size(); ++ri) {
     Region& reg = regions[ri];
-    std::vector<std::uint8_t> outside(n, 1);
+    std::vector<std::uint8_t> member(n, 0);
     double hsum = 0;
     for (int i : reg.cells) {
-      outside[static_cast<std::size_t>(i)] = 0;
+      member[static_cast<std::size_t>(i)] = 1;
       hsum += hf.top[static_cast<std::size_t>(i)];
     }
     reg.height = hsum / static_cast<double>(reg.cells.size());
+    // Close the region (dilate, then erode, by kBridge cells) so the seams it bridged do
+    // not count as edges, then keep the cells at least `footprint` inside it.
+    const double b2 = static_cast<double>(kBridge) * kBridge;
+    std::vector<double> to_member = squared_distance_transform(member, hf.w, hf.h, 1);
+    std::vector<std::uint8_t> outside(n, 0);
+    for (std::size_t i = 0; i < n; ++i) outside[i] = to_member[i] > b2 ? 1 : 0;
     std::vector<double> d2 = squared_distance_transform(outside, hf.w, hf.h, 1);
-    const double need = footprint / opt.cell;
+    const double need = footprint / opt.cell + kBridge;
     for (int i : reg.cells)
       if (d2[static_cast<std::size_t>(i)] >= need * need) reg.fitting.push_back(i);
     if (reg.fitting.empty()) continue;
@@ -172,7 +200,14 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
       }
       if (hi - lo < 1.4) continue;
     }
-    usable.push_back({ri, score});
+    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+    for (int i : reg.fitting) centroid += hf.centre(i % hf.w, i / hf.w);
+    centroid /= static_cast<double>(reg.fitting.size());
+    Eigen::Vector2d back;
+    const bool has_back = find_back(reg, centroid, &back);
+    // A seat with a back beats a backless ledge (e.g. the top of a low sofa back).
+    if (!lie && has_back) score *= 2.0;
+    usable.push_back({ri, score, centroid, back, has_back});
   }
   if (usable.empty()) {
     if (why)
@@ -184,32 +219,50 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
 
   for (const Scored& sc : usable) {
     const Region& reg = regions[sc.region];
-    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-    for (int i : reg.fitting) centroid += hf.centre(i % hf.w, i / hf.w);
-    centroid /= static_cast<double>(reg.fitting.size());
-
-    // 3. The back: cells within 0.6 m of the region that rise 0.15 m above it.
-    Eigen::Vector2d back = Eigen::Vector2d::Zero();
-    double back_weight = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!std::isfinite(hf.top[i]) || hf.top[i] < reg.height + 0.15) continue;
-      Eigen::Vector2d p = hf.centre(static_cast<int>(i) % hf.w, static_cast<int>(i) / hf.w);
-      Eigen::Vector2d d = p - centroid;
-      double dist = d.norm();
-      if (dist > 0.6 || dist < 1e-6) continue;
-      back += (hf.top[i] - reg.height) * d / dist;
-      back_weight += hf.top[i] - reg.height;
-    }
+    const Eigen::Vector2d centroid = sc.centroid;
+    const Eigen::Vector2d back = sc.back;
+    const bool has_back = sc.has_back;
     Eigen::Vector2d facing;
-    bool has_back = back_weight > 0 && back.norm() > 0.3 * back_weight;
     if (has_back) {
       facing = -back.normalized();
-    } else if (approach_hint && (*approach_hint - centroid).norm() > 1e-6) {
-      facing = (*approach_hint - centroid).normalized();
     } else {
-      facing = Eigen::Vector2d(0, 1);
+      // No back: face towards the approach; on an elongated seat (a bench, a step) sit
+      // across it, on the side of the approach.
+      Eigen::Vector2d towards = approach_hint && (*approach_hint - centroid).norm() > 1e-6
+                                    ? Eigen::Vector2d((*approach_hint - centroid).normalized())
+                                    : Eigen::Vector2d(0, 1);
+      Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+      for (int i : reg.fitting) {
+        Eigen::Vector2d d = hf.centre(i % hf.w, i / hf.w) - centroid;
+        cov += d * d.transpose();
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+      if (es.eigenvalues()(1) > 2.25 * es.eigenvalues()(0) + 1e-12) {
+        Eigen::Vector2d minor = es.eigenvectors().col(0).normalized();
+        facing = minor.dot(towards) >= 0 ? minor : Eigen::Vector2d(-minor);
+      } else {
+        facing = towards;
+      }
     }
     const double surface = reg.height;
+
+    // Positions along an axis: the middle first, then every `candidate_spacing` outwards
+    // while inside [lo, hi].
+    auto spread = [&](double lo, double hi) {
+      std::vector<double> t{0.5 * (lo + hi)};
+      for (int k = 1; k < 20; ++k) {
+        bool any = false;
+        for (int sgn : {-1, 1}) {
+          double v = 0.5 * (lo + hi) + sgn * k * opt.candidate_spacing;
+          if (v >= lo - 1e-9 && v <= hi + 1e-9) {
+            t.push_back(v);
+            any = true;
+          }
+        }
+        if (!any) break;
+      }
+      return t;
+    };
 
     if (lie) {
       Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
@@ -219,14 +272,26 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
       }
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
       Eigen::Vector2d axis = es.eigenvectors().col(1).normalized();
-      for (int sgn : {1, -1}) {
-        Anchor a;
-        a.position = Eigen::Vector3d(centroid.x(), surface + opt.pelvis_offset_lie, centroid.y());
-        a.facing_deg = facing_deg_of(sgn * axis);
-        a.surface_height = surface - floor;
-        a.score = sc.score;
-        a.source = "finder";
-        out.push_back(a);
+      double lo = 1e9, hi = -1e9;
+      for (int i : reg.fitting) {
+        double t = (hf.centre(i % hf.w, i / hf.w) - centroid).dot(axis);
+        lo = std::min(lo, t);
+        hi = std::max(hi, t);
+      }
+      // On long surfaces the pelvis may be anywhere that leaves room for the legs and the
+      // upper body (the head may rest on an armrest): 0.3 m inside the fitting cells,
+      // which already keep 0.2 m from the edge.
+      for (double t : spread(std::min(lo + 0.3, 0.5 * (lo + hi)), std::max(hi - 0.3, 0.5 * (lo + hi)))) {
+        for (int sgn : {1, -1}) {
+          Anchor a;
+          Eigen::Vector2d p = centroid + t * axis;
+          a.position = Eigen::Vector3d(p.x(), surface + opt.pelvis_offset_lie, p.y());
+          a.facing_deg = facing_deg_of(sgn * axis);
+          a.surface_height = surface - floor;
+          a.score = sc.score;
+          a.source = "finder";
+          out.push_back(a);
+        }
       }
       continue;
     }
@@ -239,18 +304,7 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
       lo = std::min(lo, t);
       hi = std::max(hi, t);
     }
-    const double span = hi - lo;
-    const int count = std::max(1, static_cast<int>(std::floor(span / opt.candidate_spacing)) + 1);
-    std::vector<double> offsets;
-    if (count == 1) {
-      offsets.push_back(0.5 * (lo + hi));
-    } else {
-      for (int k = 0; k < count; ++k) offsets.push_back(lo + span * k / (count - 1));
-    }
-    // Centre first, then outwards, so candidate 0 is the middle of the seat.
-    const double mid = 0.5 * (lo + hi);
-    std::stable_sort(offsets.begin(), offsets.end(),
-                     [mid](double a, double b) { return std::abs(a - mid) < std::abs(b - mid) - 1e-9; });
+    const std::vector<double> offsets = spread(lo, hi);
     for (double t : offsets) {
       // Depth centre of the fitting cells at this position along the seat.
       double dsum = 0;

@@ -1,2 +1,32 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+
+# ../shared beside the repository holds the real data; tests that need it skip without it.
+get_filename_component(WAYMARK_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+
+function(waymark_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE waymark_pipeline GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(${name} PRIVATE
+    WAYMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    WAYMARK_SHARED_DIR="${WAYMARK_SHARED_DIR}"
+    WAYMARK_BINARY="$<TARGET_FILE:waymark>"
+    WAYMARK_FURNITURE_BINARY="$<TARGET_FILE:waymark-make-furniture>")
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+waymark_test(test_scene
+  scene/scene_file_test.cpp
+  scene/mesh_test.cpp
+  scene/voxelize_test.cpp
+  scene/walkable_map_test.cpp
+  scene/anchors_test.cpp)
+waymark_test(test_planning
+  planning/astar_test.cpp
+  planning/smoothing_test.cpp
+  planning/milestones_test.cpp
+  planning/route_test.cpp)
+waymark_test(test_pipeline
+  pipeline/cli_test.cpp)
+add_dependencies(test_pipeline waymark waymark-make-furniture)

@@ -1,0 +1,162 @@
+// End-to-end tests of the `waymark` executable: outputs, exit codes, messages, and that a
+// failed run leaves nothing behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+namespace waymark {
+namespace {
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int rc = -1;
+  std::string out;  // stdout and stderr together
+};
+
+CliRun run(const std::string& args) {
+  std::string cmd = std::string(WAYMARK_BINARY) + " " + args + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  int status = pclose(p);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string example(const std::string& name) { return (test::source_dir() / "examples" / name / "scene.json").string(); }
+
+TEST(Cli, PlanWritesPlanJsonAndSvg) {
+  test::TempDir dir;
+  CliRun r = run("plan " + example("cluttered_room") + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("leg approach"), std::string::npos) << r.out;
+  nlohmann::json j = nlohmann::json::parse(test::read_text(dir / "out/plan.json"));
+  EXPECT_EQ(j["target"]["name"], "sofa");
+  ASSERT_EQ(j["legs"].size(), 2u);
+  EXPECT_GE(j["legs"][0]["milestones"].size(), 3u);
+  EXPECT_GT(j["grid"]["blocked_cells"].get<int>(), 100);
+  std::string svg = test::read_text(dir / "out/plan.svg");
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  for (const char* s : {"start", "target", "end", "approach path", "1 m", "table", "polyline"})
+    EXPECT_NE(svg.find(s), std::string::npos) << s;
+  EXPECT_TRUE(fs::is_directory(dir / "out"));
+  for (const auto& e : fs::directory_iterator(dir / "out"))
+    EXPECT_TRUE(e.path().filename() == "plan.json" || e.path().filename() == "plan.svg") << e.path();
+}
+
+TEST(Cli, SameInputsGiveByteIdenticalFilesOnAnyThreadCount) {
+  test::TempDir dir;
+  ASSERT_EQ(run("--threads 1 plan " + example("bed") + " -o " + (dir / "a").string()).rc, 0);
+  ASSERT_EQ(run("--threads 2 plan " + example("bed") + " -o " + (dir / "b").string()).rc, 0);
+  ASSERT_EQ(run("--threads 5 plan " + example("bed") + " -o " + (dir / "c").string()).rc, 0);
+  for (const char* f : {"plan.json", "plan.svg"}) {
+    EXPECT_EQ(test::read_text(dir / "a" / f), test::read_text(dir / "b" / f)) << f;
+    EXPECT_EQ(test::read_text(dir / "a" / f), test::read_text(dir / "c" / f)) << f;
+  }
+}
+
+TEST(Cli, InspectShowsObjectsChecksAndAnchors) {
+  CliRun r = run("inspect " + example("cluttered_room"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  for (const char* s : {"8 objects", "sofa", "[target: sit]", "closed, oriented outward", "inside test", "anchors of \"sofa\""})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
+  CliRun j = run("inspect --json " + example("armchair"));
+  ASSERT_EQ(j.rc, 0) << j.out;
+  nlohmann::json doc = nlohmann::json::parse(j.out);
+  EXPECT_EQ(doc["objects"][0]["checks"]["closed"], true);
+  EXPECT_EQ(doc["objects"][0]["inside_test"], "parity");
+  EXPECT_EQ(doc["anchors"].size(), 1u);
+}
+
+// Each bad input: its exit code, a message naming the file and the problem, no output.
+struct BadCase {
+  const char* name;
+  std::string scene_text;  // written as bad.json next to the example meshes' copies
+  int rc;
+  std::vector<std::string> message;
+};
+
+TEST(Cli, BadInputsFailClearlyAndWriteNothing) {
+  test::TempDir dir;
+  test::write_text(dir / "chair.obj", test::read_text(test::source_dir() / "examples/meshes/armchair.obj"));
+  test::write_text(dir / "crate.obj", test::box_obj(-0.5, 0, -0.5, 0.5, 1, 0.5));
+  test::write_text(dir / "broken.obj", "v 0 0 0\nf 1 2 3\n");
+  const std::string ok_objects = R"("objects": [{"name": "armchair", "mesh": "chair.obj", "target": true},
+      {"name": "crate", "mesh": "crate.obj", "position": [0, 0, 2.5]}])";
+  const std::vector<BadCase> cases = {
+      {"malformed JSON", "{\"waymark_scene\": 1, \"objects\": [}", 3, {"bad.json", "malformed JSON", "line 1"}},
+      {"unknown key", "{\"waymark_scene\": 1, \"objets\": []}", 3, {"bad.json", "objets", "unknown key"}},
+      {"wrong type", "{\"waymark_scene\": 1, \"objects\": [{\"name\": 3, \"mesh\": \"chair.obj\"}]}", 3,
+       {"bad.json", "objects[0].name", "expected a string"}},
+      {"missing mesh", "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"a\", \"mesh\": \"gone.obj\", \"target\": true}], \"start\": {\"position\": [1, 1]}}", 3,
+       {"bad.json", "objects[0].mesh", "gone.obj"}},
+      {"broken mesh", "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"b\", \"mesh\": \"broken.obj\", \"target\": true}], \"start\": {\"position\": [1, 1]}}", 3,
+       {"broken.obj"}},
+      {"no start", "{\"waymark_scene\": 1, " + ok_objects + "}", 3, {"bad.json", "\"start\" is required"}},
+      {"start inside", "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [0, 2.5]}}", 4,
+       {"bad.json", "start (0.00, 2.50) is inside obstacle \"crate\""}},
+      {"end outside", "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [1, 3]}, \"end\": {\"position\": [40, 0]}}", 4,
+       {"bad.json", "end (40.00, 0.00) is outside the planning bounds"}},
+      {"no anchor", "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"crate\", \"mesh\": \"crate.obj\", \"target\": true, \"scale\": [1, 2.2, 1]}], \"start\": {\"position\": [2, 2]}}", 4,
+       {"bad.json", "\"crate\" has no usable anchor"}},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    test::write_text(dir / "bad.json", c.scene_text);
+    const fs::path out = dir / ("out_" + std::to_string(&c - cases.data()));
+    CliRun r = run("plan " + (dir / "bad.json").string() + " -o " + out.string());
+    EXPECT_EQ(r.rc, c.rc) << r.out;
+    EXPECT_NE(r.out.find("waymark: error:"), std::string::npos) << r.out;
+    for (const auto& m : c.message) EXPECT_NE(r.out.find(m), std::string::npos) << m << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(out)) << "a failed run created " << out;
+  }
+  // Usage errors exit 2.
+  EXPECT_EQ(run("plan --voxel -1 x.json").rc, 2);
+  EXPECT_EQ(run("frobnicate").rc, 2);
+  // An output folder that cannot be created.
+  test::write_text(dir / "file", "x");
+  CliRun r = run("plan " + example("armchair") + " -o " + (dir / "file/sub").string());
+  EXPECT_EQ(r.rc, 5) << r.out;
+}
+
+TEST(Cli, MovingAiModePrintsOneJsonLinePerScenario) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  const fs::path d = test::shared_dir() / "data/movingai";
+  CliRun r = run("plan --movingai " + (d / "8room_000.map").string() + " --scen " + (d / "8room_000.map.scen").string());
+  ASSERT_EQ(r.rc, 0) << r.out.substr(0, 500);
+  std::istringstream lines(r.out);
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    nlohmann::json j = nlohmann::json::parse(line);
+    EXPECT_EQ(j["id"].get<int>(), n);
+    EXPECT_NEAR(j["length"].get<double>(), j["optimal"].get<double>(), 1e-4 * j["optimal"].get<double>() + 1e-9);
+    EXPECT_GE(j["expanded"].get<int>(), 1);
+    EXPECT_TRUE(j.contains("micros"));
+    ++n;
+  }
+  EXPECT_EQ(n, 2140);
+}
+
+TEST(Examples, FurnitureGeneratorReproducesTheBundledMeshes) {
+  test::TempDir dir;
+  std::string cmd = std::string(WAYMARK_FURNITURE_BINARY) + " " + dir.path().string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir.path())) {
+    ++n;
+    EXPECT_EQ(test::read_text(e.path()), test::read_text(test::source_dir() / "examples/meshes" / e.path().filename()))
+        << e.path().filename();
+  }
+  EXPECT_EQ(n, 7);
+}
+
+}  // namespace
+}  // namespace waymark

@@ -1,0 +1,119 @@
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "planning/astar.h"
+#include "planning/movingai.h"
+#include "test_util.h"
+
+namespace waymark {
+namespace {
+
+struct Grid {
+  int w, h;
+  std::vector<std::uint8_t> b;
+  Grid(const std::vector<std::string>& rows) : w(static_cast<int>(rows[0].size())), h(static_cast<int>(rows.size())) {
+    for (const auto& r : rows)
+      for (char c : r) b.push_back(c == '#');
+  }
+  GridView view() const { return {b.data(), w, h}; }
+};
+
+TEST(AStar, StraightAndDiagonalCostsAreOctile) {
+  Grid g({"......", "......", "......", "......"});
+  AStar a;
+  AStarResult r = a.search(g.view(), {0, 0}, {5, 3});
+  ASSERT_TRUE(r.found);
+  EXPECT_NEAR(r.length, 2 + 3 * std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(r.cells.front(), Eigen::Vector2i(0, 0));
+  EXPECT_EQ(r.cells.back(), Eigen::Vector2i(5, 3));
+  for (std::size_t i = 1; i < r.cells.size(); ++i) EXPECT_LE((r.cells[i] - r.cells[i - 1]).cwiseAbs().maxCoeff(), 1);
+}
+
+TEST(AStar, NeverCutsCorners) {
+  // The diagonal (1,1)->(2,2) squeezes between two blocked cells; (1,0)->(2,1) grazes one.
+  Grid g({"..#.", ".#..", "....", "...."});
+  AStar a;
+  AStarResult r = a.search(g.view(), {0, 0}, {3, 0});
+  ASSERT_TRUE(r.found);
+  for (std::size_t i = 1; i < r.cells.size(); ++i) {
+    Eigen::Vector2i p = r.cells[i - 1], q = r.cells[i];
+    if (p.x() != q.x() && p.y() != q.y()) {
+      EXPECT_TRUE(g.view().free(q.x(), p.y()));
+      EXPECT_TRUE(g.view().free(p.x(), q.y()));
+    }
+  }
+  // Round the blocks: (0,0) down to (0,2), right to (2,2), diagonally to (3,1), up to (3,0).
+  EXPECT_NEAR(r.length, 5 + std::sqrt(2.0), 1e-12);
+  Grid squeeze({".#", "#."});
+  EXPECT_FALSE(a.search(squeeze.view(), {0, 0}, {1, 1}).found);
+}
+
+TEST(AStar, UnreachableOrBlockedEndsAreNotFound) {
+  Grid g({"..#..", "..#..", "..#.."});
+  AStar a;
+  AStarResult r = a.search(g.view(), {0, 0}, {4, 2});
+  EXPECT_FALSE(r.found);
+  EXPECT_EQ(r.expanded, 6u);  // the whole left component
+  EXPECT_FALSE(a.search(g.view(), {2, 0}, {4, 2}).found);
+  EXPECT_TRUE(a.search(g.view(), {3, 0}, {4, 2}).found);  // arrays reused after a failure
+}
+
+void check_map(const std::string& name) {
+  const auto dir = test::shared_dir() / "data/movingai";
+  MovingAiMap map = read_movingai_map(dir / name);
+  std::vector<MovingAiScenario> scen = read_movingai_scenarios(dir / (name + ".scen"));
+  ASSERT_GT(scen.size(), 1000u);
+  AStar a;
+  std::size_t bad = 0;
+  double worst = 0;
+  for (const auto& s : scen) {
+    AStarResult r = a.search(map.view(), {s.start_x, s.start_y}, {s.goal_x, s.goal_y});
+    double rel = r.found ? std::abs(r.length - s.optimal) / std::max(1.0, s.optimal) : 1.0;
+    worst = std::max(worst, rel);
+    bad += rel > 1e-4;
+  }
+  std::printf("  %s: %zu scenarios, worst relative error %.2e\n", name.c_str(), scen.size(), worst);
+  EXPECT_EQ(bad, 0u);
+}
+
+TEST(AStar, MatchesMovingAiOptimalLengthsOnRandomMap) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  check_map("random512-10-0.map");
+}
+TEST(AStar, MatchesMovingAiOptimalLengthsOnRoomsMap) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  check_map("8room_000.map");
+}
+TEST(AStar, MatchesMovingAiOptimalLengthsOnMazeMap) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  check_map("maze512-1-0.map");
+}
+
+TEST(MovingAi, ReaderErrorsNameTheLine) {
+  test::TempDir dir;
+  test::write_text(dir / "a.map", "type octile\nheight 2\nwidth 3\nmap\n...\n.x.\n");
+  try {
+    read_movingai_map(dir / "a.map");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("a.map:6: unknown map character 'x'"), std::string::npos) << e.what();
+  }
+  test::write_text(dir / "b.map", "type octile\nheight 3\nwidth 3\nmap\n...\n...\n");
+  EXPECT_THROW(read_movingai_map(dir / "b.map"), Error);
+  test::write_text(dir / "c.scen", "version 1\n0\tm\t3\t3\t0\t0\t2\n");
+  try {
+    read_movingai_scenarios(dir / "c.scen");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("c.scen:2: expected 9 tab-separated fields"), std::string::npos) << e.what();
+  }
+  test::write_text(dir / "d.map", "type octile\nheight 2\nwidth 3\nmap\n.@.\nTS.\n");
+  MovingAiMap m = read_movingai_map(dir / "d.map");
+  EXPECT_EQ(m.blocked, (std::vector<std::uint8_t>{0, 1, 0, 1, 0, 0}));
+}
+
+}  // namespace
+}  // namespace waymark

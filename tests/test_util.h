@@ -1,0 +1,63 @@
+#pragma once
+// Helpers shared by the test suites: temporary folders, small files, the shared data path.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+
+namespace waymark::test {
+namespace fs = std::filesystem;
+
+inline fs::path source_dir() { return WAYMARK_SOURCE_DIR; }
+inline fs::path shared_dir() { return WAYMARK_SHARED_DIR; }
+inline bool have_shared() { return fs::exists(shared_dir() / "data"); }
+
+// A fresh folder under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  TempDir() {
+    static std::mt19937_64 rng(std::random_device{}());
+    path_ = fs::temp_directory_path() / ("waymark_test_" + std::to_string(rng()));
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+  fs::path operator/(const std::string& s) const { return path_ / s; }
+
+ private:
+  fs::path path_;
+};
+
+inline void write_text(const fs::path& p, const std::string& s) {
+  fs::create_directories(p.parent_path());
+  std::ofstream out(p, std::ios::binary);
+  out << s;
+}
+
+inline std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// OBJ of the axis-aligned box [lo, hi], outward counter-clockwise faces.
+inline std::string box_obj(double x0, double y0, double z0, double x1, double y1, double z1) {
+  std::ostringstream s;
+  const double xs[2] = {x0, x1}, ys[2] = {y0, y1}, zs[2] = {z0, z1};
+  for (int i = 0; i < 8; ++i) s << "v " << xs[i & 1] << " " << ys[(i >> 1) & 1] << " " << zs[(i >> 2) & 1] << "\n";
+  static const int q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : q) {
+    s << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
+    s << "f " << f[0] + 1 << " " << f[2] + 1 << " " << f[3] + 1 << "\n";
+  }
+  return s.str();
+}
+
+}  // namespace waymark::test
