@@ -122,6 +122,19 @@ class Reader {
 
   Reader child(const std::string& k) { return Reader(file_, at(k), key(k)); }
 
+  // Rejects unknown keys before anything else is read, so a misspelt key is reported as
+  // such rather than as the missing key it was meant to be.
+  void allow(std::initializer_list<const char*> keys) const {
+    for (auto it = j_.begin(); it != j_.end(); ++it) {
+      bool known = false;
+      for (const char* k : keys) known = known || it.key() == k;
+      if (known) continue;
+      std::string list;
+      for (const char* k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
+      fail_msg(key(it.key()), "unknown key (expected one of: " + list + ")");
+    }
+  }
+
   // Call after reading: any key not asked for is an error.
   void finish() const {
     for (auto it = j_.begin(); it != j_.end(); ++it) {
@@ -148,6 +161,7 @@ class Reader {
 };
 
 FloorPose read_floor_pose(Reader r, bool facing_allowed) {
+  r.allow({"position", "facing_deg"});
   FloorPose p;
   p.position = r.vec<2>("position");
   if (facing_allowed && r.has("facing_deg")) p.facing_deg = r.number("facing_deg");
@@ -171,6 +185,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
   scene.path = path;
   const fs::path base = path.parent_path();
   Reader r(path, doc, "");
+  r.allow({"waymark_scene", "units", "up", "floor", "objects", "start", "end", "bounds"});
 
   const json& version = r.at("waymark_scene");
   if (!version.is_number_integer() || version.get<long long>() != 1)
@@ -197,6 +212,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const std::string opath = "objects[" + std::to_string(i) + "]";
     Reader o(path, objects[i], opath);
+    o.allow({"name", "mesh", "position", "rotation_deg", "rotation_wxyz", "scale", "target", "action", "anchor"});
     SceneObjectSpec obj;
     obj.name = o.string("name");
     if (obj.name.empty()) o.fail_msg(o.key("name"), "must not be empty");
@@ -253,6 +269,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
     if (o.has("anchor")) {
       if (!obj.target) o.fail_msg(o.key("anchor"), "only the target object takes an anchor");
       Reader a = o.child("anchor");
+      a.allow({"position", "facing_deg"});
       AnchorSpec an;
       an.position = a.vec<3>("position");
       an.facing_deg = a.number("facing_deg");
@@ -270,6 +287,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
   if (r.has("end")) scene.end = read_floor_pose(r.child("end"), true);
   if (r.has("bounds")) {
     Reader b = r.child("bounds");
+    b.allow({"min", "max"});
     Bounds2 bb{b.vec<2>("min"), b.vec<2>("max")};
     b.finish();
     if (!(bb.min.array() < bb.max.array()).all())

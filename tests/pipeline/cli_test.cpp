@@ -102,7 +102,7 @@ TEST(Cli, BadInputsFailClearlyAndWriteNothing) {
       {"no start", "{\"waymark_scene\": 1, " + ok_objects + "}", 3, {"bad.json", "\"start\" is required"}},
       {"start inside", "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [0, 2.5]}}", 4,
        {"bad.json", "start (0.00, 2.50) is inside obstacle \"crate\""}},
-      {"end outside", "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [1, 3]}, \"end\": {\"position\": [40, 0]}}", 4,
+      {"end outside", "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [1, 3]}, \"end\": {\"position\": [40, 0]}, \"bounds\": {\"min\": [-3, -3], \"max\": [5, 5]}}", 4,
        {"bad.json", "end (40.00, 0.00) is outside the planning bounds"}},
       {"no anchor", "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"crate\", \"mesh\": \"crate.obj\", \"target\": true, \"scale\": [1, 2.2, 1]}], \"start\": {\"position\": [2, 2]}}", 4,
        {"bad.json", "\"crate\" has no usable anchor"}},
