@@ -1,1 +1,9 @@
 find_package(benchmark REQUIRED)
+get_filename_component(WAYMARK_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+
+foreach(b bench_scene bench_astar)
+  add_executable(${b} ${b}.cpp)
+  target_link_libraries(${b} PRIVATE waymark_planning waymark_scene benchmark::benchmark)
+  target_compile_definitions(${b} PRIVATE WAYMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}" WAYMARK_SHARED_DIR="${WAYMARK_SHARED_DIR}")
+  set_target_properties(${b} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endforeach()

@@ -23,12 +23,13 @@ void AStar::reset(int width, int height) {
   if (pw != pw_ || ph != ph_) {
     pw_ = pw;
     ph_ = ph;
-    nodes_.assign(n, Node{0, -1, 0, 0, -1});
+    nodes_.assign(n, Node{0, -1, 0});
+    heap_pos_.assign(n, -1);
     padded_.assign(n, 1);
     generation_ = 0;
   }
-  if (++generation_ == 0) {  // wrapped: clear the stamps once
-    for (Node& nd : nodes_) nd.stamp = nd.closed = 0;
+  if (++generation_ >= 0x7fffffffu) {  // about to wrap: clear the states once
+    for (Node& nd : nodes_) nd.state = 0;
     generation_ = 1;
   }
   heap_.clear();
@@ -45,14 +46,14 @@ bool AStar::before(const HeapEntry& a, const HeapEntry& b) {
 void AStar::sift_up(std::size_t i) {
   const HeapEntry e = heap_[i];
   while (i > 0) {
-    std::size_t p = (i - 1) / 2;
+    const std::size_t p = (i - 1) / 2;
     if (!before(e, heap_[p])) break;
     heap_[i] = heap_[p];
-    nodes_[static_cast<std::size_t>(heap_[i].node)].heap_pos = static_cast<int>(i);
+    heap_pos_[static_cast<std::size_t>(heap_[i].node)] = static_cast<int>(i);
     i = p;
   }
   heap_[i] = e;
-  nodes_[static_cast<std::size_t>(e.node)].heap_pos = static_cast<int>(i);
+  heap_pos_[static_cast<std::size_t>(e.node)] = static_cast<int>(i);
 }
 
 void AStar::sift_down(std::size_t i) {
@@ -64,11 +65,11 @@ void AStar::sift_down(std::size_t i) {
     if (c + 1 < n && before(heap_[c + 1], heap_[c])) ++c;
     if (!before(heap_[c], e)) break;
     heap_[i] = heap_[c];
-    nodes_[static_cast<std::size_t>(heap_[i].node)].heap_pos = static_cast<int>(i);
+    heap_pos_[static_cast<std::size_t>(heap_[i].node)] = static_cast<int>(i);
     i = c;
   }
   heap_[i] = e;
-  nodes_[static_cast<std::size_t>(e.node)].heap_pos = static_cast<int>(i);
+  heap_pos_[static_cast<std::size_t>(e.node)] = static_cast<int>(i);
 }
 
 AStarResult AStar::search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal) {
@@ -82,61 +83,59 @@ AStarResult AStar::search(const GridView& grid, Eigen::Vector2i start, Eigen::Ve
     for (int x = 0; x < grid.width; ++x) dst[x] = src[x] != 0;
   }
   const std::uint8_t* blocked = padded_.data();
-  const int s = (start.y() + 1) * pw + start.x() + 1, t = (goal.y() + 1) * pw + goal.x() + 1;
   const int gx = goal.x() + 1, gy = goal.y() + 1;
-  const std::uint32_t gen = generation_;
-  auto h = [&](int node) { return octile_distance(node % pw - gx, node / pw - gy); };
+  const int s = (start.y() + 1) * pw + start.x() + 1, t = gy * pw + gx;
+  const std::uint32_t open = 2 * generation_, closed = open + 1;
 
   Node& sn = nodes_[static_cast<std::size_t>(s)];
   sn.g = 0;
   sn.parent = -1;
-  sn.stamp = gen;
-  heap_.push_back({h(s), 0.0, s});
-  sn.heap_pos = 0;
-  // Neighbour offsets: 4 straight, then 4 diagonals with the two straight steps they need.
-  const int straight[4] = {1, -1, pw, -pw};
-  const int diag[4][3] = {{pw + 1, 1, pw}, {-pw + 1, 1, -pw}, {pw - 1, -1, pw}, {-pw - 1, -1, -pw}};
+  sn.state = open;
+  heap_.push_back({octile_distance(start.x() + 1 - gx, start.y() + 1 - gy), 0.0, s});
+  heap_pos_[static_cast<std::size_t>(s)] = 0;
+  // Neighbours: 4 straight, then 4 diagonals, which need both straight cells beside them free.
+  static const int dx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+  static const int dy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
   while (!heap_.empty()) {
-    const HeapEntry top = heap_.front();
-    const int cur = top.node;
-    nodes_[static_cast<std::size_t>(cur)].heap_pos = -1;
-    heap_.front() = heap_.back();
+    const int cur = heap_.front().node;
+    const HeapEntry last = heap_.back();
     heap_.pop_back();
-    if (!heap_.empty()) sift_down(0);
+    if (!heap_.empty()) {
+      heap_.front() = last;
+      sift_down(0);
+    }
     Node& cn = nodes_[static_cast<std::size_t>(cur)];
-    cn.closed = gen;
+    cn.state = closed;
     ++res.expanded;
     if (cur == t) break;
-    auto relax = [&](int nb, double cost) {
+    const int cx = cur % pw, cy = cur / pw;
+    const double g0 = cn.g;
+    for (int k = 0; k < 8; ++k) {
+      const int nb = cur + dy[k] * pw + dx[k];
+      if (blocked[nb]) continue;
+      if (k >= 4 && (blocked[cur + dx[k]] || blocked[cur + dy[k] * pw])) continue;
       Node& nn = nodes_[static_cast<std::size_t>(nb)];
-      if (nn.closed == gen) return;
-      const double g = cn.g + cost;
-      if (nn.stamp != gen) {
-        nn.g = g;
-        nn.parent = cur;
-        nn.stamp = gen;
-        heap_.push_back({g + h(nb), g, nb});
+      if (nn.state == closed) continue;
+      const double g = g0 + (k >= 4 ? kSqrt2 : 1.0);
+      const bool seen = nn.state == open;
+      if (seen && g >= nn.g) continue;
+      nn.g = g;
+      nn.parent = cur;
+      const double f = g + octile_distance(cx + dx[k] - gx, cy + dy[k] - gy);
+      if (!seen) {
+        nn.state = open;
+        heap_.push_back({f, g, nb});
         sift_up(heap_.size() - 1);
-      } else if (g < nn.g) {
-        nn.g = g;
-        nn.parent = cur;
-        const std::size_t pos = static_cast<std::size_t>(nn.heap_pos);
-        heap_[pos].f = g + h(nb);
+      } else {
+        const std::size_t pos = static_cast<std::size_t>(heap_pos_[static_cast<std::size_t>(nb)]);
+        heap_[pos].f = f;
         heap_[pos].g = g;
         sift_up(pos);
       }
-    };
-    for (int k = 0; k < 4; ++k) {
-      const int nb = cur + straight[k];
-      if (!blocked[nb]) relax(nb, 1.0);
-    }
-    for (int k = 0; k < 4; ++k) {
-      const int nb = cur + diag[k][0];
-      if (!blocked[nb] && !blocked[cur + diag[k][1]] && !blocked[cur + diag[k][2]]) relax(nb, kSqrt2);
     }
   }
   const Node& tn = nodes_[static_cast<std::size_t>(t)];
-  if (tn.stamp != gen || tn.closed != gen) return res;
+  if (tn.state != closed) return res;
   res.found = true;
   res.length = tn.g;
   for (int v = t; v >= 0; v = nodes_[static_cast<std::size_t>(v)].parent)

@@ -1,7 +1,7 @@
 #pragma once
 // Grid A*: 8-connected, octile costs (1 straight, √2 diagonal), no corner cutting (a
 // diagonal step needs both orthogonal neighbours free), flat arrays and an indexed binary
-// heap. Costs are in cells. A searcher reuses its arrays between searches (generation
+// heap with decrease-key. Costs are in cells. A searcher reuses its arrays between searches (generation
 // stamps), so many searches on one map allocate once.
 #include <Eigen/Core>
 #include <cstdint>
@@ -28,12 +28,12 @@ class AStar {
   AStarResult search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal);
 
  private:
+  // Per cell: 16 bytes, so a 512 × 512 search touches 4 MB; the heap holds its own keys so
+  // comparisons never reach into this array.
   struct Node {
     double g;
     int parent;
-    std::uint32_t stamp;  // generation in which g/parent are valid
-    std::uint32_t closed;  // generation in which the node was closed
-    int heap_pos;
+    std::uint32_t state;  // 2·generation: open (g, parent valid); 2·generation + 1: closed
   };
   struct HeapEntry {
     double f, g;
@@ -48,6 +48,7 @@ class AStar {
   int pw_ = 0, ph_ = 0;
   std::vector<std::uint8_t> padded_;
   std::vector<Node> nodes_;
+  std::vector<int> heap_pos_;  // index of each open node in heap_
   std::vector<HeapEntry> heap_;
   std::uint32_t generation_ = 0;
 };
