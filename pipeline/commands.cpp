@@ -202,6 +202,7 @@ int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out,
 int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   CLI::App app{"Waymark: long human motions in cluttered 3D scenes, and their penetration of the scene"};
   app.require_subcommand(1);
+  app.fallthrough();  // global options (--threads, --quiet) may also follow the subcommand
   app.set_version_flag("--version", "waymark 0.1.0");
   GlobalOptions g;
   app.add_option("--threads", g.threads, "Worker threads (default: all cores; results do not depend on it)")

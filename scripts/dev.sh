@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The README's two quick-start commands:
+#   scripts/dev.sh demo   install what is missing, build, plan the bundled cluttered room
+#   scripts/dev.sh test   install what is missing, build, run the whole test suite
+# Both build in ./build (Release, warnings as errors, -march=native; -j2 for 2-core machines).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+mode="${1:-}"
+case "$mode" in
+  demo|test) ;;
+  *) echo "usage: scripts/dev.sh demo|test" >&2; exit 2 ;;
+esac
+
+scripts/install-deps.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_WERROR=ON
+cmake --build build -j "${WAYMARK_JOBS:-2}"
+
+if [ "$mode" = demo ]; then
+  build/waymark plan examples/cluttered_room/scene.json -o out/cluttered_room
+  echo "open out/cluttered_room/plan.svg to see the plan"
+else
+  ctest --test-dir build -j "${WAYMARK_JOBS:-2}" --output-on-failure
+fi
