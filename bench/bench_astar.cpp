@@ -54,11 +54,11 @@ void register_movingai() {
     MovingAiScenario longest = scen.front();
     for (const auto& s : scen)
       if (s.optimal > longest.optimal) longest = s;
-    benchmark::RegisterBenchmark((std::string("BM_MovingAi/") + name).c_str(),
-                                 [map, longest](benchmark::State& st) {
-                                   run(st, map->view(), {longest.start_x, longest.start_y},
-                                       {longest.goal_x, longest.goal_y});
-                                 })
+    benchmark::RegisterBenchmark(
+        (std::string("BM_MovingAi/") + name).c_str(),
+        [map, longest](benchmark::State& st) {
+          run(st, map->view(), {longest.start_x, longest.start_y}, {longest.goal_x, longest.goal_y});
+        })
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
   }

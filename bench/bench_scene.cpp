@@ -44,13 +44,15 @@ const BenchScene& room() {
     const char* pieces[] = {"table.obj", "chair.obj", "box_small.obj", "box_long.obj"};
     for (int i = 0; i < 12; ++i) {
       Eigen::Matrix3d r = Eigen::AngleAxisd(0.4 * i, Eigen::Vector3d::UnitY()).toRotationMatrix();
-      s.meshes.push_back(transformed(sofa, r, Eigen::Vector3d::Ones(), Eigen::Vector3d(1.5 + 3.0 * (i % 4), 0, 1.2 + 3.0 * (i / 4))));
+      s.meshes.push_back(
+          transformed(sofa, r, Eigen::Vector3d::Ones(), Eigen::Vector3d(1.5 + 3.0 * (i % 4), 0, 1.2 + 3.0 * (i / 4))));
       s.solid.push_back(false);
     }
     for (int i = 0; i < 16; ++i) {
       TriangleMesh m = load_mesh(dir + pieces[i % 4]);
       Eigen::Matrix3d r = Eigen::AngleAxisd(0.3 * i, Eigen::Vector3d::UnitY()).toRotationMatrix();
-      s.meshes.push_back(transformed(m, r, Eigen::Vector3d::Ones(), Eigen::Vector3d(0.7 + 3.0 * (i % 4), 0, 2.7 + 2.0 * (i / 4))));
+      s.meshes.push_back(
+          transformed(m, r, Eigen::Vector3d::Ones(), Eigen::Vector3d(0.7 + 3.0 * (i % 4), 0, 2.7 + 2.0 * (i / 4))));
       s.solid.push_back(true);
     }
     for (const auto& m : s.meshes) s.triangles += m.faces.size();
@@ -79,8 +81,12 @@ void BM_Voxelize(benchmark::State& state) {
 }
 BENCHMARK(BM_Voxelize)
     ->ArgNames({"cm", "threads"})
-    ->Args({5, 1})->Args({5, 2})->Args({2, 1})->Args({2, 2})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Args({5, 1})
+    ->Args({5, 2})
+    ->Args({2, 1})
+    ->Args({2, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_WalkableMapAndInflation(benchmark::State& state) {
   const BenchScene& s = room();

@@ -18,9 +18,7 @@ void ensure_output_dir(const fs::path& dir) {
       throw Error(dir.string() + ": output path exists and is not a directory", ErrorKind::Output);
   } else {
     fs::create_directories(dir, ec);
-    if (ec)
-      throw Error(dir.string() + ": cannot create output directory (" + ec.message() + ")",
-                  ErrorKind::Output);
+    if (ec) throw Error(dir.string() + ": cannot create output directory (" + ec.message() + ")", ErrorKind::Output);
   }
   if (::access(dir.c_str(), W_OK | X_OK) != 0)
     throw Error(dir.string() + ": output directory is not writable", ErrorKind::Output);
@@ -56,8 +54,7 @@ void AtomicOutputSet::commit() {
   for (const Entry& e : entries_) {
     std::error_code ec;
     fs::rename(e.temp, e.target, ec);
-    if (ec) throw Error(e.target.string() + ": cannot rename into place (" + ec.message() + ")",
-                        ErrorKind::Output);
+    if (ec) throw Error(e.target.string() + ": cannot rename into place (" + ec.message() + ")", ErrorKind::Output);
   }
   committed_ = true;
 }

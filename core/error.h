@@ -8,9 +8,9 @@
 namespace waymark {
 
 enum class ErrorKind {
-  Input = 3,    // a malformed or inconsistent input file (scene, mesh, map, ...)
-  Plan = 4,     // the input is well formed but the task is impossible (no path, ...)
-  Output = 5,   // an output could not be written
+  Input = 3,   // a malformed or inconsistent input file (scene, mesh, map, ...)
+  Plan = 4,    // the input is well formed but the task is impossible (no path, ...)
+  Output = 5,  // an output could not be written
 };
 
 class Error : public std::runtime_error {

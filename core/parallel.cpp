@@ -17,8 +17,7 @@ int default_thread_count() {
   return hw == 0 ? 1 : static_cast<int>(hw);
 }
 
-void parallel_chunks(std::size_t n, int threads,
-                     const std::function<void(std::size_t, std::size_t, int)>& body) {
+void parallel_chunks(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t, int)>& body) {
   if (threads <= 0) threads = default_thread_count();
   threads = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), std::max<std::size_t>(n, 1)));
   if (threads <= 1) {

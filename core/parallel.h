@@ -11,7 +11,6 @@ namespace waymark {
 int default_thread_count();
 
 // Calls body(begin, end, chunk_index) for each chunk; runs inline when threads <= 1.
-void parallel_chunks(std::size_t n, int threads,
-                     const std::function<void(std::size_t, std::size_t, int)>& body);
+void parallel_chunks(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t, int)>& body);
 
 }  // namespace waymark

@@ -36,7 +36,10 @@ bool write_obj(const std::string& path, const std::string& name, const std::vect
 
 std::vector<Box> legs(double w, double d, double h, double t) {
   const double x = w / 2, z = d / 2;
-  return {{-x, 0, -z, -x + t, h, -z + t}, {x - t, 0, -z, x, h, -z + t}, {-x, 0, z - t, -x + t, h, z}, {x - t, 0, z - t, x, h, z}};
+  return {{-x, 0, -z, -x + t, h, -z + t},
+          {x - t, 0, -z, x, h, -z + t},
+          {-x, 0, z - t, -x + t, h, z},
+          {x - t, 0, z - t, x, h, z}};
 }
 
 }  // namespace
@@ -52,15 +55,15 @@ int main(int argc, char** argv) {
 
   // Armchair 0.80 wide, 0.80 deep, seat 0.45, back 0.95, arms 0.65.
   ok &= write_obj(dir + "/armchair.obj", "armchair",
-                  {{-0.28 + g, 0, -0.25 + g, 0.28 - g, 0.45, 0.40},   // seat block
+                  {{-0.28 + g, 0, -0.25 + g, 0.28 - g, 0.45, 0.40},  // seat block
                    {-0.40, 0, -0.40, 0.40, 0.95, -0.25},             // back
                    {-0.40, 0, -0.25 + g, -0.28, 0.65, 0.40},         // left arm
                    {0.28, 0, -0.25 + g, 0.40, 0.65, 0.40}});         // right arm
   // Bed 1.6 × 2.1 m, mattress top 0.55, headboard 1.0.
   ok &= write_obj(dir + "/bed.obj", "bed",
-                  {{-0.80, 0, -0.95, 0.80, 0.30, 1.05},               // frame
-                   {-0.78, 0.30 + g, -0.93, 0.78, 0.55, 1.03},        // mattress
-                   {-0.80, 0, -1.05, 0.80, 1.00, -0.95 - g}});        // headboard
+                  {{-0.80, 0, -0.95, 0.80, 0.30, 1.05},         // frame
+                   {-0.78, 0.30 + g, -0.93, 0.78, 0.55, 1.03},  // mattress
+                   {-0.80, 0, -1.05, 0.80, 1.00, -0.95 - g}});  // headboard
   // Table 1.2 × 0.8, top 0.75.
   {
     std::vector<Box> t = legs(1.2, 0.8, 0.72 - g, 0.06);

@@ -8,9 +8,9 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "pipeline/plan_output.h"
 #include "planning/movingai.h"
 #include "planning/route.h"
-#include "pipeline/plan_output.h"
 #include "scene/anchors.h"
 #include "scene/scene.h"
 
@@ -61,22 +61,29 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
            {"mesh", obj.spec.mesh.string()},
            {"triangles", c.triangles},
            {"vertices", c.vertices},
-           {"bounds", {{"min", {round_to(obj.box.min.x(), 4), round_to(obj.box.min.y(), 4), round_to(obj.box.min.z(), 4)}},
-                       {"max", {round_to(obj.box.max.x(), 4), round_to(obj.box.max.y(), 4), round_to(obj.box.max.z(), 4)}}}},
+           {"bounds",
+            {{"min", {round_to(obj.box.min.x(), 4), round_to(obj.box.min.y(), 4), round_to(obj.box.min.z(), 4)}},
+             {"max", {round_to(obj.box.max.x(), 4), round_to(obj.box.max.y(), 4), round_to(obj.box.max.z(), 4)}}}},
            {"checks",
-            {{"closed", c.closed}, {"manifold", c.manifold}, {"consistently_oriented", c.consistently_oriented},
-             {"outward_oriented", c.outward_oriented}, {"self_intersecting", c.self_intersecting},
-             {"degenerate_faces", c.degenerate_faces}, {"boundary_edges", c.boundary_edges},
-             {"components", c.components}, {"volume_m3", round_to(c.volume_m3, 6)}}},
+            {{"closed", c.closed},
+             {"manifold", c.manifold},
+             {"consistently_oriented", c.consistently_oriented},
+             {"outward_oriented", c.outward_oriented},
+             {"self_intersecting", c.self_intersecting},
+             {"degenerate_faces", c.degenerate_faces},
+             {"boundary_edges", c.boundary_edges},
+             {"components", c.components},
+             {"volume_m3", round_to(c.volume_m3, 6)}}},
            {"inside_test", c.solid() ? "parity" : "nearest_normal"},
            {"target", obj.spec.target},
            {"action", obj.spec.target ? json(action_name(obj.spec.action)) : json(nullptr)}});
     }
     json an = json::array();
     for (const auto& a : anchors)
-      an.push_back({{"position", {round_to(a.position.x(), 4), round_to(a.position.y(), 4), round_to(a.position.z(), 4)}},
-                    {"facing_deg", round_to(a.facing_deg, 2)},
-                    {"source", a.source}});
+      an.push_back(
+          {{"position", {round_to(a.position.x(), 4), round_to(a.position.y(), 4), round_to(a.position.z(), 4)}},
+           {"facing_deg", round_to(a.facing_deg, 2)},
+           {"source", a.source}});
     j["anchors"] = an;
     if (!anchor_error.empty()) j["anchor_error"] = anchor_error;
     j["triangles"] = scene.triangle_count();
@@ -87,9 +94,10 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
       << " triangles\n";
   out << std::fixed << std::setprecision(3);
   for (const auto& obj : scene.objects) {
-    out << "\n  " << obj.spec.name << (obj.spec.target ? std::string("  [target: ") + action_name(obj.spec.action) + "]" : "")
-        << "\n    mesh        " << obj.spec.mesh.string() << "\n    triangles   " << obj.checks.triangles
-        << " (" << obj.checks.vertices << " vertices, " << obj.checks.components << " components)"
+    out << "\n  " << obj.spec.name
+        << (obj.spec.target ? std::string("  [target: ") + action_name(obj.spec.action) + "]" : "")
+        << "\n    mesh        " << obj.spec.mesh.string() << "\n    triangles   " << obj.checks.triangles << " ("
+        << obj.checks.vertices << " vertices, " << obj.checks.components << " components)"
         << "\n    bounds      [" << obj.box.min.x() << ", " << obj.box.min.y() << ", " << obj.box.min.z() << "] – ["
         << obj.box.max.x() << ", " << obj.box.max.y() << ", " << obj.box.max.z() << "] m"
         << "\n    checks      " << obj.checks.summary();
@@ -102,8 +110,8 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
     for (std::size_t i = 0; i < anchors.size(); ++i) {
       const auto& a = anchors[i];
       out << "    [" << i << "] pelvis (" << a.position.x() << ", " << a.position.y() << ", " << a.position.z()
-          << ") facing " << std::setprecision(1) << a.facing_deg << "°" << std::setprecision(3) << "  ("
-          << a.source << ", surface " << a.surface_height << " m)\n";
+          << ") facing " << std::setprecision(1) << a.facing_deg << "°" << std::setprecision(3) << "  (" << a.source
+          << ", surface " << a.surface_height << " m)\n";
     }
   }
   return 0;
@@ -218,9 +226,15 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   CLI::App* plan = app.add_subcommand("plan", "Plan the walking path and guide milestones of a scene");
   plan->add_option("SCENE", po.scene, "Scene file (JSON)");
   plan->add_option("-o,--out", po.out_dir, "Output folder for plan.json and plan.svg");
-  plan->add_option("--voxel", po.voxel, "Voxel / map cell size in metres")->capture_default_str()->check(CLI::PositiveNumber);
-  plan->add_option("--radius", po.radius, "Body radius for inflation in metres")->capture_default_str()->check(CLI::NonNegativeNumber);
-  plan->add_option("--spacing", po.spacing, "Guide milestone spacing in metres")->capture_default_str()->check(CLI::PositiveNumber);
+  plan->add_option("--voxel", po.voxel, "Voxel / map cell size in metres")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  plan->add_option("--radius", po.radius, "Body radius for inflation in metres")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  plan->add_option("--spacing", po.spacing, "Guide milestone spacing in metres")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   plan->add_option("--anchor", po.anchor, "Which anchor candidate to approach (0 = best)")->capture_default_str();
   plan->add_flag("--json", po.json, "Print plan.json to stdout as one line");
   plan->add_option("--movingai", po.movingai_map, "Moving AI .map file (benchmark mode)");

@@ -18,9 +18,9 @@ struct GridView {
 
 struct AStarResult {
   bool found = false;
-  double length = 0;                 // in cells
+  double length = 0;                   // in cells
   std::vector<Eigen::Vector2i> cells;  // start .. goal, (x, y)
-  std::size_t expanded = 0;          // nodes taken off the open list
+  std::size_t expanded = 0;            // nodes taken off the open list
 };
 
 class AStar {

@@ -54,18 +54,30 @@ MovingAiMap read_movingai_map(const fs::path& path) {
   if (static_cast<double>(map.width) * map.height > 1e8) fail(path, lineno, "map is too large");
   map.blocked.assign(static_cast<std::size_t>(map.width) * map.height, 1);
   for (int y = 0; y < map.height; ++y) {
-    if (!std::getline(in, line)) fail(path, lineno, "map ends after " + std::to_string(y) + " of " + std::to_string(map.height) + " rows");
+    if (!std::getline(in, line))
+      fail(path, lineno, "map ends after " + std::to_string(y) + " of " + std::to_string(map.height) + " rows");
     ++lineno;
     strip_cr(line);
     if (static_cast<int>(line.size()) != map.width)
-      fail(path, lineno, "row has " + std::to_string(line.size()) + " characters, expected " + std::to_string(map.width));
+      fail(path, lineno,
+           "row has " + std::to_string(line.size()) + " characters, expected " + std::to_string(map.width));
     for (int x = 0; x < map.width; ++x) {
       char c = line[static_cast<std::size_t>(x)];
       std::uint8_t b;
       switch (c) {
-        case '.': case 'G': case 'S': b = 0; break;
-        case '@': case 'O': case 'T': case 'W': b = 1; break;
-        default: fail(path, lineno, std::string("unknown map character '") + c + "' in column " + std::to_string(x + 1));
+        case '.':
+        case 'G':
+        case 'S':
+          b = 0;
+          break;
+        case '@':
+        case 'O':
+        case 'T':
+        case 'W':
+          b = 1;
+          break;
+        default:
+          fail(path, lineno, std::string("unknown map character '") + c + "' in column " + std::to_string(x + 1));
       }
       map.blocked[static_cast<std::size_t>(y) * map.width + x] = b;
     }

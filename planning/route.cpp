@@ -68,16 +68,16 @@ Eigen::Vector2i place_endpoint(const Scene& scene, const ScenePlan& plan, const 
   if (best_c.x() < 0 || best > opt.max_snap) {
     std::ostringstream s;
     s << file << what << " " << fmt_point(p) << " is closer than the body radius (" << opt.body_radius
-      << " m) to obstacle " << obstacle_names(scene, p, opt.body_radius + g.cell) << ", with no free space within " << opt.max_snap
-      << " m";
+      << " m) to obstacle " << obstacle_names(scene, p, opt.body_radius + g.cell) << ", with no free space within "
+      << opt.max_snap << " m";
     throw Error(s.str(), ErrorKind::Plan);
   }
   *snapped = g.centre(best_c.x(), best_c.y());
   std::ostringstream s;
   s.precision(2);
   s << what << " " << fmt_point(p) << " is within the body radius of "
-    << obstacle_names(scene, p, opt.body_radius + g.cell)
-    << "; the path starts from the nearest free point " << fmt_point(*snapped) << " (" << best << " m away)";
+    << obstacle_names(scene, p, opt.body_radius + g.cell) << "; the path starts from the nearest free point "
+    << fmt_point(*snapped) << " (" << best << " m away)";
   warnings->push_back(s.str());
   return best_c;
 }
@@ -175,9 +175,8 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
                 ErrorKind::Plan);
   plan.approach = g.centre(approach_c.x(), approach_c.y());
 
-  const double start_facing = scene.file.start->facing_deg.value_or(
-      facing_deg_of((plan.approach - start_pt).norm() > 1e-9 ? (plan.approach - start_pt).normalized()
-                                                             : Eigen::Vector2d(0, 1)));
+  const double start_facing = scene.file.start->facing_deg.value_or(facing_deg_of(
+      (plan.approach - start_pt).norm() > 1e-9 ? (plan.approach - start_pt).normalized() : Eigen::Vector2d(0, 1)));
   plan.start_facing_deg = start_facing;
   AStar astar;
 
@@ -186,8 +185,9 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
     AStarResult r = astar.search(inflated, start_c, approach_c);
     if (!r.found)
       throw Error(file + "no path from the start " + fmt_point(start_pt) + " to the approach of \"" + target_name +
-                      "\" " + fmt_point(plan.approach) + " for a body of radius " + std::to_string(opt.body_radius).substr(0, 4) +
-                      " m (" + std::to_string(r.expanded) + " cells searched)",
+                      "\" " + fmt_point(plan.approach) + " for a body of radius " +
+                      std::to_string(opt.body_radius).substr(0, 4) + " m (" + std::to_string(r.expanded) +
+                      " cells searched)",
                   ErrorKind::Plan);
     PlannedLeg leg;
     leg.name = "approach";

@@ -22,18 +22,18 @@ struct PlanOptions {
   double body_radius = 0.25;  // inflation (m)
   double min_height = 0.2;    // walkable band above the floor (m)
   double max_height = 1.9;
-  int anchor_index = 0;       // which anchor candidate to approach
-  double max_snap = 0.5;      // a start/end within the inflation is moved to free space up to this far
+  int anchor_index = 0;   // which anchor candidate to approach
+  double max_snap = 0.5;  // a start/end within the inflation is moved to free space up to this far
   MilestoneOptions milestones;
   int threads = 0;
 };
 
 struct PlannedLeg {
-  std::string name;                      // "approach" or "leave"
+  std::string name;                        // "approach" or "leave"
   std::vector<Eigen::Vector2d> grid_path;  // A* cell centres (world x, z)
-  std::vector<Eigen::Vector2d> path;     // smoothed, with the anchor end attached (world x, z)
+  std::vector<Eigen::Vector2d> path;       // smoothed, with the anchor end attached (world x, z)
   std::vector<GuideMilestone> milestones;
-  double length = 0;                     // of `path`, metres
+  double length = 0;  // of `path`, metres
   std::size_t expanded = 0;
 };
 

@@ -17,8 +17,8 @@ struct HeightField {
   Eigen::Vector2d origin;
   double cell = 0.02;
   int w = 0, h = 0;
-  std::vector<double> top;      // -inf where no geometry
-  std::vector<double> normal_y; // |n.y| of the triangle giving the top
+  std::vector<double> top;       // -inf where no geometry
+  std::vector<double> normal_y;  // |n.y| of the triangle giving the top
   std::size_t idx(int c, int r) const { return static_cast<std::size_t>(r) * w + c; }
   Eigen::Vector2d centre(int c, int r) const { return origin + cell * Eigen::Vector2d(c + 0.5, r + 0.5); }
 };
@@ -45,9 +45,11 @@ HeightField top_height_field(const TriangleMesh& mesh, double cell, int margin) 
     Eigen::Vector2d p0(a.x(), a.z()), p1(bb.x(), bb.z()), p2(c.x(), c.z());
     double area2 = (p1 - p0).x() * (p2 - p0).y() - (p1 - p0).y() * (p2 - p0).x();
     int c0 = std::max(0, static_cast<int>(std::floor((std::min({p0.x(), p1.x(), p2.x()}) - hf.origin.x()) / cell)));
-    int c1 = std::min(hf.w - 1, static_cast<int>(std::floor((std::max({p0.x(), p1.x(), p2.x()}) - hf.origin.x()) / cell)));
+    int c1 =
+        std::min(hf.w - 1, static_cast<int>(std::floor((std::max({p0.x(), p1.x(), p2.x()}) - hf.origin.x()) / cell)));
     int r0 = std::max(0, static_cast<int>(std::floor((std::min({p0.y(), p1.y(), p2.y()}) - hf.origin.y()) / cell)));
-    int r1 = std::min(hf.h - 1, static_cast<int>(std::floor((std::max({p0.y(), p1.y(), p2.y()}) - hf.origin.y()) / cell)));
+    int r1 =
+        std::min(hf.h - 1, static_cast<int>(std::floor((std::max({p0.y(), p1.y(), p2.y()}) - hf.origin.y()) / cell)));
     for (int r = r0; r <= r1; ++r)
       for (int col = c0; col <= c1; ++col) {
         Eigen::Vector2d q = hf.centre(col, r);
@@ -69,16 +71,16 @@ HeightField top_height_field(const TriangleMesh& mesh, double cell, int margin) 
 }
 
 struct Region {
-  std::vector<int> cells;   // indices into the height field
-  std::vector<int> fitting; // cells where the footprint fits
-  double height = 0;        // mean surface height (world y)
+  std::vector<int> cells;    // indices into the height field
+  std::vector<int> fitting;  // cells where the footprint fits
+  double height = 0;         // mean surface height (world y)
 };
 
 }  // namespace
 
 std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double floor,
-                                 const std::optional<Eigen::Vector2d>& approach_hint,
-                                 const AnchorFinderOptions& opt, std::string* why) {
+                                 const std::optional<Eigen::Vector2d>& approach_hint, const AnchorFinderOptions& opt,
+                                 std::string* why) {
   const bool lie = action == Action::Lie;
   const double hmin = lie ? 0.25 : 0.20, hmax = lie ? 0.90 : 0.80;
   const double footprint = lie ? 0.20 : 0.12;

@@ -25,11 +25,11 @@ namespace waymark {
 struct Scene;
 
 struct Anchor {
-  Eigen::Vector3d position;  // pelvis target, world
-  double facing_deg = 0;     // 0 faces +z
-  double surface_height = 0; // height of the supporting surface above the floor
-  double score = 0;          // higher is better; candidates are sorted by it
-  std::string source;        // "scene file" or "finder"
+  Eigen::Vector3d position;   // pelvis target, world
+  double facing_deg = 0;      // 0 faces +z
+  double surface_height = 0;  // height of the supporting surface above the floor
+  double score = 0;           // higher is better; candidates are sorted by it
+  std::string source;         // "scene file" or "finder"
 };
 
 struct AnchorFinderOptions {

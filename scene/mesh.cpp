@@ -60,12 +60,11 @@ TriangleMesh weld_identical_vertices(const TriangleMesh& mesh) {
   return out;
 }
 
-TriangleMesh transformed(const TriangleMesh& mesh, const Eigen::Matrix3d& rotation,
-                         const Eigen::Vector3d& scale, const Eigen::Vector3d& translation) {
+TriangleMesh transformed(const TriangleMesh& mesh, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& scale,
+                         const Eigen::Vector3d& translation) {
   TriangleMesh out;
   out.vertices.reserve(mesh.vertices.size());
-  for (const auto& p : mesh.vertices)
-    out.vertices.push_back(rotation * scale.cwiseProduct(p) + translation);
+  for (const auto& p : mesh.vertices) out.vertices.push_back(rotation * scale.cwiseProduct(p) + translation);
   out.faces = mesh.faces;
   if (scale.prod() < 0)
     for (auto& f : out.faces) std::swap(f[1], f[2]);

@@ -39,8 +39,8 @@ TriangleMesh weld_identical_vertices(const TriangleMesh& mesh);
 
 // Applies p -> R (s ⊙ p) + t to every vertex; flips the winding when det(diag(s)) < 0 so
 // outward faces stay outward.
-TriangleMesh transformed(const TriangleMesh& mesh, const Eigen::Matrix3d& rotation,
-                         const Eigen::Vector3d& scale, const Eigen::Vector3d& translation);
+TriangleMesh transformed(const TriangleMesh& mesh, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& scale,
+                         const Eigen::Vector3d& translation);
 
 // Sum of triangle areas (m² when the mesh is in metres).
 double surface_area(const TriangleMesh& mesh);

@@ -8,6 +8,7 @@
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
 #include <CGAL/Surface_mesh.h>
+
 #include <sstream>
 
 namespace waymark {
@@ -43,8 +44,8 @@ MeshChecks check_mesh(const TriangleMesh& mesh) {
   std::vector<std::vector<std::size_t>> polygons;
   polygons.reserve(mesh.faces.size());
   for (const auto& f : mesh.faces) {
-    polygons.push_back({static_cast<std::size_t>(f[0]), static_cast<std::size_t>(f[1]),
-                        static_cast<std::size_t>(f[2])});
+    polygons.push_back(
+        {static_cast<std::size_t>(f[0]), static_cast<std::size_t>(f[1]), static_cast<std::size_t>(f[2])});
     if (CGAL::collinear(points[static_cast<std::size_t>(f[0])], points[static_cast<std::size_t>(f[1])],
                         points[static_cast<std::size_t>(f[2])]))
       ++c.degenerate_faces;

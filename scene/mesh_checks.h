@@ -12,14 +12,14 @@ struct MeshChecks {
   std::size_t triangles = 0;
   std::size_t vertices = 0;
   std::size_t components = 0;
-  bool manifold = false;                // every edge has at most two faces, vertices are manifold
-  bool consistently_oriented = false;   // neighbouring faces agree on winding
-  bool closed = false;                  // no boundary edges (watertight)
-  bool outward_oriented = false;        // closed and the normals point outwards
+  bool manifold = false;               // every edge has at most two faces, vertices are manifold
+  bool consistently_oriented = false;  // neighbouring faces agree on winding
+  bool closed = false;                 // no boundary edges (watertight)
+  bool outward_oriented = false;       // closed and the normals point outwards
   bool self_intersecting = false;
-  std::size_t degenerate_faces = 0;     // zero-area triangles
+  std::size_t degenerate_faces = 0;  // zero-area triangles
   std::size_t boundary_edges = 0;
-  double volume_m3 = 0;                 // enclosed volume when closed, else 0
+  double volume_m3 = 0;  // enclosed volume when closed, else 0
 
   // True when parity tests on this mesh are exact.
   bool solid() const { return closed && consistently_oriented && !self_intersecting; }

@@ -1,13 +1,14 @@
 #include "scene/mesh_io.h"
 
 // OpenMesh's IO header must come before the mesh kernel.
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 #include <algorithm>
 #include <assimp/Importer.hpp>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
 #include <cctype>
 #include <cmath>
 
@@ -59,8 +60,7 @@ TriangleMesh load_with_openmesh(const fs::path& path) {
   return mesh;
 }
 
-void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
-                 TriangleMesh& mesh) {
+void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent, TriangleMesh& mesh) {
   aiMatrix4x4 m = parent * node->mTransformation;
   for (unsigned i = 0; i < node->mNumMeshes; ++i) {
     const aiMesh* am = scene->mMeshes[node->mMeshes[i]];
@@ -73,8 +73,7 @@ void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& pa
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
       if (face.mNumIndices != 3) continue;
-      mesh.faces.push_back({base + static_cast<int>(face.mIndices[0]),
-                            base + static_cast<int>(face.mIndices[1]),
+      mesh.faces.push_back({base + static_cast<int>(face.mIndices[0]), base + static_cast<int>(face.mIndices[1]),
                             base + static_cast<int>(face.mIndices[2])});
     }
   }
@@ -85,8 +84,8 @@ TriangleMesh load_with_assimp(const fs::path& path) {
   Assimp::Importer importer;
   // Drop points and lines; keep triangles. Textures are not needed and may be absent.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene = importer.ReadFile(
-      path.string(), aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  const aiScene* scene =
+      importer.ReadFile(path.string(), aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
   if (!scene || !scene->mRootNode)
     throw Error(path.string() + ": cannot parse mesh file (" + importer.GetErrorString() + ")");
   TriangleMesh mesh;

@@ -68,8 +68,7 @@ Scene load_scene(const SceneFile& file, const SceneLoadOptions& options, TimingC
       try {
         local = to_world_units(load_mesh(spec.mesh), file.unit_scale, file.up);
       } catch (const Error& e) {
-        throw Error(file.path.string() + ": objects[" + std::to_string(i) + "] (\"" + spec.name +
-                    "\"): " + e.what());
+        throw Error(file.path.string() + ": objects[" + std::to_string(i) + "] (\"" + spec.name + "\"): " + e.what());
       }
       obj.world = transformed(local, spec.rotation.toRotationMatrix(), spec.scale, spec.position);
       obj.box = bounds(obj.world);
@@ -85,8 +84,7 @@ Scene load_scene(const SceneFile& file, const SceneLoadOptions& options, TimingC
   return scene;
 }
 
-Scene load_scene(const std::filesystem::path& scene_file, const SceneLoadOptions& options,
-                 TimingContext* timing) {
+Scene load_scene(const std::filesystem::path& scene_file, const SceneLoadOptions& options, TimingContext* timing) {
   SceneFile file;
   {
     ScopedTimer t(timing, "scene_parse");

@@ -45,23 +45,29 @@ namespace {
 
 const char* type_name(const json& j) {
   switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::string: return "a string";
-    case json::value_t::array: return "an array";
-    case json::value_t::object: return "an object";
+    case json::value_t::null:
+      return "null";
+    case json::value_t::boolean:
+      return "a boolean";
+    case json::value_t::string:
+      return "a string";
+    case json::value_t::array:
+      return "an array";
+    case json::value_t::object:
+      return "an object";
     case json::value_t::number_integer:
     case json::value_t::number_unsigned:
-    case json::value_t::number_float: return "a number";
-    default: return "an unsupported value";
+    case json::value_t::number_float:
+      return "a number";
+    default:
+      return "an unsupported value";
   }
 }
 
 // Walks one JSON object, checking that every key it holds is one the reader asked for.
 class Reader {
  public:
-  Reader(const fs::path& file, const json& j, std::string path)
-      : file_(file), j_(j), path_(std::move(path)) {
+  Reader(const fs::path& file, const json& j, std::string path) : file_(file), j_(j), path_(std::move(path)) {
     if (!j_.is_object()) fail(path_.empty() ? "the document" : path_, "an object", j_);
   }
 
@@ -193,16 +199,23 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
 
   if (r.has("units")) {
     std::string u = r.string("units");
-    if (u == "m") scene.unit_scale = 1.0;
-    else if (u == "cm") scene.unit_scale = 0.01;
-    else if (u == "mm") scene.unit_scale = 0.001;
-    else r.fail_msg("units", "expected \"m\", \"cm\" or \"mm\", got \"" + u + "\"");
+    if (u == "m")
+      scene.unit_scale = 1.0;
+    else if (u == "cm")
+      scene.unit_scale = 0.01;
+    else if (u == "mm")
+      scene.unit_scale = 0.001;
+    else
+      r.fail_msg("units", "expected \"m\", \"cm\" or \"mm\", got \"" + u + "\"");
   }
   if (r.has("up")) {
     std::string u = r.string("up");
-    if (u == "y") scene.up = UpAxis::Y;
-    else if (u == "z") scene.up = UpAxis::Z;
-    else r.fail_msg("up", "expected \"y\" or \"z\", got \"" + u + "\"");
+    if (u == "y")
+      scene.up = UpAxis::Y;
+    else if (u == "z")
+      scene.up = UpAxis::Z;
+    else
+      r.fail_msg("up", "expected \"y\" or \"z\", got \"" + u + "\"");
   }
   scene.floor = r.number_or("floor", 0.0);
 
@@ -225,8 +238,8 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
       std::string ext = mp.extension().string();
       for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
       if (!is_supported_mesh_extension(ext))
-        o.fail_msg(o.key("mesh"), "unsupported mesh format '" + ext +
-                                      "' (expected .obj, .off, .ply, .stl, .gltf, .glb or .fbx)");
+        o.fail_msg(o.key("mesh"),
+                   "unsupported mesh format '" + ext + "' (expected .obj, .off, .ply, .stl, .gltf, .glb or .fbx)");
     }
     obj.mesh = mp.lexically_normal();
     if (o.has("position")) {
@@ -234,8 +247,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
       if (!obj.position.allFinite()) o.fail_msg(o.key("position"), "must be finite");
     }
     bool has_euler = o.has("rotation_deg"), has_quat = o.has("rotation_wxyz");
-    if (has_euler && has_quat)
-      o.fail_msg(opath, "give either rotation_deg or rotation_wxyz, not both");
+    if (has_euler && has_quat) o.fail_msg(opath, "give either rotation_deg or rotation_wxyz, not both");
     if (has_euler) {
       Eigen::Vector3d e = o.vec<3>("rotation_deg");
       obj.rotation = Eigen::Quaterniond(euler_xyz_deg(e));
@@ -261,9 +273,12 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
     obj.target = o.boolean_or("target", false);
     if (o.has("action")) {
       std::string a = o.string("action");
-      if (a == "sit") obj.action = Action::Sit;
-      else if (a == "lie") obj.action = Action::Lie;
-      else o.fail_msg(o.key("action"), "expected \"sit\" or \"lie\", got \"" + a + "\"");
+      if (a == "sit")
+        obj.action = Action::Sit;
+      else if (a == "lie")
+        obj.action = Action::Lie;
+      else
+        o.fail_msg(o.key("action"), "expected \"sit\" or \"lie\", got \"" + a + "\"");
       if (!obj.target) o.fail_msg(o.key("action"), "only the target object takes an action");
     }
     if (o.has("anchor")) {
@@ -290,8 +305,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
     b.allow({"min", "max"});
     Bounds2 bb{b.vec<2>("min"), b.vec<2>("max")};
     b.finish();
-    if (!(bb.min.array() < bb.max.array()).all())
-      r.fail_msg("bounds", "min must be below max in both x and z");
+    if (!(bb.min.array() < bb.max.array()).all()) r.fail_msg("bounds", "min must be below max in both x and z");
     scene.bounds = bb;
   }
   r.finish();

@@ -21,8 +21,8 @@ struct VoxelGridGeometry {
   std::size_t size() const { return static_cast<std::size_t>(nx) * ny * nz; }
   // x fastest, then y, then z (a z-slab is contiguous).
   std::size_t index(int x, int y, int z) const {
-    return static_cast<std::size_t>(x) + static_cast<std::size_t>(nx) * (static_cast<std::size_t>(y) +
-                                                                          static_cast<std::size_t>(ny) * z);
+    return static_cast<std::size_t>(x) +
+           static_cast<std::size_t>(nx) * (static_cast<std::size_t>(y) + static_cast<std::size_t>(ny) * z);
   }
   Eigen::Vector3d centre(int x, int y, int z) const {
     return origin + voxel * Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5);
@@ -44,8 +44,7 @@ struct VoxelizeInput {
   bool solid = false;                  // fill the interior
 };
 
-OccupancyGrid voxelize(const std::vector<VoxelizeInput>& meshes, const VoxelGridGeometry& geom,
-                       int threads = 0);
+OccupancyGrid voxelize(const std::vector<VoxelizeInput>& meshes, const VoxelGridGeometry& geom, int threads = 0);
 
 // The grid over the scene's planning bounds (x, z) from the floor up to the top of the
 // scene (at least 2 m), at `voxel` metres.

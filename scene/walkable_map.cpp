@@ -114,10 +114,9 @@ void dt1d(const double* f, int n, double* d, int* v, double* z) {
 
 }  // namespace
 
-WalkableMap build_walkable_map(const std::vector<VoxelizeInput>& meshes, const OccupancyGrid& occupancy,
-                               double floor, const WalkableOptions& options) {
-  if (!(options.min_height < options.max_height))
-    throw Error("walkable map: min_height must be below max_height");
+WalkableMap build_walkable_map(const std::vector<VoxelizeInput>& meshes, const OccupancyGrid& occupancy, double floor,
+                               const WalkableOptions& options) {
+  if (!(options.min_height < options.max_height)) throw Error("walkable map: min_height must be below max_height");
   const VoxelGridGeometry& g3 = occupancy.geom;
   WalkableMap map;
   map.geom.origin = Eigen::Vector2d(g3.origin.x(), g3.origin.z());
@@ -210,7 +209,8 @@ std::vector<double> squared_distance_transform(const std::vector<std::uint8_t>& 
         z(static_cast<std::size_t>(height) + 1);
     std::vector<int> v(static_cast<std::size_t>(height));
     for (std::size_t c = b; c < e; ++c) {
-      for (int r = 0; r < height; ++r) f[static_cast<std::size_t>(r)] = seed[static_cast<std::size_t>(r) * width + c] ? 0.0 : inf;
+      for (int r = 0; r < height; ++r)
+        f[static_cast<std::size_t>(r)] = seed[static_cast<std::size_t>(r) * width + c] ? 0.0 : inf;
       dt1d(f.data(), height, out.data(), v.data(), z.data());
       for (int r = 0; r < height; ++r) d[static_cast<std::size_t>(r) * width + c] = out[static_cast<std::size_t>(r)];
     }
@@ -242,8 +242,8 @@ InflatedMap inflate(const WalkableMap& map, double radius, int threads) {
   const double r_cells2 = (radius / h) * (radius / h) * (1 + 1e-12) + 1e-12;
   for (std::size_t i = 0; i < d2.size(); ++i) {
     out.map.blocked[i] = d2[i] <= r_cells2 ? 1 : 0;
-    out.clearance[i] = std::isfinite(d2[i]) ? static_cast<float>(std::sqrt(d2[i]) * h)
-                                            : std::numeric_limits<float>::infinity();
+    out.clearance[i] =
+        std::isfinite(d2[i]) ? static_cast<float>(std::sqrt(d2[i]) * h) : std::numeric_limits<float>::infinity();
   }
   return out;
 }

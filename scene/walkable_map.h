@@ -34,7 +34,7 @@ struct WalkableMap {
 };
 
 struct InflatedMap {
-  WalkableMap map;              // blocked = within `radius` of a blocked cell of the source
+  WalkableMap map;               // blocked = within `radius` of a blocked cell of the source
   std::vector<float> clearance;  // metres from each cell centre to the nearest blocked centre
   double radius = 0.25;
 };
@@ -45,8 +45,8 @@ struct WalkableOptions {
   int threads = 0;
 };
 
-WalkableMap build_walkable_map(const std::vector<VoxelizeInput>& meshes, const OccupancyGrid& occupancy,
-                               double floor, const WalkableOptions& options = {});
+WalkableMap build_walkable_map(const std::vector<VoxelizeInput>& meshes, const OccupancyGrid& occupancy, double floor,
+                               const WalkableOptions& options = {});
 
 InflatedMap inflate(const WalkableMap& map, double radius, int threads = 0);
 

@@ -6,7 +6,8 @@ get_filename_component(WAYMARK_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSO
 
 function(waymark_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE waymark_pipeline GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_link_libraries(${name} PRIVATE waymark_pipeline GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+    assimp::assimp)
   target_compile_definitions(${name} PRIVATE
     WAYMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     WAYMARK_SHARED_DIR="${WAYMARK_SHARED_DIR}"

@@ -30,7 +30,9 @@ CliRun run(const std::string& args) {
   return r;
 }
 
-std::string example(const std::string& name) { return (test::source_dir() / "examples" / name / "scene.json").string(); }
+std::string example(const std::string& name) {
+  return (test::source_dir() / "examples" / name / "scene.json").string();
+}
 
 TEST(Cli, PlanWritesPlanJsonAndSvg) {
   test::TempDir dir;
@@ -65,7 +67,8 @@ TEST(Cli, SameInputsGiveByteIdenticalFilesOnAnyThreadCount) {
 TEST(Cli, InspectShowsObjectsChecksAndAnchors) {
   CliRun r = run("inspect " + example("cluttered_room"));
   ASSERT_EQ(r.rc, 0) << r.out;
-  for (const char* s : {"8 objects", "sofa", "[target: sit]", "closed, oriented outward", "inside test", "anchors of \"sofa\""})
+  for (const char* s :
+       {"8 objects", "sofa", "[target: sit]", "closed, oriented outward", "inside test", "anchors of \"sofa\""})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
   CliRun j = run("inspect --json " + example("armchair"));
   ASSERT_EQ(j.rc, 0) << j.out;
@@ -93,18 +96,35 @@ TEST(Cli, BadInputsFailClearlyAndWriteNothing) {
   const std::vector<BadCase> cases = {
       {"malformed JSON", "{\"waymark_scene\": 1, \"objects\": [}", 3, {"bad.json", "malformed JSON", "line 1"}},
       {"unknown key", "{\"waymark_scene\": 1, \"objets\": []}", 3, {"bad.json", "objets", "unknown key"}},
-      {"wrong type", "{\"waymark_scene\": 1, \"objects\": [{\"name\": 3, \"mesh\": \"chair.obj\"}]}", 3,
+      {"wrong type",
+       "{\"waymark_scene\": 1, \"objects\": [{\"name\": 3, \"mesh\": \"chair.obj\"}]}",
+       3,
        {"bad.json", "objects[0].name", "expected a string"}},
-      {"missing mesh", "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"a\", \"mesh\": \"gone.obj\", \"target\": true}], \"start\": {\"position\": [1, 1]}}", 3,
+      {"missing mesh",
+       "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"a\", \"mesh\": \"gone.obj\", \"target\": true}], \"start\": "
+       "{\"position\": [1, 1]}}",
+       3,
        {"bad.json", "objects[0].mesh", "gone.obj"}},
-      {"broken mesh", "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"b\", \"mesh\": \"broken.obj\", \"target\": true}], \"start\": {\"position\": [1, 1]}}", 3,
+      {"broken mesh",
+       "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"b\", \"mesh\": \"broken.obj\", \"target\": true}], "
+       "\"start\": {\"position\": [1, 1]}}",
+       3,
        {"broken.obj"}},
       {"no start", "{\"waymark_scene\": 1, " + ok_objects + "}", 3, {"bad.json", "\"start\" is required"}},
-      {"start inside", "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [0, 2.5]}}", 4,
+      {"start inside",
+       "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [0, 2.5]}}",
+       4,
        {"bad.json", "start (0.00, 2.50) is inside obstacle \"crate\""}},
-      {"end outside", "{\"waymark_scene\": 1, " + ok_objects + ", \"start\": {\"position\": [1, 3]}, \"end\": {\"position\": [40, 0]}, \"bounds\": {\"min\": [-3, -3], \"max\": [5, 5]}}", 4,
+      {"end outside",
+       "{\"waymark_scene\": 1, " + ok_objects +
+           ", \"start\": {\"position\": [1, 3]}, \"end\": {\"position\": [40, 0]}, \"bounds\": {\"min\": [-3, -3], "
+           "\"max\": [5, 5]}}",
+       4,
        {"bad.json", "end (40.00, 0.00) is outside the planning bounds"}},
-      {"no anchor", "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"crate\", \"mesh\": \"crate.obj\", \"target\": true, \"scale\": [1, 2.2, 1]}], \"start\": {\"position\": [2, 2]}}", 4,
+      {"no anchor",
+       "{\"waymark_scene\": 1, \"objects\": [{\"name\": \"crate\", \"mesh\": \"crate.obj\", \"target\": true, "
+       "\"scale\": [1, 2.2, 1]}], \"start\": {\"position\": [2, 2]}}",
+       4,
        {"bad.json", "\"crate\" has no usable anchor"}},
   };
   for (const auto& c : cases) {
@@ -129,7 +149,8 @@ TEST(Cli, BadInputsFailClearlyAndWriteNothing) {
 TEST(Cli, MovingAiModePrintsOneJsonLinePerScenario) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
   const fs::path d = test::shared_dir() / "data/movingai";
-  CliRun r = run("plan --movingai " + (d / "8room_000.map").string() + " --scen " + (d / "8room_000.map.scen").string());
+  CliRun r =
+      run("plan --movingai " + (d / "8room_000.map").string() + " --scen " + (d / "8room_000.map.scen").string());
   ASSERT_EQ(r.rc, 0) << r.out.substr(0, 500);
   std::istringstream lines(r.out);
   std::string line;

@@ -1,10 +1,11 @@
+#include "planning/astar.h"
+
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 
 #include "core/error.h"
-#include "planning/astar.h"
 #include "planning/movingai.h"
 #include "test_util.h"
 

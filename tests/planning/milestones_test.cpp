@@ -1,6 +1,6 @@
-#include <gtest/gtest.h>
-
 #include "planning/milestones.h"
+
+#include <gtest/gtest.h>
 
 namespace waymark {
 namespace {
@@ -9,9 +9,9 @@ TEST(Milestones, OneEveryOneAndAHalfMetresAlongEachSegment) {
   std::vector<GuideMilestone> m = resample_milestones({{0, 0}, {0, 6}}, 10, 200);
   ASSERT_EQ(m.size(), 5u);
   for (int i = 0; i < 5; ++i) EXPECT_NEAR(m[i].position.y(), 1.5 * i, 1e-12);
-  EXPECT_EQ(m.front().facing_deg, 10);   // the start's facing
+  EXPECT_EQ(m.front().facing_deg, 10);    // the start's facing
   EXPECT_NEAR(m[2].facing_deg, 0, 1e-9);  // along the segment (+z)
-  EXPECT_EQ(m.back().facing_deg, 200);   // the goal's facing
+  EXPECT_EQ(m.back().facing_deg, 200);    // the goal's facing
   // 4 m: ceil(4 / 1.5) = 3 equal steps of 1.333 m.
   m = resample_milestones({{0, 0}, {4, 0}}, 90, 90);
   ASSERT_EQ(m.size(), 4u);

@@ -1,7 +1,8 @@
+#include "planning/route.h"
+
 #include <gtest/gtest.h>
 
 #include "core/error.h"
-#include "planning/route.h"
 #include "planning/smoothing.h"
 #include "test_util.h"
 
@@ -65,8 +66,10 @@ class RouteErrors : public ::testing::Test {
   }
   std::filesystem::path scene(const std::string& extra_objects, const std::string& start, const std::string& end) {
     test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [
-        {"name": "armchair", "mesh": "chair.obj", "target": true})" + extra_objects + R"(],
-        "start": {"position": )" + start + R"(}, "end": {"position": )" + end + R"(},
+        {"name": "armchair", "mesh": "chair.obj", "target": true})" +
+                                         extra_objects + R"(],
+        "start": {"position": )" + start +
+                                         R"(}, "end": {"position": )" + end + R"(},
         "bounds": {"min": [-3, -3], "max": [3, 3]}})");
     return dir / "s.json";
   }
@@ -75,7 +78,8 @@ class RouteErrors : public ::testing::Test {
 
 TEST_F(RouteErrors, StartOrEndInsideAnObstacleNamesIt) {
   ErrorKind kind{};
-  std::string e = plan_error(scene(R"(, {"name": "crate", "mesh": "box.obj", "position": [0, 0, 2]})", "[0.1, 2.1]", "[2, 2]"), &kind);
+  std::string e = plan_error(
+      scene(R"(, {"name": "crate", "mesh": "box.obj", "position": [0, 0, 2]})", "[0.1, 2.1]", "[2, 2]"), &kind);
   EXPECT_EQ(kind, ErrorKind::Plan);
   EXPECT_NE(e.find("start (0.10, 2.10) is inside obstacle \"crate\""), std::string::npos) << e;
   e = plan_error(scene(R"(, {"name": "crate", "mesh": "box.obj", "position": [0, 0, 2]})", "[2, 2]", "[0, 2]"));
@@ -89,13 +93,15 @@ TEST_F(RouteErrors, OutsideTheBoundsIsAnError) {
 
 TEST_F(RouteErrors, AWallAcrossTheRoomMeansNoPath) {
   ErrorKind kind{};
-  std::string e = plan_error(scene(R"(, {"name": "wall", "mesh": "wall.obj", "position": [0, 0, 1.5]})", "[0, 2.5]", "[2, -2]"), &kind);
+  std::string e = plan_error(
+      scene(R"(, {"name": "wall", "mesh": "wall.obj", "position": [0, 0, 1.5]})", "[0, 2.5]", "[2, -2]"), &kind);
   EXPECT_EQ(kind, ErrorKind::Plan);
   EXPECT_NE(e.find("no path from the start (0.00, 2.50)"), std::string::npos) << e;
 }
 
 TEST_F(RouteErrors, NearAnObstacleTheStartMovesToFreeSpaceWithAWarning) {
-  Scene s = load_scene(scene(R"(, {"name": "crate", "mesh": "box.obj", "position": [0, 0, 2]})", "[0.65, 2.0]", "[2, -2]"));
+  Scene s =
+      load_scene(scene(R"(, {"name": "crate", "mesh": "box.obj", "position": [0, 0, 2]})", "[0.65, 2.0]", "[2, -2]"));
   ScenePlan plan = plan_scene(s);
   ASSERT_FALSE(plan.warnings.empty());
   EXPECT_NE(plan.warnings[0].find("within the body radius of \"crate\""), std::string::npos) << plan.warnings[0];

@@ -1,7 +1,8 @@
+#include "planning/smoothing.h"
+
 #include <gtest/gtest.h>
 
 #include "planning/astar.h"
-#include "planning/smoothing.h"
 
 namespace waymark {
 namespace {

@@ -1,3 +1,5 @@
+#include "scene/anchors.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -6,7 +8,6 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "scene/anchors.h"
 #include "scene/mesh_io.h"
 #include "scene/scene.h"
 #include "test_util.h"
@@ -19,9 +20,7 @@ double angle_diff(double a, double b) {
   return d > 180 ? 360 - d : d;
 }
 
-TriangleMesh example_mesh(const std::string& name) {
-  return load_mesh(test::source_dir() / "examples/meshes" / name);
-}
+TriangleMesh example_mesh(const std::string& name) { return load_mesh(test::source_dir() / "examples/meshes" / name); }
 
 TEST(Anchors, GeneratedArmchairSeatFacesAwayFromItsBack) {
   std::vector<Anchor> a = find_anchors(example_mesh("armchair.obj"), Action::Sit, 0.0, std::nullopt);
@@ -29,13 +28,14 @@ TEST(Anchors, GeneratedArmchairSeatFacesAwayFromItsBack) {
   EXPECT_NEAR(a[0].surface_height, 0.45, 0.02);
   EXPECT_NEAR(a[0].position.y(), 0.55, 0.03);
   EXPECT_NEAR(a[0].position.x(), 0.0, 0.03);
-  EXPECT_GT(a[0].position.z(), -0.15);  // on the seat, in front of the back (z < -0.25)
-  EXPECT_LT(a[0].position.z(), 0.28);   // and not off its front edge (z = 0.40)
+  EXPECT_GT(a[0].position.z(), -0.15);                              // on the seat, in front of the back (z < -0.25)
+  EXPECT_LT(a[0].position.z(), 0.28);                               // and not off its front edge (z = 0.40)
   EXPECT_LT(angle_diff(a[0].facing_deg, 0), 5) << a[0].facing_deg;  // the back is at -z
 }
 
 TEST(Anchors, RotatedArmchairRotatesItsAnchor) {
-  TriangleMesh m = transformed(example_mesh("armchair.obj"), Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+  TriangleMesh m = transformed(example_mesh("armchair.obj"),
+                               Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix(),
                                Eigen::Vector3d::Ones(), Eigen::Vector3d(2, 0, 1));
   std::vector<Anchor> a = find_anchors(m, Action::Sit, 0.0, std::nullopt);
   ASSERT_FALSE(a.empty());
@@ -90,7 +90,8 @@ TEST(Anchors, SceneFileAnchorWinsAndMissingAnchorIsAPlanError) {
   ASSERT_EQ(a.size(), 1u);
   EXPECT_EQ(a[0].source, "scene file");
   EXPECT_EQ(a[0].facing_deg, 45);
-  test::write_text(dir / "b.json", R"({"waymark_scene": 1, "objects": [{"name": "shelf", "mesh": "shelf.obj", "target": true}]})");
+  test::write_text(dir / "b.json",
+                   R"({"waymark_scene": 1, "objects": [{"name": "shelf", "mesh": "shelf.obj", "target": true}]})");
   try {
     target_anchors(load_scene(dir / "b.json"));
     FAIL();
@@ -106,9 +107,9 @@ struct Take {
   std::string name, object;
   TriangleMesh mesh;
   bool lie = false;
-  Eigen::Vector3d pelvis;       // at the goal frame
-  double facing_deg = 0;        // body forward at the goal frame
-  Eigen::Vector2d first_root;   // where the take starts (the approach hint)
+  Eigen::Vector3d pelvis;      // at the goal frame
+  double facing_deg = 0;       // body forward at the goal frame
+  Eigen::Vector2d first_root;  // where the take starts (the approach hint)
 };
 
 // Reads the root channels (position, ZXY Euler) of BVH frame `frame` (0-based).
@@ -124,8 +125,9 @@ bool bvh_root(const std::filesystem::path& p, int frame, Eigen::Vector3d* pos, E
   for (double& x : v) s >> x;
   *pos = Eigen::Vector3d(v[0], v[1], v[2]);
   const double k = M_PI / 180;
-  *rot = (Eigen::AngleAxisd(v[3] * k, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(v[4] * k, Eigen::Vector3d::UnitX()) *
-          Eigen::AngleAxisd(v[5] * k, Eigen::Vector3d::UnitY())).toRotationMatrix();
+  *rot = (Eigen::AngleAxisd(v[3] * k, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(v[4] * k, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(v[5] * k, Eigen::Vector3d::UnitY()))
+             .toRotationMatrix();
   return true;
 }
 
@@ -177,7 +179,9 @@ TEST(Anchors, MatchWhereSampPeopleReallySat) {
     auto hd = [&](const Anchor& x) { return std::hypot(x.position.x() - t.pelvis.x(), x.position.z() - t.pelvis.z()); };
     for (const auto& x : a)
       if (hd(x) < hd(*best)) best = &x;
-    if (getenv("WAYMARK_DEBUG_ANCHORS")) std::printf("%s pelvis %.2f %.2f %.2f best %.2f %.2f %.2f n=%zu\n", t.name.c_str(), t.pelvis.x(), t.pelvis.y(), t.pelvis.z(), best->position.x(), best->position.y(), best->position.z(), a.size());
+    if (getenv("WAYMARK_DEBUG_ANCHORS"))
+      std::printf("%s pelvis %.2f %.2f %.2f best %.2f %.2f %.2f n=%zu\n", t.name.c_str(), t.pelvis.x(), t.pelvis.y(),
+                  t.pelvis.z(), best->position.x(), best->position.y(), best->position.z(), a.size());
     horiz[t.object].push_back(hd(*best));
     vert[t.object].push_back(std::abs(best->position.y() - t.pelvis.y()));
     facing[t.object].push_back(angle_diff(best->facing_deg, t.facing_deg));

@@ -27,7 +27,8 @@ void write_cube_formats(const TempDir& dir) {
     off << "3 " << f[0] << " " << f[1] << " " << f[2] << "\n";
     ply << "3 " << f[0] << " " << f[1] << " " << f[2] << "\n";
     stl << "facet normal 0 0 0\nouter loop\n";
-    for (int i : f) stl << "vertex " << m.vertices[i].x() << " " << m.vertices[i].y() << " " << m.vertices[i].z() << "\n";
+    for (int i : f)
+      stl << "vertex " << m.vertices[i].x() << " " << m.vertices[i].y() << " " << m.vertices[i].z() << "\n";
     stl << "endloop\nendfacet\n";
   }
   stl << "endsolid cube\n";
@@ -142,6 +143,46 @@ TEST(Mesh, WeldMergesOnlyIdenticalPositions) {
   EXPECT_EQ(w.faces.size(), 3u);
   EXPECT_EQ(w.faces[1][0], 1);
   EXPECT_EQ(w.faces[1][2], 2);
+}
+
+}  // namespace
+}  // namespace waymark
+
+// GLB, glTF and (ASCII) FBX files made by assimp's own exporter from an OBJ box: the loader
+// must read the same closed box back. (assimp 5.2's binary FBX exporter writes files its own
+// importer rejects, so the test uses ASCII FBX.)
+
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+namespace waymark {
+namespace {
+
+TEST(MeshIo, GlbAndFbxLoadThroughAssimp) {
+  test::TempDir dir;
+  test::write_text(dir / "cube.obj", test::box_obj(0, 0, 0, 2, 1, 1));
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFile((dir / "cube.obj").string(), aiProcess_Triangulate);
+  ASSERT_NE(scene, nullptr);
+  Assimp::Exporter exporter;
+  struct Format {
+    const char* id;
+    const char* file;
+  };
+  for (const Format& f : {Format{"glb2", "cube.glb"}, Format{"fbxa", "cube.fbx"}, Format{"gltf2", "cube.gltf"}}) {
+    SCOPED_TRACE(f.file);
+    ASSERT_EQ(exporter.Export(scene, f.id, (dir / f.file).string()), AI_SUCCESS) << exporter.GetErrorString();
+    TriangleMesh m = load_mesh(dir / f.file);
+    EXPECT_EQ(m.faces.size(), 12u);
+    Aabb3 b = bounds(m);
+    const Eigen::Vector3d size = b.max - b.min;
+    // FBX may carry a unit scale (cm); the proportions must survive either way.
+    EXPECT_NEAR(size.x() / size.y(), 2.0, 1e-5);
+    EXPECT_NEAR(size.z() / size.y(), 1.0, 1e-5);
+    EXPECT_TRUE(check_mesh(m).closed);
+  }
 }
 
 }  // namespace

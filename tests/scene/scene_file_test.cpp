@@ -1,10 +1,11 @@
+#include "scene/scene_file.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "core/error.h"
 #include "scene/scene.h"
-#include "scene/scene_file.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -56,7 +57,8 @@ TEST_F(SceneFileTest, ParsesEveryKeyOfTheFormat) {
 
 TEST_F(SceneFileTest, UnknownKeyIsAnErrorNamingKeyPathAndFile) {
   std::string e = error_of(R"({"waymark_scene": 1, "objects": [
-      {"name": "a", "mesh": "box.obj"}, {"name": "b", "mesh": "box.obj", "positon": [0, 0, 0]}]})", dir);
+      {"name": "a", "mesh": "box.obj"}, {"name": "b", "mesh": "box.obj", "positon": [0, 0, 0]}]})",
+                           dir);
   EXPECT_NE(e.find("objects[1].positon"), std::string::npos) << e;
   EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
   EXPECT_NE(e.find("scene.json"), std::string::npos) << e;
@@ -65,7 +67,8 @@ TEST_F(SceneFileTest, UnknownKeyIsAnErrorNamingKeyPathAndFile) {
 }
 
 TEST_F(SceneFileTest, WrongTypesNameTheKeyAndWhatWasExpected) {
-  std::string e = error_of(R"({"waymark_scene": 1, "objects": [{"name": "a", "mesh": "box.obj", "position": [0, "x", 0]}]})", dir);
+  std::string e =
+      error_of(R"({"waymark_scene": 1, "objects": [{"name": "a", "mesh": "box.obj", "position": [0, "x", 0]}]})", dir);
   EXPECT_NE(e.find("objects[0].position[1]"), std::string::npos) << e;
   EXPECT_NE(e.find("expected a number"), std::string::npos) << e;
   e = error_of(R"({"waymark_scene": 1, "objects": [{"name": "a", "mesh": "box.obj", "position": [0, 0]}]})", dir);
@@ -102,13 +105,19 @@ TEST_F(SceneFileTest, BadTransformsAreErrors) {
   EXPECT_NE(error_of(obj(R"("rotation_deg": [0, 0, 0], "rotation_wxyz": [1, 0, 0, 0])"), dir).find("not both"),
             std::string::npos);
   EXPECT_NE(error_of(obj(R"("action": "sit")"), dir).find("only the target"), std::string::npos);
-  EXPECT_NE(error_of(R"({"waymark_scene": 1, "objects": [], "bounds": {"min": [1, 1], "max": [0, 2]}})", dir)
-                .find("bounds"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(R"({"waymark_scene": 1, "objects": [], "bounds": {"min": [1, 1], "max": [0, 2]}})", dir).find("bounds"),
+      std::string::npos);
   EXPECT_NE(error_of(R"({"waymark_scene": 1, "objects": [{"name": "a", "mesh": "box.obj", "target": true},
-      {"name": "b", "mesh": "box.obj", "target": true}]})", dir).find("more than one"), std::string::npos);
+      {"name": "b", "mesh": "box.obj", "target": true}]})",
+                     dir)
+                .find("more than one"),
+            std::string::npos);
   EXPECT_NE(error_of(R"({"waymark_scene": 1, "objects": [{"name": "a", "mesh": "box.obj"},
-      {"name": "a", "mesh": "box.obj"}]})", dir).find("duplicate object name"), std::string::npos);
+      {"name": "a", "mesh": "box.obj"}]})",
+                     dir)
+                .find("duplicate object name"),
+            std::string::npos);
 }
 
 TEST_F(SceneFileTest, MalformedJsonReportsLineAndColumn) {

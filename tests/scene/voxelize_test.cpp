@@ -1,3 +1,5 @@
+#include "scene/voxelize.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -5,7 +7,6 @@
 
 #include "scene/mesh_io.h"
 #include "scene/scene.h"
-#include "scene/voxelize.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -73,7 +74,8 @@ TEST(Voxelize, SurfaceVoxelsAreExactlyTheVoxelsTrianglesTouch) {
   for (int z = 0; z < g.nz; ++z)
     for (int y = 0; y < g.ny; ++y)
       for (int x = 0; x < g.nx; ++x) {
-        Eigen::Vector3d lo = g.origin + g.voxel * Eigen::Vector3d(x, y, z), hi = lo + Eigen::Vector3d::Constant(g.voxel);
+        Eigen::Vector3d lo = g.origin + g.voxel * Eigen::Vector3d(x, y, z),
+                        hi = lo + Eigen::Vector3d::Constant(g.voxel);
         bool ref = false;
         for (const auto& f : soup.faces)
           if (sat_reference(soup.vertices[f[0]], soup.vertices[f[1]], soup.vertices[f[2]], lo, hi)) {
@@ -117,7 +119,9 @@ TEST(Voxelize, RotatedSolidInteriorMatchesPointInBoxTest) {
   test::TempDir dir;
   test::write_text(dir / "box.obj", test::box_obj(-0.3, -0.2, -0.25, 0.3, 0.2, 0.25));
   TriangleMesh local = load_mesh(dir / "box.obj");
-  Eigen::Matrix3d r = (Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  Eigen::Matrix3d r =
+      (Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   TriangleMesh box = transformed(local, r, Eigen::Vector3d::Ones(), Eigen::Vector3d(0.5, 0.5, 0.5));
   VoxelGridGeometry g;
   g.voxel = 0.02;

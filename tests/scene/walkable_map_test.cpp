@@ -1,10 +1,11 @@
+#include "scene/walkable_map.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "scene/mesh_io.h"
 #include "scene/scene.h"
-#include "scene/walkable_map.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -34,9 +35,9 @@ TEST(WalkableMap, OnlyGeometryBetween20And190CentimetresBlocks) {
   f.g.nx = 40;
   f.g.nz = 10;
   f.g.ny = 25;
-  f.meshes.push_back(box_mesh(0.2, 0.0, 0.2, 0.8, 0.15, 0.8));   // a rug, below the band
-  f.meshes.push_back(box_mesh(1.2, 2.0, 0.2, 1.8, 2.4, 0.8));    // a lamp, above the band
-  f.meshes.push_back(box_mesh(2.23, 0.5, 0.23, 2.77, 0.8, 0.77));  // a table top, in the band
+  f.meshes.push_back(box_mesh(0.2, 0.0, 0.2, 0.8, 0.15, 0.8));      // a rug, below the band
+  f.meshes.push_back(box_mesh(1.2, 2.0, 0.2, 1.8, 2.4, 0.8));       // a lamp, above the band
+  f.meshes.push_back(box_mesh(2.23, 0.5, 0.23, 2.77, 0.8, 0.77));   // a table top, in the band
   f.meshes.push_back(box_mesh(3.05, 0.0, 0.05, 3.95, 2.45, 0.95));  // a tall cabinet through the band
   WalkableMap m = f.build();
   auto blocked_in = [&](int c0, int c1) {
