@@ -93,6 +93,23 @@ void push_unique(std::vector<Eigen::Vector2d>& path, const Eigen::Vector2d& p) {
   if (path.empty() || (path.back() - p).norm() > 1e-9) path.push_back(p);
 }
 
+// A leg from an A* result: the cell path, and the string-pulled path from `from` through the
+// pulled cells to `to` (the exact start, anchor or end points rather than cell centres).
+PlannedLeg make_leg(const char* name, const GridGeometry2& g, const GridView& inflated, const AStarResult& r,
+                    const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
+  PlannedLeg leg;
+  leg.name = name;
+  leg.expanded = r.expanded;
+  std::vector<Eigen::Vector2d> centres;
+  for (const auto& c : r.cells) centres.emplace_back(c.x() + 0.5, c.y() + 0.5);
+  leg.grid_path = to_world(g, centres);
+  push_unique(leg.path, from);
+  for (const auto& p : to_world(g, string_pull(inflated, r.cells))) push_unique(leg.path, p);
+  push_unique(leg.path, to);
+  leg.length = path_length(leg.path);
+  return leg;
+}
+
 }  // namespace
 
 ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* timing) {
@@ -189,17 +206,7 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
                       std::to_string(opt.body_radius).substr(0, 4) + " m (" + std::to_string(r.expanded) +
                       " cells searched)",
                   ErrorKind::Plan);
-    PlannedLeg leg;
-    leg.name = "approach";
-    leg.expanded = r.expanded;
-    std::vector<Eigen::Vector2d> centres;
-    for (const auto& c : r.cells) centres.emplace_back(c.x() + 0.5, c.y() + 0.5);
-    leg.grid_path = to_world(g, centres);
-    std::vector<Eigen::Vector2d> pulled = to_world(g, string_pull(inflated, r.cells));
-    push_unique(leg.path, plan.start);
-    for (const auto& p : pulled) push_unique(leg.path, p);
-    push_unique(leg.path, anchor2);
-    leg.length = path_length(leg.path);
+    PlannedLeg leg = make_leg("approach", g, inflated, r, plan.start, anchor2);
     leg.milestones = resample_milestones(leg.path, start_facing, plan.anchor.facing_deg, opt.milestones);
     plan.legs.push_back(std::move(leg));
   }
@@ -211,16 +218,7 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
                       " to the end " + fmt_point(end_pt) + " for a body of radius " +
                       std::to_string(opt.body_radius).substr(0, 4) + " m",
                   ErrorKind::Plan);
-    PlannedLeg leg;
-    leg.name = "leave";
-    leg.expanded = r.expanded;
-    std::vector<Eigen::Vector2d> centres;
-    for (const auto& c : r.cells) centres.emplace_back(c.x() + 0.5, c.y() + 0.5);
-    leg.grid_path = to_world(g, centres);
-    push_unique(leg.path, anchor2);
-    for (const auto& p : to_world(g, string_pull(inflated, r.cells))) push_unique(leg.path, p);
-    push_unique(leg.path, plan.end);
-    leg.length = path_length(leg.path);
+    PlannedLeg leg = make_leg("leave", g, inflated, r, anchor2, plan.end);
     const Eigen::Vector2d last_dir = leg.path.back() - leg.path[leg.path.size() - 2];
     const double end_facing = scene.file.end->facing_deg.value_or(
         facing_deg_of(last_dir.norm() > 1e-9 ? last_dir.normalized() : Eigen::Vector2d(0, 1)));

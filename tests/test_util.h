@@ -2,11 +2,15 @@
 // Helpers shared by the test suites: temporary folders, small files, the shared data path.
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
+
+#include "planning/astar.h"
 
 namespace waymark::test {
 namespace fs = std::filesystem;
@@ -59,5 +63,17 @@ inline std::string box_obj(double x0, double y0, double z0, double x1, double y1
   }
   return s.str();
 }
+
+// A small grid from rows of text: '#' blocked, anything else free.
+struct TextGrid {
+  int w, h;
+  std::vector<std::uint8_t> b;
+  explicit TextGrid(const std::vector<std::string>& rows)
+      : w(static_cast<int>(rows[0].size())), h(static_cast<int>(rows.size())) {
+    for (const auto& r : rows)
+      for (char c : r) b.push_back(c == '#');
+  }
+  GridView view() const { return {b.data(), w, h}; }
+};
 
 }  // namespace waymark::test

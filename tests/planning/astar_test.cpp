@@ -12,15 +12,7 @@
 namespace waymark {
 namespace {
 
-struct Grid {
-  int w, h;
-  std::vector<std::uint8_t> b;
-  Grid(const std::vector<std::string>& rows) : w(static_cast<int>(rows[0].size())), h(static_cast<int>(rows.size())) {
-    for (const auto& r : rows)
-      for (char c : r) b.push_back(c == '#');
-  }
-  GridView view() const { return {b.data(), w, h}; }
-};
+using Grid = test::TextGrid;
 
 TEST(AStar, StraightAndDiagonalCostsAreOctile) {
   Grid g({"......", "......", "......", "......"});

@@ -3,19 +3,12 @@
 #include <gtest/gtest.h>
 
 #include "planning/astar.h"
+#include "test_util.h"
 
 namespace waymark {
 namespace {
 
-struct Grid {
-  int w, h;
-  std::vector<std::uint8_t> b;
-  Grid(const std::vector<std::string>& rows) : w(static_cast<int>(rows[0].size())), h(static_cast<int>(rows.size())) {
-    for (const auto& r : rows)
-      for (char c : r) b.push_back(c == '#');
-  }
-  GridView view() const { return {b.data(), w, h}; }
-};
+using Grid = test::TextGrid;
 
 TEST(LineOfSight, BlockedCellsAndExactCornersStopIt) {
   Grid g({"....", ".#..", "....", "...."});
