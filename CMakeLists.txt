@@ -43,6 +43,7 @@ target_link_libraries(waymark_flags INTERFACE Eigen3::Eigen Threads::Threads)
 add_subdirectory(core)
 add_subdirectory(scene)
 add_subdirectory(planning)
+add_subdirectory(motion)
 add_subdirectory(pipeline)
 add_subdirectory(examples)
 

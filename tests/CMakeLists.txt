@@ -6,7 +6,7 @@ get_filename_component(WAYMARK_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSO
 
 function(waymark_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE waymark_pipeline GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+  target_link_libraries(${name} PRIVATE waymark_pipeline waymark_motion GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
     assimp::assimp)
   target_compile_definitions(${name} PRIVATE
     WAYMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -31,3 +31,5 @@ waymark_test(test_planning
 waymark_test(test_pipeline
   pipeline/cli_test.cpp)
 add_dependencies(test_pipeline waymark waymark-make-furniture)
+waymark_test(test_motion
+  motion/bvh_test.cpp)

@@ -1,0 +1,101 @@
+#include "motion/skeleton.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace waymark {
+
+const std::array<const char*, kJoints> kJointNames = {
+    "pelvis",      "left_hip",      "right_hip",      "spine1",     "left_knee",   "right_knee",
+    "spine2",      "left_ankle",    "right_ankle",    "spine3",     "left_foot",   "right_foot",
+    "neck",        "left_collar",   "right_collar",   "head",       "left_shoulder", "right_shoulder",
+    "left_elbow",  "right_elbow",   "left_wrist",     "right_wrist"};
+
+const std::array<int, kJoints> kJointParents = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19};
+
+const std::array<int, kJoints> kBvhOrder = {kPelvis,      kLeftHip,      kLeftKnee,    kLeftAnkle,  kLeftFoot,
+                                            kRightHip,    kRightKnee,    kRightAnkle,  kRightFoot,  kSpine1,
+                                            kSpine2,      kSpine3,       kNeck,        kHead,       kLeftCollar,
+                                            kLeftShoulder, kLeftElbow,   kLeftWrist,   kRightCollar, kRightShoulder,
+                                            kRightElbow,  kRightWrist};
+
+const std::array<BodyPart, 5> kPartCodeOrder = {BodyPart::Body, BodyPart::LeftLeg, BodyPart::RightLeg,
+                                                BodyPart::RightArm, BodyPart::LeftArm};
+
+const std::vector<int>& body_part_joints(BodyPart part) {
+  static const std::vector<int> body{0, 3, 6, 9, 12, 15}, ll{1, 4, 7, 10}, rl{2, 5, 8, 11}, la{13, 16, 18, 20},
+      ra{14, 17, 19, 21};
+  switch (part) {
+    case BodyPart::Body: return body;
+    case BodyPart::LeftLeg: return ll;
+    case BodyPart::RightLeg: return rl;
+    case BodyPart::LeftArm: return la;
+    case BodyPart::RightArm: return ra;
+  }
+  return body;
+}
+
+int joint_index(const std::string& name) {
+  for (int i = 0; i < kJoints; ++i)
+    if (name == kJointNames[static_cast<std::size_t>(i)]) return i;
+  return -1;
+}
+
+GlobalPose forward_kinematics(const Skeleton& skeleton, const PoseFrame& frame) {
+  GlobalPose g;
+  // Parents precede children in SMPL-X order.
+  for (int j = 0; j < kJoints; ++j) {
+    const std::size_t u = static_cast<std::size_t>(j);
+    const int p = kJointParents[u];
+    if (p < 0) {
+      g.rotation[u] = frame.local[u];
+      g.position[u] = frame.root;
+    } else {
+      const std::size_t pu = static_cast<std::size_t>(p);
+      g.rotation[u] = g.rotation[pu] * frame.local[u];
+      g.position[u] = g.position[pu] + g.rotation[pu] * skeleton.offsets[u];
+    }
+  }
+  return g;
+}
+
+std::vector<GlobalPose> forward_kinematics(const MotionClip& clip) {
+  std::vector<GlobalPose> out;
+  out.reserve(clip.frames.size());
+  for (const auto& f : clip.frames) out.push_back(forward_kinematics(clip.skeleton, f));
+  return out;
+}
+
+MotionClip resample(const MotionClip& clip, double fps) {
+  if (!(fps > 0)) throw Error("resample: the frame rate must be positive");
+  if (clip.frames.empty() || std::abs(clip.fps - fps) < 1e-9) {
+    MotionClip c = clip;
+    c.fps = fps;
+    return c;
+  }
+  MotionClip out;
+  out.skeleton = clip.skeleton;
+  out.fps = fps;
+  const double duration = (clip.frames.size() - 1) / clip.fps;
+  const std::size_t n = static_cast<std::size_t>(std::floor(duration * fps + 1e-9)) + 1;
+  out.frames.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = i / fps * clip.fps;
+    const std::size_t a = std::min(static_cast<std::size_t>(std::floor(t)), clip.frames.size() - 1);
+    const std::size_t b = std::min(a + 1, clip.frames.size() - 1);
+    const double w = t - a;
+    const PoseFrame& fa = clip.frames[a];
+    const PoseFrame& fb = clip.frames[b];
+    PoseFrame& f = out.frames[i];
+    f.root = (1 - w) * fa.root + w * fb.root;
+    for (std::size_t j = 0; j < static_cast<std::size_t>(kJoints); ++j) {
+      Eigen::Quaterniond qa(fa.local[j]), qb(fb.local[j]);
+      f.local[j] = qa.slerp(w, qb).toRotationMatrix();
+    }
+  }
+  return out;
+}
+
+}  // namespace waymark

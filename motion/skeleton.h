@@ -1,0 +1,83 @@
+#pragma once
+// The 22-joint skeleton of `representation.md` (SMPL-X body order), motion clips and
+// forward kinematics. Positions in metres, Y up; rotations are 3×3 matrices.
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+namespace waymark {
+
+constexpr int kJoints = 22;
+
+enum JointId : int {
+  kPelvis = 0,
+  kLeftHip,
+  kRightHip,
+  kSpine1,
+  kLeftKnee,
+  kRightKnee,
+  kSpine2,
+  kLeftAnkle,
+  kRightAnkle,
+  kSpine3,
+  kLeftFoot,
+  kRightFoot,
+  kNeck,
+  kLeftCollar,
+  kRightCollar,
+  kHead,
+  kLeftShoulder,
+  kRightShoulder,
+  kLeftElbow,
+  kRightElbow,
+  kLeftWrist,
+  kRightWrist,
+};
+
+extern const std::array<const char*, kJoints> kJointNames;
+extern const std::array<int, kJoints> kJointParents;
+// Depth-first order for writing BVH (pelvis, left leg, right leg, spine, head, arms).
+extern const std::array<int, kJoints> kBvhOrder;
+
+enum class BodyPart { Body, LeftLeg, RightLeg, LeftArm, RightArm };
+// Joints of each part, for the part VQ-VAE (representation.md).
+const std::vector<int>& body_part_joints(BodyPart part);
+// Code prediction order at inference: body, left leg, right leg, right arm, left arm.
+extern const std::array<BodyPart, 5> kPartCodeOrder;
+
+int joint_index(const std::string& name);  // -1 when not one of the 22
+
+struct Skeleton {
+  // Rest offset of each joint from its parent, in the parent's frame (metres); the
+  // pelvis offset is unused (the root position is animated).
+  std::array<Eigen::Vector3d, kJoints> offsets{};
+};
+
+// One frame: the root (pelvis) position in the world and each joint's rotation relative to
+// its parent (the pelvis: relative to the world).
+struct PoseFrame {
+  Eigen::Vector3d root = Eigen::Vector3d::Zero();
+  std::array<Eigen::Matrix3d, kJoints> local{};
+};
+
+struct MotionClip {
+  Skeleton skeleton;
+  double fps = 30.0;
+  std::vector<PoseFrame> frames;
+  std::size_t size() const { return frames.size(); }
+};
+
+// Global joint positions and rotations of one frame.
+struct GlobalPose {
+  std::array<Eigen::Vector3d, kJoints> position{};
+  std::array<Eigen::Matrix3d, kJoints> rotation{};
+};
+
+GlobalPose forward_kinematics(const Skeleton& skeleton, const PoseFrame& frame);
+std::vector<GlobalPose> forward_kinematics(const MotionClip& clip);
+
+// Resamples to `fps` by time: root positions linearly, rotations by quaternion slerp.
+MotionClip resample(const MotionClip& clip, double fps);
+
+}  // namespace waymark

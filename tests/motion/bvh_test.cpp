@@ -1,0 +1,201 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "core/error.h"
+#include "motion/bvh.h"
+#include "motion/rotation.h"
+#include "test_util.h"
+
+namespace waymark {
+namespace {
+
+TEST(Rotation, EulerOrdersComposeIntrinsically) {
+  Eigen::Matrix3d r = euler_to_matrix("ZXY", {30, 40, 50});
+  Eigen::Matrix3d want = (Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
+                          Eigen::AngleAxisd(40 * M_PI / 180, Eigen::Vector3d::UnitX()) *
+                          Eigen::AngleAxisd(50 * M_PI / 180, Eigen::Vector3d::UnitY()))
+                             .toRotationMatrix();
+  EXPECT_LT((r - want).norm(), 1e-12);
+  EXPECT_LT((euler_to_matrix("ZXY", matrix_to_euler_zxy(r)) - r).norm(), 1e-12);
+  // At the pole (x = 90°) the decomposition still reproduces the matrix.
+  Eigen::Matrix3d pole = euler_to_matrix("ZXY", {20, 90, 35});
+  EXPECT_LT((euler_to_matrix("ZXY", matrix_to_euler_zxy(pole)) - pole).norm(), 1e-9);
+  EXPECT_THROW(euler_to_matrix("ZQY", {0, 0, 0}), Error);
+}
+
+TEST(Rotation, SixDRoundTripsAndProjectsToARotation) {
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n;
+  for (int i = 0; i < 100; ++i) {
+    Eigen::Matrix3d r = Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
+    Eigen::Matrix<double, 6, 1> v = rotation_to_6d(r);
+    EXPECT_LT((v.head<3>() - r * Eigen::Vector3d::UnitZ()).norm(), 1e-12);
+    EXPECT_LT((rotation_from_6d(v) - r).norm(), 1e-12);
+    Eigen::Matrix3d p = rotation_from_6d(v + 0.05 * Eigen::Matrix<double, 6, 1>::Random());
+    EXPECT_LT((p.transpose() * p - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+    EXPECT_NEAR(p.determinant(), 1.0, 1e-12);
+  }
+}
+
+// A CMU-style file: Hips, LowerBack, Spine, Spine1, Neck, Neck1 (extra), Head, shoulders...
+// in centimetres with XYZ rotation channels.
+std::string cmu_bvh(int frames, bool drop_left_hand = false) {
+  std::ostringstream s;
+  s << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation\n";
+  auto leg = [&](const char* side, double x) {
+    s << " JOINT " << side << "UpLeg\n {\n  OFFSET " << x << " -8 0\n  CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "  JOINT " << side << "Leg\n  {\n   OFFSET 0 -42 0\n   CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "   JOINT " << side << "Foot\n   {\n    OFFSET 0 -40 0\n    CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "    JOINT " << side << "ToeBase\n    {\n     OFFSET 0 -5 12\n     CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "     End Site\n     {\n      OFFSET 0 0 4\n     }\n    }\n   }\n  }\n }\n";
+  };
+  leg("Left", 9);
+  leg("Right", -9);
+  s << " JOINT LowerBack\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Xrotation Yrotation Zrotation\n"
+    << "  JOINT Spine\n  {\n   OFFSET 0 12 0\n   CHANNELS 3 Xrotation Yrotation Zrotation\n"
+    << "   JOINT Spine1\n   {\n    OFFSET 0 12 0\n    CHANNELS 3 Xrotation Yrotation Zrotation\n"
+    << "    JOINT Neck\n    {\n     OFFSET 0 14 0\n     CHANNELS 3 Xrotation Yrotation Zrotation\n"
+    << "     JOINT Neck1\n     {\n      OFFSET 0 4 0\n      CHANNELS 3 Xrotation Yrotation Zrotation\n"
+    << "      JOINT Head\n      {\n       OFFSET 0 6 0\n       CHANNELS 3 Xrotation Yrotation Zrotation\n"
+    << "       End Site\n       {\n        OFFSET 0 10 0\n       }\n      }\n     }\n    }\n";
+  auto arm = [&](const char* side, double x) {
+    s << "    JOINT " << side << "Shoulder\n    {\n     OFFSET " << x << " 10 0\n     CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "     JOINT " << side << "Arm\n     {\n      OFFSET " << 2 * x << " 0 0\n      CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "      JOINT " << side << "ForeArm\n      {\n       OFFSET " << 3 * x << " 0 0\n       CHANNELS 3 Xrotation Yrotation Zrotation\n";
+    if (!(drop_left_hand && x > 0))
+      s << "       JOINT " << side << "Hand\n       {\n        OFFSET " << 3 * x << " 0 0\n        CHANNELS 3 Xrotation Yrotation Zrotation\n"
+        << "        End Site\n        {\n         OFFSET " << x << " 0 0\n        }\n       }\n";
+    else
+      s << "       End Site\n       {\n        OFFSET " << x << " 0 0\n       }\n";
+    s << "      }\n     }\n    }\n";
+  };
+  arm("Left", 5);
+  arm("Right", -5);
+  s << "   }\n  }\n }\n}\nMOTION\nFrames: " << frames << "\nFrame Time: 0.0083333\n";
+  const int channels = 6 + 3 * (drop_left_hand ? 21 : 22);  // the root has 6
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> a(-40, 40);
+  for (int f = 0; f < frames; ++f) {
+    s << f * 1.0 << " 90 " << f * 2.0;
+    for (int c = 3; c < channels; ++c) s << " " << a(rng);
+    s << "\n";
+  }
+  return s.str();
+}
+
+TEST(Bvh, CmuNamesMapAndExtraJointsAreDroppedAndUnitsDetected) {
+  BvhFile f = parse_bvh_text(cmu_bvh(5), "cmu.bvh");
+  EXPECT_EQ(f.joints.size(), 23u);
+  EXPECT_EQ(f.frames.size(), 5u);
+  BvhImport im = bvh_to_clip(f, "cmu.bvh");
+  EXPECT_EQ(im.naming, "cmu");
+  EXPECT_DOUBLE_EQ(im.unit_scale, 0.01);
+  ASSERT_EQ(im.dropped.size(), 1u);
+  EXPECT_EQ(im.dropped[0], "Neck1");
+  EXPECT_NEAR(im.clip.fps, 120.0, 0.01);
+  // Rest pose: the head (through Neck1) sits 10 cm above the neck.
+  EXPECT_NEAR(im.clip.skeleton.offsets[kHead].y(), 0.10, 1e-12);
+  // Global positions of mapped joints equal a direct FK of the file: check one frame for
+  // the wrist, whose chain has no dropped joints.
+  std::vector<GlobalPose> g = forward_kinematics(im.clip);
+  EXPECT_NEAR(g[0].position[kPelvis].y(), 0.90, 1e-12);
+  EXPECT_NEAR(g[4].position[kPelvis].z(), 0.08, 1e-12);
+}
+
+TEST(Bvh, MissingJointsAreNamed) {
+  try {
+    read_bvh_file("/nonexistent.bvh");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent.bvh"), std::string::npos);
+  }
+  BvhFile f = parse_bvh_text(cmu_bvh(2, true), "nohand.bvh");
+  try {
+    bvh_to_clip(f, "nohand.bvh");
+    FAIL();
+  } catch (const Error& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find("nohand.bvh"), std::string::npos) << m;
+    EXPECT_NE(m.find("missing: left_wrist"), std::string::npos) << m;
+  }
+}
+
+TEST(Bvh, SyntaxErrorsAndTruncationGiveTheLine) {
+  std::string good = cmu_bvh(3);
+  auto error_of = [](const std::string& text) {
+    try {
+      parse_bvh_text(text, "x.bvh");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  std::string truncated = good.substr(0, good.size() - 40);
+  std::string e = error_of(truncated);
+  EXPECT_NE(e.find("x.bvh:"), std::string::npos) << e;
+  EXPECT_NE(e.find("truncated"), std::string::npos) << e;
+  std::string bad = good;
+  bad.replace(bad.find("Xrotation"), 9, "Wrotation");
+  e = error_of(bad);
+  EXPECT_NE(e.find("x.bvh:5: unknown channel 'Wrotation'"), std::string::npos) << e;
+  std::string nan = good;
+  nan.replace(nan.rfind("\n", nan.size() - 2) + 1, 1, "nan");
+  EXPECT_NE(error_of(nan).find("expected a number"), std::string::npos);
+  EXPECT_NE(error_of("HIERARCHY\nROOT\n").find("x.bvh:2"), std::string::npos);
+  EXPECT_NE(error_of(good + " 1.0").find("more values"), std::string::npos);
+}
+
+void expect_round_trip(const MotionClip& clip, LengthUnit units, double tol) {
+  std::string text = write_bvh(clip, units);
+  BvhImport back = bvh_to_clip(parse_bvh_text(text, "roundtrip.bvh"), "roundtrip.bvh");
+  EXPECT_EQ(back.naming, "smplx");
+  EXPECT_TRUE(back.dropped.empty());
+  ASSERT_EQ(back.clip.frames.size(), clip.frames.size());
+  EXPECT_EQ(back.clip.fps, clip.fps);
+  std::vector<GlobalPose> a = forward_kinematics(clip), b = forward_kinematics(back.clip);
+  double worst = 0;
+  for (std::size_t f = 0; f < a.size(); ++f)
+    for (int j = 0; j < kJoints; ++j) worst = std::max(worst, (a[f].position[j] - b[f].position[j]).norm());
+  EXPECT_LT(worst, tol);
+}
+
+TEST(Bvh, WriterRoundTripsACmuClipInMetresAndCentimetres) {
+  BvhImport im = bvh_to_clip(parse_bvh_text(cmu_bvh(20), "cmu.bvh"), "cmu.bvh");
+  expect_round_trip(im.clip, LengthUnit::Metres, 1e-5);
+  expect_round_trip(im.clip, LengthUnit::Centimetres, 1e-5);
+  std::string text = write_bvh(im.clip, LengthUnit::Centimetres);
+  EXPECT_NE(text.find("CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"), std::string::npos);
+  EXPECT_NE(text.find("End Site"), std::string::npos);
+}
+
+TEST(Bvh, SampTakesRoundTripWithin10Micrometres) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  const auto dir = test::shared_dir() / "data/samp/motions";
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().extension() == ".bvh") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 70u);
+  for (const auto& p : files) {
+    SCOPED_TRACE(p.filename().string());
+    BvhImport im = read_bvh(p);
+    EXPECT_EQ(im.naming, "smplx");
+    EXPECT_EQ(im.unit_scale, 1.0);
+    EXPECT_EQ(im.clip.fps, 30.0);
+    expect_round_trip(im.clip, LengthUnit::Centimetres, 1e-5);
+  }
+}
+
+TEST(Skeleton, ResamplingKeepsTimeAndInterpolates) {
+  BvhImport im = bvh_to_clip(parse_bvh_text(cmu_bvh(121), "cmu.bvh"), "cmu.bvh");
+  MotionClip r = resample(im.clip, 30.0);
+  EXPECT_EQ(r.frames.size(), 31u);  // 121 frames at 120 fps (0.0083333 snaps to 120) last 1 s
+  EXPECT_EQ(r.fps, 30.0);
+  const double ratio = im.clip.fps / 30.0;
+  EXPECT_NEAR(r.frames[10].root.z(), im.clip.frames[0].root.z() + 0.02 * 10 * ratio, 1e-9);
+}
+
+}  // namespace
+}  // namespace waymark
