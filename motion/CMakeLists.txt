@@ -1,5 +1,8 @@
 add_library(waymark_motion STATIC
   bvh.cpp
+  dataset.cpp
+  metrics.cpp
+  representation.cpp
   rotation.cpp
   skeleton.cpp)
-target_link_libraries(waymark_motion PUBLIC waymark_core waymark_flags)
+target_link_libraries(waymark_motion PUBLIC waymark_core waymark_flags PRIVATE nlohmann_json::nlohmann_json)

@@ -1,13 +1,18 @@
 #include "pipeline/commands.h"
 
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <functional>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "pipeline/dataset_builder.h"
+#include "pipeline/evaluation.h"
 #include "pipeline/plan_output.h"
 #include "planning/movingai.h"
 #include "planning/route.h"
@@ -205,6 +210,112 @@ int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out,
   return 0;
 }
 
+// Progress on stderr: one updating line on a terminal, plain lines otherwise, nothing when
+// quiet.
+std::function<void(const std::string&)> progress_printer(const GlobalOptions& g, std::ostream& err) {
+  if (g.quiet) return {};
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  return [&err, tty](const std::string& line) {
+    if (tty)
+      err << "\r\033[K" << line << std::flush;
+    else
+      err << line << "\n";
+  };
+}
+
+// ---- dataset build -------------------------------------------------------------------
+struct DatasetCliOptions {
+  std::string data_dir, out_dir;
+  bool json = false;
+};
+
+int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  DatasetBuildOptions opt;
+  opt.threads = g.threads;
+  opt.progress = progress_printer(g, err);
+  const auto t0 = std::chrono::steady_clock::now();
+  DatasetBuildSummary s = build_dataset(o.data_dir, o.out_dir, opt);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (opt.progress && ::isatty(STDERR_FILENO)) err << "\n";
+  if (o.json) {
+    json j = {{"takes", s.takes},
+              {"frames", s.frames},
+              {"data_hash", s.data_hash},
+              {"files", s.files},
+              {"seconds", round_to(secs, 2)}};
+    for (const auto& [k, v] : s.samples) j["samples"][k] = v;
+    j["skipped"] = json::array();
+    for (const auto& [k, v] : s.skipped) j["skipped"].push_back({{"take", k}, {"reason", v}});
+    out << j.dump() << "\n";
+    return 0;
+  }
+  if (g.quiet) return 0;
+  out << "built " << o.out_dir << " from " << s.takes << " takes (" << s.frames << " frames) in " << std::fixed
+      << std::setprecision(1) << secs << " s, data hash " << s.data_hash << "\n";
+  for (const auto& [k, v] : s.samples) out << "  " << std::left << std::setw(18) << k << v << " samples\n";
+  for (const auto& [k, v] : s.skipped) out << "  skipped " << k << ": " << v << "\n";
+  return 0;
+}
+
+// ---- eval ------------------------------------------------------------------------------
+struct EvalCliOptions {
+  std::string reference, generated;
+  int fd_stride = 5;
+  bool json = false;
+};
+
+json metrics_json(const MotionSetMetrics& m) {
+  return {{"takes", m.takes},
+          {"frames", m.frames},
+          {"foot_sliding_cm", round_to(m.foot_sliding_cm, 4)},
+          {"sliding_frames", m.sliding_frames},
+          {"pe_cm", round_to(m.pe_cm, 3)},
+          {"re_deg", round_to(m.re_deg, 3)},
+          {"goal_takes", m.goal_takes},
+          {"success_rate", round_to(m.success_rate, 4)},
+          {"fd", round_to(m.fd, 4)},
+          {"apd_motion", round_to(m.apd_motion, 4)},
+          {"apd_trajectory_cm", round_to(m.apd_trajectory, 3)},
+          {"apd_pose", round_to(m.apd_pose, 4)},
+          {"apd_groups", m.apd_groups}};
+}
+
+int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  EvalOptions opt;
+  opt.fd_stride = o.fd_stride;
+  opt.threads = g.threads;
+  EvalReport r = evaluate(o.reference, o.generated, opt);
+  if (!g.quiet)
+    for (const auto& [k, v] : r.skipped) err << "waymark: warning: skipped " << k << ": " << v << "\n";
+  if (o.json) {
+    json j = {{"reference", metrics_json(r.reference)},
+              {"generated", metrics_json(r.generated)},
+              {"fd_reference_halves", round_to(r.fd_reference_halves, 4)}};
+    out << j.dump() << "\n";
+    return 0;
+  }
+  auto row = [&](const char* name, double a, double b, int prec, const char* unit) {
+    out << "  " << std::left << std::setw(22) << name << std::right << std::setw(12) << std::fixed
+        << std::setprecision(prec) << a << std::setw(12) << b << "  " << unit << "\n";
+  };
+  out << "  " << std::left << std::setw(22) << "metric" << std::right << std::setw(12) << "reference" << std::setw(12)
+      << "generated"
+      << "\n";
+  row("takes", static_cast<double>(r.reference.takes), static_cast<double>(r.generated.takes), 0, "");
+  row("frames", static_cast<double>(r.reference.frames), static_cast<double>(r.generated.frames), 0, "");
+  row("foot sliding", r.reference.foot_sliding_cm, r.generated.foot_sliding_cm, 3, "cm/frame (walk, idle)");
+  row("PE", r.reference.pe_cm, r.generated.pe_cm, 2, "cm");
+  row("RE", r.reference.re_deg, r.generated.re_deg, 2, "deg");
+  row("success", 100 * r.reference.success_rate, 100 * r.generated.success_rate, 1, "%");
+  row("FD", r.reference.fd, r.generated.fd, 3, "(vs reference)");
+  row("APD motion", r.reference.apd_motion, r.generated.apd_motion, 3, "");
+  row("APD trajectory", r.reference.apd_trajectory, r.generated.apd_trajectory, 2, "cm");
+  row("APD pose", r.reference.apd_pose, r.generated.apd_pose, 3, "");
+  out << "  FD between the even and odd takes of the reference: " << std::setprecision(3) << r.fd_reference_halves
+      << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
@@ -240,6 +351,23 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   plan->add_option("--movingai", po.movingai_map, "Moving AI .map file (benchmark mode)");
   plan->add_option("--scen", po.movingai_scen, "Moving AI .map.scen file (benchmark mode)");
 
+  DatasetCliOptions dso;
+  CLI::App* dataset = app.add_subcommand("dataset", "Motion datasets");
+  dataset->require_subcommand(1);
+  CLI::App* dbuild = dataset->add_subcommand("build", "Write the training arrays of every model stage");
+  dbuild->add_option("DATA_DIR", dso.data_dir, "Dataset folder (BVH + JSON takes, as formats.md)")->required();
+  dbuild->add_option("-o,--out", dso.out_dir, "Output folder for the feature files")->required();
+  dbuild->add_flag("--json", dso.json, "Machine-readable summary");
+
+  EvalCliOptions eo;
+  CLI::App* eval = app.add_subcommand("eval", "Motion metrics of a set of motions against a reference set");
+  eval->add_option("--reference", eo.reference, "Reference dataset folder")->required();
+  eval->add_option("--generated", eo.generated, "Folder of motions to evaluate (BVH + JSON)")->required();
+  eval->add_option("--fd-stride", eo.fd_stride, "Frames between FD samples")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  eval->add_flag("--json", eo.json, "Machine-readable output");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -259,6 +387,8 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   try {
     if (inspect->parsed()) return run_inspect(io, g, out);
     if (plan->parsed()) return run_plan(po, g, out, err);
+    if (dbuild->parsed()) return run_dataset_build(dso, g, out, err);
+    if (eval->parsed()) return run_eval(eo, g, out, err);
   } catch (const Error& e) {
     err << "waymark: error: " << e.what() << "\n";
     return static_cast<int>(e.kind());

@@ -1,5 +1,6 @@
 add_library(waymark_scene STATIC
   anchors.cpp
+  features.cpp
   mesh.cpp
   mesh_io.cpp
   scene.cpp

@@ -1,0 +1,33 @@
+#pragma once
+// `waymark dataset build`: turns a BVH + JSON dataset into the training arrays of every
+// model stage (docs/dataset.md). The same feature code as generation: motion/representation
+// for poses, windows and milestones, scene/features for I and env.
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace waymark {
+
+struct DatasetBuildOptions {
+  int threads = 0;
+  int goal_pose_stride = 3;                          // frames between goal-pose samples
+  int infill_stride = 30;                            // frames between infilling windows
+  std::function<void(const std::string&)> progress;  // one line per take; may be empty
+};
+
+struct DatasetBuildSummary {
+  std::size_t takes = 0, frames = 0;
+  std::vector<std::pair<std::string, std::string>> skipped;  // (take, reason)
+  std::vector<std::pair<std::string, std::size_t>> samples;  // (stage, count)
+  std::string data_hash;
+  std::vector<std::string> files;  // written, relative to the output folder
+};
+
+// Writes FEATURES_DIR/{frames, object_grids, goal_pose, milestone_points, trajectory,
+// milestone_poses, infilling}.safetensors and summary.json, all atomically. Same inputs
+// give identical files for any thread count.
+DatasetBuildSummary build_dataset(const std::filesystem::path& data_dir, const std::filesystem::path& out_dir,
+                                  const DatasetBuildOptions& options = {});
+
+}  // namespace waymark

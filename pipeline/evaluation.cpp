@@ -1,0 +1,157 @@
+#include "pipeline/evaluation.h"
+
+#include <map>
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "motion/dataset.h"
+#include "motion/metrics.h"
+
+namespace waymark {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct TakeEval {
+  std::string object;
+  std::vector<GlobalPose> poses;
+  std::vector<Root> roots;
+  std::vector<ActionWeights> actions;
+  std::optional<InteractionGoal> goal;
+};
+
+struct SetData {
+  std::vector<TakeEval> takes;
+  Eigen::MatrixXd fd_rows;
+  std::vector<int> fd_take;  // take of each FD row
+};
+
+SetData load_set(const fs::path& dir, const EvalOptions& opt,
+                 std::vector<std::pair<std::string, std::string>>* skipped) {
+  DatasetRead r = read_dataset(dir);
+  for (auto& s : r.skipped) skipped->push_back(s);
+  SetData set;
+  set.takes.resize(r.takes.size());
+  parallel_chunks(r.takes.size(), opt.threads, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t i = b; i < e; ++i) {
+      TakeEval& t = set.takes[i];
+      t.object = r.takes[i].object ? r.takes[i].object->name : "";
+      t.poses = forward_kinematics(r.takes[i].clip);
+      t.roots = roots_of(t.poses);
+      t.actions = r.takes[i].actions;
+      t.goal = r.takes[i].goal;
+      // Evaluate the valid frames only.
+      int vb = static_cast<int>(t.poses.size()), ve = 0;
+      for (const auto& [a, bb] : r.takes[i].valid) {
+        vb = std::min(vb, a);
+        ve = std::max(ve, bb);
+      }
+      if (ve > vb) {
+        auto cut = [&](auto& v) {
+          v = std::vector<typename std::decay_t<decltype(v)>::value_type>(v.begin() + vb, v.begin() + ve);
+        };
+        cut(t.poses);
+        cut(t.roots);
+        cut(t.actions);
+      }
+    }
+  });
+  std::size_t rows = 0;
+  for (const auto& t : set.takes)
+    rows += (t.poses.size() + static_cast<std::size_t>(opt.fd_stride) - 1) / static_cast<std::size_t>(opt.fd_stride);
+  set.fd_rows.resize(static_cast<Eigen::Index>(rows), kFdDim);
+  Eigen::Index row = 0;
+  for (std::size_t i = 0; i < set.takes.size(); ++i) {
+    const auto& t = set.takes[i];
+    for (std::size_t f = 0; f < t.poses.size(); f += static_cast<std::size_t>(opt.fd_stride)) {
+      set.fd_rows.row(row++) = fd_feature(t.poses, t.roots, f).transpose();
+      set.fd_take.push_back(static_cast<int>(i));
+    }
+  }
+  return set;
+}
+
+MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
+  MotionSetMetrics m;
+  m.takes = s.takes.size();
+  double slide_sum = 0;
+  std::size_t success = 0;
+  std::map<std::string, std::vector<const TakeEval*>> groups;
+  for (const auto& t : s.takes) {
+    m.frames += t.poses.size();
+    std::size_t n = 0;
+    const double fs_cm = foot_sliding_cm(t.poses, t.actions, &n);
+    slide_sum += fs_cm * static_cast<double>(n);
+    m.sliding_frames += n;
+    if (t.goal) {
+      auto e = goal_error(t.roots, t.actions, Eigen::Vector2d(t.goal->position.x(), t.goal->position.z()),
+                          t.goal->facing_deg);
+      if (e) {
+        m.pe_cm += e->pe_cm;
+        m.re_deg += e->re_deg;
+        ++m.goal_takes;
+      }
+    }
+    if (interaction_succeeded(t.actions)) {
+      ++success;
+      groups[t.object].push_back(&t);
+    }
+  }
+  m.foot_sliding_cm = m.sliding_frames ? slide_sum / static_cast<double>(m.sliding_frames) : 0.0;
+  if (m.goal_takes) {
+    m.pe_cm /= static_cast<double>(m.goal_takes);
+    m.re_deg /= static_cast<double>(m.goal_takes);
+  }
+  m.success_rate = m.takes ? static_cast<double>(success) / static_cast<double>(m.takes) : 0.0;
+  m.fd = frechet_gaussian_distance(fit_gaussian(s.fd_rows), reference);
+  // APD over successful takes of the same object (the same input), averaged over groups.
+  double am = 0, at = 0, ap = 0;
+  for (const auto& [obj, ts] : groups) {
+    if (ts.size() < 2) continue;
+    std::vector<Eigen::MatrixXd> ms, tr;
+    std::vector<Eigen::VectorXd> ps;
+    for (const TakeEval* t : ts) {
+      ms.push_back(apd_motion_sequence(t->poses, t->roots));
+      tr.push_back(apd_trajectory_sequence(t->roots));
+      const std::size_t f = interaction_frame(t->actions).value_or(0);
+      ps.push_back(pose_rotations_6d(t->poses[f], t->roots[f]));
+    }
+    am += apd_sequences(ms);
+    at += apd_sequences(tr);
+    ap += apd_vectors(ps);
+    ++m.apd_groups;
+  }
+  if (m.apd_groups) {
+    m.apd_motion = am / static_cast<double>(m.apd_groups);
+    m.apd_trajectory = at / static_cast<double>(m.apd_groups);
+    m.apd_pose = ap / static_cast<double>(m.apd_groups);
+  }
+  return m;
+}
+
+}  // namespace
+
+EvalReport evaluate(const fs::path& reference, const fs::path& generated, const EvalOptions& opt) {
+  if (opt.fd_stride < 1) throw Error("eval: the FD stride must be at least 1");
+  EvalReport rep;
+  SetData ref = load_set(reference, opt, &rep.skipped);
+  if (ref.fd_rows.rows() < 2) throw Error(reference.string() + ": too few frames for FD statistics");
+  const Gaussian g = fit_gaussian(ref.fd_rows);
+  const bool same = fs::equivalent(reference, generated);
+  SetData gen = same ? ref : load_set(generated, opt, &rep.skipped);
+  rep.reference = metrics_of(ref, g);
+  rep.generated = same ? rep.reference : metrics_of(gen, g);
+  // Floor for FD: the even takes against the odd takes of the reference.
+  std::vector<Eigen::Index> even, odd;
+  for (Eigen::Index r = 0; r < ref.fd_rows.rows(); ++r)
+    (ref.fd_take[static_cast<std::size_t>(r)] % 2 ? odd : even).push_back(r);
+  if (even.size() > 1 && odd.size() > 1) {
+    Eigen::MatrixXd a(static_cast<Eigen::Index>(even.size()), kFdDim), b(static_cast<Eigen::Index>(odd.size()), kFdDim);
+    for (std::size_t i = 0; i < even.size(); ++i) a.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(even[i]);
+    for (std::size_t i = 0; i < odd.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(odd[i]);
+    rep.fd_reference_halves = frechet_gaussian_distance(fit_gaussian(a), fit_gaussian(b));
+  }
+  return rep;
+}
+
+}  // namespace waymark

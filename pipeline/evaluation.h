@@ -1,0 +1,36 @@
+#pragma once
+// `waymark eval`: the motion metrics of metrics.md for a set of motions against a reference
+// set (both in the BVH + JSON dataset format).
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace waymark {
+
+struct MotionSetMetrics {
+  std::size_t takes = 0, frames = 0;
+  double foot_sliding_cm = 0;  // pooled over the walk/idle frames of every take
+  std::size_t sliding_frames = 0;
+  double pe_cm = 0, re_deg = 0;  // means over takes with an interaction goal
+  std::size_t goal_takes = 0;
+  double success_rate = 0;                                  // interaction peaks > 0.7 and ends < 0.3
+  double fd = 0;                                            // against the reference's Gaussian
+  double apd_motion = 0, apd_trajectory = 0, apd_pose = 0;  // over pairs with the same object
+  std::size_t apd_groups = 0;
+};
+
+struct EvalReport {
+  MotionSetMetrics reference, generated;
+  double fd_reference_halves = 0;  // FD between the even and the odd takes of the reference
+  std::vector<std::pair<std::string, std::string>> skipped;
+};
+
+struct EvalOptions {
+  int fd_stride = 5;  // frames between FD feature samples
+  int threads = 0;
+};
+
+EvalReport evaluate(const std::filesystem::path& reference, const std::filesystem::path& generated,
+                    const EvalOptions& options = {});
+
+}  // namespace waymark
