@@ -22,7 +22,8 @@ waymark_test(test_scene
   scene/mesh_test.cpp
   scene/voxelize_test.cpp
   scene/walkable_map_test.cpp
-  scene/anchors_test.cpp)
+  scene/anchors_test.cpp
+  scene/features_test.cpp)
 waymark_test(test_planning
   planning/astar_test.cpp
   planning/smoothing_test.cpp
@@ -32,4 +33,6 @@ waymark_test(test_pipeline
   pipeline/cli_test.cpp)
 add_dependencies(test_pipeline waymark waymark-make-furniture)
 waymark_test(test_motion
-  motion/bvh_test.cpp)
+  motion/bvh_test.cpp
+  motion/metrics_test.cpp
+  motion/representation_test.cpp)

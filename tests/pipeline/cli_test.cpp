@@ -181,3 +181,70 @@ TEST(Examples, FurnitureGeneratorReproducesTheBundledMeshes) {
 
 }  // namespace
 }  // namespace waymark
+
+namespace waymark {
+namespace {
+
+// A small copy of three SAMP takes (a sofa, a stool, a lying take) in a temp folder.
+void copy_samp_subset(const fs::path& dst) {
+  const fs::path src = test::shared_dir() / "data/samp";
+  fs::create_directories(dst / "motions");
+  fs::create_directories(dst / "objects");
+  for (const char* t : {"sofa002", "highstool004", "lie_down_9"})
+    for (const char* ext : {".bvh", ".json"})
+      fs::copy_file(src / "motions" / (std::string(t) + ext), dst / "motions" / (std::string(t) + ext));
+  for (const auto& e : fs::directory_iterator(src / "objects"))
+    fs::copy_file(e.path(), dst / "objects" / e.path().filename());
+}
+
+TEST(Cli, DatasetBuildWritesEveryStageIdenticallyOnAnyThreadCount) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  test::TempDir dir;
+  copy_samp_subset(dir / "data");
+  CliRun a = run("--threads 1 dataset build " + (dir / "data").string() + " -o " + (dir / "f1").string());
+  ASSERT_EQ(a.rc, 0) << a.out;
+  EXPECT_NE(a.out.find("built"), std::string::npos) << a.out;
+  EXPECT_NE(a.out.find("dataset: 3/3"), std::string::npos) << a.out;
+  CliRun b = run("--threads 2 -q dataset build " + (dir / "data").string() + " -o " + (dir / "f2").string());
+  ASSERT_EQ(b.rc, 0) << b.out;
+  EXPECT_TRUE(b.out.empty()) << b.out;
+  const char* files[] = {
+      "frames.safetensors",     "object_grids.safetensors",    "goal_pose.safetensors", "milestone_points.safetensors",
+      "trajectory.safetensors", "milestone_poses.safetensors", "infilling.safetensors", "summary.json"};
+  for (const char* f : files) {
+    ASSERT_TRUE(fs::exists(dir / "f1" / f)) << f;
+    EXPECT_EQ(test::read_text(dir / "f1" / f), test::read_text(dir / "f2" / f)) << f;
+  }
+  nlohmann::json s = nlohmann::json::parse(test::read_text(dir / "f1/summary.json"));
+  EXPECT_EQ(s["takes"], 3);
+  for (const char* st : {"goal_pose", "milestone_points", "trajectory", "milestone_poses", "infilling"})
+    EXPECT_GT(s["samples"][st].get<int>(), 0) << st;
+}
+
+TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  test::TempDir dir;
+  copy_samp_subset(dir / "data");
+  const std::string d = (dir / "data").string();
+  CliRun r = run("eval --reference " + d + " --generated " + d + " --json");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["generated"]["fd"].get<double>(), 0.0);
+  EXPECT_GT(j["generated"]["foot_sliding_cm"].get<double>(), 0.02);
+  EXPECT_LT(j["generated"]["foot_sliding_cm"].get<double>(), 0.5);
+  EXPECT_EQ(j["generated"]["success_rate"].get<double>(), 1.0);
+  EXPECT_EQ(j["generated"]["takes"], 3);
+  CliRun t = run("eval --reference " + d + " --generated " + d);
+  EXPECT_NE(t.out.find("foot sliding"), std::string::npos) << t.out;
+  CliRun bad = run("eval --reference " + (dir / "nothing").string() + " --generated " + d);
+  EXPECT_EQ(bad.rc, 3) << bad.out;
+  EXPECT_NE(bad.out.find("not a dataset folder"), std::string::npos) << bad.out;
+  fs::create_directories(dir / "empty");
+  CliRun empty = run("dataset build " + (dir / "empty").string() + " -o " + (dir / "o").string());
+  EXPECT_EQ(empty.rc, 3) << empty.out;
+  EXPECT_NE(empty.out.find("no .bvh files"), std::string::npos) << empty.out;
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+}  // namespace
+}  // namespace waymark

@@ -1,0 +1,106 @@
+#include "motion/metrics.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "core/error.h"
+#include "motion/rotation.h"
+
+namespace waymark {
+namespace {
+
+ActionWeights only(int a) {
+  ActionWeights w{};
+  w[static_cast<std::size_t>(a)] = 1;
+  return w;
+}
+
+TEST(Metrics, FootSlidingFollowsTheLowerFootOnWalkAndIdleFrames) {
+  std::vector<GlobalPose> poses(5);
+  std::vector<ActionWeights> actions = {only(kWalk), only(kWalk), only(kIdle), only(kSit), only(kWalk)};
+  for (int t = 0; t < 5; ++t) {
+    auto& p = poses[static_cast<std::size_t>(t)];
+    for (auto& r : p.rotation) r.setIdentity();
+    p.position[kLeftFoot] = Eigen::Vector3d(0.03 * t, 0.05, 0.04 * t);  // lower: 5 cm per frame
+    p.position[kRightFoot] = Eigen::Vector3d(0.5 * t, 0.20, 0);         // higher, fast: ignored
+  }
+  std::size_t n = 0;
+  // Frames 1, 2 (walk, idle) and 4 (walk) count; 3 (sit) does not.
+  EXPECT_NEAR(foot_sliding_cm(poses, actions, &n), 5.0, 1e-9);
+  EXPECT_EQ(n, 3u);
+}
+
+TEST(Metrics, GoalErrorsAtTheMiddleOfTheInteraction) {
+  std::vector<ActionWeights> a(7, only(kWalk));
+  const double sit[7] = {0, 0, 0.5, 1, 0.95, 0.92, 0.2};
+  for (int t = 0; t < 7; ++t) {
+    a[static_cast<std::size_t>(t)] = ActionWeights{};
+    a[static_cast<std::size_t>(t)][kSit] = sit[t];
+    a[static_cast<std::size_t>(t)][kWalk] = 1 - sit[t];
+  }
+  // Frames with weight >= 0.9: 3, 4, 5 -> the middle is 4.
+  EXPECT_EQ(interaction_frame(a).value(), 4u);
+  std::vector<Root> roots(7);
+  roots[4].position = Eigen::Vector2d(1.0, 0.0);
+  roots[4].facing = Eigen::Vector2d(1, 0);  // 90°
+  GoalError e = goal_error(roots, a, Eigen::Vector2d(0, 0), 0.0).value();
+  EXPECT_NEAR(e.pe_cm, 100.0, 1e-9);
+  EXPECT_NEAR(e.re_deg, 90.0, 1e-9);
+  EXPECT_NEAR(goal_error(roots, a, Eigen::Vector2d(1, 0), 300.0)->re_deg, 150.0, 1e-9);
+  EXPECT_TRUE(interaction_succeeded(a));
+  a.back()[kSit] = 0.5;
+  EXPECT_FALSE(interaction_succeeded(a));
+  EXPECT_FALSE(interaction_frame(std::vector<ActionWeights>(3, only(kWalk))).has_value());
+}
+
+TEST(Metrics, FrechetGaussianDistanceMatchesClosedForms) {
+  Gaussian a, b;
+  a.mean = Eigen::VectorXd::Zero(1);
+  a.cov = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  b.mean = Eigen::VectorXd::Constant(1, 3.0);
+  b.cov = Eigen::MatrixXd::Constant(1, 1, 4.0);
+  // 9 + 1 + 4 - 2 * sqrt(4) = 10
+  EXPECT_NEAR(frechet_gaussian_distance(a, b), 10.0, 1e-12);
+  // Diagonal, with zero variances (singular): sum (sqrt a - sqrt b)^2.
+  a.mean = Eigen::VectorXd::Zero(3);
+  b.mean = Eigen::VectorXd::Zero(3);
+  a.cov = Eigen::Vector3d(4, 0, 1).asDiagonal();
+  b.cov = Eigen::Vector3d(1, 0, 9).asDiagonal();
+  EXPECT_NEAR(frechet_gaussian_distance(a, b), 1.0 + 0.0 + 4.0, 1e-9);
+  // Rank-deficient sample covariances (2 samples in 50 dims) stay finite and >= 0, and a
+  // set against itself is 0.
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n;
+  Eigen::MatrixXd rows(2, 50);
+  for (int i = 0; i < rows.size(); ++i) rows(i) = n(rng);
+  Gaussian g = fit_gaussian(rows);
+  EXPECT_NEAR(frechet_gaussian_distance(g, g), 0.0, 1e-9);
+  Eigen::MatrixXd big(400, 50);
+  for (int i = 0; i < big.size(); ++i) big(i) = n(rng);
+  const double d = frechet_gaussian_distance(g, fit_gaussian(big));
+  EXPECT_TRUE(std::isfinite(d));
+  EXPECT_GT(d, 0);
+  EXPECT_THROW(fit_gaussian(Eigen::MatrixXd(1, 3)), Error);
+}
+
+TEST(Metrics, DiscreteFrechetAndApdOnHandComputedCases) {
+  Eigen::MatrixXd a(3, 1), b(2, 1);
+  a << 0, 1, 2;
+  b << 0, 2;
+  EXPECT_NEAR(discrete_frechet(a, b), 1.0, 1e-12);
+  EXPECT_NEAR(discrete_frechet(a, a), 0.0, 1e-12);
+  Eigen::MatrixXd c(2, 2), d(2, 2);
+  c << 0, 0, 3, 0;
+  d << 0, 4, 3, 4;
+  EXPECT_NEAR(discrete_frechet(c, d), 4.0, 1e-12);
+  std::vector<Eigen::VectorXd> v = {Eigen::VectorXd::Constant(1, 0), Eigen::VectorXd::Constant(1, 1),
+                                    Eigen::VectorXd::Constant(1, 3)};
+  EXPECT_NEAR(apd_vectors(v), 2.0, 1e-12);  // (1 + 3 + 2) / 3
+  EXPECT_NEAR(apd_sequences({a, b, a}), (1.0 + 0.0 + 1.0) / 3, 1e-12);
+  EXPECT_EQ(apd_vectors({v[0]}), 0.0);
+}
+
+}  // namespace
+}  // namespace waymark
