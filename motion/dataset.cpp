@@ -27,7 +27,7 @@ Eigen::Vector3d vec3(const fs::path& f, const json& j, const std::string& key) {
 
 }  // namespace
 
-Take read_take(const fs::path& bvh) {
+Take read_take(const fs::path& bvh, LengthUnit units) {
   Take take;
   take.name = bvh.stem().string();
   take.bvh = bvh;
@@ -41,7 +41,9 @@ Take read_take(const fs::path& bvh) {
     throw Error(take.sidecar.string() + ": malformed JSON: " + e.what());
   }
   if (!j.is_object()) throw Error(take.sidecar.string() + ": expected a JSON object");
-  BvhImport im = read_bvh(bvh);
+  BvhImportOptions bo;
+  bo.units = units;
+  BvhImport im = read_bvh(bvh, bo);
   const MotionClip& raw = im.clip;
   const std::size_t raw_n = raw.frames.size();
   const double raw_fps = raw.fps;
@@ -172,7 +174,7 @@ Take read_take(const fs::path& bvh) {
   return take;
 }
 
-DatasetRead read_dataset(const fs::path& dir) {
+DatasetRead read_dataset(const fs::path& dir, LengthUnit units) {
   DatasetRead out;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw Error(dir.string() + ": not a dataset folder");
@@ -184,7 +186,7 @@ DatasetRead read_dataset(const fs::path& dir) {
   if (files.empty()) throw Error(dir.string() + ": no .bvh files found");
   for (const auto& f : files) {
     try {
-      out.takes.push_back(read_take(f));
+      out.takes.push_back(read_take(f, units));
     } catch (const Error& e) {
       out.skipped.emplace_back(f.filename().string(), e.what());
     }

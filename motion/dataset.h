@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "motion/bvh.h"
 #include "motion/representation.h"
 #include "motion/skeleton.h"
 
@@ -42,14 +43,15 @@ struct Take {
 
 constexpr double kDatasetFps = 30.0;
 
-// Reads one take from its BVH path (the sidecar is the same name with .json).
-Take read_take(const std::filesystem::path& bvh);
+// Reads one take from its BVH path (the sidecar is the same name with .json); `units` is
+// the BVH's length unit (Auto: detected from the skeleton).
+Take read_take(const std::filesystem::path& bvh, LengthUnit units = LengthUnit::Auto);
 
 struct DatasetRead {
   std::vector<Take> takes;
   std::vector<std::pair<std::string, std::string>> skipped;  // (file, reason)
 };
 // Every *.bvh under `dir` (sorted by name); takes that fail are skipped with the reason.
-DatasetRead read_dataset(const std::filesystem::path& dir);
+DatasetRead read_dataset(const std::filesystem::path& dir, LengthUnit units = LengthUnit::Auto);
 
 }  // namespace waymark

@@ -225,7 +225,7 @@ std::function<void(const std::string&)> progress_printer(const GlobalOptions& g,
 
 // ---- dataset build -------------------------------------------------------------------
 struct DatasetCliOptions {
-  std::string data_dir, out_dir;
+  std::string data_dir, out_dir, bvh_units = "auto";
   bool json = false;
 };
 
@@ -233,6 +233,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
   DatasetBuildOptions opt;
   opt.threads = g.threads;
   opt.progress = progress_printer(g, err);
+  opt.bvh_units = o.bvh_units;
   const auto t0 = std::chrono::steady_clock::now();
   DatasetBuildSummary s = build_dataset(o.data_dir, o.out_dir, opt);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -259,7 +260,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
 
 // ---- eval ------------------------------------------------------------------------------
 struct EvalCliOptions {
-  std::string reference, generated;
+  std::string reference, generated, bvh_units = "auto";
   int fd_stride = 5;
   bool json = false;
 };
@@ -283,6 +284,7 @@ json metrics_json(const MotionSetMetrics& m) {
 int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
   EvalOptions opt;
   opt.fd_stride = o.fd_stride;
+  opt.bvh_units = o.bvh_units;
   opt.threads = g.threads;
   EvalReport r = evaluate(o.reference, o.generated, opt);
   if (!g.quiet)
@@ -358,6 +360,9 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   dbuild->add_option("DATA_DIR", dso.data_dir, "Dataset folder (BVH + JSON takes, as formats.md)")->required();
   dbuild->add_option("-o,--out", dso.out_dir, "Output folder for the feature files")->required();
   dbuild->add_flag("--json", dso.json, "Machine-readable summary");
+  dbuild->add_option("--bvh-units", dso.bvh_units, "Length unit of the BVH files: auto, m, cm, mm, in")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
 
   EvalCliOptions eo;
   CLI::App* eval = app.add_subcommand("eval", "Motion metrics of a set of motions against a reference set");
@@ -367,6 +372,9 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   eval->add_flag("--json", eo.json, "Machine-readable output");
+  eval->add_option("--bvh-units", eo.bvh_units, "Length unit of the BVH files: auto, m, cm, mm, in")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
 
   try {
     app.parse(argc, argv);

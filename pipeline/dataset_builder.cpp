@@ -293,7 +293,7 @@ std::string fnv1a_files(const std::vector<fs::path>& files) {
 
 DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_dir, const DatasetBuildOptions& opt) {
   DatasetBuildSummary summary;
-  DatasetRead read = read_dataset(data_dir);
+  DatasetRead read = read_dataset(data_dir, parse_length_unit(opt.bvh_units));
   summary.skipped = read.skipped;
   // Each object mesh once: loaded, and checked so that only solid meshes get interiors.
   std::map<fs::path, std::pair<TriangleMesh, bool>> meshes;

@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/metrics.h"
 
@@ -28,7 +29,7 @@ struct SetData {
 
 SetData load_set(const fs::path& dir, const EvalOptions& opt,
                  std::vector<std::pair<std::string, std::string>>* skipped) {
-  DatasetRead r = read_dataset(dir);
+  DatasetRead r = read_dataset(dir, parse_length_unit(opt.bvh_units));
   for (auto& s : r.skipped) skipped->push_back(s);
   SetData set;
   set.takes.resize(r.takes.size());

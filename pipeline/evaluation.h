@@ -28,6 +28,7 @@ struct EvalReport {
 struct EvalOptions {
   int fd_stride = 5;  // frames between FD feature samples
   int threads = 0;
+  std::string bvh_units = "auto";
 };
 
 EvalReport evaluate(const std::filesystem::path& reference, const std::filesystem::path& generated,
