@@ -44,6 +44,7 @@ add_subdirectory(core)
 add_subdirectory(scene)
 add_subdirectory(planning)
 add_subdirectory(motion)
+add_subdirectory(collision)
 add_subdirectory(pipeline)
 add_subdirectory(examples)
 

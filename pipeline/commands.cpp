@@ -4,13 +4,17 @@
 
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <fstream>
 #include <functional>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "collision/penetration.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "motion/bvh.h"
+#include "motion/dataset.h"
 #include "pipeline/dataset_builder.h"
 #include "pipeline/evaluation.h"
 #include "pipeline/plan_output.h"
@@ -318,6 +322,164 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   return 0;
 }
 
+// ---- check ---------------------------------------------------------------------------
+struct CheckCliOptions {
+  std::string scene, motion, out_dir, bvh_units = "auto";
+  int points = 2048;
+  double height = 1.75, voxel = 0.05;
+  bool json = false;
+};
+
+std::string fnv1a_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::uint64_t h = 1469598103934665603ull;
+  char buf[65536];
+  while (in) {
+    in.read(buf, sizeof buf);
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      h ^= static_cast<std::uint8_t>(buf[i]);
+      h *= 1099511628211ull;
+    }
+  }
+  char out[17];
+  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
+  return out;
+}
+
+int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  TimingContext timing;
+  SceneLoadOptions lo;
+  lo.threads = g.threads;
+  Scene scene = load_scene(o.scene, lo, &timing);
+  if (scene.objects.empty()) throw Error(o.scene + ": the scene has no objects to check against");
+  MotionClip clip;
+  std::vector<ActionWeights> actions;
+  {
+    ScopedTimer t(&timing, "motion_load");
+    const fs::path sidecar = fs::path(o.motion).replace_extension(".json");
+    if (fs::exists(sidecar)) {
+      Take take = read_take(o.motion, parse_length_unit(o.bvh_units));
+      clip = take.clip;
+      actions = take.actions;
+    } else {
+      BvhImportOptions bo;
+      bo.units = parse_length_unit(o.bvh_units);
+      clip = read_bvh(o.motion, bo).clip;
+    }
+  }
+  if (clip.frames.empty()) throw Error(o.motion + ": the motion has no frames");
+  SceneIndex index;
+  {
+    ScopedTimer t(&timing, "scene_index");
+    index = build_scene_index(scene, o.voxel, g.threads);
+  }
+  BodyShape shape;
+  shape.height = o.height;
+  BodyProxy body;
+  {
+    ScopedTimer t(&timing, "body_proxy");
+    body = build_body_proxy(clip.skeleton, shape, o.points);
+  }
+  PenetrationReport rep;
+  {
+    ScopedTimer t(&timing, "collision");
+    rep = check_penetration(index, clip, body, actions, g.threads);
+  }
+  const PenetrationSummary& s = rep.summary;
+  json objects = json::array();
+  for (std::size_t i = 0; i < index.objects.size(); ++i) {
+    const auto& ob = index.objects[i];
+    objects.push_back({{"name", ob.name},
+                       {"inside_test", ob.method == InsideMethod::FirstHitRays ? "embree_first_hit_3_rays"
+                                                                               : "nearest_face_pseudo_normal"},
+                       {"why", ob.why},
+                       {"pct_frames", round_to(s.object_pct_frames[i], 3)}});
+  }
+  double slide = 0;
+  std::size_t slide_n = 0;
+  for (std::size_t t = 1; t < rep.frames.size(); ++t) {
+    const int a = rep.frames[t].action;
+    if (!actions.empty() && a != kWalk && a != kIdle) continue;
+    slide += rep.frames[t].foot_slide_cm;
+    ++slide_n;
+  }
+  json summary = {{"frames", s.frames},
+                  {"pct_frames_penetrating", round_to(s.pct_frames_above_0, 3)},
+                  {"pct_frames_above_1pct", round_to(s.pct_frames_above_1, 3)},
+                  {"pct_frames_above_2pct", round_to(s.pct_frames_above_2, 3)},
+                  {"pct_frames_above_5pct", round_to(s.pct_frames_above_5, 3)},
+                  {"mean_ratio", round_to(s.mean_ratio, 6)},
+                  {"max_ratio", round_to(s.max_ratio, 6)},
+                  {"max_depth_cm", round_to(s.max_depth_cm, 3)},
+                  {"max_volume_cm3", round_to(s.max_volume_cm3, 2)},
+                  {"foot_sliding_cm", round_to(slide_n ? slide / static_cast<double>(slide_n) : 0.0, 4)},
+                  {"foot_sliding_frames", actions.empty() ? "all" : "walk and idle"}};
+  json report = {{"waymark_report", 1},
+                 {"command", "check"},
+                 {"inputs",
+                  {{"scene", fs::path(o.scene).filename().string()},
+                   {"scene_hash", fnv1a_file(o.scene)},
+                   {"motion", fs::path(o.motion).filename().string()},
+                   {"motion_hash", fnv1a_file(o.motion)}}},
+                 {"options",
+                  {{"surface_points", o.points},
+                   {"body", shape.name},
+                   {"height_m", o.height},
+                   {"voxel_m", o.voxel},
+                   {"body_volume_cm3", round_to(body.volume_m3 * 1e6, 1)}}},
+                 {"objects", objects},
+                 {"samples", json::array({summary})}};
+  std::ostringstream csv;
+  csv << "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts\n";
+  char buf[256];
+  for (std::size_t t = 0; t < rep.frames.size(); ++t) {
+    const auto& f = rep.frames[t];
+    std::string hit;
+    for (std::size_t i = 0; i < index.objects.size(); ++i)
+      if (f.object_ratio[i] > 0) hit += (hit.empty() ? "" : ";") + index.objects[i].name;
+    std::string contacts;
+    for (double c : f.contacts) contacts += c > 0.5 ? '1' : '0';
+    std::snprintf(buf, sizeof buf, "0,%zu,%.4f,%s,%.6f,%.3f,%.2f,%s,%.4f,%s\n", t, t / clip.fps,
+                  f.action >= 0 ? kActionNames[static_cast<std::size_t>(f.action)] : "", f.ratio, f.max_depth_cm,
+                  f.volume_cm3, hit.c_str(), f.foot_slide_cm, contacts.c_str());
+    csv << buf;
+  }
+  if (!o.out_dir.empty()) {
+    ensure_output_dir(o.out_dir);
+    AtomicOutputSet files;
+    files.add(fs::path(o.out_dir) / "report.json", report.dump(2) + "\n");
+    files.add(fs::path(o.out_dir) / "frames.csv", csv.str());
+    files.commit();
+  }
+  if (o.json) {
+    json with = summary;
+    json t = json::object();
+    for (const auto& [name, secs] : timing.stages()) t[name + "_ms"] = round_to(secs * 1000, 2);
+    with["timings"] = t;
+    out << with.dump() << "\n";
+    return 0;
+  }
+  if (g.quiet) return 0;
+  out << std::fixed << std::setprecision(2);
+  out << "checked " << o.motion << " (" << s.frames << " frames) against " << o.scene << "\n"
+      << "  penetrating frames " << s.pct_frames_above_0 << " % (>1 %: " << s.pct_frames_above_1
+      << " %, >2 %: " << s.pct_frames_above_2 << " %, >5 %: " << s.pct_frames_above_5 << " %)\n"
+      << "  mean ratio " << std::setprecision(4) << s.mean_ratio << ", max " << s.max_ratio << std::setprecision(2)
+      << ", max depth " << s.max_depth_cm << " cm, max volume " << s.max_volume_cm3 << " cm³\n";
+  for (std::size_t i = 0; i < index.objects.size(); ++i)
+    out << "  " << index.objects[i].name << ": " << s.object_pct_frames[i] << " % of frames, "
+        << (index.objects[i].method == InsideMethod::FirstHitRays ? "Embree first-hit rays" : "nearest-face normal")
+        << " (" << index.objects[i].why << ")\n";
+  double total = 0;
+  for (const auto& [name, secs] : timing.stages()) total += secs;
+  out << "  time " << std::setprecision(1) << total * 1000 << " ms";
+  for (const auto& [name, secs] : timing.stages()) out << ", " << name << " " << secs * 1000;
+  out << "\n";
+  if (!o.out_dir.empty()) out << "  wrote " << o.out_dir << "/report.json, frames.csv\n";
+  (void)err;
+  return 0;
+}
+
 }  // namespace
 
 int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
@@ -376,6 +538,23 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
 
+  CheckCliOptions co;
+  CLI::App* check = app.add_subcommand("check", "Per-frame penetration of a motion into a scene");
+  check->add_option("SCENE", co.scene, "Scene file (JSON)")->required();
+  check->add_option("MOTION", co.motion, "Motion (BVH; a .json sidecar beside it adds action labels)")->required();
+  check->add_option("-o,--out", co.out_dir, "Output folder for report.json and frames.csv");
+  check->add_option("--points", co.points, "Body surface points")->capture_default_str()->check(CLI::Range(1, 1000000));
+  check->add_option("--height", co.height, "Body height in metres (scales the capsule radii)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  check->add_option("--voxel", co.voxel, "Voxel size of the scene index in metres")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  check->add_option("--bvh-units", co.bvh_units, "Length unit of the BVH: auto, m, cm, mm, in")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
+  check->add_flag("--json", co.json, "Print the summary as JSON");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -397,6 +576,7 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (plan->parsed()) return run_plan(po, g, out, err);
     if (dbuild->parsed()) return run_dataset_build(dso, g, out, err);
     if (eval->parsed()) return run_eval(eo, g, out, err);
+    if (check->parsed()) return run_check(co, g, out, err);
   } catch (const Error& e) {
     err << "waymark: error: " << e.what() << "\n";
     return static_cast<int>(e.kind());

@@ -36,3 +36,6 @@ waymark_test(test_motion
   motion/bvh_test.cpp
   motion/metrics_test.cpp
   motion/representation_test.cpp)
+waymark_test(test_collision
+  collision/penetration_test.cpp)
+target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal)

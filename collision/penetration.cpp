@@ -1,0 +1,217 @@
+#include "collision/penetration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "collision/cgal_index.h"
+#include "collision/embree_index.h"
+#include "core/error.h"
+#include "core/parallel.h"
+
+namespace waymark {
+
+SceneIndex::SceneIndex() = default;
+SceneIndex::~SceneIndex() = default;
+SceneIndex::SceneIndex(SceneIndex&&) noexcept = default;
+SceneIndex& SceneIndex::operator=(SceneIndex&&) noexcept = default;
+
+namespace {
+bool in_box(const Aabb3& b, const Eigen::Vector3d& p) {
+  return (p.array() >= b.min.array()).all() && (p.array() <= b.max.array()).all();
+}
+}  // namespace
+
+int SceneIndex::inside_exact_tests(const Eigen::Vector3d& p) const {
+  // Closed objects: the Embree vote over all of them at once.
+  int hit = -1;
+  bool any_closed = false;
+  for (std::size_t o = 0; o < objects.size(); ++o) {
+    if (!in_box(objects[o].box, p)) continue;
+    if (objects[o].method == InsideMethod::FirstHitRays) {
+      any_closed = true;
+    } else if (cgal->inside_pseudo_normal(static_cast<int>(o), p)) {
+      return static_cast<int>(o);
+    }
+  }
+  if (any_closed) {
+    hit = embree->inside_object(p);
+    if (hit >= 0 && objects[static_cast<std::size_t>(hit)].method != InsideMethod::FirstHitRays) hit = -1;
+  }
+  return hit;
+}
+
+int SceneIndex::inside(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d q = (p - grid.origin) / grid.voxel;
+  const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y())),
+            z = static_cast<int>(std::floor(q.z()));
+  if (x < 0 || y < 0 || z < 0 || x >= grid.nx || y >= grid.ny || z >= grid.nz) return -1;
+  const int v = voxel[grid.index(x, y, z)];
+  if (v != -2) return v;
+  return inside_exact_tests(p);
+}
+
+double SceneIndex::surface_distance(const Eigen::Vector3d& p) const {
+  double d = std::numeric_limits<double>::infinity();
+  for (std::size_t o = 0; o < objects.size(); ++o) d = std::min(d, cgal->distance(static_cast<int>(o), p));
+  return d;
+}
+
+SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
+  if (scene.objects.empty()) throw Error(scene.file.path.string() + ": the scene has no objects to check against");
+  SceneIndex idx;
+  std::vector<const TriangleMesh*> meshes;
+  std::vector<bool> closed;
+  std::vector<VoxelizeInput> vin;
+  Aabb3 all;
+  for (const auto& o : scene.objects) {
+    SceneIndex::Object ob;
+    ob.name = o.spec.name;
+    ob.mesh = &o.world;
+    ob.box = o.box;
+    const bool solid = o.checks.solid() && o.checks.outward_oriented;
+    ob.method = solid ? InsideMethod::FirstHitRays : InsideMethod::PseudoNormal;
+    ob.why = o.checks.summary();
+    idx.objects.push_back(ob);
+    meshes.push_back(&o.world);
+    closed.push_back(solid);
+    vin.push_back({&o.world, solid});
+    all.extend(o.box);
+  }
+  idx.embree = std::make_unique<EmbreeIndex>(meshes);
+  idx.cgal = std::make_unique<CgalIndex>(meshes, closed);
+  VoxelGridGeometry g;
+  g.voxel = voxel;
+  g.origin = all.min - Eigen::Vector3d::Constant(voxel);
+  g.nx = static_cast<int>(std::ceil((all.max.x() - all.min.x()) / voxel)) + 2;
+  g.ny = static_cast<int>(std::ceil((all.max.y() - all.min.y()) / voxel)) + 2;
+  g.nz = static_cast<int>(std::ceil((all.max.z() - all.min.z()) / voxel)) + 2;
+  idx.grid = g;
+  // Surface voxels are "near" (exact test per point). Every other voxel lies wholly on one
+  // side of every surface (the voxelization is conservative): solid objects' interiors come
+  // from the voxelizer's parity fill, and voxels in the box of an open object are decided by
+  // the pseudo-normal test at their centre.
+  const OccupancyGrid occ = voxelize(vin, g, threads);
+  idx.voxel.assign(g.size(), -1);
+  parallel_chunks(static_cast<std::size_t>(g.nz), threads, [&](std::size_t zb, std::size_t ze, int) {
+    for (int z = static_cast<int>(zb); z < static_cast<int>(ze); ++z)
+      for (int y = 0; y < g.ny; ++y)
+        for (int x = 0; x < g.nx; ++x) {
+          const std::size_t i = g.index(x, y, z);
+          const Voxel v = occ.at(x, y, z);
+          if (v == Voxel::Surface) {
+            idx.voxel[i] = -2;
+            continue;
+          }
+          const Eigen::Vector3d c = g.centre(x, y, z);
+          for (std::size_t o = 0; o < idx.objects.size(); ++o) {
+            const auto& ob = idx.objects[o];
+            if (!in_box(ob.box, c)) continue;
+            const bool in = ob.method == InsideMethod::FirstHitRays
+                                ? (v == Voxel::Inside && idx.embree->inside_object(c) == static_cast<int>(o))
+                                : idx.cgal->inside_pseudo_normal(static_cast<int>(o), c);
+            if (in) {
+              idx.voxel[i] = static_cast<std::int16_t>(o);
+              break;
+            }
+          }
+        }
+  });
+  return idx;
+}
+
+PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& clip, const BodyProxy& body,
+                                    const std::vector<ActionWeights>& actions, int threads) {
+  if (clip.frames.empty()) throw Error("the motion has no frames");
+  const std::vector<GlobalPose> poses = forward_kinematics(clip);
+  PenetrationReport rep;
+  rep.frames.resize(poses.size());
+  const std::size_t nobj = index.objects.size();
+  parallel_chunks(poses.size(), threads, [&](std::size_t b, std::size_t e, int) {
+    std::vector<Eigen::Vector3d> pts;
+    for (std::size_t t = b; t < e; ++t) {
+      FramePenetration& fp = rep.frames[t];
+      fp.object_ratio.assign(nobj, 0.0);
+      body.place_points(poses[t], pts);
+      std::size_t inside = 0;
+      std::vector<char> capsule_hit(body.capsules.size(), 0);
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        const int o = index.inside(pts[i]);
+        if (o < 0) continue;
+        ++inside;
+        fp.object_ratio[static_cast<std::size_t>(o)] += 1;
+        capsule_hit[static_cast<std::size_t>(body.point_capsule[i])] = 1;
+        fp.max_depth_cm = std::max(fp.max_depth_cm, index.cgal->distance(o, pts[i]) * 100.0);
+      }
+      fp.ratio = static_cast<double>(inside) / static_cast<double>(pts.size());
+      for (double& r : fp.object_ratio) r /= static_cast<double>(pts.size());
+      // Volume: only capsules with a penetrating surface point can hold inside tetrahedra
+      // (a capsule wholly inside an object has all its points inside too).
+      if (inside) {
+        std::vector<Eigen::Vector3d> w;
+        std::vector<char> in;
+        for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {
+          if (!capsule_hit[ci]) continue;
+          const std::size_t j = static_cast<std::size_t>(body.capsules[ci].joint);
+          const auto& lp = body.tet_points[ci];
+          w.resize(lp.size());
+          in.resize(lp.size());
+          for (std::size_t v = 0; v < lp.size(); ++v) {
+            w[v] = poses[t].position[j] + poses[t].rotation[j] * lp[v];
+            in[v] = index.inside(w[v]) >= 0;
+          }
+          for (const auto& q : body.tets[ci]) {
+            const auto W = [&](int k) -> const Eigen::Vector3d& {
+              return w[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
+            };
+            int count = 0;
+            for (int k = 0; k < 4; ++k) count += in[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
+            count += index.inside(0.25 * (W(0) + W(1) + W(2) + W(3))) >= 0;
+            if (!count) continue;
+            const double vol = std::abs((W(1) - W(0)).dot((W(2) - W(0)).cross(W(3) - W(0)))) / 6.0;
+            fp.volume_cm3 += vol * 1e6 * count / 5.0;
+          }
+        }
+      }
+      // Contacts against the objects and the floor; the exact distance only near objects.
+      auto distance = [&](const Eigen::Vector3d& p) {
+        double d = p.y() - 0.0;
+        const Eigen::Vector3d q = (p - index.grid.origin) / index.grid.voxel;
+        const bool in_grid = (q.array() >= -6).all() && q.x() < index.grid.nx + 6 && q.y() < index.grid.ny + 6 &&
+                             q.z() < index.grid.nz + 6;
+        if (in_grid) d = std::min(d, index.surface_distance(p));
+        return d;
+      };
+      fp.contacts = contacts_at(poses, t, clip.fps, distance);
+      if (t > 0) {
+        const int foot = poses[t].position[kLeftFoot].y() <= poses[t].position[kRightFoot].y() ? kLeftFoot : kRightFoot;
+        const Eigen::Vector3d d =
+            poses[t].position[static_cast<std::size_t>(foot)] - poses[t - 1].position[static_cast<std::size_t>(foot)];
+        fp.foot_slide_cm = std::hypot(d.x(), d.z()) * 100.0;
+      }
+      if (t < actions.size()) fp.action = dominant_action(actions[t]);
+    }
+  });
+  PenetrationSummary& s = rep.summary;
+  s.frames = rep.frames.size();
+  s.object_pct_frames.assign(nobj, 0.0);
+  for (const auto& f : rep.frames) {
+    s.pct_frames_above_0 += f.ratio > 0;
+    s.pct_frames_above_1 += f.ratio > 0.01;
+    s.pct_frames_above_2 += f.ratio > 0.02;
+    s.pct_frames_above_5 += f.ratio > 0.05;
+    s.mean_ratio += f.ratio;
+    s.max_ratio = std::max(s.max_ratio, f.ratio);
+    s.max_depth_cm = std::max(s.max_depth_cm, f.max_depth_cm);
+    s.max_volume_cm3 = std::max(s.max_volume_cm3, f.volume_cm3);
+    for (std::size_t o = 0; o < nobj; ++o) s.object_pct_frames[o] += f.object_ratio[o] > 0;
+  }
+  const double n = static_cast<double>(s.frames);
+  for (double* v : {&s.pct_frames_above_0, &s.pct_frames_above_1, &s.pct_frames_above_2, &s.pct_frames_above_5})
+    *v *= 100.0 / n;
+  for (double& v : s.object_pct_frames) v *= 100.0 / n;
+  s.mean_ratio /= n;
+  return rep;
+}
+
+}  // namespace waymark

@@ -1,0 +1,81 @@
+#pragma once
+// Per-frame penetration of a body proxy into a scene (metrics.md). A SceneIndex is built
+// once per scene: the occupancy grid decides most body points by a lookup (outside or
+// inside voxels); points in voxels near a surface get the exact per-object test — Embree
+// first-hit facing with three rays and a vote for closed, consistently oriented meshes,
+// the nearest-face pseudo-normal sign (CGAL AABB tree) for open or broken ones.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "collision/body.h"
+#include "motion/representation.h"
+#include "scene/scene.h"
+#include "scene/voxelize.h"
+
+namespace waymark {
+
+class EmbreeIndex;
+class CgalIndex;
+
+enum class InsideMethod { FirstHitRays, PseudoNormal };
+
+struct SceneIndex {
+  struct Object {
+    std::string name;
+    const TriangleMesh* mesh = nullptr;
+    Aabb3 box;
+    InsideMethod method = InsideMethod::PseudoNormal;
+    std::string why;  // the mesh check behind the method
+  };
+  std::vector<Object> objects;
+  VoxelGridGeometry grid;
+  // Per voxel: -2 near a surface (exact test), -1 outside, k >= 0 inside object k.
+  std::vector<std::int16_t> voxel;
+  std::unique_ptr<EmbreeIndex> embree;
+  std::unique_ptr<CgalIndex> cgal;
+
+  SceneIndex();
+  ~SceneIndex();
+  SceneIndex(SceneIndex&&) noexcept;
+  SceneIndex& operator=(SceneIndex&&) noexcept;
+
+  // The object containing p, or -1 (the floor is not an object).
+  int inside(const Eigen::Vector3d& p) const;
+  // The exact test only (no grid): for tests and the benchmark's baselines.
+  int inside_exact_tests(const Eigen::Vector3d& p) const;
+  // Distance to the nearest object surface (m), or +inf without objects.
+  double surface_distance(const Eigen::Vector3d& p) const;
+};
+
+// Builds the index over the scene's objects; the grid spans their boxes plus one voxel.
+// Throws Error when the scene has no objects.
+SceneIndex build_scene_index(const Scene& scene, double voxel = 0.05, int threads = 0);
+
+struct FramePenetration {
+  double ratio = 0;                  // fraction of surface points inside any object
+  std::vector<double> object_ratio;  // per object
+  double max_depth_cm = 0;           // deepest inside point below its object's surface
+  double volume_cm3 = 0;             // tetrahedra inside, weighted by inside corners + centroid
+  std::array<double, kContacts> contacts{};
+  double foot_slide_cm = 0;  // lower foot's horizontal move since the previous frame
+  int action = -1;           // dominant action when known
+};
+
+struct PenetrationSummary {
+  std::size_t frames = 0;
+  double pct_frames_above_0 = 0, pct_frames_above_1 = 0, pct_frames_above_2 = 0, pct_frames_above_5 = 0;
+  double mean_ratio = 0, max_ratio = 0, max_depth_cm = 0, max_volume_cm3 = 0;
+  std::vector<double> object_pct_frames;  // per object: % frames with any point inside it
+};
+
+struct PenetrationReport {
+  std::vector<FramePenetration> frames;
+  PenetrationSummary summary;
+};
+
+// Checks every frame of a clip (30 fps or not: time_s uses clip.fps). `actions` may be empty.
+PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& clip, const BodyProxy& body,
+                                    const std::vector<ActionWeights>& actions = {}, int threads = 0);
+
+}  // namespace waymark

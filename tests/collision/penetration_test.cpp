@@ -1,0 +1,217 @@
+#include "collision/penetration.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "collision/body.h"
+#include "collision/cgal_index.h"
+#include "collision/embree_index.h"
+#include "motion/dataset.h"
+#include "motion/rotation.h"
+#include "scene/scene.h"
+#include "test_util.h"
+
+namespace waymark {
+namespace {
+
+// A standing T-pose walking along +z (4 cm per frame) at x.
+MotionClip walk(int frames, double x) {
+  MotionClip c;
+  auto& o = c.skeleton.offsets;
+  o[kLeftHip] = {0.06, -0.09, 0};
+  o[kRightHip] = {-0.06, -0.09, 0};
+  o[kSpine1] = {0, 0.11, 0};
+  o[kLeftKnee] = {0.04, -0.38, 0};
+  o[kRightKnee] = {-0.04, -0.38, 0};
+  o[kSpine2] = {0, 0.14, 0};
+  o[kLeftAnkle] = {0, -0.40, 0};
+  o[kRightAnkle] = {0, -0.40, 0};
+  o[kSpine3] = {0, 0.05, 0};
+  o[kLeftFoot] = {0.02, -0.06, 0.12};
+  o[kRightFoot] = {-0.02, -0.06, 0.12};
+  o[kNeck] = {0, 0.21, 0};
+  o[kLeftCollar] = {0.07, 0.11, 0};
+  o[kRightCollar] = {-0.07, 0.11, 0};
+  o[kHead] = {0, 0.09, 0};
+  o[kLeftShoulder] = {0.11, 0.03, 0};
+  o[kRightShoulder] = {-0.11, 0.03, 0};
+  o[kLeftElbow] = {0.26, 0, 0};
+  o[kRightElbow] = {-0.26, 0, 0};
+  o[kLeftWrist] = {0.25, 0, 0};
+  o[kRightWrist] = {-0.25, 0, 0};
+  c.fps = 30;
+  for (int f = 0; f < frames; ++f) {
+    PoseFrame p;
+    for (auto& r : p.local) r.setIdentity();
+    p.root = Eigen::Vector3d(x, 0.93, 0.04 * f);
+    c.frames.push_back(p);
+  }
+  return c;
+}
+
+Scene box_scene(const test::TempDir& dir, const std::string& extra = "") {
+  test::write_text(dir / "box.obj", test::box_obj(-0.5, 0.0, 1.5, 0.5, 1.0, 2.5));
+  test::write_text(dir / "s.json",
+                   R"({"waymark_scene": 1, "objects": [{"name": "box", "mesh": "box.obj"})" + extra + "]}");
+  return load_scene(dir / "s.json");
+}
+
+TEST(Penetration, WalkingThroughABoxFlagsExactlyTheFramesInside) {
+  test::TempDir dir;
+  Scene scene = box_scene(dir);
+  SceneIndex index = build_scene_index(scene, 0.05, 2);
+  ASSERT_EQ(index.objects[0].method, InsideMethod::FirstHitRays);
+  MotionClip clip = walk(100, 0.0);
+  BodyProxy body = build_body_proxy(clip.skeleton);
+  PenetrationReport rep = check_penetration(index, clip, body, {}, 2);
+  ASSERT_EQ(rep.frames.size(), 100u);
+  // Independently: transform the same surface points and test them against the box.
+  std::vector<GlobalPose> poses = forward_kinematics(clip);
+  std::vector<Eigen::Vector3d> pts;
+  int flagged = 0, mismatched_frames = 0;
+  std::size_t total_diff = 0;
+  for (std::size_t t = 0; t < poses.size(); ++t) {
+    body.place_points(poses[t], pts);
+    std::size_t in = 0;
+    for (const auto& p : pts)
+      in += p.x() > -0.5 && p.x() < 0.5 && p.y() > 0 && p.y() < 1.0 && p.z() > 1.5 && p.z() < 2.5;
+    const std::size_t got = static_cast<std::size_t>(std::lround(rep.frames[t].ratio * pts.size()));
+    flagged += in > 0;
+    mismatched_frames += (in > 0) != (rep.frames[t].ratio > 0);
+    total_diff += got > in ? got - in : in - got;
+  }
+  EXPECT_GT(flagged, 20);
+  EXPECT_EQ(mismatched_frames, 0);
+  // Point counts agree too, up to single points within float rounding of a face.
+  EXPECT_LE(total_diff, 5u);
+  EXPECT_GT(rep.summary.max_depth_cm, 20.0);  // the torso passes through the middle
+  EXPECT_GT(rep.summary.max_volume_cm3, 10000.0);
+  EXPECT_NEAR(rep.summary.pct_frames_above_0, flagged, 1e-9);  // 100 frames: % = count
+}
+
+TEST(Penetration, WalkingBesideABoxFlagsNone) {
+  test::TempDir dir;
+  Scene scene = box_scene(dir);
+  SceneIndex index = build_scene_index(scene, 0.05, 2);
+  MotionClip clip = walk(100, 1.5);  // arms reach 0.79 m: 0.21 m of clearance
+  PenetrationReport rep = check_penetration(index, clip, build_body_proxy(clip.skeleton), {}, 1);
+  EXPECT_EQ(rep.summary.pct_frames_above_0, 0.0);
+  EXPECT_EQ(rep.summary.max_depth_cm, 0.0);
+  EXPECT_EQ(rep.summary.max_volume_cm3, 0.0);
+}
+
+TEST(InsideTests, EmbreeAndPseudoNormalAgreeWithCgalSideOfOnClosedMeshes) {
+  test::TempDir dir;
+  test::write_text(dir / "chair.obj", test::read_text(test::source_dir() / "examples/meshes/armchair.obj"));
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [
+      {"name": "chair", "mesh": "chair.obj", "rotation_deg": [10, 33, 5]},
+      {"name": "box", "mesh": "chair.obj", "position": [2, 0, 0], "rotation_deg": [0, -71, 0], "scale": [1, 0.7, 1.3]}]})");
+  Scene scene = load_scene(dir / "s.json");
+  SceneIndex index = build_scene_index(scene, 0.05, 2);
+  for (const auto& o : index.objects) ASSERT_EQ(o.method, InsideMethod::FirstHitRays) << o.why;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> n(0, 0.002);
+  std::size_t tested = 0, embree_ok = 0, pseudo_ok = 0, grid_ok = 0;
+  for (std::size_t o = 0; o < scene.objects.size(); ++o) {
+    const auto& obj = scene.objects[o];
+    std::vector<Eigen::Vector3d> pts;
+    for (int i = 0; i < 20000; ++i)
+      pts.push_back(obj.box.min + (obj.box.max - obj.box.min).cwiseProduct(Eigen::Vector3d(u(rng), u(rng), u(rng))));
+    // Near vertices and edge midpoints: the hard cases for rays and normals.
+    for (const auto& f : obj.world.faces)
+      for (int k = 0; k < 3; ++k) {
+        const auto& a = obj.world.vertices[static_cast<std::size_t>(f[static_cast<std::size_t>(k)])];
+        const auto& b = obj.world.vertices[static_cast<std::size_t>(f[static_cast<std::size_t>((k + 1) % 3)])];
+        for (int r = 0; r < 20; ++r) {
+          pts.push_back(a + Eigen::Vector3d(n(rng), n(rng), n(rng)));
+          pts.push_back(0.5 * (a + b) + Eigen::Vector3d(n(rng), n(rng), n(rng)));
+        }
+      }
+    for (const auto& p : pts) {
+      const bool ref = index.cgal->inside_exact(static_cast<int>(o), p);
+      ++tested;
+      embree_ok += (index.embree->inside_object(p) == static_cast<int>(o)) == ref;
+      pseudo_ok += index.cgal->inside_pseudo_normal(static_cast<int>(o), p) == ref;
+      grid_ok += (index.inside(p) == static_cast<int>(o)) == ref;
+    }
+  }
+  const double e = static_cast<double>(embree_ok) / tested, ps = static_cast<double>(pseudo_ok) / tested,
+               g = static_cast<double>(grid_ok) / tested;
+  std::printf("  %zu points: Embree 3-ray vote %.5f, pseudo-normal %.5f, grid + exact %.5f agreement\n", tested, e, ps,
+              g);
+  EXPECT_GE(e, 0.999);
+  EXPECT_GE(ps, 0.999);
+  EXPECT_GE(g, 0.999);
+}
+
+TEST(BodyProxy, HasTheRequestedPointsOnTheSurfaceAndAPlausibleVolume) {
+  MotionClip clip = walk(1, 0.0);
+  BodyProxy body = build_body_proxy(clip.skeleton, {}, 2048);
+  EXPECT_EQ(body.points.size(), 2048u);
+  EXPECT_EQ(body.capsules.size(), 26u);
+  // An adult of 1.75 m is about 0.07 m³; capsules overlap at the joints.
+  EXPECT_GT(body.volume_m3, 0.04);
+  EXPECT_LT(body.volume_m3, 0.12);
+  // Every point lies on its capsule's surface.
+  for (std::size_t i = 0; i < body.points.size(); ++i) {
+    const Capsule& c = body.capsules[static_cast<std::size_t>(body.point_capsule[i])];
+    const Eigen::Vector3d ab = c.b - c.a;
+    const double t = std::clamp((body.points[i] - c.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    EXPECT_NEAR((body.points[i] - (c.a + t * ab)).norm(), c.radius, 1e-9);
+  }
+  BodyProxy again = build_body_proxy(clip.skeleton, {}, 2048);
+  EXPECT_EQ(again.points, body.points);
+  BodyShape tall;
+  tall.height = 2.0;
+  EXPECT_GT(build_body_proxy(clip.skeleton, tall, 100).volume_m3, body.volume_m3);
+}
+
+TEST(Penetration, SampSittingTakesTouchTheirObjectsALittle) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  const auto samp = test::shared_dir() / "data/samp";
+  for (const char* name : {"chair_mo001", "sofa002", "table001"}) {
+    SCOPED_TRACE(name);
+    Take take = read_take(samp / "motions" / (std::string(name) + ".bvh"));
+    ASSERT_TRUE(take.object.has_value());
+    test::TempDir dir;
+    nlohmann::json scene = {
+        {"waymark_scene", 1},
+        {"objects",
+         {{{"name", take.object->name},
+           {"mesh", take.object->mesh.string()},
+           {"position", {take.object->position.x(), take.object->position.y(), take.object->position.z()}},
+           {"rotation_wxyz",
+            {take.object->rotation.w(), take.object->rotation.x(), take.object->rotation.y(),
+             take.object->rotation.z()}}}}}};
+    test::write_text(dir / "s.json", scene.dump());
+    Scene s = load_scene(dir / "s.json");
+    SceneIndex index = build_scene_index(s, 0.05, 2);
+    PenetrationReport rep = check_penetration(index, take.clip, build_body_proxy(take.clip.skeleton), take.actions, 2);
+    double sit_sum = 0, walk_sum = 0;
+    std::size_t sit_n = 0, walk_n = 0;
+    for (std::size_t t = 0; t < rep.frames.size(); ++t) {
+      if (take.actions[t][kSit] > 0.9) {
+        sit_sum += rep.frames[t].ratio;
+        ++sit_n;
+      } else if (take.actions[t][kWalk] > 0.9) {
+        walk_sum += rep.frames[t].ratio;
+        ++walk_n;
+      }
+    }
+    const double sit = sit_sum / std::max<std::size_t>(1, sit_n), walking = walk_sum / std::max<std::size_t>(1, walk_n);
+    std::printf(
+        "  %-12s sitting mean ratio %.4f (%zu frames), walking %.4f (%zu), penetrating frames %.1f %%, max depth %.1f "
+        "cm\n",
+        name, sit, sit_n, walking, walk_n, rep.summary.pct_frames_above_0, rep.summary.max_depth_cm);
+    EXPECT_GT(sit, 0.0005);  // the seated body touches the seat
+    EXPECT_LT(sit, 0.15);    // but only a small part of it is inside
+    EXPECT_LT(walking, sit);
+  }
+}
+
+}  // namespace
+}  // namespace waymark
