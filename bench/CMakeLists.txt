@@ -7,3 +7,8 @@ foreach(b bench_scene bench_astar)
   target_compile_definitions(${b} PRIVATE WAYMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}" WAYMARK_SHARED_DIR="${WAYMARK_SHARED_DIR}")
   set_target_properties(${b} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endforeach()
+
+add_executable(bench_collision bench_collision.cpp)
+target_link_libraries(bench_collision PRIVATE waymark_collision waymark_collision_embree waymark_collision_cgal
+  waymark_scene_cgal benchmark::benchmark)
+set_target_properties(bench_collision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

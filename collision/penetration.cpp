@@ -51,9 +51,14 @@ int SceneIndex::inside(const Eigen::Vector3d& p) const {
   return inside_exact_tests(p);
 }
 
-double SceneIndex::surface_distance(const Eigen::Vector3d& p) const {
+double SceneIndex::surface_distance(const Eigen::Vector3d& p, double within) const {
   double d = std::numeric_limits<double>::infinity();
-  for (std::size_t o = 0; o < objects.size(); ++o) d = std::min(d, cgal->distance(static_cast<int>(o), p));
+  for (std::size_t o = 0; o < objects.size(); ++o) {
+    const Aabb3& b = objects[o].box;
+    const Eigen::Vector3d gap = (b.min - p).cwiseMax(p - b.max).cwiseMax(0.0);
+    if (gap.norm() > within) continue;
+    d = std::min(d, cgal->distance(static_cast<int>(o), p));
+  }
   return d;
 }
 
@@ -117,6 +122,13 @@ SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
           }
         }
   });
+  OccupancyGrid touched;
+  touched.geom = g;
+  touched.cells.resize(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) touched.cells[i] = idx.voxel[i] != -1 ? 1 : 0;
+  idx.clearance = distance_field(touched, threads);
+  for (std::size_t i = 0; i < g.size(); ++i) touched.cells[i] = idx.voxel[i] == -2 ? 1 : 0;
+  idx.to_surface = distance_field(touched, threads);
   return idx;
 }
 
@@ -127,22 +139,43 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
   PenetrationReport rep;
   rep.frames.resize(poses.size());
   const std::size_t nobj = index.objects.size();
-  parallel_chunks(poses.size(), threads, [&](std::size_t b, std::size_t e, int) {
-    std::vector<Eigen::Vector3d> pts;
-    for (std::size_t t = b; t < e; ++t) {
+  // Frames interleaved over the threads: penetrating frames (the expensive ones) come in runs.
+  parallel_interleaved(poses.size(), threads, [&](std::size_t t, int) {
+    thread_local std::vector<Eigen::Vector3d> pts;
+    {
       FramePenetration& fp = rep.frames[t];
       fp.object_ratio.assign(nobj, 0.0);
+      // Capsules farther from every object than their own extent cannot touch anything:
+      // their points are skipped without a lookup.
+      std::vector<char> capsule_far(body.capsules.size(), 0);
+      const double slack = index.grid.voxel * std::sqrt(3.0);
+      for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {
+        const Capsule& c = body.capsules[ci];
+        const std::size_t j = static_cast<std::size_t>(c.joint);
+        const Eigen::Vector3d mid = poses[t].position[j] + poses[t].rotation[j] * (0.5 * (c.a + c.b));
+        const double reach = 0.5 * (c.b - c.a).norm() + c.radius + slack;
+        capsule_far[ci] = index.clearance.at(mid) > reach;
+      }
       body.place_points(poses[t], pts);
       std::size_t inside = 0;
       std::vector<char> capsule_hit(body.capsules.size(), 0);
+      std::vector<std::pair<std::size_t, int>> inside_points;
+      double best_estimate = 0;
       for (std::size_t i = 0; i < pts.size(); ++i) {
+        if (capsule_far[static_cast<std::size_t>(body.point_capsule[i])]) continue;
         const int o = index.inside(pts[i]);
         if (o < 0) continue;
         ++inside;
         fp.object_ratio[static_cast<std::size_t>(o)] += 1;
         capsule_hit[static_cast<std::size_t>(body.point_capsule[i])] = 1;
-        fp.max_depth_cm = std::max(fp.max_depth_cm, index.cgal->distance(o, pts[i]) * 100.0);
+        inside_points.emplace_back(i, o);
+        best_estimate = std::max(best_estimate, index.to_surface.at(pts[i]));
       }
+      // Max depth: the exact distance only for points whose estimate could be the largest
+      // (estimates are within half a voxel diagonal of the truth either way).
+      for (const auto& [i, o] : inside_points)
+        if (index.to_surface.at(pts[i]) >= best_estimate - slack)
+          fp.max_depth_cm = std::max(fp.max_depth_cm, index.cgal->distance(o, pts[i]) * 100.0);
       fp.ratio = static_cast<double>(inside) / static_cast<double>(pts.size());
       for (double& r : fp.object_ratio) r /= static_cast<double>(pts.size());
       // Volume: only capsules with a penetrating surface point can hold inside tetrahedra
@@ -174,12 +207,11 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         }
       }
       // Contacts against the objects and the floor; the exact distance only near objects.
+      // The exact distance only where the clearance field says an object may be within the
+      // largest contact threshold.
       auto distance = [&](const Eigen::Vector3d& p) {
         double d = p.y() - 0.0;
-        const Eigen::Vector3d q = (p - index.grid.origin) / index.grid.voxel;
-        const bool in_grid = (q.array() >= -6).all() && q.x() < index.grid.nx + 6 && q.y() < index.grid.ny + 6 &&
-                             q.z() < index.grid.nz + 6;
-        if (in_grid) d = std::min(d, index.surface_distance(p));
+        if (index.clearance.at(p) <= 0.25 + slack) d = std::min(d, index.surface_distance(p, 0.25));
         return d;
       };
       fp.contacts = contacts_at(poses, t, clip.fps, distance);

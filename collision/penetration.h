@@ -4,12 +4,14 @@
 // inside voxels); points in voxels near a surface get the exact per-object test — Embree
 // first-hit facing with three rays and a vote for closed, consistently oriented meshes,
 // the nearest-face pseudo-normal sign (CGAL AABB tree) for open or broken ones.
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "collision/body.h"
 #include "motion/representation.h"
+#include "scene/features.h"
 #include "scene/scene.h"
 #include "scene/voxelize.h"
 
@@ -32,6 +34,12 @@ struct SceneIndex {
   VoxelGridGeometry grid;
   // Per voxel: -2 near a surface (exact test), -1 outside, k >= 0 inside object k.
   std::vector<std::int16_t> voxel;
+  // Distance (m) from each voxel centre to the nearest voxel that is not plain outside: a
+  // whole capsule or a contact joint farther than that from everything is skipped.
+  DistanceField clearance;
+  // Distance from each voxel centre to the nearest surface voxel: a cheap estimate of depth
+  // (within a voxel diagonal) that picks which inside points get the exact distance.
+  DistanceField to_surface;
   std::unique_ptr<EmbreeIndex> embree;
   std::unique_ptr<CgalIndex> cgal;
 
@@ -44,8 +52,9 @@ struct SceneIndex {
   int inside(const Eigen::Vector3d& p) const;
   // The exact test only (no grid): for tests and the benchmark's baselines.
   int inside_exact_tests(const Eigen::Vector3d& p) const;
-  // Distance to the nearest object surface (m), or +inf without objects.
-  double surface_distance(const Eigen::Vector3d& p) const;
+  // Distance to the nearest object surface (m), or +inf without objects; objects whose box
+  // is farther than `within` are skipped (their distance would be larger).
+  double surface_distance(const Eigen::Vector3d& p, double within = std::numeric_limits<double>::infinity()) const;
 };
 
 // Builds the index over the scene's objects; the grid spans their boxes plus one voxel.

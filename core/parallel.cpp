@@ -42,4 +42,13 @@ void parallel_chunks(std::size_t n, int threads, const std::function<void(std::s
     if (e) std::rethrow_exception(e);
 }
 
+void parallel_interleaved(std::size_t n, int threads, const std::function<void(std::size_t, int)>& body) {
+  if (threads <= 0) threads = default_thread_count();
+  threads = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), std::max<std::size_t>(n, 1)));
+  parallel_chunks(static_cast<std::size_t>(threads), threads, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t t = b; t < e; ++t)
+      for (std::size_t i = t; i < n; i += static_cast<std::size_t>(threads)) body(i, static_cast<int>(t));
+  });
+}
+
 }  // namespace waymark

@@ -13,4 +13,8 @@ int default_thread_count();
 // Calls body(begin, end, chunk_index) for each chunk; runs inline when threads <= 1.
 void parallel_chunks(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t, int)>& body);
 
+// Calls body(i, thread) for every i in [0, n); thread t takes i = t, t + threads, ... so
+// uneven work spreads evenly. Each i must write only its own outputs.
+void parallel_interleaved(std::size_t n, int threads, const std::function<void(std::size_t, int)>& body);
+
 }  // namespace waymark

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "motion/bvh.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -244,6 +245,88 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   EXPECT_EQ(empty.rc, 3) << empty.out;
   EXPECT_NE(empty.out.find("no .bvh files"), std::string::npos) << empty.out;
   EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+}  // namespace
+}  // namespace waymark
+
+namespace waymark {
+namespace {
+
+TEST(Cli, CheckWritesReportAndFramesAndRejectsBadMotions) {
+  test::TempDir dir;
+  test::write_text(dir / "box.obj", test::box_obj(-0.5, 0, 1.5, 0.5, 1.0, 2.5));
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [{"name": "crate", "mesh": "box.obj"}]})");
+  // A 22-joint walk straight through the crate, written by our own BVH writer.
+  MotionClip clip;
+  clip.fps = 30;
+  const double off[22][3] = {
+      {0, 0, 0},    {0.06, -0.09, 0}, {-0.06, -0.09, 0}, {0, 0.11, 0}, {0.04, -0.38, 0},    {-0.04, -0.38, 0},
+      {0, 0.14, 0}, {0, -0.40, 0},    {0, -0.40, 0},     {0, 0.05, 0}, {0.02, -0.06, 0.12}, {-0.02, -0.06, 0.12},
+      {0, 0.21, 0}, {0.07, 0.11, 0},  {-0.07, 0.11, 0},  {0, 0.09, 0}, {0.11, 0.03, 0},     {-0.11, 0.03, 0},
+      {0.26, 0, 0}, {-0.26, 0, 0},    {0.25, 0, 0},      {-0.25, 0, 0}};
+  for (int j = 0; j < 22; ++j)
+    clip.skeleton.offsets[static_cast<std::size_t>(j)] = Eigen::Vector3d(off[j][0], off[j][1], off[j][2]);
+  for (int f = 0; f < 90; ++f) {
+    PoseFrame p;
+    for (auto& r : p.local) r.setIdentity();
+    p.root = Eigen::Vector3d(0, 0.93, 0.04 * f);
+    clip.frames.push_back(p);
+  }
+  test::write_text(dir / "walk.bvh", write_bvh(clip, LengthUnit::Centimetres));
+  CliRun r =
+      run("check " + (dir / "s.json").string() + " " + (dir / "walk.bvh").string() + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("penetrating frames"), std::string::npos) << r.out;
+  nlohmann::json rep = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
+  EXPECT_EQ(rep["objects"][0]["inside_test"], "embree_first_hit_3_rays");
+  EXPECT_GT(rep["samples"][0]["pct_frames_penetrating"].get<double>(), 20.0);
+  std::string csv = test::read_text(dir / "out/frames.csv");
+  EXPECT_EQ(
+      csv.rfind(
+          "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts\n",
+          0),
+      0u);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 91);
+  EXPECT_NE(csv.find(",crate,"), std::string::npos);
+  // Same input, same bytes, any thread count.
+  ASSERT_EQ(run("--threads 1 -q check " + (dir / "s.json").string() + " " + (dir / "walk.bvh").string() + " -o " +
+                (dir / "o1").string())
+                .rc,
+            0);
+  EXPECT_EQ(test::read_text(dir / "o1/frames.csv"), csv);
+  EXPECT_EQ(test::read_text(dir / "o1/report.json"), test::read_text(dir / "out/report.json"));
+  CliRun j = run("check " + (dir / "s.json").string() + " " + (dir / "walk.bvh").string() + " --json");
+  ASSERT_EQ(j.rc, 0) << j.out;
+  EXPECT_GT(nlohmann::json::parse(j.out)["max_depth_cm"].get<double>(), 10.0);
+
+  // A skeleton that cannot be mapped, an empty motion, a scene without objects.
+  std::string text = test::read_text(dir / "walk.bvh");
+  std::string renamed = text;
+  renamed.replace(renamed.find("left_wrist"), 10, "left_thing");
+  test::write_text(dir / "bad.bvh", renamed);
+  CliRun bad =
+      run("check " + (dir / "s.json").string() + " " + (dir / "bad.bvh").string() + " -o " + (dir / "x").string());
+  EXPECT_EQ(bad.rc, 3) << bad.out;
+  EXPECT_NE(bad.out.find("bad.bvh: skeleton cannot be mapped"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.out.find("left_wrist"), std::string::npos) << bad.out;
+  std::string empty = text.substr(0, text.find("Frames:")) + "Frames: 0\nFrame Time: 0.0333333\n";
+  test::write_text(dir / "empty.bvh", empty);
+  CliRun e =
+      run("check " + (dir / "s.json").string() + " " + (dir / "empty.bvh").string() + " -o " + (dir / "x").string());
+  EXPECT_EQ(e.rc, 3) << e.out;
+  EXPECT_NE(e.out.find("no frames"), std::string::npos) << e.out;
+  test::write_text(dir / "none.json", R"({"waymark_scene": 1, "objects": []})");
+  CliRun n =
+      run("check " + (dir / "none.json").string() + " " + (dir / "walk.bvh").string() + " -o " + (dir / "x").string());
+  EXPECT_EQ(n.rc, 3) << n.out;
+  EXPECT_NE(n.out.find("no objects"), std::string::npos) << n.out;
+  test::write_text(dir / "trunc.bvh", text.substr(0, text.size() - 300));
+  CliRun tr =
+      run("check " + (dir / "s.json").string() + " " + (dir / "trunc.bvh").string() + " -o " + (dir / "x").string());
+  EXPECT_EQ(tr.rc, 3) << tr.out;
+  EXPECT_NE(tr.out.find("truncated"), std::string::npos) << tr.out;
+  EXPECT_FALSE(fs::exists(dir / "x"));
 }
 
 }  // namespace
