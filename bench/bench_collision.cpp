@@ -2,7 +2,10 @@
 // scene of closed meshes, side by side with two baselines on the same points:
 //   - CgalSideOf: CGAL Side_of_triangle_mesh for every point (objects whose box holds it);
 //   - EmbreeOneRay: one Embree first-hit ray per point;
-//   - WaymarkPoints: the scene index (grid prefilter, exact tests only near surfaces);
+//   - WaymarkPoints: the scene index on every point (grid prefilter, exact tests only near
+//     surfaces);
+//   - WaymarkRatios: per-frame ratios as `waymark check` computes them (capsules far from
+//     every object skipped whole);
 //   - WaymarkFullReport: everything `waymark check` computes per frame (ratio, depth,
 //     volume, contacts, foot sliding).
 // Goal: the full report ≤ 20 ms on 2 cores and ≥ 10× the one-ray baseline.
@@ -142,6 +145,21 @@ void BM_WaymarkPoints(benchmark::State& state) {
   over_points(state, [](const Fixture& fx, const Eigen::Vector3d& p) { return fx.index.inside(p); });
 }
 BENCHMARK(BM_WaymarkPoints)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_WaymarkRatios(benchmark::State& state) {
+  const Fixture& f = fixture();
+  PenetrationOptions o;
+  o.depth = o.volume = o.contacts = false;
+  o.threads = static_cast<int>(state.range(0));
+  double pct = 0;
+  for (auto _ : state) {
+    PenetrationReport r = check_penetration(f.index, f.clip, f.body, {}, o);
+    pct = r.summary.pct_frames_above_0;
+    benchmark::DoNotOptimize(r.frames.data());
+  }
+  state.counters["pct_frames_penetrating"] = pct;
+}
+BENCHMARK(BM_WaymarkRatios)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_WaymarkFullReport(benchmark::State& state) {
   const Fixture& f = fixture();

@@ -133,7 +133,8 @@ SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
 }
 
 PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& clip, const BodyProxy& body,
-                                    const std::vector<ActionWeights>& actions, int threads) {
+                                    const std::vector<ActionWeights>& actions, const PenetrationOptions& opt) {
+  const int threads = opt.threads;
   if (clip.frames.empty()) throw Error("the motion has no frames");
   const std::vector<GlobalPose> poses = forward_kinematics(clip);
   PenetrationReport rep;
@@ -168,19 +169,30 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         ++inside;
         fp.object_ratio[static_cast<std::size_t>(o)] += 1;
         capsule_hit[static_cast<std::size_t>(body.point_capsule[i])] = 1;
-        inside_points.emplace_back(i, o);
+        if (opt.depth) inside_points.emplace_back(i, o);
         best_estimate = std::max(best_estimate, index.to_surface.at(pts[i]));
       }
-      // Max depth: the exact distance only for points whose estimate could be the largest
-      // (estimates are within half a voxel diagonal of the truth either way).
-      for (const auto& [i, o] : inside_points)
-        if (index.to_surface.at(pts[i]) >= best_estimate - slack)
-          fp.max_depth_cm = std::max(fp.max_depth_cm, index.cgal->distance(o, pts[i]) * 100.0);
+      // Max depth: exact distances in order of the estimate, stopping once no remaining
+      // point can be deeper (an estimate is within a voxel diagonal of the truth: half for the
+      // point in its voxel, half for the surface in its voxel).
+      (void)best_estimate;
+      std::vector<std::pair<double, std::size_t>> order;
+      order.reserve(inside_points.size());
+      for (std::size_t k = 0; k < inside_points.size(); ++k)
+        order.emplace_back(-index.to_surface.at(pts[inside_points[k].first]), k);
+      std::sort(order.begin(), order.end());
+      double deepest = 0;
+      for (const auto& [neg_est, k] : order) {
+        if (-neg_est + slack < deepest) break;
+        const auto& [i, o] = inside_points[k];
+        deepest = std::max(deepest, index.cgal->distance(o, pts[i]));
+      }
+      fp.max_depth_cm = deepest * 100.0;
       fp.ratio = static_cast<double>(inside) / static_cast<double>(pts.size());
       for (double& r : fp.object_ratio) r /= static_cast<double>(pts.size());
       // Volume: only capsules with a penetrating surface point can hold inside tetrahedra
       // (a capsule wholly inside an object has all its points inside too).
-      if (inside) {
+      if (inside && opt.volume) {
         std::vector<Eigen::Vector3d> w;
         std::vector<char> in;
         for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {
@@ -214,7 +226,7 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         if (index.clearance.at(p) <= 0.25 + slack) d = std::min(d, index.surface_distance(p, 0.25));
         return d;
       };
-      fp.contacts = contacts_at(poses, t, clip.fps, distance);
+      if (opt.contacts) fp.contacts = contacts_at(poses, t, clip.fps, distance);
       if (t > 0) {
         const int foot = poses[t].position[kLeftFoot].y() <= poses[t].position[kRightFoot].y() ? kLeftFoot : kRightFoot;
         const Eigen::Vector3d d =

@@ -83,8 +83,19 @@ struct PenetrationReport {
   PenetrationSummary summary;
 };
 
+struct PenetrationOptions {
+  bool depth = true, volume = true, contacts = true;  // ratios are always computed
+  int threads = 0;
+};
+
 // Checks every frame of a clip (30 fps or not: time_s uses clip.fps). `actions` may be empty.
 PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& clip, const BodyProxy& body,
-                                    const std::vector<ActionWeights>& actions = {}, int threads = 0);
+                                    const std::vector<ActionWeights>& actions, const PenetrationOptions& options);
+inline PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& clip, const BodyProxy& body,
+                                           const std::vector<ActionWeights>& actions = {}, int threads = 0) {
+  PenetrationOptions o;
+  o.threads = threads;
+  return check_penetration(index, clip, body, actions, o);
+}
 
 }  // namespace waymark

@@ -76,8 +76,14 @@ TEST(Penetration, WalkingThroughABoxFlagsExactlyTheFramesInside) {
   for (std::size_t t = 0; t < poses.size(); ++t) {
     body.place_points(poses[t], pts);
     std::size_t in = 0;
-    for (const auto& p : pts)
-      in += p.x() > -0.5 && p.x() < 0.5 && p.y() > 0 && p.y() < 1.0 && p.z() > 1.5 && p.z() < 2.5;
+    double depth = 0;
+    for (const auto& p : pts) {
+      const bool inside = p.x() > -0.5 && p.x() < 0.5 && p.y() > 0 && p.y() < 1.0 && p.z() > 1.5 && p.z() < 2.5;
+      in += inside;
+      if (inside)
+        depth = std::max(depth, std::min({p.x() + 0.5, 0.5 - p.x(), p.y(), 1.0 - p.y(), p.z() - 1.5, 2.5 - p.z()}));
+    }
+    EXPECT_NEAR(rep.frames[t].max_depth_cm, depth * 100.0, 1e-4) << "frame " << t;
     const std::size_t got = static_cast<std::size_t>(std::lround(rep.frames[t].ratio * pts.size()));
     flagged += in > 0;
     mismatched_frames += (in > 0) != (rep.frames[t].ratio > 0);
