@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <random>
+#include <tuple>
 
 #include "collision/tetra.h"
 #include "core/error.h"
@@ -171,11 +172,39 @@ BodyProxy build_body_proxy(const Skeleton& sk, const BodyShape& shape, int surfa
     }
   }
   if (visible.empty()) throw Error("body proxy: no visible surface points");
-  for (int i = 0; i < surface_points; ++i) {
-    const auto& [ci, p] = visible[static_cast<std::size_t>(static_cast<long long>(i) *
-                                                           static_cast<long long>(visible.size()) / surface_points)];
+  std::vector<std::pair<int, Eigen::Vector3d>> chosen;
+  for (int i = 0; i < surface_points; ++i)
+    chosen.push_back(visible[static_cast<std::size_t>(static_cast<long long>(i) *
+                                                      static_cast<long long>(visible.size()) / surface_points)]);
+  // Order by capsule, then along the capsule's axis and around it, and cut into chunks.
+  auto key = [&](const std::pair<int, Eigen::Vector3d>& e) {
+    const Capsule& c = body.capsules[static_cast<std::size_t>(e.first)];
+    Eigen::Vector3d axis = c.b - c.a;
+    const double len = axis.norm();
+    axis = len > 1e-9 ? Eigen::Vector3d(axis / len) : Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d u = axis.unitOrthogonal(), w = axis.cross(u), d = e.second - c.a;
+    const double along = std::floor(d.dot(axis) / (1.5 * c.radius + 1e-9));  // slabs 1.5 radii long
+    const double around = std::atan2(d.dot(w), d.dot(u));
+    return std::make_tuple(e.first, along, around);
+  };
+  std::stable_sort(chosen.begin(), chosen.end(), [&](const auto& x, const auto& y) { return key(x) < key(y); });
+  for (const auto& [ci, p] : chosen) {
     body.point_capsule.push_back(ci);
     body.points.push_back(p);
+  }
+  const std::size_t kChunk = 16;
+  for (std::size_t b = 0; b < body.points.size();) {
+    std::size_t e = b;
+    while (e < body.points.size() && e - b < kChunk && body.point_capsule[e] == body.point_capsule[b]) ++e;
+    BodyProxy::Chunk ch;
+    ch.capsule = body.point_capsule[b];
+    ch.begin = b;
+    ch.end = e;
+    for (std::size_t i = b; i < e; ++i) ch.centre += body.points[i];
+    ch.centre /= static_cast<double>(e - b);
+    for (std::size_t i = b; i < e; ++i) ch.radius = std::max(ch.radius, (body.points[i] - ch.centre).norm());
+    body.chunks.push_back(ch);
+    b = e;
   }
   // Volumes: each capsule tetrahedralized once.
   for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {

@@ -28,9 +28,18 @@ struct Capsule {
 
 struct BodyProxy {
   std::vector<Capsule> capsules;
-  // Surface samples: bone index (into capsules), point in the bone's frame.
+  // Surface samples: bone index (into capsules), point in the bone's frame. Points of one
+  // capsule are contiguous and ordered along it, cut into chunks of nearby points with a
+  // bounding sphere each, so a chunk far from every object is skipped with one lookup.
   std::vector<int> point_capsule;
   std::vector<Eigen::Vector3d> points;
+  struct Chunk {
+    int capsule = 0;
+    std::size_t begin = 0, end = 0;                    // into points
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // bone frame
+    double radius = 0;
+  };
+  std::vector<Chunk> chunks;
   // Tetrahedra: per capsule its TetGen points (in the bone's frame) and tetrahedra as
   // indices into them; corners shared by tetrahedra are tested once per frame.
   std::vector<std::vector<Eigen::Vector3d>> tet_points;

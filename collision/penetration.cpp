@@ -127,8 +127,16 @@ SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
   touched.cells.resize(g.size());
   for (std::size_t i = 0; i < g.size(); ++i) touched.cells[i] = idx.voxel[i] != -1 ? 1 : 0;
   idx.clearance = distance_field(touched, threads);
-  for (std::size_t i = 0; i < g.size(); ++i) touched.cells[i] = idx.voxel[i] == -2 ? 1 : 0;
-  idx.to_surface = distance_field(touched, threads);
+  idx.centre_distance.assign(g.size(), -1.0f);
+  parallel_chunks(static_cast<std::size_t>(g.nz), threads, [&](std::size_t zb, std::size_t ze, int) {
+    for (int z = static_cast<int>(zb); z < static_cast<int>(ze); ++z)
+      for (int y = 0; y < g.ny; ++y)
+        for (int x = 0; x < g.nx; ++x) {
+          const std::size_t i = g.index(x, y, z);
+          if (idx.voxel[i] == -1) continue;
+          idx.centre_distance[i] = static_cast<float>(idx.surface_distance(g.centre(x, y, z)));
+        }
+  });
   return idx;
 }
 
@@ -146,50 +154,55 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
     {
       FramePenetration& fp = rep.frames[t];
       fp.object_ratio.assign(nobj, 0.0);
-      // Capsules farther from every object than their own extent cannot touch anything:
-      // their points are skipped without a lookup.
-      std::vector<char> capsule_far(body.capsules.size(), 0);
+      // Chunks of surface points farther from every object than their bounding sphere
+      // cannot touch anything: skipped with one lookup.
       const double slack = index.grid.voxel * std::sqrt(3.0);
-      for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {
-        const Capsule& c = body.capsules[ci];
-        const std::size_t j = static_cast<std::size_t>(c.joint);
-        const Eigen::Vector3d mid = poses[t].position[j] + poses[t].rotation[j] * (0.5 * (c.a + c.b));
-        const double reach = 0.5 * (c.b - c.a).norm() + c.radius + slack;
-        capsule_far[ci] = index.clearance.at(mid) > reach;
-      }
-      body.place_points(poses[t], pts);
       std::size_t inside = 0;
       std::vector<char> capsule_hit(body.capsules.size(), 0);
       std::vector<std::pair<std::size_t, int>> inside_points;
-      double best_estimate = 0;
-      for (std::size_t i = 0; i < pts.size(); ++i) {
-        if (capsule_far[static_cast<std::size_t>(body.point_capsule[i])]) continue;
-        const int o = index.inside(pts[i]);
-        if (o < 0) continue;
-        ++inside;
-        fp.object_ratio[static_cast<std::size_t>(o)] += 1;
-        capsule_hit[static_cast<std::size_t>(body.point_capsule[i])] = 1;
-        if (opt.depth) inside_points.emplace_back(i, o);
-        best_estimate = std::max(best_estimate, index.to_surface.at(pts[i]));
+      pts.resize(body.points.size());
+      for (const auto& ch : body.chunks) {
+        const std::size_t j = static_cast<std::size_t>(body.capsules[static_cast<std::size_t>(ch.capsule)].joint);
+        const Eigen::Matrix3d& R = poses[t].rotation[j];
+        const Eigen::Vector3d& P = poses[t].position[j];
+        if (index.clearance.at(P + R * ch.centre) > ch.radius + slack) continue;
+        for (std::size_t i = ch.begin; i < ch.end; ++i) {
+          pts[i] = P + R * body.points[i];
+          const int o = index.inside(pts[i]);
+          if (o < 0) continue;
+          ++inside;
+          fp.object_ratio[static_cast<std::size_t>(o)] += 1;
+          capsule_hit[static_cast<std::size_t>(ch.capsule)] = 1;
+          if (opt.depth) inside_points.emplace_back(i, o);
+        }
       }
-      // Max depth: exact distances in order of the estimate, stopping once no remaining
-      // point can be deeper (an estimate is within a voxel diagonal of the truth: half for the
-      // point in its voxel, half for the surface in its voxel).
-      (void)best_estimate;
-      std::vector<std::pair<double, std::size_t>> order;
-      order.reserve(inside_points.size());
-      for (std::size_t k = 0; k < inside_points.size(); ++k)
-        order.emplace_back(-index.to_surface.at(pts[inside_points[k].first]), k);
-      std::sort(order.begin(), order.end());
-      double deepest = 0;
-      for (const auto& [neg_est, k] : order) {
-        if (-neg_est + slack < deepest) break;
-        const auto& [i, o] = inside_points[k];
-        deepest = std::max(deepest, index.cgal->distance(o, pts[i]));
+      // Max depth: bounds from the exact distance at the voxel centre (|d(p) − d(c)| ≤
+      // |p − c|), then exact queries in order of the upper bound until no remaining point can
+      // be deeper than the deepest found.
+      if (!inside_points.empty()) {
+        std::vector<std::pair<double, std::size_t>> order;  // (−upper bound, point)
+        order.reserve(inside_points.size());
+        double best_lower = 0;
+        for (std::size_t k = 0; k < inside_points.size(); ++k) {
+          const Eigen::Vector3d& p = pts[inside_points[k].first];
+          const Eigen::Vector3d q = (p - index.grid.origin) / index.grid.voxel;
+          const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y())),
+                    z = static_cast<int>(std::floor(q.z()));
+          const float dc = index.centre_distance[index.grid.index(x, y, z)];
+          const double gap = (p - index.grid.centre(x, y, z)).norm();
+          best_lower = std::max(best_lower, static_cast<double>(dc) - gap);
+          order.emplace_back(-(static_cast<double>(dc) + gap), inside_points[k].first);
+        }
+        std::sort(order.begin(), order.end());
+        double deepest = 0.0;
+        for (const auto& [neg_upper, i] : order) {
+          if (-neg_upper < deepest || -neg_upper < best_lower) break;
+          deepest = std::max(deepest, index.surface_distance(pts[i], -neg_upper));
+        }
+        fp.max_depth_cm = deepest * 100.0;
       }
-      fp.max_depth_cm = deepest * 100.0;
-      fp.ratio = static_cast<double>(inside) / static_cast<double>(pts.size());
-      for (double& r : fp.object_ratio) r /= static_cast<double>(pts.size());
+      fp.ratio = static_cast<double>(inside) / static_cast<double>(body.points.size());
+      for (double& r : fp.object_ratio) r /= static_cast<double>(body.points.size());
       // Volume: only capsules with a penetrating surface point can hold inside tetrahedra
       // (a capsule wholly inside an object has all its points inside too).
       if (inside && opt.volume) {

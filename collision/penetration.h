@@ -37,9 +37,10 @@ struct SceneIndex {
   // Distance (m) from each voxel centre to the nearest voxel that is not plain outside: a
   // whole capsule or a contact joint farther than that from everything is skipped.
   DistanceField clearance;
-  // Distance from each voxel centre to the nearest surface voxel: a cheap estimate of depth
-  // (within a voxel diagonal) that picks which inside points get the exact distance.
-  DistanceField to_surface;
+  // Exact distance from each voxel centre to the nearest object surface, for voxels that
+  // are inside or near an object (-1 elsewhere). The distance is 1-Lipschitz, so at a point
+  // p it bounds the depth to within |p − centre|: most inside points need no exact query.
+  std::vector<float> centre_distance;
   std::unique_ptr<EmbreeIndex> embree;
   std::unique_ptr<CgalIndex> cgal;
 
