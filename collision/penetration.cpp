@@ -185,13 +185,22 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         double best_lower = 0;
         for (std::size_t k = 0; k < inside_points.size(); ++k) {
           const Eigen::Vector3d& p = pts[inside_points[k].first];
-          const Eigen::Vector3d q = (p - index.grid.origin) / index.grid.voxel;
-          const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y())),
-                    z = static_cast<int>(std::floor(q.z()));
-          const float dc = index.centre_distance[index.grid.index(x, y, z)];
-          const double gap = (p - index.grid.centre(x, y, z)).norm();
-          best_lower = std::max(best_lower, static_cast<double>(dc) - gap);
-          order.emplace_back(-(static_cast<double>(dc) + gap), inside_points[k].first);
+          // Bounds from the (up to) 8 voxel centres around p that carry a distance.
+          const Eigen::Vector3d q = (p - index.grid.origin) / index.grid.voxel - Eigen::Vector3d::Constant(0.5);
+          const int x0 = static_cast<int>(std::floor(q.x())), y0 = static_cast<int>(std::floor(q.y())),
+                    z0 = static_cast<int>(std::floor(q.z()));
+          double upper = std::numeric_limits<double>::infinity(), lower = 0;
+          for (int c = 0; c < 8; ++c) {
+            const int x = x0 + (c & 1), y = y0 + ((c >> 1) & 1), z = z0 + ((c >> 2) & 1);
+            if (x < 0 || y < 0 || z < 0 || x >= index.grid.nx || y >= index.grid.ny || z >= index.grid.nz) continue;
+            const float dc = index.centre_distance[index.grid.index(x, y, z)];
+            if (dc < 0) continue;
+            const double gap = (p - index.grid.centre(x, y, z)).norm();
+            upper = std::min(upper, static_cast<double>(dc) + gap);
+            lower = std::max(lower, static_cast<double>(dc) - gap);
+          }
+          best_lower = std::max(best_lower, lower);
+          order.emplace_back(-upper, inside_points[k].first);
         }
         std::sort(order.begin(), order.end());
         double deepest = 0.0;
@@ -208,22 +217,35 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
       if (inside && opt.volume) {
         std::vector<Eigen::Vector3d> w;
         std::vector<char> in;
+        std::vector<double> clear;
         for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {
           if (!capsule_hit[ci]) continue;
           const std::size_t j = static_cast<std::size_t>(body.capsules[ci].joint);
           const auto& lp = body.tet_points[ci];
           w.resize(lp.size());
           in.resize(lp.size());
+          clear.resize(lp.size());
           for (std::size_t v = 0; v < lp.size(); ++v) {
             w[v] = poses[t].position[j] + poses[t].rotation[j] * lp[v];
-            in[v] = index.inside(w[v]) >= 0;
+            clear[v] = index.clearance.at(w[v]);
+            in[v] = clear[v] > 0 ? 0 : index.inside(w[v]) >= 0;
           }
           for (const auto& q : body.tets[ci]) {
             const auto W = [&](int k) -> const Eigen::Vector3d& {
               return w[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
             };
             int count = 0;
-            for (int k = 0; k < 4; ++k) count += in[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
+            double min_clear = std::numeric_limits<double>::infinity();
+            for (int k = 0; k < 4; ++k) {
+              count += in[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
+              min_clear = std::min(min_clear, clear[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])]);
+            }
+            // The centroid is within the longest edge of every corner: when the corners are
+            // all farther than that from anything, it is outside too.
+            double edge = 0;
+            for (int a = 0; a < 4; ++a)
+              for (int b2 = a + 1; b2 < 4; ++b2) edge = std::max(edge, (W(a) - W(b2)).norm());
+            if (min_clear > edge + slack) continue;
             count += index.inside(0.25 * (W(0) + W(1) + W(2) + W(3))) >= 0;
             if (!count) continue;
             const double vol = std::abs((W(1) - W(0)).dot((W(2) - W(0)).cross(W(3) - W(0)))) / 6.0;
