@@ -70,13 +70,7 @@ struct Fixture {
     }
     index = build_scene_index(scene, 0.05, 2);
     clip.fps = 30;
-    const double off[22][3] = {
-        {0, 0, 0},    {0.06, -0.09, 0}, {-0.06, -0.09, 0}, {0, 0.11, 0}, {0.04, -0.38, 0},    {-0.04, -0.38, 0},
-        {0, 0.14, 0}, {0, -0.40, 0},    {0, -0.40, 0},     {0, 0.05, 0}, {0.02, -0.06, 0.12}, {-0.02, -0.06, 0.12},
-        {0, 0.21, 0}, {0.07, 0.11, 0},  {-0.07, 0.11, 0},  {0, 0.09, 0}, {0.11, 0.03, 0},     {-0.11, 0.03, 0},
-        {0.26, 0, 0}, {-0.26, 0, 0},    {0.25, 0, 0},      {-0.25, 0, 0}};
-    for (int j = 0; j < 22; ++j)
-      clip.skeleton.offsets[static_cast<std::size_t>(j)] = Eigen::Vector3d(off[j][0], off[j][1], off[j][2]);
+    clip.skeleton = default_adult_skeleton();
     for (int f = 0; f < 720; ++f) {
       PoseFrame p;
       for (auto& r : p.local) r.setIdentity();

@@ -1,5 +1,6 @@
 add_library(waymark_core STATIC
   atomic_file.cpp
+  hash.cpp
   parallel.cpp
   safetensors.cpp
   timing.cpp)

@@ -8,18 +8,18 @@
 namespace waymark {
 
 const std::array<const char*, kJoints> kJointNames = {
-    "pelvis",      "left_hip",      "right_hip",      "spine1",     "left_knee",   "right_knee",
-    "spine2",      "left_ankle",    "right_ankle",    "spine3",     "left_foot",   "right_foot",
-    "neck",        "left_collar",   "right_collar",   "head",       "left_shoulder", "right_shoulder",
-    "left_elbow",  "right_elbow",   "left_wrist",     "right_wrist"};
+    "pelvis",     "left_hip",    "right_hip",    "spine1",     "left_knee",     "right_knee",
+    "spine2",     "left_ankle",  "right_ankle",  "spine3",     "left_foot",     "right_foot",
+    "neck",       "left_collar", "right_collar", "head",       "left_shoulder", "right_shoulder",
+    "left_elbow", "right_elbow", "left_wrist",   "right_wrist"};
 
-const std::array<int, kJoints> kJointParents = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19};
+const std::array<int, kJoints> kJointParents = {-1, 0, 0, 0, 1,  2,  3,  4,  5,  6,  7,
+                                                8,  9, 9, 9, 12, 13, 14, 16, 17, 18, 19};
 
-const std::array<int, kJoints> kBvhOrder = {kPelvis,      kLeftHip,      kLeftKnee,    kLeftAnkle,  kLeftFoot,
-                                            kRightHip,    kRightKnee,    kRightAnkle,  kRightFoot,  kSpine1,
-                                            kSpine2,      kSpine3,       kNeck,        kHead,       kLeftCollar,
-                                            kLeftShoulder, kLeftElbow,   kLeftWrist,   kRightCollar, kRightShoulder,
-                                            kRightElbow,  kRightWrist};
+const std::array<int, kJoints> kBvhOrder = {
+    kPelvis,    kLeftHip,   kLeftKnee,    kLeftAnkle,     kLeftFoot,   kRightHip,  kRightKnee,  kRightAnkle,
+    kRightFoot, kSpine1,    kSpine2,      kSpine3,        kNeck,       kHead,      kLeftCollar, kLeftShoulder,
+    kLeftElbow, kLeftWrist, kRightCollar, kRightShoulder, kRightElbow, kRightWrist};
 
 const std::array<BodyPart, 5> kPartCodeOrder = {BodyPart::Body, BodyPart::LeftLeg, BodyPart::RightLeg,
                                                 BodyPart::RightArm, BodyPart::LeftArm};
@@ -28,11 +28,16 @@ const std::vector<int>& body_part_joints(BodyPart part) {
   static const std::vector<int> body{0, 3, 6, 9, 12, 15}, ll{1, 4, 7, 10}, rl{2, 5, 8, 11}, la{13, 16, 18, 20},
       ra{14, 17, 19, 21};
   switch (part) {
-    case BodyPart::Body: return body;
-    case BodyPart::LeftLeg: return ll;
-    case BodyPart::RightLeg: return rl;
-    case BodyPart::LeftArm: return la;
-    case BodyPart::RightArm: return ra;
+    case BodyPart::Body:
+      return body;
+    case BodyPart::LeftLeg:
+      return ll;
+    case BodyPart::RightLeg:
+      return rl;
+    case BodyPart::LeftArm:
+      return la;
+    case BodyPart::RightArm:
+      return ra;
   }
   return body;
 }
@@ -41,6 +46,33 @@ int joint_index(const std::string& name) {
   for (int i = 0; i < kJoints; ++i)
     if (name == kJointNames[static_cast<std::size_t>(i)]) return i;
   return -1;
+}
+
+Skeleton default_adult_skeleton() {
+  Skeleton s;
+  auto& o = s.offsets;
+  o[kLeftHip] = {0.06, -0.09, 0};
+  o[kRightHip] = {-0.06, -0.09, 0};
+  o[kSpine1] = {0, 0.11, 0};
+  o[kLeftKnee] = {0.04, -0.38, 0};
+  o[kRightKnee] = {-0.04, -0.38, 0};
+  o[kSpine2] = {0, 0.14, 0};
+  o[kLeftAnkle] = {0, -0.40, 0};
+  o[kRightAnkle] = {0, -0.40, 0};
+  o[kSpine3] = {0, 0.05, 0};
+  o[kLeftFoot] = {0.02, -0.06, 0.12};
+  o[kRightFoot] = {-0.02, -0.06, 0.12};
+  o[kNeck] = {0, 0.21, 0};
+  o[kLeftCollar] = {0.07, 0.11, 0};
+  o[kRightCollar] = {-0.07, 0.11, 0};
+  o[kHead] = {0, 0.09, 0};
+  o[kLeftShoulder] = {0.11, 0.03, 0};
+  o[kRightShoulder] = {-0.11, 0.03, 0};
+  o[kLeftElbow] = {0.26, 0, 0};
+  o[kRightElbow] = {-0.26, 0, 0};
+  o[kLeftWrist] = {0.25, 0, 0};
+  o[kRightWrist] = {-0.25, 0, 0};
+  return s;
 }
 
 GlobalPose forward_kinematics(const Skeleton& skeleton, const PoseFrame& frame) {

@@ -68,6 +68,10 @@ struct MotionClip {
   std::size_t size() const { return frames.size(); }
 };
 
+// A default adult rest skeleton (1.75 m, SMPL-X proportions, T-pose facing +z, left side at
+// +x); used for default poses and tests.
+Skeleton default_adult_skeleton();
+
 // Global joint positions and rotations of one frame.
 struct GlobalPose {
   std::array<Eigen::Vector3d, kJoints> position{};

@@ -13,6 +13,7 @@
 #include "collision/penetration.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "pipeline/dataset_builder.h"
@@ -330,22 +331,6 @@ struct CheckCliOptions {
   bool json = false;
 };
 
-std::string fnv1a_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::uint64_t h = 1469598103934665603ull;
-  char buf[65536];
-  while (in) {
-    in.read(buf, sizeof buf);
-    for (std::streamsize i = 0; i < in.gcount(); ++i) {
-      h ^= static_cast<std::uint8_t>(buf[i]);
-      h *= 1099511628211ull;
-    }
-  }
-  char out[17];
-  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
-  return out;
-}
-
 int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
   TimingContext timing;
   SceneLoadOptions lo;
@@ -418,9 +403,9 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
                  {"command", "check"},
                  {"inputs",
                   {{"scene", fs::path(o.scene).filename().string()},
-                   {"scene_hash", fnv1a_file(o.scene)},
+                   {"scene_hash", fnv1a_hex(o.scene)},
                    {"motion", fs::path(o.motion).filename().string()},
-                   {"motion_hash", fnv1a_file(o.motion)}}},
+                   {"motion_hash", fnv1a_hex(o.motion)}}},
                  {"options",
                   {{"surface_points", o.points},
                    {"body", shape.name},

@@ -11,6 +11,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/parallel.h"
 #include "core/safetensors.h"
 #include "motion/dataset.h"
@@ -271,24 +272,6 @@ void put_stats(SafetensorsFile& f, const std::string& prefix, const Stats& s) {
   f.tensors["stats." + prefix + ".max"] = make_f32(s.max, {dim});
 }
 
-std::string fnv1a_files(const std::vector<fs::path>& files) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (const auto& p : files) {
-    std::ifstream in(p, std::ios::binary);
-    char buf[65536];
-    while (in) {
-      in.read(buf, sizeof buf);
-      for (std::streamsize i = 0; i < in.gcount(); ++i) {
-        h ^= static_cast<std::uint8_t>(buf[i]);
-        h *= 1099511628211ull;
-      }
-    }
-  }
-  char out[17];
-  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
-  return out;
-}
-
 }  // namespace
 
 DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_dir, const DatasetBuildOptions& opt) {
@@ -389,7 +372,7 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
     }
   }
   if (summary.takes == 0) throw Error(data_dir.string() + ": no usable takes (every take was skipped)");
-  summary.data_hash = fnv1a_files(inputs);
+  summary.data_hash = fnv1a_hex(inputs);
   const auto N = static_cast<std::int64_t>(root.size() / 4);
 
   std::map<std::string, std::string> meta = {

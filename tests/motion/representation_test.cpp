@@ -17,28 +17,7 @@ namespace {
 // A standing T-pose skeleton (SMPL-X-like proportions) facing +z, left side at +x.
 MotionClip t_pose_clip(int frames, const Eigen::Vector3d& step, double yaw_deg) {
   MotionClip c;
-  auto& o = c.skeleton.offsets;
-  o[kLeftHip] = {0.06, -0.09, 0};
-  o[kRightHip] = {-0.06, -0.09, 0};
-  o[kSpine1] = {0, 0.11, 0};
-  o[kLeftKnee] = {0.04, -0.38, 0};
-  o[kRightKnee] = {-0.04, -0.38, 0};
-  o[kSpine2] = {0, 0.14, 0};
-  o[kLeftAnkle] = {0, -0.40, 0};
-  o[kRightAnkle] = {0, -0.40, 0};
-  o[kSpine3] = {0, 0.05, 0};
-  o[kLeftFoot] = {0.02, -0.06, 0.12};
-  o[kRightFoot] = {-0.02, -0.06, 0.12};
-  o[kNeck] = {0, 0.21, 0};
-  o[kLeftCollar] = {0.07, 0.11, 0};
-  o[kRightCollar] = {-0.07, 0.11, 0};
-  o[kHead] = {0, 0.09, 0};
-  o[kLeftShoulder] = {0.11, 0.03, 0};
-  o[kRightShoulder] = {-0.11, 0.03, 0};
-  o[kLeftElbow] = {0.26, 0, 0};
-  o[kRightElbow] = {-0.26, 0, 0};
-  o[kLeftWrist] = {0.25, 0, 0};
-  o[kRightWrist] = {-0.25, 0, 0};
+  c.skeleton = default_adult_skeleton();
   c.fps = 30;
   for (int f = 0; f < frames; ++f) {
     PoseFrame p;
