@@ -85,15 +85,16 @@ const Eigen::Vector3d kRays[3] = {Eigen::Vector3d(0.5773, 0.5774, 0.5775).normal
 }
 
 int EmbreeIndex::inside_object(const Eigen::Vector3d& p) const {
-  int obj[3], votes = 0;
-  for (int k = 0; k < 3; ++k) {
-    Hit h = first_hit(p, kRays[k]);
-    obj[k] = h.backface ? h.object : -1;
-    votes += obj[k] >= 0;
-  }
-  if (votes < 2) return -1;
-  if (obj[0] >= 0 && (obj[0] == obj[1] || obj[0] == obj[2])) return obj[0];
-  return obj[1] >= 0 ? obj[1] : obj[2];
+  // Majority of three rays; when the first two agree the third cannot change the outcome.
+  auto cast = [&](int k) {
+    const Hit h = first_hit(p, kRays[k]);
+    return h.backface ? h.object : -1;
+  };
+  const int a = cast(0), b = cast(1);
+  if (a == b) return a;
+  const int c = cast(2);
+  if (c == a || c == b) return c;
+  return -1;  // three different answers: no majority
 }
 
 int EmbreeIndex::inside_object_one_ray(const Eigen::Vector3d& p) const {

@@ -165,7 +165,14 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         const std::size_t j = static_cast<std::size_t>(body.capsules[static_cast<std::size_t>(ch.capsule)].joint);
         const Eigen::Matrix3d& R = poses[t].rotation[j];
         const Eigen::Vector3d& P = poses[t].position[j];
-        if (index.clearance.at(P + R * ch.centre) > ch.radius + slack) continue;
+        // The chunk's sphere misses every non-outside voxel when the clearance at the voxel
+        // holding its centre, less the centre's offset from that voxel's centre and half a
+        // voxel diagonal, exceeds its radius.
+        const Eigen::Vector3d cw = P + R * ch.centre;
+        const Eigen::Vector3d cq = (cw - index.grid.origin) / index.grid.voxel;
+        const Eigen::Vector3d vc =
+            index.grid.origin + index.grid.voxel * (cq.array().floor() + 0.5).matrix();
+        if (index.clearance.at(cw) - (cw - vc).norm() - 0.5 * slack > ch.radius) continue;
         for (std::size_t i = ch.begin; i < ch.end; ++i) {
           pts[i] = P + R * body.points[i];
           const int o = index.inside(pts[i]);
