@@ -38,4 +38,4 @@ waymark_test(test_motion
   motion/representation_test.cpp)
 waymark_test(test_collision
   collision/penetration_test.cpp)
-target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal)
+target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)

@@ -11,6 +11,7 @@
 #include "collision/embree_index.h"
 #include "motion/dataset.h"
 #include "motion/rotation.h"
+#include "scene/mesh_io.h"
 #include "scene/scene.h"
 #include "test_util.h"
 
@@ -196,6 +197,46 @@ TEST(Penetration, SampSittingTakesTouchTheirObjectsALittle) {
     EXPECT_LT(sit, 0.15);    // but only a small part of it is inside
     EXPECT_LT(walking, sit);
   }
+}
+
+}  // namespace
+}  // namespace waymark
+
+#include "collision/pseudo_normal.h"
+
+namespace waymark {
+namespace {
+
+TEST(PseudoNormal, ClosestPointFeaturesOnAHandComputedTriangle) {
+  const Eigen::Vector3d a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
+  TriangleFeature f;
+  EXPECT_LT((closest_point_on_triangle({0.2, 0.2, 1}, a, b, c, &f) - Eigen::Vector3d(0.2, 0.2, 0)).norm(), 1e-12);
+  EXPECT_EQ(f, TriangleFeature::Face);
+  EXPECT_LT((closest_point_on_triangle({-1, -1, 0}, a, b, c, &f) - a).norm(), 1e-12);
+  EXPECT_EQ(f, TriangleFeature::Vertex0);
+  EXPECT_LT((closest_point_on_triangle({2, -0.5, 0}, a, b, c, &f) - b).norm(), 1e-12);
+  EXPECT_EQ(f, TriangleFeature::Vertex1);
+  EXPECT_LT((closest_point_on_triangle({0.5, -1, 0}, a, b, c, &f) - Eigen::Vector3d(0.5, 0, 0)).norm(), 1e-12);
+  EXPECT_EQ(f, TriangleFeature::Edge01);
+  EXPECT_LT((closest_point_on_triangle({1, 1, 0}, a, b, c, &f) - Eigen::Vector3d(0.5, 0.5, 0)).norm(), 1e-12);
+  EXPECT_EQ(f, TriangleFeature::Edge12);
+  EXPECT_LT((closest_point_on_triangle({-1, 0.5, 0.3}, a, b, c, &f) - Eigen::Vector3d(0, 0.5, 0)).norm(), 1e-12);
+  EXPECT_EQ(f, TriangleFeature::Edge20);
+  // On a unit cube, the pseudo-normal of a corner points diagonally outwards.
+  test::TempDir dir;
+  test::write_text(dir / "c.obj", test::box_obj(0, 0, 0, 1, 1, 1));
+  TriangleMesh cube = load_mesh(dir / "c.obj");
+  PseudoNormals pn(cube);
+  for (std::size_t face = 0; face < cube.faces.size(); ++face)
+    for (auto feat : {TriangleFeature::Vertex0, TriangleFeature::Edge01, TriangleFeature::Face}) {
+      const Eigen::Vector3d n = pn.at(face, feat);
+      const Eigen::Vector3d centre_to =
+          cube.vertices[static_cast<std::size_t>(cube.faces[face][0])] - Eigen::Vector3d(0.5, 0.5, 0.5);
+      if (feat == TriangleFeature::Vertex0) {
+        EXPECT_GT(n.normalized().dot(centre_to.normalized()), 0.99);
+      }
+      EXPECT_GT(n.dot(centre_to), 0);
+    }
 }
 
 }  // namespace
