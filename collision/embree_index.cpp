@@ -97,6 +97,59 @@ int EmbreeIndex::inside_object(const Eigen::Vector3d& p) const {
   return -1;  // three different answers: no majority
 }
 
+void EmbreeIndex::inside_objects(const std::vector<Eigen::Vector3d>& points, std::vector<int>& out) const {
+  out.assign(points.size(), -1);
+  if (points.empty()) return;
+  auto cast_all = [&](const std::vector<std::size_t>& which, int k, std::vector<int>& result) {
+    std::vector<RTCRayHit> rays(which.size());
+    for (std::size_t i = 0; i < which.size(); ++i) {
+      RTCRayHit& rh = rays[i];
+      const Eigen::Vector3d& o = points[which[i]];
+      rh.ray.org_x = static_cast<float>(o.x());
+      rh.ray.org_y = static_cast<float>(o.y());
+      rh.ray.org_z = static_cast<float>(o.z());
+      rh.ray.dir_x = static_cast<float>(kRays[k].x());
+      rh.ray.dir_y = static_cast<float>(kRays[k].y());
+      rh.ray.dir_z = static_cast<float>(kRays[k].z());
+      rh.ray.tnear = 0.0f;
+      rh.ray.tfar = std::numeric_limits<float>::infinity();
+      rh.ray.mask = 0xffffffffu;
+      rh.ray.flags = 0;
+      rh.ray.time = 0;
+      rh.ray.id = static_cast<unsigned>(i);
+      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    }
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rtcIntersect1M(impl_->scene, &ctx, rays.data(), static_cast<unsigned>(rays.size()), sizeof(RTCRayHit));
+    result.assign(which.size(), -1);
+    const Eigen::Vector3f d = kRays[k].cast<float>();
+    for (std::size_t i = 0; i < which.size(); ++i) {
+      const RTCRayHit& rh = rays[i];
+      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+      if (impl_->normals[rh.hit.geomID][rh.hit.primID].dot(d) > 0) result[i] = static_cast<int>(rh.hit.geomID);
+    }
+  };
+  std::vector<std::size_t> all(points.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+  std::vector<int> a, b, c;
+  cast_all(all, 0, a);
+  cast_all(all, 1, b);
+  std::vector<std::size_t> undecided;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (a[i] == b[i])
+      out[i] = a[i];
+    else
+      undecided.push_back(i);
+  }
+  cast_all(undecided, 2, c);
+  for (std::size_t k = 0; k < undecided.size(); ++k) {
+    const std::size_t i = undecided[k];
+    out[i] = (c[k] == a[i] || c[k] == b[i]) ? c[k] : -1;
+  }
+}
+
 int EmbreeIndex::inside_object_one_ray(const Eigen::Vector3d& p) const {
   Hit h = first_hit(p, kRays[0]);
   return h.backface ? h.object : -1;

@@ -26,6 +26,8 @@ class EmbreeIndex {
   // inside, or -1. Exact for closed, consistently outward-oriented meshes (up to rays
   // grazing edges, which the vote absorbs).
   int inside_object(const Eigen::Vector3d& p) const;
+  // The same vote for many points at once, through Embree's ray streams.
+  void inside_objects(const std::vector<Eigen::Vector3d>& points, std::vector<int>& out) const;
   // One ray only (the baseline of the benchmark).
   int inside_object_one_ray(const Eigen::Vector3d& p) const;
 

@@ -22,33 +22,39 @@ bool in_box(const Aabb3& b, const Eigen::Vector3d& p) {
 }
 }  // namespace
 
-int SceneIndex::inside_exact_tests(const Eigen::Vector3d& p) const {
-  // Closed objects: the Embree vote over all of them at once.
-  int hit = -1;
-  bool any_closed = false;
+int SceneIndex::inside_open_objects(const Eigen::Vector3d& p, bool* needs_rays) const {
+  *needs_rays = false;
   for (std::size_t o = 0; o < objects.size(); ++o) {
     if (!in_box(objects[o].box, p)) continue;
     if (objects[o].method == InsideMethod::FirstHitRays) {
-      any_closed = true;
+      *needs_rays = true;
     } else if (cgal->inside_pseudo_normal(static_cast<int>(o), p)) {
       return static_cast<int>(o);
     }
   }
-  if (any_closed) {
-    hit = embree->inside_object(p);
-    if (hit >= 0 && objects[static_cast<std::size_t>(hit)].method != InsideMethod::FirstHitRays) hit = -1;
-  }
-  return hit;
+  return -1;
 }
 
-int SceneIndex::inside(const Eigen::Vector3d& p) const {
+int SceneIndex::inside_exact_tests(const Eigen::Vector3d& p) const {
+  bool rays = false;
+  const int open = inside_open_objects(p, &rays);
+  if (open >= 0 || !rays) return open;
+  // Closed objects: the Embree vote over all of them at once.
+  const int hit = embree->inside_object(p);
+  return hit >= 0 && objects[static_cast<std::size_t>(hit)].method == InsideMethod::FirstHitRays ? hit : -1;
+}
+
+int SceneIndex::voxel_at(const Eigen::Vector3d& p) const {
   const Eigen::Vector3d q = (p - grid.origin) / grid.voxel;
   const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y())),
             z = static_cast<int>(std::floor(q.z()));
   if (x < 0 || y < 0 || z < 0 || x >= grid.nx || y >= grid.ny || z >= grid.nz) return -1;
-  const int v = voxel[grid.index(x, y, z)];
-  if (v != -2) return v;
-  return inside_exact_tests(p);
+  return voxel[grid.index(x, y, z)];
+}
+
+int SceneIndex::inside(const Eigen::Vector3d& p) const {
+  const int v = voxel_at(p);
+  return v != -2 ? v : inside_exact_tests(p);
 }
 
 double SceneIndex::surface_distance(const Eigen::Vector3d& p, double within) const {
@@ -161,6 +167,15 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
       std::vector<char> capsule_hit(body.capsules.size(), 0);
       std::vector<std::pair<std::size_t, int>> inside_points;
       pts.resize(body.points.size());
+      std::vector<Eigen::Vector3d> ray_points;
+      std::vector<std::size_t> ray_index;
+      std::vector<int> ray_result;
+      auto count_inside = [&](std::size_t i, int o) {
+        ++inside;
+        fp.object_ratio[static_cast<std::size_t>(o)] += 1;
+        capsule_hit[static_cast<std::size_t>(body.point_capsule[i])] = 1;
+        if (opt.depth) inside_points.emplace_back(i, o);
+      };
       for (const auto& ch : body.chunks) {
         const std::size_t j = static_cast<std::size_t>(body.capsules[static_cast<std::size_t>(ch.capsule)].joint);
         const Eigen::Matrix3d& R = poses[t].rotation[j];
@@ -170,17 +185,31 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         // voxel diagonal, exceeds its radius.
         const Eigen::Vector3d cw = P + R * ch.centre;
         const Eigen::Vector3d cq = (cw - index.grid.origin) / index.grid.voxel;
-        const Eigen::Vector3d vc =
-            index.grid.origin + index.grid.voxel * (cq.array().floor() + 0.5).matrix();
+        const Eigen::Vector3d vc = index.grid.origin + index.grid.voxel * (cq.array().floor() + 0.5).matrix();
         if (index.clearance.at(cw) - (cw - vc).norm() - 0.5 * slack > ch.radius) continue;
         for (std::size_t i = ch.begin; i < ch.end; ++i) {
           pts[i] = P + R * body.points[i];
-          const int o = index.inside(pts[i]);
+          int o = index.voxel_at(pts[i]);
+          if (o == -2) {
+            bool rays = false;
+            o = index.inside_open_objects(pts[i], &rays);
+            if (o < 0 && rays) {
+              ray_points.push_back(pts[i]);
+              ray_index.push_back(i);
+              continue;
+            }
+          }
           if (o < 0) continue;
-          ++inside;
-          fp.object_ratio[static_cast<std::size_t>(o)] += 1;
-          capsule_hit[static_cast<std::size_t>(ch.capsule)] = 1;
-          if (opt.depth) inside_points.emplace_back(i, o);
+          count_inside(i, o);
+        }
+      }
+      // Points near closed surfaces: the Embree vote, as one ray stream per frame.
+      if (!ray_points.empty()) {
+        index.embree->inside_objects(ray_points, ray_result);
+        for (std::size_t k = 0; k < ray_points.size(); ++k) {
+          const int o = ray_result[k];
+          if (o >= 0 && index.objects[static_cast<std::size_t>(o)].method == InsideMethod::FirstHitRays)
+            count_inside(ray_index[k], o);
         }
       }
       // Max depth: bounds from the exact distance at the voxel centre (|d(p) − d(c)| ≤

@@ -53,6 +53,11 @@ struct SceneIndex {
   int inside(const Eigen::Vector3d& p) const;
   // The exact test only (no grid): for tests and the benchmark's baselines.
   int inside_exact_tests(const Eigen::Vector3d& p) const;
+  // The grid's verdict at p: -1 outside, k inside object k, -2 near a surface (exact test).
+  int voxel_at(const Eigen::Vector3d& p) const;
+  // The open objects' part of the exact test: the first open object containing p, or -1;
+  // *needs_rays tells whether a closed object's box holds p (the Embree vote decides those).
+  int inside_open_objects(const Eigen::Vector3d& p, bool* needs_rays) const;
   // Distance to the nearest object surface (m), or +inf without objects; objects whose box
   // is farther than `within` are skipped (their distance would be larger).
   double surface_distance(const Eigen::Vector3d& p, double within = std::numeric_limits<double>::infinity()) const;
