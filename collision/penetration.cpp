@@ -150,7 +150,10 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
                                     const std::vector<ActionWeights>& actions, const PenetrationOptions& opt) {
   const int threads = opt.threads;
   if (clip.frames.empty()) throw Error("the motion has no frames");
-  const std::vector<GlobalPose> poses = forward_kinematics(clip);
+  std::vector<GlobalPose> poses(clip.frames.size());
+  parallel_chunks(poses.size(), opt.threads, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t t = b; t < e; ++t) poses[t] = forward_kinematics(clip.skeleton, clip.frames[t]);
+  });
   PenetrationReport rep;
   rep.frames.resize(poses.size());
   const std::size_t nobj = index.objects.size();
@@ -176,17 +179,27 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         capsule_hit[static_cast<std::size_t>(body.point_capsule[i])] = 1;
         if (opt.depth) inside_points.emplace_back(i, o);
       };
+      // A sphere misses every non-outside voxel when the clearance at the voxel holding its
+      // centre, less the centre's offset from that voxel's centre and half a voxel diagonal,
+      // exceeds its radius. Tested per capsule first, then per chunk.
+      auto sphere_clear = [&](const Eigen::Vector3d& cw, double radius) {
+        const Eigen::Vector3d cq = (cw - index.grid.origin) / index.grid.voxel;
+        const Eigen::Vector3d vc = index.grid.origin + index.grid.voxel * (cq.array().floor() + 0.5).matrix();
+        return index.clearance.at(cw) - (cw - vc).norm() - 0.5 * slack > radius;
+      };
+      std::vector<char> capsule_clear(body.capsules.size());
+      for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {
+        const Capsule& c = body.capsules[ci];
+        const std::size_t j = static_cast<std::size_t>(c.joint);
+        capsule_clear[ci] = sphere_clear(poses[t].position[j] + poses[t].rotation[j] * (0.5 * (c.a + c.b)),
+                                         0.5 * (c.b - c.a).norm() + c.radius);
+      }
       for (const auto& ch : body.chunks) {
+        if (capsule_clear[static_cast<std::size_t>(ch.capsule)]) continue;
         const std::size_t j = static_cast<std::size_t>(body.capsules[static_cast<std::size_t>(ch.capsule)].joint);
         const Eigen::Matrix3d& R = poses[t].rotation[j];
         const Eigen::Vector3d& P = poses[t].position[j];
-        // The chunk's sphere misses every non-outside voxel when the clearance at the voxel
-        // holding its centre, less the centre's offset from that voxel's centre and half a
-        // voxel diagonal, exceeds its radius.
-        const Eigen::Vector3d cw = P + R * ch.centre;
-        const Eigen::Vector3d cq = (cw - index.grid.origin) / index.grid.voxel;
-        const Eigen::Vector3d vc = index.grid.origin + index.grid.voxel * (cq.array().floor() + 0.5).matrix();
-        if (index.clearance.at(cw) - (cw - vc).norm() - 0.5 * slack > ch.radius) continue;
+        if (sphere_clear(P + R * ch.centre, ch.radius)) continue;
         for (std::size_t i = ch.begin; i < ch.end; ++i) {
           pts[i] = P + R * body.points[i];
           int o = index.voxel_at(pts[i]);

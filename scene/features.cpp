@@ -98,7 +98,7 @@ DistanceField distance_field(const OccupancyGrid& grid, int threads) {
   return df;
 }
 
-double DistanceField::at(const Eigen::Vector3d& p) const {
+double DistanceField::outside_at(const Eigen::Vector3d& p) const {
   const Eigen::Vector3d q = (p - geom.origin) / geom.voxel;
   const int n[3] = {geom.nx, geom.ny, geom.nz};
   int idx[3];

@@ -22,7 +22,14 @@ struct DistanceField {
   VoxelGridGeometry geom;
   std::vector<float> dist;
   // At a world point: the voxel's value, plus the distance to the grid when outside it.
-  double at(const Eigen::Vector3d& p) const;
+  double at(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d q = (p - geom.origin) / geom.voxel;
+    if (q.x() >= 0 && q.y() >= 0 && q.z() >= 0 && q.x() < geom.nx && q.y() < geom.ny && q.z() < geom.nz)
+      return dist[geom.index(static_cast<int>(q.x()), static_cast<int>(q.y()), static_cast<int>(q.z()))];
+    return outside_at(p);
+  }
+  // The same for points outside the grid (the nearest voxel's value plus the gap).
+  double outside_at(const Eigen::Vector3d& p) const;
 };
 DistanceField distance_field(const OccupancyGrid& grid, int threads = 0);
 
