@@ -45,6 +45,7 @@ add_subdirectory(scene)
 add_subdirectory(planning)
 add_subdirectory(motion)
 add_subdirectory(collision)
+add_subdirectory(diffusion)
 add_subdirectory(pipeline)
 add_subdirectory(examples)
 

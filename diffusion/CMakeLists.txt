@@ -1,0 +1,5 @@
+# The inference engine: Eigen only (no LibTorch at run time).
+add_library(waymark_diffusion STATIC
+  rng.cpp
+  schedule.cpp)
+target_link_libraries(waymark_diffusion PUBLIC waymark_core waymark_flags)

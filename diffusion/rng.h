@@ -1,0 +1,19 @@
+#pragma once
+// Counter-based randomness: every value is a pure function of (seed, stream, counter), so
+// results do not depend on thread count, batch order or how many values were drawn before.
+// Streams are keyed by (sample, step); counters index the values inside a stream.
+#include <cstdint>
+
+namespace waymark {
+
+// A 64-bit mix of the key (SplitMix64 finalizer applied to a combined key).
+std::uint64_t counter_hash(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter);
+// Uniform in (0, 1) — never 0, so logs are safe.
+double counter_uniform(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter);
+// Standard normal by Box–Muller on counters 2k and 2k + 1.
+double counter_normal(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter);
+
+// The stream of diffusion noise for (sample, step).
+inline std::uint64_t noise_stream(std::uint64_t sample, std::uint64_t step) { return (sample << 20) ^ step; }
+
+}  // namespace waymark

@@ -1,0 +1,123 @@
+#include "diffusion/schedule.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "core/error.h"
+#include "diffusion/rng.h"
+
+namespace waymark {
+namespace {
+
+TEST(Schedule, CosineMatchesItsFormulaAndClipsBeta) {
+  NoiseSchedule s = NoiseSchedule::cosine(1000);
+  ASSERT_EQ(s.beta.size(), 1000u);
+  auto f = [](double t) {
+    const double c = std::cos((t / 1000 + 0.008) / 1.008 * M_PI / 2);
+    return c * c;
+  };
+  // Away from the clip, ᾱ_t = f(t + 1) / f(0).
+  for (int t : {0, 10, 250, 500, 900})
+    EXPECT_NEAR(s.alpha_bar[static_cast<std::size_t>(t)], f(t + 1) / f(0), 1e-9) << t;
+  EXPECT_NEAR(s.beta.back(), 0.999, 1e-12);  // the last step is clipped
+  for (std::size_t t = 1; t < s.alpha_bar.size(); ++t) EXPECT_LT(s.alpha_bar[t], s.alpha_bar[t - 1]);
+  EXPECT_GT(s.alpha_bar[0], 0.9999);
+  EXPECT_LT(s.alpha_bar.back(), 1e-6);
+  EXPECT_THROW(NoiseSchedule::cosine(1), Error);
+}
+
+TEST(Schedule, DdimTimestepsSpanTheSchedule) {
+  EXPECT_EQ(ddim_timesteps(1000, 4), (std::vector<int>{999, 666, 333, 0}));
+  EXPECT_EQ(ddim_timesteps(1000, 1), (std::vector<int>{999}));
+  std::vector<int> t = ddim_timesteps(1000, 250);
+  EXPECT_EQ(t.size(), 250u);
+  EXPECT_EQ(t.front(), 999);
+  EXPECT_EQ(t.back(), 0);
+  EXPECT_EQ(std::set<int>(t.begin(), t.end()).size(), 250u);
+  EXPECT_THROW(ddim_timesteps(1000, 0), Error);
+  EXPECT_THROW(ddim_timesteps(10, 11), Error);
+}
+
+TEST(Rng, CounterNoiseIsDeterministicNormalAndOrderFree) {
+  double sum = 0, sq = 0;
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    const double v = counter_normal(7, noise_stream(3, 1), static_cast<std::uint64_t>(i));
+    sum += v;
+    sq += v * v;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.01);
+  EXPECT_NEAR(sq / n, 1.0, 0.01);
+  EXPECT_EQ(counter_normal(7, 11, 5), counter_normal(7, 11, 5));
+  EXPECT_NE(counter_normal(7, 11, 5), counter_normal(8, 11, 5));
+  EXPECT_NE(counter_normal(7, noise_stream(1, 0), 5), counter_normal(7, noise_stream(2, 0), 5));
+  for (int i = 0; i < 1000; ++i) {
+    const double u = counter_uniform(1, 2, static_cast<std::uint64_t>(i));
+    ASSERT_GT(u, 0.0);
+    ASSERT_LT(u, 1.0);
+  }
+}
+
+TEST(Ddim, AnOracleDenoiserRecoversItsTargetForAnyEta) {
+  NoiseSchedule s = NoiseSchedule::cosine(1000);
+  RowMatrix target(6, 3);
+  target << 0.1f, -0.5f, 0.9f, 0.3f, 0.0f, -0.2f, 0.7f, 0.7f, -0.9f, -0.1f, 0.4f, 0.2f, 0.5f, -0.6f, 0.05f, 0.8f, -0.3f,
+      0.1f;
+  Denoiser oracle = [&](const RowMatrix& x, int) {
+    EXPECT_EQ(x.rows(), 6);
+    return target;
+  };
+  for (double eta : {0.0, 1.0}) {
+    DdimOptions o;
+    o.steps = 10;
+    o.eta = eta;
+    o.seed = 5;
+    RowMatrix out = ddim_sample(oracle, s, 6, 3, {0, 1}, o);
+    EXPECT_LT((out - target).cwiseAbs().maxCoeff(), 1e-6) << eta;
+  }
+}
+
+TEST(Ddim, NoiseDependsOnTheSampleNotTheBatch) {
+  NoiseSchedule s = NoiseSchedule::cosine(1000);
+  // A denoiser that echoes x_t (scaled into range): the result is a function of the noise.
+  Denoiser echo = [](const RowMatrix& x, int) { return RowMatrix(0.3f * x); };
+  DdimOptions o;
+  o.steps = 5;
+  o.seed = 9;
+  RowMatrix both = ddim_sample(echo, s, 4, 2, {10, 20}, o);
+  RowMatrix only20 = ddim_sample(echo, s, 2, 2, {20}, o);
+  EXPECT_LT((both.bottomRows(2) - only20).cwiseAbs().maxCoeff(), 1e-7);
+  RowMatrix again = ddim_sample(echo, s, 4, 2, {10, 20}, o);
+  EXPECT_EQ((both - again).cwiseAbs().maxCoeff(), 0.0f);
+  o.seed = 10;
+  EXPECT_GT((ddim_sample(echo, s, 4, 2, {10, 20}, o) - both).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+TEST(Ddim, TheGuidanceHookPullsMaskedEntriesToTheGuide) {
+  NoiseSchedule s = NoiseSchedule::cosine(1000);
+  Denoiser zero = [](const RowMatrix& x, int) { return RowMatrix::Zero(x.rows(), x.cols()).eval(); };
+  RowMatrix guide = RowMatrix::Constant(3, 2, 0.8f), mask = RowMatrix::Zero(3, 2);
+  mask.col(0).setOnes();
+  int calls = 0;
+  DdimOptions o;
+  o.steps = 8;
+  // s = 0 while t >= t_stop: x̂₀ is the guide on masked entries, the model's elsewhere.
+  RowMatrix out = ddim_sample(zero, s, 3, 2, {0}, o, [&](RowMatrix& x0, int t) {
+    if (t >= 100) {
+      blend_towards(x0, guide, mask, 0.0);
+      ++calls;
+    }
+  });
+  EXPECT_EQ(calls, 7);  // 999 ... 142 of the 8 steps 999, 856, ..., 0 are >= 100
+  // The last step (t = 0) is unguided: its x̂₀ is the model's (zero).
+  EXPECT_EQ(out.cwiseAbs().maxCoeff(), 0.0f);
+  RowMatrix x0 = RowMatrix::Constant(3, 2, 0.2f);
+  blend_towards(x0, guide, mask, 0.5);
+  EXPECT_NEAR(x0(0, 0), 0.5f, 1e-6);
+  EXPECT_NEAR(x0(0, 1), 0.2f, 1e-6);
+}
+
+}  // namespace
+}  // namespace waymark
