@@ -8,6 +8,8 @@
 #include <functional>
 #include <vector>
 
+#include "diffusion/layers.h"
+
 namespace waymark {
 
 struct NoiseSchedule {
@@ -20,8 +22,6 @@ struct NoiseSchedule {
 // K timesteps evenly spaced from T−1 down to 0 (both ends included; K = 1 gives T−1 only),
 // e.g. T = 1000, K = 4: 999, 666, 333, 0.
 std::vector<int> ddim_timesteps(int train_steps, int sample_steps);
-
-using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct DdimOptions {
   int steps = 50;

@@ -40,5 +40,6 @@ waymark_test(test_collision
   collision/penetration_test.cpp)
 target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)
 waymark_test(test_diffusion
+  diffusion/layers_test.cpp
   diffusion/schedule_test.cpp)
 target_link_libraries(test_diffusion PRIVATE waymark_diffusion)

@@ -1,0 +1,89 @@
+#include "diffusion/layers.h"
+
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+
+namespace waymark {
+
+RowMatrix Linear::forward(const RowMatrix& x) const {
+  if (x.cols() != weight.cols())
+    throw Error("Linear: input has " + std::to_string(x.cols()) + " features, the layer expects " +
+                std::to_string(weight.cols()));
+  RowMatrix y = x * weight.transpose();
+  if (bias.size()) y.rowwise() += bias.transpose();
+  return y;
+}
+
+RowMatrix LayerNorm::forward(const RowMatrix& x) const {
+  if (x.cols() != weight.size()) throw Error("LayerNorm: feature size mismatch");
+  RowMatrix y(x.rows(), x.cols());
+  for (Eigen::Index r = 0; r < x.rows(); ++r) {
+    const float mean = x.row(r).mean();
+    const float var = (x.row(r).array() - mean).square().mean();
+    const float inv = 1.0f / std::sqrt(var + eps);
+    y.row(r) = ((x.row(r).array() - mean) * inv * weight.transpose().array() + bias.transpose().array()).matrix();
+  }
+  return y;
+}
+
+void elu_inplace(RowMatrix& x) {
+  x = x.unaryExpr([](float v) { return v > 0 ? v : std::expm1(v); });
+}
+
+void silu_inplace(RowMatrix& x) {
+  x = x.unaryExpr([](float v) { return v / (1.0f + std::exp(-v)); });
+}
+
+RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
+                                      const std::vector<std::uint8_t>* key_padding) const {
+  const Eigen::Index d = x.cols();
+  if (x.rows() != static_cast<Eigen::Index>(batch) * tokens) throw Error("attention: rows != batch × tokens");
+  if (heads <= 0 || d % heads != 0) throw Error("attention: model width is not divisible by the head count");
+  if (key_padding && key_padding->size() != static_cast<std::size_t>(x.rows()))
+    throw Error("attention: key padding mask has the wrong size");
+  const Eigen::Index dh = d / heads;
+  const RowMatrix qkv = in_proj.forward(x);  // [rows, 3d]
+  RowMatrix attended(x.rows(), d);
+  const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
+  RowMatrix scores(tokens, tokens);
+  for (int b = 0; b < batch; ++b) {
+    const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
+    for (int h = 0; h < heads; ++h) {
+      const auto q = qkv.block(r0, h * dh, tokens, dh);
+      const auto k = qkv.block(r0, d + h * dh, tokens, dh);
+      const auto v = qkv.block(r0, 2 * d + h * dh, tokens, dh);
+      scores.noalias() = (q * k.transpose()) * scale;
+      for (int i = 0; i < tokens; ++i) {
+        float mx = -std::numeric_limits<float>::infinity();
+        for (int j = 0; j < tokens; ++j) {
+          if (key_padding && (*key_padding)[static_cast<std::size_t>(r0 + j)])
+            scores(i, j) = -std::numeric_limits<float>::infinity();
+          mx = std::max(mx, scores(i, j));
+        }
+        float sum = 0;
+        for (int j = 0; j < tokens; ++j) {
+          const float e = std::isinf(scores(i, j)) ? 0.0f : std::exp(scores(i, j) - mx);
+          scores(i, j) = e;
+          sum += e;
+        }
+        if (sum > 0) scores.row(i) /= sum;  // a query with every key padded attends to nothing
+      }
+      attended.block(r0, h * dh, tokens, dh).noalias() = scores * v;
+    }
+  }
+  return out_proj.forward(attended);
+}
+
+RowMatrix sinusoid_table(int rows, int dim) {
+  RowMatrix t(rows, dim);
+  for (int p = 0; p < rows; ++p)
+    for (int i = 0; i < dim; ++i) {
+      const double freq = std::pow(10000.0, -static_cast<double>(2 * (i / 2)) / dim);
+      t(p, i) = static_cast<float>(i % 2 == 0 ? std::sin(p * freq) : std::cos(p * freq));
+    }
+  return t;
+}
+
+}  // namespace waymark

@@ -1,0 +1,43 @@
+#pragma once
+// Transformer building blocks on row-major Eigen matrices, mirroring the PyTorch modules the
+// trainer uses (same parameter shapes: Linear.weight is [out, in]; MultiheadAttention packs
+// q, k, v in in_proj_weight [3d, d]). Token matrices are [batch · tokens, d].
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+namespace waymark {
+
+using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Vecf = Eigen::VectorXf;
+
+struct Linear {
+  RowMatrix weight;                             // [out, in]
+  Vecf bias;                                    // [out]
+  RowMatrix forward(const RowMatrix& x) const;  // x W^T + b
+};
+
+struct LayerNorm {
+  Vecf weight, bias;
+  float eps = 1e-5f;
+  RowMatrix forward(const RowMatrix& x) const;  // per row: (x − mean) / sqrt(var + eps) · w + b
+};
+
+void elu_inplace(RowMatrix& x);   // x > 0 ? x : exp(x) − 1
+void silu_inplace(RowMatrix& x);  // x · sigmoid(x)
+
+struct MultiHeadAttention {
+  int heads = 4;
+  Linear in_proj;   // [3d, d]
+  Linear out_proj;  // [d, d]
+  // Self-attention within each of `batch` blocks of `tokens` rows. `key_padding` (optional,
+  // batch · tokens entries): nonzero marks a key that no query may attend to.
+  RowMatrix forward(const RowMatrix& x, int batch, int tokens,
+                    const std::vector<std::uint8_t>* key_padding = nullptr) const;
+};
+
+// The sinusoid table of "Attention is all you need": row p, column 2i = sin(p / 10000^(2i/d)),
+// column 2i + 1 = cos(·). Used for positions and, indexed by t, for diffusion time.
+RowMatrix sinusoid_table(int rows, int dim);
+
+}  // namespace waymark
