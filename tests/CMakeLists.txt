@@ -41,5 +41,6 @@ waymark_test(test_collision
 target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)
 waymark_test(test_diffusion
   diffusion/layers_test.cpp
+  diffusion/model_test.cpp
   diffusion/schedule_test.cpp)
 target_link_libraries(test_diffusion PRIVATE waymark_diffusion)

@@ -1,0 +1,281 @@
+#include "diffusion/model.h"
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "diffusion/rng.h"
+
+namespace waymark {
+using nlohmann::json;
+
+namespace {
+
+void activate(RowMatrix& x, Activation a) {
+  if (a == Activation::Elu)
+    elu_inplace(x);
+  else
+    silu_inplace(x);
+}
+
+struct Reader {
+  const SafetensorsFile& file;
+  const std::string& source;
+  std::vector<std::string> used;
+
+  RowMatrix matrix(const std::string& name, std::int64_t rows, std::int64_t cols) {
+    used.push_back(name);
+    const Tensor& t = file.at(name, source);
+    const std::vector<std::int64_t> want =
+        cols > 0 ? std::vector<std::int64_t>{rows, cols} : std::vector<std::int64_t>{rows};
+    if (t.shape != want) {
+      auto fmt = [](const std::vector<std::int64_t>& s) {
+        std::string o = "[";
+        for (std::size_t i = 0; i < s.size(); ++i) o += (i ? ", " : "") + std::to_string(s[i]);
+        return o + "]";
+      };
+      throw Error(source + ": tensor \"" + name + "\" has shape " + fmt(t.shape) + ", the architecture needs " +
+                  fmt(want));
+    }
+    const std::vector<float> v = t.to_float();
+    RowMatrix m(rows, cols > 0 ? cols : 1);
+    std::copy(v.begin(), v.end(), m.data());
+    return m;
+  }
+  Linear linear(const std::string& p, int out, int in) {
+    return {matrix(p + ".weight", out, in), matrix(p + ".bias", out, 0).col(0)};
+  }
+  LayerNorm norm(const std::string& p, int d) {
+    return {matrix(p + ".weight", d, 0).col(0), matrix(p + ".bias", d, 0).col(0)};
+  }
+};
+
+json arch_json(const Architecture& a) {
+  return {{"format_version", a.format_version},
+          {"stage", a.stage},
+          {"input_dim", a.input_dim},
+          {"output_dim", a.output_dim},
+          {"d_model", a.d_model},
+          {"layers", a.layers},
+          {"heads", a.heads},
+          {"ff", a.ff},
+          {"max_tokens", a.max_tokens},
+          {"train_steps", a.train_steps},
+          {"self_condition", a.self_condition},
+          {"activation", a.activation == Activation::Elu ? "elu" : "silu"}};
+}
+
+Architecture parse_arch(const std::string& text, const std::string& source) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw Error(source + ": __metadata__.waymark_model is not valid JSON: " + e.what());
+  }
+  Architecture a;
+  auto get = [&](const char* k, int& v) {
+    if (!j.contains(k) || !j[k].is_number_integer() || j[k].get<long long>() <= 0 || j[k].get<long long>() > 1000000)
+      throw Error(source + ": waymark_model." + k + " must be a positive integer");
+    v = j[k].get<int>();
+  };
+  get("format_version", a.format_version);
+  if (a.format_version != 1)
+    throw Error(source + ": model format version " + std::to_string(a.format_version) +
+                " is not supported (this build reads 1)");
+  get("input_dim", a.input_dim);
+  get("output_dim", a.output_dim);
+  get("d_model", a.d_model);
+  get("layers", a.layers);
+  get("heads", a.heads);
+  get("ff", a.ff);
+  get("max_tokens", a.max_tokens);
+  get("train_steps", a.train_steps);
+  if (a.d_model % a.heads) throw Error(source + ": d_model is not divisible by heads");
+  a.stage = j.value("stage", std::string("unknown"));
+  a.self_condition = j.value("self_condition", true);
+  const std::string act = j.value("activation", std::string("elu"));
+  if (act == "elu")
+    a.activation = Activation::Elu;
+  else if (act == "silu")
+    a.activation = Activation::Silu;
+  else
+    throw Error(source + ": unknown activation \"" + act + "\"");
+  return a;
+}
+
+}  // namespace
+
+StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::string& source) {
+  auto it = file.metadata.find("waymark_model");
+  if (it == file.metadata.end()) throw Error(source + ": not a Waymark model (no __metadata__.waymark_model)");
+  StageNetwork n;
+  n.arch_ = parse_arch(it->second, source);
+  const Architecture& a = n.arch_;
+  Reader r{file, source, {}};
+  const int in = a.input_dim * (a.self_condition ? 2 : 1), d = a.d_model;
+  n.input_ = r.linear("input", d, in);
+  n.time1_ = r.linear("time.linear1", d, d);
+  n.time2_ = r.linear("time.linear2", d, d);
+  for (int l = 0; l < a.layers; ++l) {
+    const std::string p = "layers." + std::to_string(l);
+    DecoderLayer L;
+    L.self_attn.heads = a.heads;
+    L.self_attn.in_proj = {r.matrix(p + ".self_attn.in_proj_weight", 3 * d, d),
+                           r.matrix(p + ".self_attn.in_proj_bias", 3 * d, 0).col(0)};
+    L.self_attn.out_proj = r.linear(p + ".self_attn.out_proj", d, d);
+    L.time_proj = r.linear(p + ".time_proj", d, d);
+    L.linear1 = r.linear(p + ".linear1", a.ff, d);
+    L.linear2 = r.linear(p + ".linear2", d, a.ff);
+    L.norm1 = r.norm(p + ".norm1", d);
+    L.norm2 = r.norm(p + ".norm2", d);
+    n.layers_.push_back(std::move(L));
+  }
+  n.merge_ = r.linear("head.merge", d, 2 * d);
+  n.film_ = r.linear("head.film", 2 * d, d);
+  n.out_ = r.linear("head.out", a.output_dim, d);
+  for (const auto& [name, t] : file.tensors)
+    if (std::find(r.used.begin(), r.used.end(), name) == r.used.end())
+      throw Error(source + ": unexpected tensor \"" + name + "\" for this architecture");
+  n.positions_ = sinusoid_table(a.max_tokens, d);
+  n.time_table_ = sinusoid_table(a.train_steps, d);
+  return n;
+}
+
+StageNetwork StageNetwork::load(const std::filesystem::path& path) {
+  return from_file(read_safetensors(path), path.string());
+}
+
+StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
+  SafetensorsFile f;
+  f.metadata["waymark_model"] = arch_json(a).dump();
+  std::uint64_t stream = 0;
+  auto put = [&](const std::string& name, std::vector<std::int64_t> shape, double scale) {
+    std::size_t n = 1;
+    for (auto s : shape) n *= static_cast<std::size_t>(s);
+    std::vector<float> v(n);
+    ++stream;
+    for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<float>(scale * counter_normal(seed, stream, i));
+    f.tensors[name] = make_f32(v, std::move(shape));
+  };
+  auto linear = [&](const std::string& p, int out, int in) {
+    put(p + ".weight", {out, in}, 1.0 / std::sqrt(static_cast<double>(in)));
+    put(p + ".bias", {out}, 0.02);
+  };
+  auto norm = [&](const std::string& p, int d) {
+    f.tensors[p + ".weight"] = make_f32(std::vector<float>(static_cast<std::size_t>(d), 1.0f), {d});
+    put(p + ".bias", {d}, 0.02);
+  };
+  const int in = a.input_dim * (a.self_condition ? 2 : 1), d = a.d_model;
+  linear("input", d, in);
+  linear("time.linear1", d, d);
+  linear("time.linear2", d, d);
+  for (int l = 0; l < a.layers; ++l) {
+    const std::string p = "layers." + std::to_string(l);
+    put(p + ".self_attn.in_proj_weight", {3 * d, d}, 1.0 / std::sqrt(static_cast<double>(d)));
+    put(p + ".self_attn.in_proj_bias", {3 * d}, 0.02);
+    linear(p + ".self_attn.out_proj", d, d);
+    linear(p + ".time_proj", d, d);
+    linear(p + ".linear1", a.ff, d);
+    linear(p + ".linear2", d, a.ff);
+    norm(p + ".norm1", d);
+    norm(p + ".norm2", d);
+  }
+  linear("head.merge", d, 2 * d);
+  linear("head.film", 2 * d, d);
+  linear("head.out", a.output_dim, d);
+  return from_file(f, "random model");
+}
+
+SafetensorsFile StageNetwork::to_file(bool f16) const {
+  SafetensorsFile f;
+  f.metadata["waymark_model"] = arch_json(arch_).dump();
+  auto put = [&](const std::string& name, const RowMatrix& m, bool vector) {
+    std::vector<float> v(m.data(), m.data() + m.size());
+    std::vector<std::int64_t> shape =
+        vector ? std::vector<std::int64_t>{m.rows()} : std::vector<std::int64_t>{m.rows(), m.cols()};
+    f.tensors[name] = f16 ? make_f16(v, shape) : make_f32(v, shape);
+  };
+  auto linear = [&](const std::string& p, const Linear& l) {
+    put(p + ".weight", l.weight, false);
+    put(p + ".bias", RowMatrix(l.bias), true);
+  };
+  auto norm = [&](const std::string& p, const LayerNorm& n) {
+    put(p + ".weight", RowMatrix(n.weight), true);
+    put(p + ".bias", RowMatrix(n.bias), true);
+  };
+  linear("input", input_);
+  linear("time.linear1", time1_);
+  linear("time.linear2", time2_);
+  for (std::size_t l = 0; l < layers_.size(); ++l) {
+    const std::string p = "layers." + std::to_string(l);
+    const DecoderLayer& L = layers_[l];
+    put(p + ".self_attn.in_proj_weight", L.self_attn.in_proj.weight, false);
+    put(p + ".self_attn.in_proj_bias", RowMatrix(L.self_attn.in_proj.bias), true);
+    linear(p + ".self_attn.out_proj", L.self_attn.out_proj);
+    linear(p + ".time_proj", L.time_proj);
+    linear(p + ".linear1", L.linear1);
+    linear(p + ".linear2", L.linear2);
+    norm(p + ".norm1", L.norm1);
+    norm(p + ".norm2", L.norm2);
+  }
+  linear("head.merge", merge_);
+  linear("head.film", film_);
+  linear("head.out", out_);
+  return f;
+}
+
+RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond, const std::vector<int>& t, int batch,
+                                int tokens, const std::vector<std::uint8_t>* key_padding) const {
+  const Architecture& a = arch_;
+  if (x_t.cols() != a.input_dim)
+    throw Error("model " + a.stage + ": input has " + std::to_string(x_t.cols()) +
+                " features per token, the model expects " + std::to_string(a.input_dim));
+  if (tokens > a.max_tokens) throw Error("model " + a.stage + ": too many tokens (" + std::to_string(tokens) + ")");
+  if (static_cast<int>(t.size()) != batch) throw Error("model: one diffusion step per batch element is needed");
+  RowMatrix in = x_t;
+  if (a.self_condition) {
+    in.resize(x_t.rows(), 2 * a.input_dim);
+    in << x_t, self_cond;
+  }
+  // Time embedding: sinusoid row t -> Linear -> SiLU -> Linear, computed once per call.
+  RowMatrix temb(batch, a.d_model);
+  for (int b = 0; b < batch; ++b) {
+    if (t[static_cast<std::size_t>(b)] < 0 || t[static_cast<std::size_t>(b)] >= a.train_steps)
+      throw Error("model: diffusion step out of range");
+    temb.row(b) = time_table_.row(t[static_cast<std::size_t>(b)]);
+  }
+  temb = time1_.forward(temb);
+  silu_inplace(temb);
+  temb = time2_.forward(temb);
+
+  const RowMatrix emb = input_.forward(in);
+  RowMatrix h = emb;
+  for (int b = 0; b < batch; ++b)
+    h.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens) += positions_.topRows(tokens);
+  for (const DecoderLayer& L : layers_) {
+    RowMatrix att = L.self_attn.forward(h, batch, tokens, key_padding);
+    const RowMatrix tp = L.time_proj.forward(temb);
+    for (int b = 0; b < batch; ++b)
+      att.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens).rowwise() += tp.row(b);
+    h = L.norm1.forward(h + att);
+    RowMatrix ff = L.linear1.forward(h);
+    activate(ff, a.activation);
+    h = L.norm2.forward(h + L.linear2.forward(ff));
+  }
+  // FiLM residual head: merge [embedding, output], scale and shift from the time embedding.
+  RowMatrix cat(h.rows(), 2 * a.d_model);
+  cat << emb, h;
+  RowMatrix m = merge_.forward(cat);
+  RowMatrix tt = temb;
+  silu_inplace(tt);
+  const RowMatrix ss = film_.forward(tt);  // [batch, 2d]: scale, shift
+  for (int b = 0; b < batch; ++b) {
+    auto rows = m.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens);
+    const auto scale = ss.row(b).head(a.d_model), shift = ss.row(b).tail(a.d_model);
+    for (Eigen::Index r = 0; r < rows.rows(); ++r)
+      rows.row(r) = (rows.row(r).array() * (1.0f + scale.array()) + shift.array()).matrix();
+  }
+  activate(m, a.activation);
+  return out_.forward(m + h);
+}
+
+}  // namespace waymark
