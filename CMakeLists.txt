@@ -10,6 +10,7 @@ option(WAYMARK_NATIVE "Compile for the building machine's CPU (-march=native)" O
 option(WAYMARK_WERROR "Treat compiler warnings as errors" OFF)
 option(WAYMARK_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(WAYMARK_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(WAYMARK_TRAINING "Build the LibTorch trainer (needs libtorch-dev)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -24,6 +25,10 @@ find_package(CLI11 REQUIRED)
 find_package(OpenMesh CONFIG REQUIRED)
 find_package(assimp REQUIRED)
 find_package(CGAL REQUIRED)
+if(WAYMARK_TRAINING)
+  # Imported targets are directory-scoped: found here so tests/ sees them too.
+  find_package(Torch REQUIRED)
+endif()
 
 # Flags shared by every Waymark target.
 add_library(waymark_flags INTERFACE)
@@ -46,6 +51,9 @@ add_subdirectory(planning)
 add_subdirectory(motion)
 add_subdirectory(collision)
 add_subdirectory(diffusion)
+if(WAYMARK_TRAINING)
+  add_subdirectory(training)
+endif()
 add_subdirectory(pipeline)
 add_subdirectory(examples)
 

@@ -49,7 +49,7 @@ struct Reader {
   }
 };
 
-json arch_json(const Architecture& a) {
+json arch_json_object(const Architecture& a) {
   return {{"format_version", a.format_version},
           {"stage", a.stage},
           {"input_dim", a.input_dim},
@@ -64,7 +64,9 @@ json arch_json(const Architecture& a) {
           {"activation", a.activation == Activation::Elu ? "elu" : "silu"}};
 }
 
-Architecture parse_arch(const std::string& text, const std::string& source) {
+}  // namespace
+
+Architecture parse_architecture(const std::string& text, const std::string& source) {
   json j;
   try {
     j = json::parse(text);
@@ -102,13 +104,13 @@ Architecture parse_arch(const std::string& text, const std::string& source) {
   return a;
 }
 
-}  // namespace
+std::string architecture_json(const Architecture& a) { return arch_json_object(a).dump(); }
 
 StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::string& source) {
   auto it = file.metadata.find("waymark_model");
   if (it == file.metadata.end()) throw Error(source + ": not a Waymark model (no __metadata__.waymark_model)");
   StageNetwork n;
-  n.arch_ = parse_arch(it->second, source);
+  n.arch_ = parse_architecture(it->second, source);
   const Architecture& a = n.arch_;
   Reader r{file, source, {}};
   const int in = a.input_dim * (a.self_condition ? 2 : 1), d = a.d_model;
@@ -146,7 +148,7 @@ StageNetwork StageNetwork::load(const std::filesystem::path& path) {
 
 StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
   SafetensorsFile f;
-  f.metadata["waymark_model"] = arch_json(a).dump();
+  f.metadata["waymark_model"] = architecture_json(a);
   std::uint64_t stream = 0;
   auto put = [&](const std::string& name, std::vector<std::int64_t> shape, double scale) {
     std::size_t n = 1;
@@ -187,7 +189,7 @@ StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
 
 SafetensorsFile StageNetwork::to_file(bool f16) const {
   SafetensorsFile f;
-  f.metadata["waymark_model"] = arch_json(arch_).dump();
+  f.metadata["waymark_model"] = architecture_json(arch_);
   auto put = [&](const std::string& name, const RowMatrix& m, bool vector) {
     std::vector<float> v(m.data(), m.data() + m.size());
     std::vector<std::int64_t> shape =

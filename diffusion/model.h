@@ -40,6 +40,10 @@ struct DecoderLayer {
   LayerNorm norm1, norm2;
 };
 
+// The architecture as the JSON stored in `__metadata__["waymark_model"]`, and back.
+std::string architecture_json(const Architecture& a);
+Architecture parse_architecture(const std::string& json_text, const std::string& source);
+
 class StageNetwork {
  public:
   // Reads and validates a model file: every tensor present with the shape the architecture

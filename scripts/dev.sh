@@ -2,7 +2,8 @@
 # The README's two quick-start commands:
 #   scripts/dev.sh demo   install what is missing, build, plan the bundled cluttered room
 #   scripts/dev.sh test   install what is missing, build, run the whole test suite
-# Both build in ./build (Release, warnings as errors, -march=native; -j2 for 2-core machines).
+# Both build in ./build (Release, warnings as errors, -march=native, with the LibTorch
+# trainer; -j2 for 2-core machines).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,7 +14,7 @@ case "$mode" in
 esac
 
 scripts/install-deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_WERROR=ON
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_WERROR=ON -DWAYMARK_TRAINING=ON
 cmake --build build -j "${WAYMARK_JOBS:-2}"
 
 if [ "$mode" = demo ]; then

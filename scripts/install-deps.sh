@@ -10,6 +10,8 @@ PACKAGES=(
   libopenmesh-dev libassimp-dev libtet1.5-dev
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  # The trainer: LibTorch, and OpenBLAS so it does not fall back to the reference BLAS.
+  libtorch-dev libopenblas0-pthread
 )
 
 missing=()

@@ -44,3 +44,7 @@ waymark_test(test_diffusion
   diffusion/model_test.cpp
   diffusion/schedule_test.cpp)
 target_link_libraries(test_diffusion PRIVATE waymark_diffusion)
+if(WAYMARK_TRAINING)
+  waymark_test(test_training training/parity_test.cpp)
+  target_link_libraries(test_training PRIVATE waymark_training waymark_diffusion)
+endif()
