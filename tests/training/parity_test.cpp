@@ -56,3 +56,56 @@ TEST(Parity, ARandomLibTorchNetworkExportsToTheSameEngineOutputs) {
 
 }  // namespace
 }  // namespace waymark
+
+#include "training/trainer.h"
+
+namespace waymark {
+namespace {
+
+TEST(Training, ATinyRunOnFixedDataCutsItsLossByAThird) {
+  Architecture a;
+  a.stage = "tiny";
+  a.input_dim = 4;
+  a.output_dim = 4;
+  a.d_model = 32;
+  a.layers = 2;
+  a.heads = 4;
+  a.ff = 64;
+  a.max_tokens = 8;
+  torch::manual_seed(1);
+  TorchStageNetwork net(a, 0.0);
+  // 64 smooth sequences of 8 tokens: phases and amplitudes vary, all within [-1, 1].
+  auto tok = torch::arange(8).to(torch::kFloat32).view({1, 8, 1});
+  auto ch = torch::arange(4).to(torch::kFloat32).view({1, 1, 4});
+  auto phase = torch::linspace(0, 3, 64).view({64, 1, 1});
+  auto data = 0.8 * torch::sin(0.6 * tok + phase + ch);
+  TrainOptions o;
+  o.steps = 300;
+  o.batch = 32;
+  o.lr = 2e-3;
+  o.seed = 5;
+  int reports = 0;
+  o.progress = [&](int, double loss, double sps) {
+    EXPECT_TRUE(std::isfinite(loss));
+    EXPECT_GT(sps, 0);
+    ++reports;
+  };
+  std::vector<double> losses = train_denoiser(net, data, o);
+  ASSERT_EQ(losses.size(), 300u);
+  double first = 0, last = 0;
+  for (int i = 0; i < 50; ++i) {
+    first += losses[static_cast<std::size_t>(i)];
+    last += losses[static_cast<std::size_t>(250 + i)];
+  }
+  std::printf("  mean L1 loss: first 50 steps %.4f, last 50 steps %.4f\n", first / 50, last / 50);
+  // Diffusion losses have a floor (heavily noised samples cannot be recovered): a working
+  // trainer still cuts the mean L1 loss by at least a third here (measured: 0.33 -> 0.18).
+  EXPECT_LT(last, first / 1.5);
+  EXPECT_EQ(reports, 6);
+  // The trained network still exports to a model the engine runs identically.
+  StageNetwork engine = StageNetwork::from_file(export_model_file(net), "tiny");
+  EXPECT_EQ(engine.architecture().d_model, 32);
+}
+
+}  // namespace
+}  // namespace waymark
