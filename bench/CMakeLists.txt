@@ -12,3 +12,9 @@ add_executable(bench_collision bench_collision.cpp)
 target_link_libraries(bench_collision PRIVATE waymark_collision waymark_collision_embree waymark_collision_cgal
   waymark_scene_cgal benchmark::benchmark)
 set_target_properties(bench_collision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+if(WAYMARK_TRAINING)
+  add_executable(bench_engine bench_engine.cpp)
+  target_link_libraries(bench_engine PRIVATE waymark_training waymark_diffusion benchmark::benchmark)
+  set_target_properties(bench_engine PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endif()
