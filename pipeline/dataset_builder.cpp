@@ -446,7 +446,6 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
     p.tensors["length"] = make_i32(ms_len, {M});
     p.tensors["grid_start"] = make_i32(ms_grid_start, {M});
     std::vector<float> mp;
-    std::vector<std::uint8_t> mp_mask;
     for (std::size_t i = 0; i < ms_frames.size(); ++i) {
       if (ms_frames[i] < 0) continue;
       const std::size_t u = static_cast<std::size_t>(ms_frames[i]);

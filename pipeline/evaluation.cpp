@@ -134,11 +134,14 @@ MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
 
 EvalReport evaluate(const fs::path& reference, const fs::path& generated, const EvalOptions& opt) {
   if (opt.fd_stride < 1) throw Error("eval: the FD stride must be at least 1");
+  std::error_code ec;
+  for (const fs::path& d : {reference, generated})
+    if (!fs::is_directory(d, ec)) throw Error(d.string() + ": not a dataset folder");
   EvalReport rep;
   SetData ref = load_set(reference, opt, &rep.skipped);
   if (ref.fd_rows.rows() < 2) throw Error(reference.string() + ": too few frames for FD statistics");
   const Gaussian g = fit_gaussian(ref.fd_rows);
-  const bool same = fs::equivalent(reference, generated);
+  const bool same = fs::equivalent(reference, generated, ec);
   SetData gen = same ? ref : load_set(generated, opt, &rep.skipped);
   rep.reference = metrics_of(ref, g);
   rep.generated = same ? rep.reference : metrics_of(gen, g);

@@ -157,7 +157,6 @@ class Reader {
   }
 
   const json& raw() const { return j_; }
-  const std::string& path() const { return path_; }
 
  private:
   const fs::path& file_;

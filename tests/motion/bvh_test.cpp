@@ -1,10 +1,11 @@
+#include "motion/bvh.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <random>
 
 #include "core/error.h"
-#include "motion/bvh.h"
 #include "motion/rotation.h"
 #include "test_util.h"
 
@@ -43,7 +44,8 @@ TEST(Rotation, SixDRoundTripsAndProjectsToARotation) {
 // in centimetres with XYZ rotation channels.
 std::string cmu_bvh(int frames, bool drop_left_hand = false) {
   std::ostringstream s;
-  s << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation\n";
+  s << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation "
+       "Zrotation\n";
   auto leg = [&](const char* side, double x) {
     s << " JOINT " << side << "UpLeg\n {\n  OFFSET " << x << " -8 0\n  CHANNELS 3 Xrotation Yrotation Zrotation\n"
       << "  JOINT " << side << "Leg\n  {\n   OFFSET 0 -42 0\n   CHANNELS 3 Xrotation Yrotation Zrotation\n"
@@ -61,11 +63,15 @@ std::string cmu_bvh(int frames, bool drop_left_hand = false) {
     << "      JOINT Head\n      {\n       OFFSET 0 6 0\n       CHANNELS 3 Xrotation Yrotation Zrotation\n"
     << "       End Site\n       {\n        OFFSET 0 10 0\n       }\n      }\n     }\n    }\n";
   auto arm = [&](const char* side, double x) {
-    s << "    JOINT " << side << "Shoulder\n    {\n     OFFSET " << x << " 10 0\n     CHANNELS 3 Xrotation Yrotation Zrotation\n"
-      << "     JOINT " << side << "Arm\n     {\n      OFFSET " << 2 * x << " 0 0\n      CHANNELS 3 Xrotation Yrotation Zrotation\n"
-      << "      JOINT " << side << "ForeArm\n      {\n       OFFSET " << 3 * x << " 0 0\n       CHANNELS 3 Xrotation Yrotation Zrotation\n";
+    s << "    JOINT " << side << "Shoulder\n    {\n     OFFSET " << x
+      << " 10 0\n     CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "     JOINT " << side << "Arm\n     {\n      OFFSET " << 2 * x
+      << " 0 0\n      CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      << "      JOINT " << side << "ForeArm\n      {\n       OFFSET " << 3 * x
+      << " 0 0\n       CHANNELS 3 Xrotation Yrotation Zrotation\n";
     if (!(drop_left_hand && x > 0))
-      s << "       JOINT " << side << "Hand\n       {\n        OFFSET " << 3 * x << " 0 0\n        CHANNELS 3 Xrotation Yrotation Zrotation\n"
+      s << "       JOINT " << side << "Hand\n       {\n        OFFSET " << 3 * x
+        << " 0 0\n        CHANNELS 3 Xrotation Yrotation Zrotation\n"
         << "        End Site\n        {\n         OFFSET " << x << " 0 0\n        }\n       }\n";
     else
       s << "       End Site\n       {\n        OFFSET " << x << " 0 0\n       }\n";
@@ -97,11 +103,36 @@ TEST(Bvh, CmuNamesMapAndExtraJointsAreDroppedAndUnitsDetected) {
   EXPECT_NEAR(im.clip.fps, 120.0, 0.01);
   // Rest pose: the head (through Neck1) sits 10 cm above the neck.
   EXPECT_NEAR(im.clip.skeleton.offsets[kHead].y(), 0.10, 1e-12);
-  // Global positions of mapped joints equal a direct FK of the file: check one frame for
-  // the wrist, whose chain has no dropped joints.
+  // Global positions of mapped joints equal a direct FK of the file (written here from the
+  // BVH definition: XYZ channels, cm) for joints whose chains have no dropped joint.
   std::vector<GlobalPose> g = forward_kinematics(im.clip);
   EXPECT_NEAR(g[0].position[kPelvis].y(), 0.90, 1e-12);
   EXPECT_NEAR(g[4].position[kPelvis].z(), 0.08, 1e-12);
+  for (std::size_t frame : {0u, 3u}) {
+    std::vector<Eigen::Matrix3d> R(f.joints.size());
+    std::vector<Eigen::Vector3d> P(f.joints.size());
+    const auto& row = f.frames[frame];
+    for (std::size_t b = 0; b < f.joints.size(); ++b) {
+      const BvhJoint& j = f.joints[b];
+      const int c = j.first_channel + (j.parent < 0 ? 3 : 0);
+      const Eigen::Matrix3d r = euler_to_matrix("XYZ", {row[c], row[c + 1], row[c + 2]});
+      const Eigen::Vector3d t = j.parent < 0 ? Eigen::Vector3d(row[0], row[1], row[2]) : j.offset;
+      R[b] = j.parent < 0 ? r : Eigen::Matrix3d(R[static_cast<std::size_t>(j.parent)] * r);
+      P[b] = j.parent < 0
+                 ? t
+                 : Eigen::Vector3d(P[static_cast<std::size_t>(j.parent)] + R[static_cast<std::size_t>(j.parent)] * t);
+    }
+    auto file_joint = [&](const std::string& name) {
+      for (std::size_t b = 0; b < f.joints.size(); ++b)
+        if (f.joints[b].name == name) return b;
+      return f.joints.size();
+    };
+    for (const auto& [ours, theirs] : {std::pair<int, std::string>{kLeftWrist, "LeftHand"},
+                                       {kRightFoot, "RightToeBase"},
+                                       {kRightElbow, "RightForeArm"}})
+      EXPECT_LT((g[frame].position[static_cast<std::size_t>(ours)] - 0.01 * P[file_joint(theirs)]).norm(), 1e-9)
+          << theirs;
+  }
 }
 
 TEST(Bvh, MissingJointsAreNamed) {
