@@ -2,6 +2,8 @@
 add_library(waymark_diffusion STATIC
   layers.cpp
   model.cpp
+  vq.cpp
+  codes.cpp
   rng.cpp
   schedule.cpp)
 target_link_libraries(waymark_diffusion PUBLIC waymark_core waymark_flags PRIVATE nlohmann_json::nlohmann_json)

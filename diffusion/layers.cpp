@@ -4,14 +4,31 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/parallel.h"
 
 namespace waymark {
+
+namespace {
+int g_engine_threads = 0;
+constexpr Eigen::Index kRowBlock = 64;
+}  // namespace
+
+void set_engine_threads(int threads) { g_engine_threads = threads; }
+int engine_threads() { return g_engine_threads > 0 ? g_engine_threads : default_thread_count(); }
 
 RowMatrix Linear::forward(const RowMatrix& x) const {
   if (x.cols() != weight.cols())
     throw Error("Linear: input has " + std::to_string(x.cols()) + " features, the layer expects " +
                 std::to_string(weight.cols()));
-  RowMatrix y = x * weight.transpose();
+  RowMatrix y(x.rows(), weight.rows());
+  const Eigen::Index blocks = (x.rows() + kRowBlock - 1) / kRowBlock;
+  const double flops = static_cast<double>(x.rows()) * static_cast<double>(x.cols() * weight.rows());
+  // Every block is the same product whatever the thread count: bit-identical results.
+  auto block = [&](std::size_t i, int) {
+    const Eigen::Index r0 = static_cast<Eigen::Index>(i) * kRowBlock, n = std::min(kRowBlock, x.rows() - r0);
+    y.middleRows(r0, n).noalias() = x.middleRows(r0, n) * weight.transpose();
+  };
+  parallel_interleaved(static_cast<std::size_t>(blocks), flops > 2e7 ? engine_threads() : 1, block);
   if (bias.size()) y.rowwise() += bias.transpose();
   return y;
 }
@@ -47,8 +64,10 @@ RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
   const RowMatrix qkv = in_proj.forward(x);  // [rows, 3d]
   RowMatrix attended(x.rows(), d);
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
-  RowMatrix scores(tokens, tokens);
-  for (int b = 0; b < batch; ++b) {
+  const bool is_causal = causal;
+  parallel_interleaved(static_cast<std::size_t>(batch), batch > 1 ? engine_threads() : 1, [&](std::size_t bi, int) {
+    const int b = static_cast<int>(bi);
+    RowMatrix scores(tokens, tokens);
     const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
     for (int h = 0; h < heads; ++h) {
       const auto q = qkv.block(r0, h * dh, tokens, dh);
@@ -58,7 +77,7 @@ RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
       for (int i = 0; i < tokens; ++i) {
         float mx = -std::numeric_limits<float>::infinity();
         for (int j = 0; j < tokens; ++j) {
-          if (key_padding && (*key_padding)[static_cast<std::size_t>(r0 + j)])
+          if ((key_padding && (*key_padding)[static_cast<std::size_t>(r0 + j)]) || (is_causal && j > i))
             scores(i, j) = -std::numeric_limits<float>::infinity();
           mx = std::max(mx, scores(i, j));
         }
@@ -72,7 +91,7 @@ RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
       }
       attended.block(r0, h * dh, tokens, dh).noalias() = scores * v;
     }
-  }
+  });
   return out_proj.forward(attended);
 }
 

@@ -14,8 +14,13 @@ using Vecf = Eigen::VectorXf;
 struct Linear {
   RowMatrix weight;                             // [out, in]
   Vecf bias;                                    // [out]
-  RowMatrix forward(const RowMatrix& x) const;  // x W^T + b
+  RowMatrix forward(const RowMatrix& x) const;  // x W^T + b (large inputs: fixed 64-row blocks in parallel)
 };
+
+// Threads the engine's matrix products and attention use (0 = default_thread_count()).
+// Work is split into fixed blocks whatever the count, so results are bit-identical for any.
+void set_engine_threads(int threads);
+int engine_threads();
 
 struct LayerNorm {
   Vecf weight, bias;
@@ -28,8 +33,9 @@ void silu_inplace(RowMatrix& x);  // x · sigmoid(x)
 
 struct MultiHeadAttention {
   int heads = 4;
-  Linear in_proj;   // [3d, d]
-  Linear out_proj;  // [d, d]
+  bool causal = false;  // query i attends to keys j <= i only (the code GPT)
+  Linear in_proj;       // [3d, d]
+  Linear out_proj;      // [d, d]
   // Self-attention within each of `batch` blocks of `tokens` rows. `key_padding` (optional,
   // batch · tokens entries): nonzero marks a key that no query may attend to.
   RowMatrix forward(const RowMatrix& x, int batch, int tokens,

@@ -1,5 +1,7 @@
 #include "diffusion/model.h"
 
+#include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -61,8 +63,15 @@ json arch_json_object(const Architecture& a) {
           {"max_tokens", a.max_tokens},
           {"train_steps", a.train_steps},
           {"self_condition", a.self_condition},
-          {"activation", a.activation == Activation::Elu ? "elu" : "silu"}};
+          {"activation", a.activation == Activation::Elu ? "elu" : "silu"},
+          {"prefix", a.prefix},
+          {"frame_cond", a.frame_cond},
+          {"length_classes", a.length_classes},
+          {"length_min", a.length_min},
+          {"causal", a.causal}};
 }
+
+json vec_json(const Vecf& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
 
 }  // namespace
 
@@ -93,7 +102,23 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
   get("train_steps", a.train_steps);
   if (a.d_model % a.heads) throw Error(source + ": d_model is not divisible by heads");
   a.stage = j.value("stage", std::string("unknown"));
-  a.self_condition = j.value("self_condition", true);
+  try {
+    a.self_condition = j.value("self_condition", true);
+    a.prefix = j.value("prefix", std::vector<int>{});
+    a.frame_cond = j.value("frame_cond", 0);
+    a.length_classes = j.value("length_classes", 0);
+    a.length_min = j.value("length_min", 0);
+    a.causal = j.value("causal", false);
+  } catch (const json::exception& e) {
+    throw Error(source + ": waymark_model has a field of the wrong type: " + e.what());
+  }
+  for (int d : a.prefix)
+    if (d <= 0 || d > 1000000) throw Error(source + ": waymark_model.prefix dims must be positive");
+  if (a.frame_cond < 0 || a.length_classes < 0 || a.length_min < 0 ||
+      (a.length_classes > 0 && a.length_min >= a.length_classes))
+    throw Error(source + ": waymark_model frame_cond / length_classes / length_min out of range");
+  if (a.length_classes > 0 && a.prefix.empty()) throw Error(source + ": a length head needs prefix condition tokens");
+  if (a.prefix_tokens() >= a.max_tokens) throw Error(source + ": max_tokens must exceed the prefix token count");
   const std::string act = j.value("activation", std::string("elu"));
   if (act == "elu")
     a.activation = Activation::Elu;
@@ -105,6 +130,53 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
 }
 
 std::string architecture_json(const Architecture& a) { return arch_json_object(a).dump(); }
+
+RowMatrix Normalization::normalize(const RowMatrix& x) const {
+  if (empty()) return x;
+  RowMatrix y(x.rows(), x.cols());
+  for (Eigen::Index c = 0; c < x.cols(); ++c) {
+    const float range = max[c] - min[c] > 1e-8f ? max[c] - min[c] : 1.0f;
+    y.col(c) = (((x.col(c).array() - mean[c]) / std[c] - min[c]) * (2.0f / range) - 1.0f).matrix();
+  }
+  return y;
+}
+
+RowMatrix Normalization::denormalize(const RowMatrix& x) const {
+  if (empty()) return x;
+  RowMatrix y(x.rows(), x.cols());
+  for (Eigen::Index c = 0; c < x.cols(); ++c) {
+    const float range = max[c] - min[c] > 1e-8f ? max[c] - min[c] : 1.0f;
+    y.col(c) = (((x.col(c).array() + 1.0f) * (range / 2.0f) + min[c]) * std[c] + mean[c]).matrix();
+  }
+  return y;
+}
+
+std::string normalization_json(const Normalization& n) {
+  return json{{"mean", vec_json(n.mean)}, {"std", vec_json(n.std)}, {"min", vec_json(n.min)}, {"max", vec_json(n.max)}}
+      .dump();
+}
+
+Normalization parse_normalization(const std::string& text, int dim, const std::string& source) {
+  Normalization n;
+  try {
+    const json j = json::parse(text);
+    for (auto [key, v] :
+         {std::pair<const char*, Vecf*>{"mean", &n.mean}, {"std", &n.std}, {"min", &n.min}, {"max", &n.max}}) {
+      const std::vector<float> f = j.at(key).get<std::vector<float>>();
+      if (static_cast<int>(f.size()) != dim)
+        throw Error(source + ": waymark_normalization." + key + " has " + std::to_string(f.size()) +
+                    " values, the model has " + std::to_string(dim) + " outputs");
+      *v = Eigen::Map<const Vecf>(f.data(), dim);
+    }
+  } catch (const json::exception& e) {
+    throw Error(source + ": __metadata__.waymark_normalization is malformed: " + e.what());
+  }
+  for (int i = 0; i < dim; ++i)
+    if (!(n.std[i] > 0) || !std::isfinite(n.mean[i]) || !std::isfinite(n.min[i]) || !std::isfinite(n.max[i]))
+      throw Error(source + ": waymark_normalization has a non-finite value or a std <= 0 at output " +
+                  std::to_string(i));
+  return n;
+}
 
 StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::string& source) {
   auto it = file.metadata.find("waymark_model");
@@ -121,6 +193,7 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
     const std::string p = "layers." + std::to_string(l);
     DecoderLayer L;
     L.self_attn.heads = a.heads;
+    L.self_attn.causal = a.causal;
     L.self_attn.in_proj = {r.matrix(p + ".self_attn.in_proj_weight", 3 * d, d),
                            r.matrix(p + ".self_attn.in_proj_bias", 3 * d, 0).col(0)};
     L.self_attn.out_proj = r.linear(p + ".self_attn.out_proj", d, d);
@@ -134,11 +207,26 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
   n.merge_ = r.linear("head.merge", d, 2 * d);
   n.film_ = r.linear("head.film", 2 * d, d);
   n.out_ = r.linear("head.out", a.output_dim, d);
+  for (int j = 0; j < a.prefix_tokens(); ++j)
+    n.cond_.push_back(r.linear("cond." + std::to_string(j), d, a.prefix[static_cast<std::size_t>(j)]));
+  if (a.frame_cond > 0) n.frame_cond_ = r.linear("frame_cond", d, a.frame_cond);
+  if (a.length_classes > 0) {
+    n.length_token_ = r.matrix("length.token", d, 0).col(0);
+    n.length_out_ = r.linear("length.out", a.length_classes, d);
+  }
   for (const auto& [name, t] : file.tensors)
     if (std::find(r.used.begin(), r.used.end(), name) == r.used.end())
       throw Error(source + ": unexpected tensor \"" + name + "\" for this architecture");
   n.positions_ = sinusoid_table(a.max_tokens, d);
   n.time_table_ = sinusoid_table(a.train_steps, d);
+  for (const auto& [k, v] : file.metadata) {
+    if (k == "waymark_normalization")
+      n.norm_ = parse_normalization(v, a.output_dim, source);
+    else if (k != "waymark_model")
+      n.extra_metadata[k] = v;
+  }
+  for (Linear* l : {&n.input_, &n.out_})
+    if (!l->weight.allFinite() || !l->bias.allFinite()) throw Error(source + ": the weights contain NaN or infinity");
   return n;
 }
 
@@ -184,6 +272,13 @@ StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
   linear("head.merge", d, 2 * d);
   linear("head.film", 2 * d, d);
   linear("head.out", a.output_dim, d);
+  for (int j = 0; j < a.prefix_tokens(); ++j)
+    linear("cond." + std::to_string(j), d, a.prefix[static_cast<std::size_t>(j)]);
+  if (a.frame_cond > 0) linear("frame_cond", d, a.frame_cond);
+  if (a.length_classes > 0) {
+    put("length.token", {d}, 1.0);
+    linear("length.out", a.length_classes, d);
+  }
   return from_file(f, "random model");
 }
 
@@ -222,17 +317,96 @@ SafetensorsFile StageNetwork::to_file(bool f16) const {
   linear("head.merge", merge_);
   linear("head.film", film_);
   linear("head.out", out_);
+  for (std::size_t j = 0; j < cond_.size(); ++j) linear("cond." + std::to_string(j), cond_[j]);
+  if (arch_.frame_cond > 0) linear("frame_cond", frame_cond_);
+  if (arch_.length_classes > 0) {
+    put("length.token", RowMatrix(length_token_), true);
+    linear("length.out", length_out_);
+  }
+  for (const auto& [k, v] : extra_metadata) f.metadata[k] = v;
+  if (!norm_.empty()) f.metadata["waymark_normalization"] = normalization_json(norm_);
   return f;
 }
 
-RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond, const std::vector<int>& t, int batch,
-                                int tokens, const std::vector<std::uint8_t>* key_padding) const {
+EncodedConditions StageNetwork::encode(const Conditions& c, int batch, int tokens) const {
   const Architecture& a = arch_;
+  const std::string who = "model " + a.stage + ": ";
+  if (static_cast<int>(c.prefix.size()) != a.prefix_tokens())
+    throw Error(who + std::to_string(c.prefix.size()) + " prefix conditions given, the model has " +
+                std::to_string(a.prefix_tokens()));
+  EncodedConditions e;
+  e.batch = batch;
+  e.tokens = tokens;
+  const int P = a.prefix_tokens();
+  e.prefix.resize(static_cast<Eigen::Index>(batch) * P, a.d_model);
+  for (int j = 0; j < P; ++j) {
+    const RowMatrix& m = c.prefix[static_cast<std::size_t>(j)];
+    if (m.rows() != batch || m.cols() != a.prefix[static_cast<std::size_t>(j)])
+      throw Error(who + "prefix condition " + std::to_string(j) + " is " + std::to_string(m.rows()) + " x " +
+                  std::to_string(m.cols()) + ", expected " + std::to_string(batch) + " x " +
+                  std::to_string(a.prefix[static_cast<std::size_t>(j)]));
+    const RowMatrix emb = cond_[static_cast<std::size_t>(j)].forward(m);
+    for (int b = 0; b < batch; ++b) e.prefix.row(static_cast<Eigen::Index>(b) * P + j) = emb.row(b);
+  }
+  if (a.frame_cond > 0) {
+    if (c.frame.rows() != static_cast<Eigen::Index>(batch) * tokens || c.frame.cols() != a.frame_cond)
+      throw Error(who + "the frame condition must be " + std::to_string(batch * tokens) + " x " +
+                  std::to_string(a.frame_cond));
+    e.frame = frame_cond_.forward(c.frame);
+  } else if (c.frame.size()) {
+    throw Error(who + "this model takes no frame condition");
+  }
+  return e;
+}
+
+RowMatrix StageNetwork::run_layers(RowMatrix h, const RowMatrix* temb, int batch, int seq,
+                                   const std::vector<std::uint8_t>* key_padding) const {
+  for (const DecoderLayer& L : layers_) {
+    RowMatrix att = L.self_attn.forward(h, batch, seq, key_padding);
+    if (temb) {
+      const RowMatrix tp = L.time_proj.forward(*temb);
+      for (int b = 0; b < batch; ++b) att.middleRows(static_cast<Eigen::Index>(b) * seq, seq).rowwise() += tp.row(b);
+    }
+    h = L.norm1.forward(h + att);
+    RowMatrix ff = L.linear1.forward(h);
+    activate(ff, arch_.activation);
+    h = L.norm2.forward(h + L.linear2.forward(ff));
+  }
+  return h;
+}
+
+RowMatrix StageNetwork::length_logits(const EncodedConditions& cond) const {
+  const Architecture& a = arch_;
+  if (a.length_classes == 0) throw Error("model " + a.stage + " has no length head");
+  const int P = a.prefix_tokens(), batch = cond.batch;
+  if (cond.prefix.rows() != static_cast<Eigen::Index>(batch) * P) throw Error("model: conditions of another model");
+  RowMatrix h = cond.prefix;
+  for (int b = 0; b < batch; ++b) {
+    h.row(static_cast<Eigen::Index>(b) * P) = length_token_.transpose();
+    h.middleRows(static_cast<Eigen::Index>(b) * P, P) += positions_.topRows(P);
+  }
+  h = run_layers(std::move(h), nullptr, batch, P, nullptr);
+  RowMatrix first(batch, a.d_model);
+  for (int b = 0; b < batch; ++b) first.row(b) = h.row(static_cast<Eigen::Index>(b) * P);
+  RowMatrix logits = length_out_.forward(first);
+  logits.leftCols(std::min(a.length_min, a.length_classes)).setConstant(-std::numeric_limits<float>::infinity());
+  return logits;
+}
+
+RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond, const std::vector<int>& t, int batch,
+                                int tokens, const std::vector<std::uint8_t>* key_padding,
+                                const EncodedConditions* cond) const {
+  const Architecture& a = arch_;
+  const int P = a.prefix_tokens(), S = P + tokens;
   if (x_t.cols() != a.input_dim)
     throw Error("model " + a.stage + ": input has " + std::to_string(x_t.cols()) +
                 " features per token, the model expects " + std::to_string(a.input_dim));
-  if (tokens > a.max_tokens) throw Error("model " + a.stage + ": too many tokens (" + std::to_string(tokens) + ")");
+  if (S > a.max_tokens) throw Error("model " + a.stage + ": too many tokens (" + std::to_string(S) + ")");
   if (static_cast<int>(t.size()) != batch) throw Error("model: one diffusion step per batch element is needed");
+  if (x_t.rows() != static_cast<Eigen::Index>(batch) * tokens) throw Error("model: rows != batch x tokens");
+  const bool conditioned = P > 0 || a.frame_cond > 0;
+  if (conditioned && (!cond || cond->batch != batch || cond->tokens != tokens))
+    throw Error("model " + a.stage + ": conditions for this batch are required");
   RowMatrix in = x_t;
   if (a.self_condition) {
     in.resize(x_t.rows(), 2 * a.input_dim);
@@ -249,23 +423,32 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
   silu_inplace(temb);
   temb = time2_.forward(temb);
 
-  const RowMatrix emb = input_.forward(in);
-  RowMatrix h = emb;
-  for (int b = 0; b < batch; ++b)
-    h.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens) += positions_.topRows(tokens);
-  for (const DecoderLayer& L : layers_) {
-    RowMatrix att = L.self_attn.forward(h, batch, tokens, key_padding);
-    const RowMatrix tp = L.time_proj.forward(temb);
-    for (int b = 0; b < batch; ++b)
-      att.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens).rowwise() += tp.row(b);
-    h = L.norm1.forward(h + att);
-    RowMatrix ff = L.linear1.forward(h);
-    activate(ff, a.activation);
-    h = L.norm2.forward(h + L.linear2.forward(ff));
+  RowMatrix emb = input_.forward(in);
+  if (a.frame_cond > 0) emb += cond->frame;
+  RowMatrix h(static_cast<Eigen::Index>(batch) * S, a.d_model);
+  for (int b = 0; b < batch; ++b) {
+    const Eigen::Index r = static_cast<Eigen::Index>(b) * S;
+    if (P) h.middleRows(r, P) = cond->prefix.middleRows(static_cast<Eigen::Index>(b) * P, P);
+    h.middleRows(r + P, tokens) = emb.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens);
+    h.middleRows(r, S) += positions_.topRows(S);
   }
+  std::vector<std::uint8_t> pad;
+  if (key_padding) {
+    if (key_padding->size() != static_cast<std::size_t>(x_t.rows()))
+      throw Error("model: key padding has the wrong size");
+    pad.assign(static_cast<std::size_t>(batch) * static_cast<std::size_t>(S), 0);
+    for (int b = 0; b < batch; ++b)
+      for (int i = 0; i < tokens; ++i)
+        pad[static_cast<std::size_t>(b * S + P + i)] = (*key_padding)[static_cast<std::size_t>(b * tokens + i)];
+  }
+  h = run_layers(std::move(h), &temb, batch, S, key_padding ? &pad : nullptr);
+  RowMatrix hf(static_cast<Eigen::Index>(batch) * tokens, a.d_model);
+  for (int b = 0; b < batch; ++b)
+    hf.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens) =
+        h.middleRows(static_cast<Eigen::Index>(b) * S + P, tokens);
   // FiLM residual head: merge [embedding, output], scale and shift from the time embedding.
-  RowMatrix cat(h.rows(), 2 * a.d_model);
-  cat << emb, h;
+  RowMatrix cat(hf.rows(), 2 * a.d_model);
+  cat << emb, hf;
   RowMatrix m = merge_.forward(cat);
   RowMatrix tt = temb;
   silu_inplace(tt);
@@ -277,7 +460,7 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
       rows.row(r) = (rows.row(r).array() * (1.0f + scale.array()) + shift.array()).matrix();
   }
   activate(m, a.activation);
-  return out_.forward(m + h);
+  return out_.forward(m + hf);
 }
 
 }  // namespace waymark

@@ -2,17 +2,28 @@
 // A stage network of the hierarchy as the engine runs it, and its model file.
 //
 // Architecture (reference-implementation.md): tokens x_t (+ optional self-conditioning x̂₀,
-// concatenated) -> input Linear -> + sinusoidal positions -> L post-LN decoder layers
-// (self-attention, the projected diffusion-time embedding added after attention, feed-
-// forward) -> FiLM residual head on [input embedding, transformer output] -> Linear.
+// concatenated) -> input Linear (+ the embedded per-frame condition, summed) -> prefix
+// condition tokens (one Linear per condition) in front -> + sinusoidal positions -> L post-LN
+// decoder layers (self-attention, the projected diffusion-time embedding added after
+// attention, feed-forward) -> FiLM residual head on [frame embedding, transformer output]
+// of the frame tokens -> Linear.
+//
+// Optional length head (milestone points): the prefix with its first token replaced by a
+// learned token, through the same layers with no time memory, its first output ->
+// Linear(d -> classes). A causal network (the code GPT) masks attention to later tokens.
 //
 // Parameter names are the trainer's LibTorch module paths:
 //   input.weight/bias, time.linear1.*, time.linear2.*,
 //   layers.{i}.self_attn.in_proj_weight/in_proj_bias, layers.{i}.self_attn.out_proj.*,
 //   layers.{i}.time_proj.*, layers.{i}.linear1.*, layers.{i}.linear2.*, layers.{i}.norm1.*,
-//   layers.{i}.norm2.*, head.merge.*, head.film.*, head.out.*
+//   layers.{i}.norm2.*, head.merge.*, head.film.*, head.out.*, cond.{j}.* (prefix
+//   condition j), frame_cond.*, length.token, length.out.*
+// Normalization statistics of the outputs, when the trainer stored them, are in
+// `__metadata__["waymark_normalization"]` (mean, std, min, max: z-score, then min-max to
+// [-1, 1]); the data hash and the training command in `waymark_data_hash`, `waymark_command`.
 // The file is safetensors; `__metadata__["waymark_model"]` holds the architecture as JSON.
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -31,7 +42,36 @@ struct Architecture {
   int train_steps = 1000;      // diffusion time table size
   bool self_condition = true;  // x̂₀ concatenated to the input
   Activation activation = Activation::Elu;
+  std::vector<int> prefix;  // dims of the prefix condition tokens, in order
+  int frame_cond = 0;       // dim of the per-frame condition summed into frame tokens (0: none)
+  int length_classes = 0;   // length head classes (0: none); classes < length_min are masked
+  int length_min = 0;
+  bool causal = false;
   int format_version = 1;
+
+  int prefix_tokens() const { return static_cast<int>(prefix.size()); }
+};
+
+// Output statistics: x_norm = 2 (z − min) / (max − min) − 1 with z = (x − mean) / std.
+struct Normalization {
+  Vecf mean, std, min, max;
+  bool empty() const { return mean.size() == 0; }
+  RowMatrix normalize(const RowMatrix& x) const;
+  RowMatrix denormalize(const RowMatrix& x) const;
+};
+std::string normalization_json(const Normalization& n);
+Normalization parse_normalization(const std::string& json_text, int dim, const std::string& source);
+
+// Conditions of a batch: prefix[j] is [batch, prefix dim j]; frame is [batch · tokens,
+// frame_cond] (empty when the architecture has none). Embedded once per sampling run.
+struct Conditions {
+  std::vector<RowMatrix> prefix;
+  RowMatrix frame;
+};
+struct EncodedConditions {
+  int batch = 0, tokens = 0;
+  RowMatrix prefix;  // [batch · P, d], batch-major
+  RowMatrix frame;   // [batch · tokens, d] or empty
 };
 
 struct DecoderLayer {
@@ -57,14 +97,31 @@ class StageNetwork {
   // x̂₀ for `batch` blocks of `tokens` rows of x_t at diffusion steps t (one per block).
   // `self_cond` (same shape as x_t) is the previous x̂₀ or zeros; `key_padding` as in
   // MultiHeadAttention.
+  // `cond` is required when the architecture has conditions (it is validated against it).
   RowMatrix forward(const RowMatrix& x_t, const RowMatrix& self_cond, const std::vector<int>& t, int batch, int tokens,
-                    const std::vector<std::uint8_t>* key_padding = nullptr) const;
+                    const std::vector<std::uint8_t>* key_padding = nullptr,
+                    const EncodedConditions* cond = nullptr) const;
+
+  // The condition embeddings of a batch (checks every shape).
+  EncodedConditions encode(const Conditions& c, int batch, int tokens) const;
+  // Length-head logits [batch, classes] (masked classes are −inf).
+  RowMatrix length_logits(const EncodedConditions& cond) const;
 
   const Architecture& architecture() const { return arch_; }
+  const Normalization& normalization() const { return norm_; }
+  void set_normalization(Normalization n) { norm_ = std::move(n); }
+  // Further `__metadata__` entries (data hash, training command), kept through to_file.
+  std::map<std::string, std::string> extra_metadata;
 
  private:
+  RowMatrix run_layers(RowMatrix h, const RowMatrix* temb, int batch, int seq,
+                       const std::vector<std::uint8_t>* key_padding) const;
+
   Architecture arch_;
-  Linear input_, time1_, time2_, merge_, film_, out_;
+  Normalization norm_;
+  Linear input_, time1_, time2_, merge_, film_, out_, frame_cond_, length_out_;
+  std::vector<Linear> cond_;
+  Vecf length_token_;
   std::vector<DecoderLayer> layers_;
   RowMatrix positions_, time_table_;
 };

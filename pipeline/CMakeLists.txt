@@ -3,7 +3,12 @@ add_library(waymark_pipeline STATIC
   dataset_builder.cpp
   evaluation.cpp
   plan_output.cpp)
-target_link_libraries(waymark_pipeline PUBLIC waymark_collision waymark_planning waymark_motion waymark_scene waymark_core waymark_flags
+if(WAYMARK_TRAINING)
+  target_link_libraries(waymark_pipeline PUBLIC waymark_training)
+else()
+  target_sources(waymark_pipeline PRIVATE train_unavailable.cpp)
+endif()
+target_link_libraries(waymark_pipeline PUBLIC waymark_diffusion waymark_collision waymark_planning waymark_motion waymark_scene waymark_core waymark_flags
   nlohmann_json::nlohmann_json CLI11::CLI11)
 
 add_executable(waymark main.cpp)

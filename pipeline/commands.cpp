@@ -23,6 +23,7 @@
 #include "planning/route.h"
 #include "scene/anchors.h"
 #include "scene/scene.h"
+#include "training/train_command.h"
 
 namespace waymark {
 namespace fs = std::filesystem;
@@ -465,6 +466,23 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   return 0;
 }
 
+// ---- train ------------------------------------------------------------------------------
+int run_train(TrainCommand c, const GlobalOptions& g, int argc, char** argv, std::ostream& out) {
+  c.threads = g.threads;
+  for (int i = 0; i < argc; ++i) c.command_line += (i ? " " : "") + std::string(i == 0 ? "waymark" : argv[i]);
+  const bool tty = isatty(STDOUT_FILENO) != 0 && &out == &std::cout;
+  run_train_command(c, [&](const std::string& l) {
+    if (g.quiet) return;
+    // One updating line on a terminal for step lines; plain lines otherwise.
+    const bool step_line = l.find(": step ") != std::string::npos;
+    if (tty && step_line)
+      out << "\r" << l << "\033[K" << std::flush;
+    else
+      out << (tty ? "\r\033[K" : "") << l << "\n" << std::flush;
+  });
+  return 0;
+}
+
 }  // namespace
 
 int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
@@ -540,6 +558,33 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
   check->add_flag("--json", co.json, "Print the summary as JSON");
 
+  TrainCommand tc;
+  std::string holdout;
+  CLI::App* train = app.add_subcommand("train", "Train one model stage on the feature files of 'dataset build'");
+  train
+      ->add_option("--stage", tc.stage,
+                   "goal_pose_vq, goal_pose_gpt, milestone_points, trajectory, milestone_poses, infilling")
+      ->required()
+      ->check(CLI::IsMember(
+          {"goal_pose_vq", "goal_pose_gpt", "milestone_points", "trajectory", "milestone_poses", "infilling"}));
+  train->add_option("--data", tc.data, "Feature folder written by 'waymark dataset build'")->required();
+  train->add_option("-o,--out", tc.out, "Model file to write (a model card NAME.md is written beside it)")->required();
+  train->add_option("--steps", tc.steps, "Optimizer steps (default 3000 for the VQ-VAE, else 2000)")
+      ->check(CLI::PositiveNumber);
+  train->add_option("--batch", tc.batch, "Batch size")->capture_default_str()->check(CLI::PositiveNumber);
+  train->add_option("--d-model", tc.d_model, "Transformer width")->capture_default_str()->check(CLI::Range(8, 4096));
+  train->add_option("--layers", tc.layers, "Transformer layers")->capture_default_str()->check(CLI::Range(1, 64));
+  train->add_option("--heads", tc.heads, "Attention heads")->capture_default_str()->check(CLI::Range(1, 64));
+  train->add_option("--ff", tc.ff, "Feed-forward width (default 4 x d-model)")->check(CLI::PositiveNumber);
+  train->add_option("--lr", tc.lr, "Learning rate (default 1e-4 diffusion, 3e-4 VQ-VAE and GPT)")
+      ->check(CLI::PositiveNumber);
+  train->add_option("--seed", tc.seed, "Random seed")->capture_default_str();
+  train->add_option("--holdout", holdout, "Comma-separated take names kept out of training (validation)");
+  train->add_option("--vq", tc.vq, "The trained goal_pose_vq model (for --stage goal_pose_gpt)");
+  train->add_option("--checkpoint", tc.checkpoint, "Checkpoint folder (default OUT.ckpt)");
+  train->add_flag("--resume", tc.resume, "Continue from the checkpoint folder");
+  train->add_flag("--f32", tc.f32, "Store the weights as F32 (default F16)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -562,6 +607,12 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (dbuild->parsed()) return run_dataset_build(dso, g, out, err);
     if (eval->parsed()) return run_eval(eo, g, out, err);
     if (check->parsed()) return run_check(co, g, out, err);
+    if (train->parsed()) {
+      std::stringstream ss(holdout);
+      for (std::string h; std::getline(ss, h, ',');)
+        if (!h.empty()) tc.holdout.push_back(h);
+      return run_train(tc, g, argc, argv, out);
+    }
   } catch (const Error& e) {
     err << "waymark: error: " << e.what() << "\n";
     return static_cast<int>(e.kind());

@@ -17,6 +17,7 @@
 #include "motion/dataset.h"
 #include "motion/metrics.h"
 #include "motion/representation.h"
+#include "motion/stage_layout.h"
 #include "scene/features.h"
 #include "scene/mesh_checks.h"
 #include "scene/mesh_io.h"
@@ -28,11 +29,6 @@ using nlohmann::json;
 
 namespace {
 
-constexpr int kMaxMilestones = 19;
-constexpr int kMinMilestones = 3;
-constexpr int kSegment = 60;  // frames between milestones
-constexpr int kInfillWindow = 91;
-constexpr int kInfillContext = 15;
 
 // Per-take features, computed independently (in parallel) and concatenated in take order.
 struct TakeFeatures {

@@ -45,6 +45,6 @@ waymark_test(test_diffusion
   diffusion/schedule_test.cpp)
 target_link_libraries(test_diffusion PRIVATE waymark_diffusion)
 if(WAYMARK_TRAINING)
-  waymark_test(test_training training/parity_test.cpp)
+  waymark_test(test_training training/parity_test.cpp training/stage_parity_test.cpp)
   target_link_libraries(test_training PRIVATE waymark_training waymark_diffusion)
 endif()

@@ -1,6 +1,7 @@
 #include "training/torch_network.h"
 
 #include <cmath>
+#include <limits>
 
 namespace waymark {
 
@@ -27,9 +28,9 @@ TorchDecoderLayerImpl::TorchDecoderLayerImpl(const Architecture& a) : activation
 }
 
 torch::Tensor TorchDecoderLayerImpl::forward(const torch::Tensor& h, const torch::Tensor& time,
-                                             const torch::Tensor& key_padding) {
-  auto att = std::get<0>(self_attn->forward(h, h, h, key_padding));
-  att = att + time_proj->forward(time).unsqueeze(0);  // the time memory, after attention
+                                             const torch::Tensor& key_padding, const torch::Tensor& attn_mask) {
+  auto att = std::get<0>(self_attn->forward(h, h, h, key_padding, /*need_weights=*/false, attn_mask));
+  if (time.defined()) att = att + time_proj->forward(time).unsqueeze(0);  // the time memory, after attention
   auto x = norm1->forward(h + dropout->forward(att));
   auto ff = linear2->forward(dropout->forward(act(linear1->forward(x), activation)));
   return norm2->forward(x + dropout->forward(ff));
@@ -46,6 +47,11 @@ TorchHeadImpl::TorchHeadImpl(int d, int o) {
   out = register_module("out", torch::nn::Linear(d, o));
 }
 
+TorchLengthHeadImpl::TorchLengthHeadImpl(int d, int classes) {
+  token = register_parameter("token", torch::randn({d}));
+  out = register_module("out", torch::nn::Linear(d, classes));
+}
+
 TorchStageNetworkImpl::TorchStageNetworkImpl(const Architecture& a, double dropout) : arch(a) {
   const int in = a.input_dim * (a.self_condition ? 2 : 1);
   input = register_module("input", torch::nn::Linear(in, a.d_model));
@@ -57,19 +63,67 @@ TorchStageNetworkImpl::TorchStageNetworkImpl(const Architecture& a, double dropo
     layers->push_back(layer);
   }
   head = register_module("head", TorchHead(a.d_model, a.output_dim));
+  cond = register_module("cond", torch::nn::ModuleList());
+  for (int d : a.prefix) cond->push_back(torch::nn::Linear(d, a.d_model));
+  if (a.frame_cond > 0) frame_cond = register_module("frame_cond", torch::nn::Linear(a.frame_cond, a.d_model));
+  if (a.length_classes > 0) length = register_module("length", TorchLengthHead(a.d_model, a.length_classes));
   positions = register_buffer("positions", sinusoid(a.max_tokens, a.d_model));
   time_table = register_buffer("time_table", sinusoid(a.train_steps, a.d_model));
 }
 
+torch::Tensor TorchStageNetworkImpl::prefix_tokens(const TorchConditions& c) {
+  TORCH_CHECK(static_cast<int>(c.prefix.size()) == arch.prefix_tokens(), "wrong number of prefix conditions");
+  std::vector<torch::Tensor> toks;
+  for (std::size_t j = 0; j < c.prefix.size(); ++j)
+    toks.push_back(cond[j]->as<torch::nn::LinearImpl>()->forward(c.prefix[j]).unsqueeze(1));
+  return torch::cat(toks, 1);  // [batch, P, d]
+}
+
+torch::Tensor TorchStageNetworkImpl::run_layers(torch::Tensor h, const torch::Tensor& temb,
+                                                const torch::Tensor& key_padding) {
+  torch::Tensor mask;
+  if (arch.causal) {
+    const auto S = h.size(0);
+    // Additive float mask: LibTorch 1.13's C++ attention adds attn_mask to the scores, so a
+    // bool mask would add 1 instead of masking.
+    mask = torch::zeros({S, S}).masked_fill(torch::ones({S, S}, torch::kBool).triu(1),
+                                            -std::numeric_limits<float>::infinity());
+  }
+  for (const auto& m : *layers) h = m->as<TorchDecoderLayerImpl>()->forward(h, temb, key_padding, mask);
+  return h;
+}
+
+torch::Tensor TorchStageNetworkImpl::length_logits(const TorchConditions& c) {
+  auto toks = prefix_tokens(c);
+  const auto batch = toks.size(0), P = toks.size(1);
+  toks = torch::cat({length->token.view({1, 1, -1}).expand({batch, 1, arch.d_model}), toks.slice(1, 1, P)}, 1);
+  auto h = (toks + positions.slice(0, 0, P).unsqueeze(0)).transpose(0, 1);
+  h = run_layers(h, {}, {});
+  auto logits = length->out->forward(h[0]);
+  if (arch.length_min > 0) {
+    auto m = torch::zeros({arch.length_classes}, torch::kBool);
+    m.slice(0, 0, arch.length_min).fill_(true);
+    logits = logits.masked_fill(m, -std::numeric_limits<float>::infinity());
+  }
+  return logits;
+}
+
 torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const torch::Tensor& self_cond,
-                                             const torch::Tensor& t, const torch::Tensor& key_padding) {
-  const auto tokens = x_t.size(1);
+                                             const torch::Tensor& t, const torch::Tensor& key_padding,
+                                             const TorchConditions& c) {
+  const auto batch = x_t.size(0), tokens = x_t.size(1);
+  const int P = arch.prefix_tokens();
   auto in = arch.self_condition ? torch::cat({x_t, self_cond}, -1) : x_t;
   auto temb = time->linear2->forward(torch::silu(time->linear1->forward(time_table.index_select(0, t))));
-  auto emb = input->forward(in);                                                // [batch, tokens, d]
-  auto h = (emb + positions.slice(0, 0, tokens).unsqueeze(0)).transpose(0, 1);  // [tokens, batch, d]
-  for (const auto& m : *layers) h = m->as<TorchDecoderLayerImpl>()->forward(h, temb, key_padding);
-  h = h.transpose(0, 1);  // [batch, tokens, d]
+  auto emb = input->forward(in);  // [batch, tokens, d]
+  if (arch.frame_cond > 0) emb = emb + frame_cond->forward(c.frame);
+  auto seq = P ? torch::cat({prefix_tokens(c), emb}, 1) : emb;
+  const auto S = seq.size(1);
+  auto h = (seq + positions.slice(0, 0, S).unsqueeze(0)).transpose(0, 1);  // [S, batch, d]
+  torch::Tensor pad = key_padding;
+  if (pad.defined() && P) pad = torch::cat({torch::zeros({batch, P}, torch::kBool), key_padding}, 1);
+  h = run_layers(h, temb, pad);
+  h = h.transpose(0, 1).slice(1, P, P + tokens);  // [batch, tokens, d]
   auto merged = head->merge->forward(torch::cat({emb, h}, -1));
   auto ss = head->film->forward(torch::silu(temb)).unsqueeze(1);  // [batch, 1, 2d]
   auto scale = ss.slice(-1, 0, arch.d_model), shift = ss.slice(-1, arch.d_model, 2 * arch.d_model);
@@ -77,16 +131,108 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
   return head->out->forward(merged + h);
 }
 
-SafetensorsFile export_model_file(TorchStageNetwork& net, bool f16) {
-  SafetensorsFile f;
-  f.metadata["waymark_model"] = architecture_json(net->arch);
+namespace {
+void put_parameters(SafetensorsFile& f, torch::nn::Module& m, bool f16, bool with_buffers_named_codebooks) {
   torch::NoGradGuard ng;
-  for (const auto& p : net->named_parameters()) {
-    auto t = p.value().detach().to(torch::kCPU).to(torch::kFloat32).contiguous();
+  auto put = [&](const std::string& name, const torch::Tensor& value) {
+    auto t = value.detach().to(torch::kCPU).to(torch::kFloat32).contiguous();
     std::vector<float> v(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
     std::vector<std::int64_t> shape(t.sizes().begin(), t.sizes().end());
-    f.tensors[p.key()] = f16 ? make_f16(v, shape) : make_f32(v, shape);
+    f.tensors[name] = f16 ? make_f16(v, shape) : make_f32(v, shape);
+  };
+  for (const auto& p : m.named_parameters()) put(p.key(), p.value());
+  if (with_buffers_named_codebooks)
+    for (const auto& b : m.named_buffers())
+      if (b.key() == "codebooks") put(b.key(), b.value());
+}
+}  // namespace
+
+SafetensorsFile export_model_file(TorchStageNetwork& net, bool f16, const Normalization& norm) {
+  SafetensorsFile f;
+  f.metadata["waymark_model"] = architecture_json(net->arch);
+  if (!norm.empty()) f.metadata["waymark_normalization"] = normalization_json(norm);
+  put_parameters(f, *net, f16, false);
+  return f;
+}
+
+TorchMlpImpl::TorchMlpImpl(const std::vector<std::pair<int, int>>& io, Activation a) : activation(a) {
+  for (std::size_t i = 0; i < io.size(); ++i)
+    linears.push_back(register_module("l" + std::to_string(i + 1), torch::nn::Linear(io[i].first, io[i].second)));
+}
+
+torch::Tensor TorchMlpImpl::forward(torch::Tensor x) {
+  for (std::size_t i = 0; i < linears.size(); ++i) {
+    x = linears[i]->forward(x);
+    if (i + 1 < linears.size()) x = act(x, activation);
   }
+  return x;
+}
+
+TorchPartVqVaeImpl::TorchPartVqVaeImpl(const VqArchitecture& a) : arch(a) {
+  encoders = register_module("encoders", torch::nn::ModuleList());
+  for (const auto& cols : a.parts)
+    encoders->push_back(TorchMlp(
+        std::vector<std::pair<int, int>>{
+            {static_cast<int>(cols.size()), a.hidden}, {a.hidden, a.hidden}, {a.hidden, a.latent}},
+        a.activation));
+  const int P = static_cast<int>(a.parts.size());
+  decoder = register_module(
+      "decoder", TorchMlp(
+                     std::vector<std::pair<int, int>>{
+                         {P * a.latent, a.hidden}, {a.hidden, a.hidden}, {a.hidden, a.hidden}, {a.hidden, a.input_dim}},
+                     a.activation));
+  codebooks = register_buffer("codebooks", torch::randn({P, a.codes, a.latent}) * 0.1);
+  cluster_size = register_buffer("cluster_size", torch::ones({P, a.codes}));
+  embed_sum = register_buffer("embed_sum", codebooks.clone());
+}
+
+torch::Tensor TorchPartVqVaeImpl::encode(const torch::Tensor& x) {
+  std::vector<torch::Tensor> z;
+  for (std::size_t p = 0; p < arch.parts.size(); ++p) {
+    auto cols = torch::tensor(std::vector<std::int64_t>(arch.parts[p].begin(), arch.parts[p].end()));
+    z.push_back(encoders[p]->as<TorchMlpImpl>()->forward(x.index_select(1, cols)).unsqueeze(1));
+  }
+  return torch::cat(z, 1);
+}
+
+torch::Tensor TorchPartVqVaeImpl::nearest(const torch::Tensor& z) {
+  // [batch, P, 1, L] − [1, P, K, L] -> squared distances [batch, P, K]
+  auto d = (z.unsqueeze(2) - codebooks.unsqueeze(0)).pow(2).sum(-1);
+  return d.argmin(-1);
+}
+
+torch::Tensor TorchPartVqVaeImpl::decode(const torch::Tensor& zq) { return decoder->forward(zq.flatten(1)); }
+
+void TorchPartVqVaeImpl::ema_update(const torch::Tensor& z, const torch::Tensor& codes, double decay) {
+  torch::NoGradGuard ng;
+  const auto P = codebooks.size(0), K = codebooks.size(1);
+  auto onehot = torch::one_hot(codes, K).to(torch::kFloat32);  // [batch, P, K]
+  auto count = onehot.sum(0);                                  // [P, K]
+  auto sum = torch::einsum("bpk,bpl->pkl", {onehot, z.detach()});
+  cluster_size.mul_(decay).add_(count, 1 - decay);
+  embed_sum.mul_(decay).add_(sum, 1 - decay);
+  auto n = cluster_size.sum(1, true);
+  auto smoothed = (cluster_size + 1e-5) / (n + K * 1e-5) * n;
+  codebooks.copy_(embed_sum / smoothed.unsqueeze(-1));
+  // Restart dead codes at random encodings of this batch.
+  auto dead = cluster_size < 1e-3;
+  if (dead.any().item<bool>()) {
+    auto pick = torch::randint(z.size(0), {P, K}, torch::kInt64);
+    for (std::int64_t p = 0; p < P; ++p)
+      for (std::int64_t k = 0; k < K; ++k)
+        if (dead[p][k].item<bool>()) {
+          codebooks[p][k].copy_(z[pick[p][k].item<std::int64_t>()][p]);
+          embed_sum[p][k].copy_(codebooks[p][k]);
+          cluster_size[p][k].fill_(1.0);
+        }
+  }
+}
+
+SafetensorsFile export_vq_file(TorchPartVqVae& vq, bool f16, const Normalization& norm) {
+  SafetensorsFile f;
+  f.metadata["waymark_model"] = vq_architecture_json(vq->arch);
+  if (!norm.empty()) f.metadata["waymark_normalization"] = normalization_json(norm);
+  put_parameters(f, *vq, f16, true);
   return f;
 }
 

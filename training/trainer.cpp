@@ -1,46 +1,275 @@
 #include "training/trainer.h"
 
 #include <chrono>
+#include <fstream>
 
 #include "core/error.h"
 #include "diffusion/schedule.h"
 
 namespace waymark {
+namespace fs = std::filesystem;
 
-std::vector<double> train_denoiser(TorchStageNetwork& net, const torch::Tensor& x0, const TrainOptions& opt) {
-  if (x0.dim() != 3 || x0.size(2) != net->arch.input_dim)
-    throw Error("train: data must be [samples, tokens, " + std::to_string(net->arch.input_dim) + "]");
-  const NoiseSchedule sch = NoiseSchedule::cosine(net->arch.train_steps);
-  auto alpha_bar = torch::tensor(std::vector<float>(sch.alpha_bar.begin(), sch.alpha_bar.end()));
-  torch::manual_seed(static_cast<std::uint64_t>(opt.seed));
-  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(opt.lr));
-  net->train();
-  std::vector<double> losses;
-  const auto n = x0.size(0);
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int step = 0; step < opt.steps; ++step) {
-    auto idx = torch::randint(n, {opt.batch}, torch::kInt64);
-    auto x = x0.index_select(0, idx);
-    auto t = torch::randint(net->arch.train_steps, {opt.batch}, torch::kInt64);
-    auto ab = alpha_bar.index_select(0, t).view({-1, 1, 1});
-    auto noisy = ab.sqrt() * x + (1 - ab).sqrt() * torch::randn_like(x);
-    auto cond = torch::zeros_like(x);
-    if (net->arch.self_condition && torch::rand({1}).item<float>() < 0.5f) {
-      torch::NoGradGuard ng;
-      cond = net->forward(noisy, cond, t).clamp(-1, 1).detach();
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+torch::Tensor alpha_bar_table(int steps) {
+  const NoiseSchedule sch = NoiseSchedule::cosine(steps);
+  return torch::tensor(std::vector<float>(sch.alpha_bar.begin(), sch.alpha_bar.end()));
+}
+
+TorchConditions conditions_of(const StageData& b) {
+  TorchConditions c;
+  c.prefix = b.prefix;
+  c.frame = b.frame;
+  return c;
+}
+
+// Zeroes every condition of a sample with probability p (classifier-free guidance training).
+void drop_conditions(TorchConditions& c, double p, std::int64_t batch) {
+  if (p <= 0) return;
+  auto keep = (torch::rand({batch}) >= p).to(torch::kFloat32);
+  for (auto& t : c.prefix) t = t * keep.view({-1, 1});
+  if (c.frame.defined()) c.frame = c.frame * keep.view({-1, 1, 1});
+}
+
+torch::Tensor masked_l1(const torch::Tensor& pred, const torch::Tensor& x, const torch::Tensor& pad) {
+  if (!pad.defined()) return torch::l1_loss(pred, x);
+  auto w = (~pad).to(torch::kFloat32).unsqueeze(-1);  // [B, T, 1]
+  return ((pred - x).abs() * w).sum() / (w.sum() * x.size(2)).clamp_min(1);
+}
+
+struct Loop {
+  const TrainOptions& opt;
+  torch::nn::Module& module;
+  torch::optim::Optimizer& optimizer;
+  TrainResult result;
+  int start = 0;
+  Clock::time_point t0 = Clock::now();
+
+  Loop(const TrainOptions& o, torch::nn::Module& m, torch::optim::Optimizer& optim)
+      : opt(o), module(m), optimizer(optim) {
+    if (opt.resume) {
+      if (opt.checkpoint.empty()) throw Error("--resume needs a checkpoint folder");
+      const fs::path step_file = opt.checkpoint / "step.txt";
+      if (!fs::exists(step_file))
+        throw Error(opt.checkpoint.string() + ": no checkpoint to resume from (step.txt missing)");
+      std::ifstream in(step_file);
+      if (!(in >> start) || start < 0) throw Error(step_file.string() + ": malformed step count");
+      torch::serialize::InputArchive am, ao;
+      am.load_from((opt.checkpoint / "model.pt").string());
+      module.load(am);
+      ao.load_from((opt.checkpoint / "optimizer.pt").string());
+      optimizer.load(ao);
     }
-    auto loss = torch::l1_loss(net->forward(noisy, cond, t), x);
+    result.first_step = start;
+    torch::manual_seed(opt.seed + static_cast<std::uint64_t>(start));
+  }
+
+  void save(int step) {
+    fs::create_directories(opt.checkpoint);
+    torch::serialize::OutputArchive am, ao;
+    module.save(am);
+    am.save_to((opt.checkpoint / "model.pt.tmp").string());
+    optimizer.save(ao);
+    ao.save_to((opt.checkpoint / "optimizer.pt.tmp").string());
+    fs::rename(opt.checkpoint / "model.pt.tmp", opt.checkpoint / "model.pt");
+    fs::rename(opt.checkpoint / "optimizer.pt.tmp", opt.checkpoint / "optimizer.pt");
+    std::ofstream(opt.checkpoint / "step.txt.tmp") << step << "\n";
+    fs::rename(opt.checkpoint / "step.txt.tmp", opt.checkpoint / "step.txt");
+  }
+
+  void after_step(int step, double loss) {
+    result.losses.push_back(loss);
+    if (!std::isfinite(loss))
+      throw Error("training diverged (loss is " + std::to_string(loss) + ") at step " + std::to_string(step + 1));
+    const int done = step + 1;
+    if (opt.progress && (done % opt.progress_every == 0 || done == opt.steps)) {
+      const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+      opt.progress(done, opt.steps, loss, (done - start) / std::max(secs, 1e-9));
+    }
+    if (!opt.checkpoint.empty() && (done % opt.checkpoint_every == 0 || done == opt.steps)) save(done);
+  }
+
+  TrainResult finish() {
+    result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    const std::size_t n = std::min<std::size_t>(100, result.losses.size());
+    double s = 0;
+    for (std::size_t i = result.losses.size() - n; i < result.losses.size(); ++i) s += result.losses[i];
+    result.final_loss = n ? s / static_cast<double>(n) : 0;
+    return result;
+  }
+};
+
+// One diffusion loss evaluation on a batch (training mode decides dropout).
+torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
+                                   double cond_dropout, double length_weight, bool self_cond_allowed) {
+  const auto B = b.x.size(0);
+  auto t = torch::randint(net->arch.train_steps, {B}, torch::kInt64);
+  auto ab = alpha_bar.index_select(0, t).view({-1, 1, 1});
+  auto noisy = ab.sqrt() * b.x + (1 - ab).sqrt() * torch::randn_like(b.x);
+  if (b.pad.defined()) noisy = noisy.masked_fill(b.pad.unsqueeze(-1), 0.0);
+  TorchConditions c = conditions_of(b);
+  drop_conditions(c, cond_dropout, B);
+  auto sc = torch::zeros_like(b.x);
+  if (net->arch.self_condition && self_cond_allowed && torch::rand({1}).item<float>() < 0.5f) {
+    torch::NoGradGuard ng;
+    sc = net->forward(noisy, sc, t, b.pad, c).clamp(-1, 1).detach();
+  }
+  auto loss = masked_l1(net->forward(noisy, sc, t, b.pad, c), b.x, b.pad);
+  if (net->arch.length_classes > 0 && b.length.defined())
+    loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
+  return loss;
+}
+
+torch::Tensor batch_index(std::int64_t n, int batch) { return torch::randint(n, {batch}, torch::kInt64); }
+
+}  // namespace
+
+double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
+  torch::NoGradGuard ng;
+  const bool was_training = net->is_training();
+  net->eval();
+  torch::manual_seed(seed);
+  const auto alpha_bar = alpha_bar_table(net->arch.train_steps);
+  double sum = 0;
+  std::int64_t count = 0;
+  for (std::int64_t i = 0; i < data.size(); i += 64) {
+    const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
+    const StageData b = data.select(idx);
+    sum += diffusion_batch_loss(net, b, alpha_bar, 0.0, 0.0, false).item<double>() * static_cast<double>(idx.size(0));
+    count += idx.size(0);
+  }
+  if (was_training) net->train();
+  return count ? sum / static_cast<double>(count) : 0;
+}
+
+TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train, const StageData* val,
+                                  const TrainOptions& opt) {
+  if (!train.x.defined() || train.x.dim() != 3 || train.x.size(2) != net->arch.input_dim)
+    throw Error("train: data must be [samples, tokens, " + std::to_string(net->arch.input_dim) + "]");
+  const auto alpha_bar = alpha_bar_table(net->arch.train_steps);
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(opt.lr));
+  Loop loop(opt, *net, adam);
+  net->train();
+  for (int step = loop.start; step < opt.steps; ++step) {
+    const StageData b = train.select(batch_index(train.size(), opt.batch));
+    auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true);
     adam.zero_grad();
     loss.backward();
     adam.step();
-    losses.push_back(loss.item<double>());
-    if (opt.progress && ((step + 1) % opt.progress_every == 0 || step + 1 == opt.steps)) {
-      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      opt.progress(step + 1, losses.back(), (step + 1) / std::max(secs, 1e-9));
-    }
+    loop.after_step(step, loss.item<double>());
   }
   net->eval();
-  return losses;
+  TrainResult r = loop.finish();
+  if (val && val->size()) r.validation_loss = diffusion_loss(net, *val, opt.seed + 7);
+  return r;
+}
+
+torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x) {
+  torch::NoGradGuard ng;
+  return vq->nearest(vq->encode(x));
+}
+
+namespace {
+std::pair<torch::Tensor, torch::Tensor> vq_losses(TorchPartVqVae& vq, const torch::Tensor& x, double beta,
+                                                  torch::Tensor* z_out, torch::Tensor* codes_out) {
+  auto z = vq->encode(x);
+  auto codes = vq->nearest(z.detach());
+  // Gather the chosen code vectors: [B, P, L].
+  const auto P = vq->codebooks.size(0);
+  auto parts = torch::arange(P, torch::kInt64).unsqueeze(0).expand_as(codes);
+  auto zq = vq->codebooks.index({parts, codes});
+  auto st = z + (zq - z).detach();  // straight-through
+  auto recon = torch::l1_loss(vq->decode(st), x);
+  auto commit = beta * torch::mse_loss(z, zq.detach());
+  if (z_out) *z_out = z;
+  if (codes_out) *codes_out = codes;
+  return {recon, commit};
+}
+}  // namespace
+
+TrainResult train_vq(TorchPartVqVae& vq, const StageData& train, const StageData* val, const TrainOptions& opt) {
+  torch::optim::AdamW optim(vq->parameters(), torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
+  Loop loop(opt, *vq, optim);
+  vq->train();
+  // Start the codebooks at encodings of real samples (avoids dead codes from the start).
+  if (loop.start == 0) {
+    torch::NoGradGuard ng;
+    auto z = vq->encode(train.x.index_select(0, batch_index(train.size(), vq->arch.codes)));
+    vq->codebooks.copy_(z.transpose(0, 1));
+    vq->embed_sum.copy_(vq->codebooks);
+  }
+  for (int step = loop.start; step < opt.steps; ++step) {
+    const auto x = train.x.index_select(0, batch_index(train.size(), opt.batch));
+    torch::Tensor z, codes;
+    auto [recon, commit] = vq_losses(vq, x, opt.beta, &z, &codes);
+    auto loss = recon + commit;
+    optim.zero_grad();
+    loss.backward();
+    optim.step();
+    vq->ema_update(z, codes);
+    loop.after_step(step, recon.item<double>());
+  }
+  vq->eval();
+  TrainResult r = loop.finish();
+  if (val && val->size()) {
+    torch::NoGradGuard ng;
+    r.validation_loss = vq_losses(vq, val->x, opt.beta, nullptr, nullptr).first.item<double>();
+  }
+  return r;
+}
+
+namespace {
+torch::Tensor gpt_inputs(const torch::Tensor& codes, int k) {
+  // Token i: one-hot of code i − 1 in slot i − 1; token 0 zeros.
+  const auto B = codes.size(0), n = codes.size(1);
+  auto in = torch::zeros({B, n, n * k});
+  for (std::int64_t i = 1; i < n; ++i)
+    in.select(1, i).scatter_(1, (codes.select(1, i - 1) + (i - 1) * k).unsqueeze(1), 1.0);
+  return in;
+}
+
+torch::Tensor gpt_loss(TorchStageNetwork& gpt, const StageData& b, double cond_dropout) {
+  const int k = gpt->arch.output_dim;
+  TorchConditions c = conditions_of(b);
+  drop_conditions(c, cond_dropout, b.size());
+  auto t = torch::zeros({b.size()}, torch::kInt64);
+  auto in = gpt_inputs(b.codes, k);
+  auto logits = gpt->forward(in, torch::Tensor(), t, {}, c);  // [B, n, k]
+  return torch::cross_entropy_loss(logits.reshape({-1, k}), b.codes.reshape({-1}));
+}
+}  // namespace
+
+TrainResult train_gpt(TorchStageNetwork& gpt, const StageData& train, const StageData* val, const TrainOptions& opt) {
+  if (!train.codes.defined()) throw Error("train_gpt: the samples have no codes");
+  torch::optim::AdamW optim(gpt->parameters(), torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
+  Loop loop(opt, *gpt, optim);
+  gpt->train();
+  for (int step = loop.start; step < opt.steps; ++step) {
+    const StageData b = train.select(batch_index(train.size(), opt.batch));
+    auto loss = gpt_loss(gpt, b, opt.cond_dropout);
+    optim.zero_grad();
+    loss.backward();
+    optim.step();
+    loop.after_step(step, loss.item<double>());
+  }
+  gpt->eval();
+  TrainResult r = loop.finish();
+  if (val && val->size() && val->codes.defined()) {
+    torch::NoGradGuard ng;
+    r.validation_loss = gpt_loss(gpt, *val, 0.0).item<double>();
+  }
+  return r;
+}
+
+std::vector<double> train_denoiser(TorchStageNetwork& net, const torch::Tensor& x0, const TrainOptions& opt) {
+  StageData d;
+  d.x = x0;
+  for (std::int64_t i = 0; i < x0.size(0); ++i) d.take.push_back("fixed");
+  TrainOptions o = opt;
+  o.cond_dropout = 0;
+  return train_diffusion_stage(net, d, nullptr, o).losses;
 }
 
 }  // namespace waymark

@@ -1,11 +1,19 @@
 #pragma once
-// The diffusion training step shared by every stage: sample t uniformly, noise x₀ with the
-// cosine schedule, optionally self-condition (with probability 0.5 a first pass's x̂₀,
-// detached, is fed back), predict x̂₀, L1 loss, Adam. A progress callback gets (step, loss,
-// steps/s).
+// The training loops (reference-implementation.md):
+// - diffusion stages: uniform t, cosine noising, self-conditioning (with probability 0.5 a
+//   first pass's x̂₀, detached, is fed back), condition dropout (all conditions of a sample
+//   zeroed with probability 0.1), L1 on x̂₀ over unpadded tokens, plus the length head's
+//   cross-entropy (weight 1e-4) where the network has one; Adam.
+// - part VQ-VAE: reconstruction L1 + β‖z_e − sg(z_q)‖² (β = 0.1), straight-through
+//   gradients, EMA codebooks (decay 0.99); AdamW.
+// - code GPT: cross-entropy of each code given the conditions and the previous codes; AdamW.
+// Every loop reports progress (step, loss, steps/s), can write a checkpoint every N steps
+// and resume from it, and computes a validation loss on held-out samples when given.
+#include <filesystem>
 #include <functional>
 #include <vector>
 
+#include "training/stage_data.h"
 #include "training/torch_network.h"
 
 namespace waymark {
@@ -14,12 +22,41 @@ struct TrainOptions {
   int steps = 1000;
   int batch = 64;
   double lr = 1e-4;
+  double weight_decay = 0.01;  // AdamW (VQ-VAE, GPT)
+  double cond_dropout = 0.1;
+  double length_weight = 1e-4;
+  double beta = 0.1;  // VQ commitment
   std::uint64_t seed = 0;
-  std::function<void(int step, double loss, double steps_per_s)> progress;
   int progress_every = 50;
+  std::function<void(int step, int steps, double loss, double steps_per_s)> progress;
+  std::filesystem::path checkpoint;  // folder; empty: none
+  int checkpoint_every = 500;
+  bool resume = false;
 };
 
-// x0: [N, tokens, input_dim], normalized to [-1, 1]. Returns the loss of every step.
+struct TrainResult {
+  std::vector<double> losses;   // per step run in this call
+  int first_step = 0;           // > 0 when resumed
+  double final_loss = 0;        // mean of the last 100 steps (or fewer)
+  double validation_loss = -1;  // on the held-out set; −1 without one
+  double seconds = 0;
+};
+
+TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train, const StageData* validation,
+                                  const TrainOptions& options);
+TrainResult train_vq(TorchPartVqVae& vq, const StageData& train, const StageData* validation,
+                     const TrainOptions& options);
+// `train.codes` must be set (see vq_codes).
+TrainResult train_gpt(TorchStageNetwork& gpt, const StageData& train, const StageData* validation,
+                      const TrainOptions& options);
+
+// The nearest-code indices [N, parts] of normalized goal poses.
+torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x);
+
+// Validation losses (deterministic for a given seed; no gradient).
+double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
+
+// The tiny fixed-data form used by tests: x0 [N, tokens, input_dim] without conditions.
 std::vector<double> train_denoiser(TorchStageNetwork& net, const torch::Tensor& x0, const TrainOptions& options);
 
 }  // namespace waymark

@@ -85,7 +85,7 @@ TEST(Training, ATinyRunOnFixedDataCutsItsLossByAThird) {
   o.lr = 2e-3;
   o.seed = 5;
   int reports = 0;
-  o.progress = [&](int, double loss, double sps) {
+  o.progress = [&](int, int, double loss, double sps) {
     EXPECT_TRUE(std::isfinite(loss));
     EXPECT_GT(sps, 0);
     ++reports;

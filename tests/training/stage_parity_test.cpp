@@ -1,0 +1,216 @@
+// Every stage of the hierarchy: a randomly initialized LibTorch network, exported and loaded
+// by the engine, gives the same outputs on the same inputs and conditions, and a few DDIM
+// steps driven by either network with the same noise give the same samples.
+#include <gtest/gtest.h>
+
+#include "core/safetensors.h"
+#include "diffusion/codes.h"
+#include "diffusion/model.h"
+#include "diffusion/schedule.h"
+#include "diffusion/vq.h"
+#include "motion/stage_layout.h"
+#include "training/torch_network.h"
+#include "training/train_command.h"
+
+namespace waymark {
+namespace {
+
+RowMatrix to_matrix(const torch::Tensor& t) {
+  auto c = t.contiguous().to(torch::kFloat32);
+  const auto cols = c.size(-1);
+  RowMatrix m(c.numel() / cols, cols);
+  std::copy(c.data_ptr<float>(), c.data_ptr<float>() + c.numel(), m.data());
+  return m;
+}
+
+torch::Tensor to_tensor(const RowMatrix& m, std::vector<std::int64_t> shape) {
+  return torch::from_blob(const_cast<float*>(m.data()), shape, torch::kFloat32).clone();
+}
+
+struct Case {
+  Architecture arch;
+  int batch = 3, tokens = 0;
+  TorchConditions tc;
+  Conditions ec;
+  torch::Tensor pad;
+  std::vector<std::uint8_t> epad;
+};
+
+Case make_case(const std::string& stage) {
+  Case c;
+  c.arch = stage_architecture(stage, 32, 2, 4, 64);
+  const StageLayout L = stage_layout(stage);
+  c.tokens = L.tokens;
+  for (int d : L.prefix) {
+    auto t = torch::randn({c.batch, d});
+    c.tc.prefix.push_back(t);
+    c.ec.prefix.push_back(to_matrix(t));
+  }
+  if (L.frame_cond) {
+    c.tc.frame = torch::randn({c.batch, c.tokens, L.frame_cond});
+    c.ec.frame = to_matrix(c.tc.frame);
+  }
+  if (stage == "milestone_points" || stage == "milestone_poses") {
+    c.pad = torch::zeros({c.batch, c.tokens}, torch::kBool);
+    c.pad.index_put_({1, torch::indexing::Slice(7, c.tokens)}, true);  // K = 7 in the second sample
+    c.epad.assign(static_cast<std::size_t>(c.batch * c.tokens), 0);
+    for (int i = 7; i < c.tokens; ++i) c.epad[static_cast<std::size_t>(c.tokens + i)] = 1;
+  }
+  return c;
+}
+
+double worst_unpadded(const RowMatrix& a, const RowMatrix& b, const std::vector<std::uint8_t>& pad) {
+  double w = 0;
+  for (Eigen::Index r = 0; r < a.rows(); ++r)
+    if (pad.empty() || !pad[static_cast<std::size_t>(r)])
+      w = std::max<double>(w, (a.row(r) - b.row(r)).cwiseAbs().maxCoeff());
+  return w;
+}
+
+class StageParity : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(StageParity, EngineMatchesLibTorchOnForwardAndDdimSteps) {
+  const std::string stage = GetParam();
+  torch::manual_seed(11);
+  Case c = make_case(stage);
+  TorchStageNetwork net(c.arch, 0.1);
+  net->eval();
+  StageNetwork engine =
+      StageNetwork::from_file(parse_safetensors(serialize_safetensors(export_model_file(net)), stage), stage);
+  const int rows = c.batch * c.tokens, D = c.arch.input_dim;
+  auto x = torch::randn({c.batch, c.tokens, D}), sc = torch::randn({c.batch, c.tokens, D}) * 0.3;
+  auto t = torch::tensor({999, 400, 3}, torch::kInt64);
+  torch::Tensor ref;
+  {
+    torch::NoGradGuard ng;
+    ref = net->forward(x, sc, t, c.pad, c.tc);
+  }
+  const EncodedConditions enc = engine.encode(c.ec, c.batch, c.tokens);
+  RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), {999, 400, 3}, c.batch, c.tokens,
+                                 c.epad.empty() ? nullptr : &c.epad, &enc);
+  const double forward_err = worst_unpadded(out, to_matrix(ref), c.epad);
+  std::printf("  %s: forward max |engine - LibTorch| = %.3g\n", stage.c_str(), forward_err);
+  EXPECT_LT(forward_err, 1e-4);
+  // Conditions matter (a network that ignored them would pass the comparison above).
+  Conditions other = c.ec;
+  other.prefix.back() = other.prefix.back() * 3.0f;
+  const EncodedConditions other_enc = engine.encode(other, c.batch, c.tokens);
+  RowMatrix changed = engine.forward(to_matrix(x), to_matrix(sc), {999, 400, 3}, c.batch, c.tokens,
+                                     c.epad.empty() ? nullptr : &c.epad, &other_enc);
+  EXPECT_GT((changed - out).cwiseAbs().maxCoeff(), 1e-3f);
+
+  if (c.arch.length_classes > 0) {
+    torch::Tensor lref;
+    {
+      torch::NoGradGuard ng;
+      lref = net->length_logits(c.tc);
+    }
+    RowMatrix l = engine.length_logits(enc);
+    double lw = 0;
+    for (Eigen::Index b = 0; b < l.rows(); ++b)
+      for (int k = c.arch.length_min; k < c.arch.length_classes; ++k)
+        lw = std::max<double>(lw, std::abs(l(b, k) - lref[b][k].item<float>()));
+    std::printf("  %s: length logits max error %.3g\n", stage.c_str(), lw);
+    EXPECT_LT(lw, 1e-4);
+    EXPECT_TRUE(std::isinf(l(0, 0)) && std::isinf(lref[0][2].item<float>()));
+  }
+  if (c.arch.causal) return;  // the GPT is not a denoiser; its sampling is tested below
+
+  // Five DDIM steps, the same counter-based noise, each network as the denoiser.
+  const NoiseSchedule sch = NoiseSchedule::cosine(1000);
+  DdimOptions o;
+  o.steps = 5;
+  o.seed = 4;
+  const std::vector<std::uint64_t> ids = {0, 1, 2};
+  RowMatrix zeros = RowMatrix::Zero(rows, D);
+  Denoiser by_engine = [&](const RowMatrix& xt, int step) {
+    return engine.forward(xt, zeros, std::vector<int>(3, step), c.batch, c.tokens, c.epad.empty() ? nullptr : &c.epad,
+                          &enc);
+  };
+  Denoiser by_torch = [&](const RowMatrix& xt, int step) {
+    torch::NoGradGuard ng;
+    auto y = net->forward(to_tensor(xt, {c.batch, c.tokens, D}), torch::zeros({c.batch, c.tokens, D}),
+                          torch::full({3}, step, torch::kInt64), c.pad, c.tc);
+    return to_matrix(y);
+  };
+  RowMatrix a = ddim_sample(by_engine, sch, rows, D, ids, o), b = ddim_sample(by_torch, sch, rows, D, ids, o);
+  const double ddim_err = worst_unpadded(a, b, c.epad);
+  std::printf("  %s: 5 DDIM steps max |engine - LibTorch| = %.3g\n", stage.c_str(), ddim_err);
+  EXPECT_LT(ddim_err, 1e-4);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllStages, StageParity,
+                         ::testing::Values("milestone_points", "trajectory", "milestone_poses", "infilling",
+                                           "goal_pose_gpt"));
+
+TEST(StageParity, CausalGptOutputsIgnoreLaterCodesAndSamplingFollowsTheLogits) {
+  torch::manual_seed(5);
+  Case c = make_case("goal_pose_gpt");
+  TorchStageNetwork net(c.arch, 0.0);
+  net->eval();
+  StageNetwork gpt = StageNetwork::from_file(export_model_file(net), "gpt");
+  const EncodedConditions enc = gpt.encode(c.ec, c.batch, c.tokens);
+  std::vector<int> codes = {1, 2, 3, 4, 5, 6, 0, 0, 0, 0, 0, 0, 7, 7, 7, 7, 7, 7};
+  RowMatrix in = code_inputs(codes, 3, 6, 8);
+  RowMatrix a = gpt.forward(in, RowMatrix(), {0, 0, 0}, 3, 6, nullptr, &enc);
+  codes[4] = 0;  // code 4 of sample 0 feeds token 5 only
+  RowMatrix b = gpt.forward(code_inputs(codes, 3, 6, 8), RowMatrix(), {0, 0, 0}, 3, 6, nullptr, &enc);
+  EXPECT_EQ((a.topRows(5) - b.topRows(5)).cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_GT((a.row(5) - b.row(5)).cwiseAbs().maxCoeff(), 1e-5f);
+  // LibTorch agrees on the causal forward.
+  torch::Tensor ref;
+  {
+    torch::NoGradGuard ng;
+    ref = net->forward(to_tensor(in, {3, 6, 48}), torch::Tensor(), torch::zeros({3}, torch::kInt64), {}, c.tc);
+  }
+  EXPECT_LT((to_matrix(ref) - a).cwiseAbs().maxCoeff(), 1e-4f);
+  // Greedy sampling (temperature 0) picks each step's arg max; sampling is reproducible and
+  // a sample's codes do not depend on the rest of the batch.
+  const std::vector<int> greedy = sample_codes(gpt, c.ec, 3, 6, 0.0, 1, {0, 1, 2});
+  RowMatrix g = gpt.forward(code_inputs(greedy, 3, 6, 8), RowMatrix(), {0, 0, 0}, 3, 6, nullptr, &enc);
+  for (int s = 0; s < 3; ++s)
+    for (int i = 0; i < 6; ++i) {
+      int best = 0;
+      g.row(s * 6 + i).maxCoeff(&best);
+      EXPECT_EQ(best, greedy[static_cast<std::size_t>(s * 6 + i)]);
+    }
+  const std::vector<int> s1 = sample_codes(gpt, c.ec, 3, 6, 1.0, 9, {0, 1, 2});
+  EXPECT_EQ(s1, sample_codes(gpt, c.ec, 3, 6, 1.0, 9, {0, 1, 2}));
+  Conditions one;
+  for (const auto& p : c.ec.prefix) one.prefix.push_back(p.middleRows(1, 1));
+  const std::vector<int> alone = sample_codes(gpt, one, 1, 6, 1.0, 9, {1});
+  EXPECT_EQ(alone, std::vector<int>(s1.begin() + 6, s1.begin() + 12));
+}
+
+TEST(StageParity, PartVqVaeEncodesAndDecodesLikeLibTorch) {
+  torch::manual_seed(2);
+  VqArchitecture a;
+  a.input_dim = kGoalPoseDim;
+  a.parts = goal_pose_parts();
+  a.hidden = 64;
+  TorchPartVqVae vq(a);
+  vq->eval();
+  PartVqVae engine = PartVqVae::from_file(parse_safetensors(serialize_safetensors(export_vq_file(vq)), "vq"), "vq");
+  auto x = torch::randn({16, kGoalPoseDim}) * 0.5;
+  torch::Tensor codes, recon;
+  {
+    torch::NoGradGuard ng;
+    auto z = vq->encode(x);
+    codes = vq->nearest(z);
+    auto parts = torch::arange(6, torch::kInt64).unsqueeze(0).expand_as(codes);
+    recon = vq->decode(vq->codebooks.index({parts, codes}));
+  }
+  const std::vector<int> ec = engine.encode(to_matrix(x));
+  auto cc = codes.contiguous();
+  std::vector<int> want(cc.data_ptr<std::int64_t>(), cc.data_ptr<std::int64_t>() + cc.numel());
+  EXPECT_EQ(ec, want);
+  EXPECT_LT((engine.decode(ec, 16) - to_matrix(recon)).cwiseAbs().maxCoeff(), 1e-4f);
+  // Part columns: every one of the 269 values belongs to exactly one part.
+  std::vector<int> seen(kGoalPoseDim, 0);
+  for (const auto& p : a.parts)
+    for (int col : p) ++seen[static_cast<std::size_t>(col)];
+  EXPECT_EQ(std::count(seen.begin(), seen.end(), 1), kGoalPoseDim);
+}
+
+}  // namespace
+}  // namespace waymark

@@ -1,0 +1,40 @@
+#pragma once
+// Training inputs of each stage, assembled from the feature files of `waymark dataset
+// build` (docs/dataset.md) with the layout of motion/stage_layout.h. Outputs (x) are
+// normalized with the stage file's statistics; conditions are raw.
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "diffusion/model.h"
+
+namespace waymark {
+
+struct StageData {
+  std::string stage;
+  torch::Tensor x;                    // [N, tokens, x_dim] normalized (goal_pose_vq: [N, 269])
+  torch::Tensor pad;                  // [N, tokens] bool (true = padding) or undefined
+  std::vector<torch::Tensor> prefix;  // each [N, dim]
+  torch::Tensor frame;                // [N, tokens, frame_cond] or undefined
+  torch::Tensor length;               // [N] int64 (milestone_points) or undefined
+  std::vector<std::string> take;      // source take per sample
+  Normalization norm;
+  std::string data_hash;
+
+  torch::Tensor codes;  // [N, 6] int64 (goal_pose_gpt, from the VQ-VAE)
+
+  std::int64_t size() const { return static_cast<std::int64_t>(take.size()); }
+  StageData select(const torch::Tensor& index) const;
+};
+
+// Reads FEATURES_DIR for `stage` (goal_pose_vq, goal_pose_gpt, milestone_points, trajectory,
+// milestone_poses, infilling). goal_pose_gpt's x is left empty (codes come from the VQ-VAE);
+// its prefix conditions are filled. Errors name the file and the missing tensor.
+StageData load_stage_data(const std::filesystem::path& features_dir, const std::string& stage);
+
+// Splits by take name: samples whose take is in `holdout` go to the second set.
+std::pair<StageData, StageData> split_holdout(const StageData& d, const std::vector<std::string>& holdout);
+
+}  // namespace waymark

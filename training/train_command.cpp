@@ -1,0 +1,186 @@
+#include "training/train_command.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/safetensors.h"
+#include "motion/stage_layout.h"
+#include "training/stage_data.h"
+#include "training/trainer.h"
+
+namespace waymark {
+namespace fs = std::filesystem;
+
+bool trainer_available() { return true; }
+
+namespace {
+
+int default_steps(const std::string& stage) {
+  if (stage == "goal_pose_vq") return 3000;
+  if (stage == "goal_pose_gpt") return 2000;
+  return 2000;
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(digits) << v;
+  return o.str();
+}
+
+std::string duration(double s) {
+  const int t = static_cast<int>(std::lround(s));
+  std::ostringstream o;
+  if (t >= 3600) o << t / 3600 << " h ";
+  if (t >= 60) o << (t / 60) % 60 << " min ";
+  o << t % 60 << " s";
+  return o.str();
+}
+
+}  // namespace
+
+void run_train_command(const TrainCommand& c, const std::function<void(const std::string&)>& line) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (c.out.empty()) throw Error("train: -o/--out is required");
+  ensure_output_dir(c.out.parent_path().empty() ? fs::path(".") : c.out.parent_path());
+  if (c.threads > 0) torch::set_num_threads(c.threads);
+  const bool vq_stage = c.stage == "goal_pose_vq", gpt_stage = c.stage == "goal_pose_gpt";
+  if (!vq_stage) (void)stage_layout(c.stage);  // unknown stage names fail before loading
+  if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");
+  if (line) line("train " + c.stage + ": reading " + c.data.string());
+  StageData all = load_stage_data(c.data, c.stage);
+  auto [train, val] = split_holdout(all, c.holdout);
+  if (line)
+    line("train " + c.stage + ": " + std::to_string(train.size()) + " training samples, " + std::to_string(val.size()) +
+         " held out (" + std::to_string(c.holdout.size()) + " takes)");
+
+  TrainOptions o;
+  o.steps = c.steps > 0 ? c.steps : default_steps(c.stage);
+  o.batch = c.batch;
+  o.seed = c.seed;
+  o.lr = c.lr > 0 ? c.lr : (vq_stage || gpt_stage ? 3e-4 : 1e-4);
+  o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
+  o.checkpoint_every = std::max(100, o.steps / 10);
+  o.resume = c.resume;
+  o.progress_every = 25;
+  o.progress = [&](int step, int steps, double loss, double sps) {
+    if (!line) return;
+    const double eta = (steps - step) / std::max(sps, 1e-9);
+    line("train " + c.stage + ": step " + std::to_string(step) + "/" + std::to_string(steps) + "  loss " +
+         fixed(loss, 4) + "  " + fixed(sps, 2) + " steps/s  ETA " + duration(eta));
+  };
+  torch::manual_seed(c.seed);
+
+  SafetensorsFile file;
+  TrainResult r;
+  std::string arch_text;
+  std::int64_t params = 0;
+  if (vq_stage) {
+    VqArchitecture a;
+    a.input_dim = kGoalPoseDim;
+    a.parts = goal_pose_parts();
+    a.latent = kCodeLatent;
+    a.codes = kCodesPerSlot;
+    a.hidden = 256;
+    TorchPartVqVae vq(a);
+    for (const auto& p : vq->parameters()) params += p.numel();
+    r = train_vq(vq, train, val.size() ? &val : nullptr, o);
+    file = export_vq_file(vq, !c.f32, all.norm);
+    // Code usage on the training set (a collapsed codebook shows here).
+    auto codes = vq_codes(vq, train.x);
+    std::ostringstream usage;
+    for (std::int64_t p = 0; p < codes.size(1); ++p)
+      usage << (p ? ", " : "") << std::get<0>(at::_unique(codes.select(1, p))).size(0);
+    file.metadata["waymark_codes_used"] = usage.str();
+    arch_text = vq_architecture_json(a);
+  } else {
+    const Architecture a = stage_architecture(c.stage, c.d_model, c.layers, c.heads, c.ff);
+    TorchStageNetwork net(a, 0.1);
+    for (const auto& p : net->parameters()) params += p.numel();
+    if (gpt_stage) {
+      const PartVqVae engine_vq = PartVqVae::load(c.vq);
+      // Codes from the trained VQ-VAE through the engine (the one the pipeline uses); the
+      // goal-pose file's rows are the same samples in the same order.
+      StageData vqdata = load_stage_data(c.data, "goal_pose_vq");
+      auto [vtrain, vval] = split_holdout(vqdata, c.holdout);
+      auto encode = [&](const StageData& src) {
+        auto x = src.x.contiguous();
+        RowMatrix m(x.size(0), x.size(1));
+        std::copy(x.data_ptr<float>(), x.data_ptr<float>() + x.numel(), m.data());
+        const std::vector<int> k = engine_vq.encode(m);
+        std::vector<std::int64_t> k64(k.begin(), k.end());
+        return torch::tensor(k64, torch::kInt64).view({x.size(0), static_cast<std::int64_t>(kCodeSlots)});
+      };
+      if (engine_vq.architecture().parts.size() != static_cast<std::size_t>(kCodeSlots))
+        throw Error(c.vq.string() + ": the VQ-VAE has " + std::to_string(engine_vq.architecture().parts.size()) +
+                    " parts, the GPT needs " + std::to_string(kCodeSlots));
+      train.codes = encode(vtrain);
+      if (val.size()) val.codes = encode(vval);
+      r = train_gpt(net, train, val.size() ? &val : nullptr, o);
+    } else {
+      r = train_diffusion_stage(net, train, val.size() ? &val : nullptr, o);
+    }
+    file = export_model_file(net, !c.f32, gpt_stage ? Normalization{} : all.norm);
+    arch_text = architecture_json(a);
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::string holdout;
+  for (const auto& h : c.holdout) holdout += (holdout.empty() ? "" : ",") + h;
+  file.metadata["waymark_data_hash"] = all.data_hash;
+  file.metadata["waymark_command"] = c.command_line;
+  file.metadata["waymark_train_steps"] = std::to_string(o.steps);
+  file.metadata["waymark_holdout"] = holdout;
+  file.metadata["waymark_license"] =
+      "Trained on the data named by waymark_data_hash; a model trained on SAMP inherits its non-commercial research "
+      "terms.";
+  const std::string bytes = serialize_safetensors(file);
+  // Check the export loads in the engine before anything is written.
+  if (vq_stage)
+    (void)PartVqVae::from_file(parse_safetensors(bytes, c.out.string()), c.out.string());
+  else
+    (void)StageNetwork::from_file(parse_safetensors(bytes, c.out.string()), c.out.string());
+
+  std::ostringstream card;
+  card << "# Model card: " << c.out.filename().string() << "\n\n"
+       << "| | |\n|---|---|\n"
+       << "| stage | `" << c.stage << "` |\n"
+       << "| command | `" << c.command_line << "` |\n"
+       << "| data | `" << c.data.string() << "` (feature files of `waymark dataset build`), data hash `"
+       << all.data_hash << "` |\n"
+       << "| samples | " << train.size() << " training, " << val.size() << " held out |\n"
+       << "| held-out takes | " << (holdout.empty() ? "none" : holdout) << " |\n"
+       << "| architecture | `" << arch_text << "` |\n"
+       << "| parameters | " << params << " (" << (c.f32 ? "F32" : "F16") << " file, " << bytes.size() / 1024
+       << " KiB) |\n"
+       << "| steps | " << o.steps << " (batch " << o.batch << ", lr " << o.lr << ", seed " << c.seed
+       << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string()) << ") |\n"
+       << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
+       << " steps/s, LibTorch " << torch::get_num_threads() << " threads) |\n"
+       << "| final training loss | " << fixed(r.final_loss, 4) << " (mean of the last 100 steps; first step "
+       << (r.losses.empty() ? std::string("-") : fixed(r.losses.front(), 4)) << ") |\n"
+       << "| validation loss | " << (r.validation_loss >= 0 ? fixed(r.validation_loss, 4) : std::string("-"))
+       << " (held-out takes) |\n";
+  if (file.metadata.count("waymark_codes_used"))
+    card << "| codes used per part | " << file.metadata["waymark_codes_used"] << " of " << kCodesPerSlot << " |\n";
+  card << "\nLosses: diffusion stages L1 on x̂₀ in the normalized space (+ 1e-4 × length cross-entropy for "
+          "milestone points); VQ-VAE reconstruction L1; GPT code cross-entropy.\n\n"
+       << "License: a model trained on SAMP (`../shared/data/samp`) inherits SAMP's non-commercial research "
+          "terms.\n";
+  AtomicOutputSet outs;
+  outs.add(c.out, bytes);
+  fs::path card_path = c.out;
+  card_path.replace_extension(".md");
+  outs.add(card_path, card.str());
+  outs.commit();
+  if (line)
+    line("train " + c.stage + ": wrote " + c.out.string() + " and " + card_path.string() + " (final loss " +
+         fixed(r.final_loss, 4) + (r.validation_loss >= 0 ? ", validation " + fixed(r.validation_loss, 4) : "") + ", " +
+         duration(secs) + ")");
+}
+
+}  // namespace waymark

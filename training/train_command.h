@@ -1,0 +1,59 @@
+#pragma once
+// `waymark train`: trains one stage on the feature files of `waymark dataset build` and
+// writes the model file plus its model card (NAME.md beside it). No LibTorch types here,
+// so the CLI compiles without the trainer; builds without -DWAYMARK_TRAINING=ON report
+// that the trainer is missing.
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "diffusion/model.h"
+#include "motion/stage_layout.h"
+
+namespace waymark {
+
+struct TrainCommand {
+  std::string stage;                    // goal_pose_vq, goal_pose_gpt, milestone_points, ...
+  std::filesystem::path data, out, vq;  // vq: the trained VQ-VAE (goal_pose_gpt only)
+  std::filesystem::path checkpoint;     // folder; default OUT.ckpt
+  int steps = 0;                        // 0: the stage's default
+  int batch = 32;
+  int d_model = 128, layers = 4, heads = 4, ff = 0;  // ff 0: 4 × d_model
+  double lr = 0;                                     // 0: 1e-4 (diffusion), 3e-4 (VQ, GPT)
+  std::uint64_t seed = 0;
+  std::vector<std::string> holdout;  // take names kept out of training (validation)
+  bool resume = false, f32 = false;
+  int threads = 0;
+  std::string command_line;  // recorded in the model card
+};
+
+// The architecture of a stage (motion/stage_layout.h) at the given size; ff 0 = 4 × d.
+inline Architecture stage_architecture(const std::string& stage, int d_model, int layers, int heads, int ff = 0) {
+  const StageLayout L = stage_layout(stage);
+  Architecture a;
+  a.stage = stage;
+  a.input_dim = L.x_dim;
+  a.output_dim = stage == "goal_pose_gpt" ? kCodesPerSlot : L.x_dim;
+  a.d_model = d_model;
+  a.layers = layers;
+  a.heads = heads;
+  a.ff = ff > 0 ? ff : 4 * d_model;
+  a.prefix = L.prefix;
+  a.max_tokens = static_cast<int>(L.prefix.size()) + L.tokens;
+  a.frame_cond = L.frame_cond;
+  a.length_classes = L.length_classes;
+  a.length_min = L.length_min;
+  a.causal = L.causal;
+  a.self_condition = L.self_condition;
+  if (a.d_model % a.heads) throw Error("--d-model must be divisible by --heads");
+  return a;
+}
+
+// True when this build includes the trainer.
+bool trainer_available();
+// Runs the command; `line` gets progress lines (may be empty). Throws Error.
+void run_train_command(const TrainCommand& c, const std::function<void(const std::string&)>& line);
+
+}  // namespace waymark
