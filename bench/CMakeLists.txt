@@ -13,6 +13,11 @@ target_link_libraries(bench_collision PRIVATE waymark_collision waymark_collisio
   waymark_scene_cgal benchmark::benchmark)
 set_target_properties(bench_collision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 
+add_executable(bench_generate bench_generate.cpp)
+target_link_libraries(bench_generate PRIVATE waymark_pipeline benchmark::benchmark)
+target_compile_definitions(bench_generate PRIVATE WAYMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(bench_generate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
 if(WAYMARK_TRAINING)
   add_executable(bench_engine bench_engine.cpp)
   target_link_libraries(bench_engine PRIVATE waymark_training waymark_diffusion benchmark::benchmark)

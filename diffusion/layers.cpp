@@ -11,6 +11,7 @@ namespace waymark {
 namespace {
 int g_engine_threads = 0;
 constexpr Eigen::Index kRowBlock = 64;
+constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 }  // namespace
 
 void set_engine_threads(int threads) { g_engine_threads = threads; }
@@ -45,12 +46,17 @@ RowMatrix LayerNorm::forward(const RowMatrix& x) const {
   return y;
 }
 
+// Eigen's vectorized exp (AVX-512 with -march=native); exp(v) − 1 differs from expm1 by
+// less than 1e-7 in absolute terms, far inside the engine/LibTorch parity bound.
 void elu_inplace(RowMatrix& x) {
-  x = x.unaryExpr([](float v) { return v > 0 ? v : std::expm1(v); });
+  // max(v, 0) + exp(min(v, 0)) − 1: the same function, in vectorizable form.
+  auto a = x.array();
+  a = a.max(0.0f) + (a.min(0.0f).exp() - 1.0f);
 }
 
 void silu_inplace(RowMatrix& x) {
-  x = x.unaryExpr([](float v) { return v / (1.0f + std::exp(-v)); });
+  auto a = x.array();
+  a = a / (1.0f + (-a).exp());
 }
 
 RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
@@ -74,20 +80,20 @@ RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
       const auto k = qkv.block(r0, d + h * dh, tokens, dh);
       const auto v = qkv.block(r0, 2 * d + h * dh, tokens, dh);
       scores.noalias() = (q * k.transpose()) * scale;
+      // Masked keys get −inf; exp(−inf) = 0 in Eigen's vectorized exp.
+      for (int j = 0; j < tokens; ++j)
+        if (key_padding && (*key_padding)[static_cast<std::size_t>(r0 + j)]) scores.col(j).setConstant(kNegInf);
+      if (is_causal)
+        for (int i = 0; i < tokens; ++i) scores.row(i).tail(tokens - 1 - i).setConstant(kNegInf);
       for (int i = 0; i < tokens; ++i) {
-        float mx = -std::numeric_limits<float>::infinity();
-        for (int j = 0; j < tokens; ++j) {
-          if ((key_padding && (*key_padding)[static_cast<std::size_t>(r0 + j)]) || (is_causal && j > i))
-            scores(i, j) = -std::numeric_limits<float>::infinity();
-          mx = std::max(mx, scores(i, j));
+        auto row = scores.row(i).array();
+        const float mx = row.maxCoeff();
+        if (mx == kNegInf) {  // a query with every key padded attends to nothing
+          row.setZero();
+          continue;
         }
-        float sum = 0;
-        for (int j = 0; j < tokens; ++j) {
-          const float e = std::isinf(scores(i, j)) ? 0.0f : std::exp(scores(i, j) - mx);
-          scores(i, j) = e;
-          sum += e;
-        }
-        if (sum > 0) scores.row(i) /= sum;  // a query with every key padded attends to nothing
+        row = (row - mx).exp();
+        row /= row.sum();
       }
       attended.block(r0, h * dh, tokens, dh).noalias() = scores * v;
     }

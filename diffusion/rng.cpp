@@ -22,11 +22,17 @@ double counter_uniform(std::uint64_t seed, std::uint64_t stream, std::uint64_t c
   return (static_cast<double>(counter_hash(seed, stream, counter) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
 }
 
-double counter_normal(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter) {
-  const std::uint64_t k = counter / 2;
+void counter_normal_pair(std::uint64_t seed, std::uint64_t stream, std::uint64_t k, double& even, double& odd) {
   const double u1 = counter_uniform(seed, stream, 2 * k), u2 = counter_uniform(seed, stream, 2 * k + 1);
   const double r = std::sqrt(-2.0 * std::log(u1)), a = 2.0 * M_PI * u2;
-  return counter % 2 == 0 ? r * std::cos(a) : r * std::sin(a);
+  even = r * std::cos(a);
+  odd = r * std::sin(a);
+}
+
+double counter_normal(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter) {
+  double even = 0, odd = 0;
+  counter_normal_pair(seed, stream, counter / 2, even, odd);
+  return counter % 2 == 0 ? even : odd;
 }
 
 }  // namespace waymark

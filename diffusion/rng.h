@@ -12,6 +12,8 @@ std::uint64_t counter_hash(std::uint64_t seed, std::uint64_t stream, std::uint64
 double counter_uniform(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter);
 // Standard normal by Box–Muller on counters 2k and 2k + 1.
 double counter_normal(std::uint64_t seed, std::uint64_t stream, std::uint64_t counter);
+// Both values of the Box–Muller pair k (counters 2k and 2k + 1), for filling arrays.
+void counter_normal_pair(std::uint64_t seed, std::uint64_t stream, std::uint64_t k, double& even, double& odd);
 
 // The stream of diffusion noise for (sample, step).
 inline std::uint64_t noise_stream(std::uint64_t sample, std::uint64_t step) { return (sample << 20) ^ step; }

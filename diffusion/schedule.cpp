@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "diffusion/rng.h"
 
 namespace waymark {
@@ -43,13 +44,20 @@ RowMatrix ddim_sample(const Denoiser& model, const NoiseSchedule& sch, Eigen::In
   if (sample_ids.empty() || rows % static_cast<Eigen::Index>(sample_ids.size()) != 0)
     throw Error("ddim_sample: rows must be a multiple of the number of samples");
   const Eigen::Index per = rows / static_cast<Eigen::Index>(sample_ids.size());
+  // Element i of a sample's block is counter i of its stream (pairs drawn together); samples
+  // fill in parallel, each writing its own rows, so the values never depend on threads.
   auto noise = [&](RowMatrix& z, std::uint64_t step) {
-    for (Eigen::Index r = 0; r < rows; ++r) {
-      const std::uint64_t sid = sample_ids[static_cast<std::size_t>(r / per)];
-      for (Eigen::Index c = 0; c < cols; ++c)
-        z(r, c) = static_cast<float>(
-            counter_normal(opt.seed, noise_stream(sid, step), static_cast<std::uint64_t>((r % per) * cols + c)));
-    }
+    const auto n = static_cast<std::uint64_t>(per * cols);
+    parallel_interleaved(sample_ids.size(), sample_ids.size() > 1 ? engine_threads() : 1, [&](std::size_t s, int) {
+      const std::uint64_t stream = noise_stream(sample_ids[s], step);
+      float* out = z.data() + static_cast<Eigen::Index>(s) * per * cols;
+      for (std::uint64_t k = 0; 2 * k < n; ++k) {
+        double even = 0, odd = 0;
+        counter_normal_pair(opt.seed, stream, k, even, odd);
+        out[2 * k] = static_cast<float>(even);
+        if (2 * k + 1 < n) out[2 * k + 1] = static_cast<float>(odd);
+      }
+    });
   };
   RowMatrix x(rows, cols), z(rows, cols);
   noise(x, 0);  // step 0 of the stream: the initial noise

@@ -2,7 +2,9 @@ add_library(waymark_pipeline STATIC
   commands.cpp
   dataset_builder.cpp
   evaluation.cpp
+  generate.cpp
   plan_output.cpp)
+target_compile_definitions(waymark_pipeline PRIVATE WAYMARK_DEFAULT_MODELS="${PROJECT_SOURCE_DIR}/models")
 if(WAYMARK_TRAINING)
   target_link_libraries(waymark_pipeline PUBLIC waymark_training)
 else()

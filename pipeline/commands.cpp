@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <iomanip>
@@ -18,6 +19,7 @@
 #include "motion/dataset.h"
 #include "pipeline/dataset_builder.h"
 #include "pipeline/evaluation.h"
+#include "pipeline/generate.h"
 #include "pipeline/plan_output.h"
 #include "planning/movingai.h"
 #include "planning/route.h"
@@ -235,6 +237,48 @@ struct DatasetCliOptions {
   bool json = false;
 };
 
+// `dataset scene`: the situation of a mocap take as a scene file — its object (the target,
+// placed as in the take, the take's interaction goal as the anchor), the start at the first
+// valid frame's root and the end at the last one's. Paths are written relative to the scene.
+struct DatasetSceneOptions {
+  std::string take, out, bvh_units = "auto";
+};
+
+int run_dataset_scene(const DatasetSceneOptions& o, const GlobalOptions& g, std::ostream& out) {
+  const Take take = read_take(o.take, parse_length_unit(o.bvh_units));
+  if (!take.object || take.object->mesh.empty())
+    throw Error(take.sidecar.string() + ": the take has no object mesh to build a scene from");
+  const auto [first, last] = take.valid.empty() ? std::make_pair(0, static_cast<int>(take.clip.frames.size()))
+                                                : std::make_pair(take.valid.front().first, take.valid.back().second);
+  const std::vector<GlobalPose> poses = forward_kinematics(take.clip);
+  const Root r0 = root_of(poses[static_cast<std::size_t>(first)]);
+  const Root r1 = root_of(poses[static_cast<std::size_t>(last - 1)]);
+  bool lie = false;
+  for (const auto& a : take.actions) lie = lie || a[kLie] > 0.5;
+  const TakeObject& ob = *take.object;
+  const fs::path scene_dir = fs::absolute(fs::path(o.out)).parent_path();
+  json obj = {{"name", ob.name.empty() ? std::string("object") : ob.name},
+              {"mesh", fs::relative(fs::absolute(ob.mesh), scene_dir).generic_string()},
+              {"position", {ob.position.x(), ob.position.y(), ob.position.z()}},
+              {"rotation_wxyz", {ob.rotation.w(), ob.rotation.x(), ob.rotation.y(), ob.rotation.z()}},
+              {"scale", {ob.scale.x(), ob.scale.y(), ob.scale.z()}},
+              {"target", true},
+              {"action", lie ? "lie" : "sit"}};
+  if (take.goal)
+    obj["anchor"] = {{"position", {take.goal->position.x(), take.goal->position.y(), take.goal->position.z()}},
+                     {"facing_deg", take.goal->facing_deg}};
+  json scene = {{"waymark_scene", 1},
+                {"objects", json::array({obj})},
+                {"start", {{"position", {round_to(r0.position.x(), 4), round_to(r0.position.y(), 4)}},
+                           {"facing_deg", round_to(r0.facing_deg(), 2)}}},
+                {"end", {{"position", {round_to(r1.position.x(), 4), round_to(r1.position.y(), 4)}}}}};
+  ensure_output_dir(scene_dir);
+  write_file_atomically(o.out, scene.dump(2) + "\n");
+  if (!g.quiet) out << "wrote " << o.out << " (" << take.name << ": " << obj["name"].get<std::string>() << ", "
+                    << (lie ? "lie" : "sit") << ")\n";
+  return 0;
+}
+
 int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
   DatasetBuildOptions opt;
   opt.threads = g.threads;
@@ -324,6 +368,66 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   return 0;
 }
 
+// ---- reports shared by check and generate ----------------------------------------------------
+const char* const kFramesCsvHeader =
+    "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts\n";
+
+json objects_json(const SceneIndex& index, const std::vector<const PenetrationReport*>& reps) {
+  json objects = json::array();
+  for (std::size_t i = 0; i < index.objects.size(); ++i) {
+    const auto& ob = index.objects[i];
+    json pct = json::array();
+    for (const auto* r : reps) pct.push_back(round_to(r->summary.object_pct_frames[i], 3));
+    objects.push_back({{"name", ob.name},
+                       {"inside_test", ob.method == InsideMethod::FirstHitRays ? "embree_first_hit_3_rays"
+                                                                               : "nearest_face_pseudo_normal"},
+                       {"why", ob.why},
+                       {"pct_frames", reps.size() == 1 ? pct[0] : pct}});
+  }
+  return objects;
+}
+
+// Summary metrics of one motion; foot sliding over walk and idle frames when actions are known.
+json penetration_summary_json(const PenetrationReport& rep, bool have_actions) {
+  const PenetrationSummary& s = rep.summary;
+  double slide = 0;
+  std::size_t slide_n = 0;
+  for (std::size_t t = 1; t < rep.frames.size(); ++t) {
+    const int a = rep.frames[t].action;
+    if (have_actions && a != kWalk && a != kIdle) continue;
+    slide += rep.frames[t].foot_slide_cm;
+    ++slide_n;
+  }
+  return {{"frames", s.frames},
+          {"pct_frames_penetrating", round_to(s.pct_frames_above_0, 3)},
+          {"pct_frames_above_1pct", round_to(s.pct_frames_above_1, 3)},
+          {"pct_frames_above_2pct", round_to(s.pct_frames_above_2, 3)},
+          {"pct_frames_above_5pct", round_to(s.pct_frames_above_5, 3)},
+          {"mean_ratio", round_to(s.mean_ratio, 6)},
+          {"max_ratio", round_to(s.max_ratio, 6)},
+          {"max_depth_cm", round_to(s.max_depth_cm, 3)},
+          {"max_volume_cm3", round_to(s.max_volume_cm3, 2)},
+          {"foot_sliding_cm", round_to(slide_n ? slide / static_cast<double>(slide_n) : 0.0, 4)},
+          {"foot_sliding_frames", have_actions ? "walk and idle" : "all"}};
+}
+
+void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& rep, const SceneIndex& index,
+                       double fps) {
+  char buf[512];
+  for (std::size_t t = 0; t < rep.frames.size(); ++t) {
+    const auto& f = rep.frames[t];
+    std::string hit;
+    for (std::size_t i = 0; i < index.objects.size(); ++i)
+      if (f.object_ratio[i] > 0) hit += (hit.empty() ? "" : ";") + index.objects[i].name;
+    std::string contacts;
+    for (double c : f.contacts) contacts += c > 0.5 ? '1' : '0';
+    std::snprintf(buf, sizeof buf, "%d,%zu,%.4f,%s,%.6f,%.3f,%.2f,%s,%.4f,%s\n", sample, t, t / fps,
+                  f.action >= 0 ? kActionNames[static_cast<std::size_t>(f.action)] : "", f.ratio, f.max_depth_cm,
+                  f.volume_cm3, hit.c_str(), f.foot_slide_cm, contacts.c_str());
+    csv << buf;
+  }
+}
+
 // ---- check ---------------------------------------------------------------------------
 struct CheckCliOptions {
   std::string scene, motion, out_dir, bvh_units = "auto";
@@ -372,34 +476,8 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
     rep = check_penetration(index, clip, body, actions, g.threads);
   }
   const PenetrationSummary& s = rep.summary;
-  json objects = json::array();
-  for (std::size_t i = 0; i < index.objects.size(); ++i) {
-    const auto& ob = index.objects[i];
-    objects.push_back({{"name", ob.name},
-                       {"inside_test", ob.method == InsideMethod::FirstHitRays ? "embree_first_hit_3_rays"
-                                                                               : "nearest_face_pseudo_normal"},
-                       {"why", ob.why},
-                       {"pct_frames", round_to(s.object_pct_frames[i], 3)}});
-  }
-  double slide = 0;
-  std::size_t slide_n = 0;
-  for (std::size_t t = 1; t < rep.frames.size(); ++t) {
-    const int a = rep.frames[t].action;
-    if (!actions.empty() && a != kWalk && a != kIdle) continue;
-    slide += rep.frames[t].foot_slide_cm;
-    ++slide_n;
-  }
-  json summary = {{"frames", s.frames},
-                  {"pct_frames_penetrating", round_to(s.pct_frames_above_0, 3)},
-                  {"pct_frames_above_1pct", round_to(s.pct_frames_above_1, 3)},
-                  {"pct_frames_above_2pct", round_to(s.pct_frames_above_2, 3)},
-                  {"pct_frames_above_5pct", round_to(s.pct_frames_above_5, 3)},
-                  {"mean_ratio", round_to(s.mean_ratio, 6)},
-                  {"max_ratio", round_to(s.max_ratio, 6)},
-                  {"max_depth_cm", round_to(s.max_depth_cm, 3)},
-                  {"max_volume_cm3", round_to(s.max_volume_cm3, 2)},
-                  {"foot_sliding_cm", round_to(slide_n ? slide / static_cast<double>(slide_n) : 0.0, 4)},
-                  {"foot_sliding_frames", actions.empty() ? "all" : "walk and idle"}};
+  const json objects = objects_json(index, {&rep});
+  const json summary = penetration_summary_json(rep, !actions.empty());
   json report = {{"waymark_report", 1},
                  {"command", "check"},
                  {"inputs",
@@ -416,20 +494,8 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
                  {"objects", objects},
                  {"samples", json::array({summary})}};
   std::ostringstream csv;
-  csv << "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts\n";
-  char buf[256];
-  for (std::size_t t = 0; t < rep.frames.size(); ++t) {
-    const auto& f = rep.frames[t];
-    std::string hit;
-    for (std::size_t i = 0; i < index.objects.size(); ++i)
-      if (f.object_ratio[i] > 0) hit += (hit.empty() ? "" : ";") + index.objects[i].name;
-    std::string contacts;
-    for (double c : f.contacts) contacts += c > 0.5 ? '1' : '0';
-    std::snprintf(buf, sizeof buf, "0,%zu,%.4f,%s,%.6f,%.3f,%.2f,%s,%.4f,%s\n", t, t / clip.fps,
-                  f.action >= 0 ? kActionNames[static_cast<std::size_t>(f.action)] : "", f.ratio, f.max_depth_cm,
-                  f.volume_cm3, hit.c_str(), f.foot_slide_cm, contacts.c_str());
-    csv << buf;
-  }
+  csv << kFramesCsvHeader;
+  append_frames_csv(csv, 0, rep, index, clip.fps);
   if (!o.out_dir.empty()) {
     ensure_output_dir(o.out_dir);
     AtomicOutputSet files;
@@ -483,6 +549,243 @@ int run_train(TrainCommand c, const GlobalOptions& g, int argc, char** argv, std
   return 0;
 }
 
+// ---- generate ------------------------------------------------------------------------------
+struct GenerateCliOptions {
+  std::string scene, out_dir, models, start_pose, bvh_units = "cm";
+  int samples = 1, steps = 50, t_stop = 100, points = 2048;
+  double eta = 1.0, guidance = 0.5, temperature = 1.0, voxel = 0.05, radius = 0.25;
+  bool no_guidance = false, json = false;
+  std::uint64_t seed = 0;
+};
+
+std::filesystem::path default_models_dir() {
+  if (const char* env = std::getenv("WAYMARK_MODELS")) return env;
+  if (fs::is_directory("models")) return "models";
+  return fs::path(WAYMARK_DEFAULT_MODELS);
+}
+
+GlobalPose start_pose_from(const std::string& spec) {
+  std::string file = spec;
+  int frame = 0;
+  const auto colon = spec.rfind(':');
+  if (colon != std::string::npos && colon + 1 < spec.size() &&
+      spec.find_first_not_of("0123456789", colon + 1) == std::string::npos) {
+    file = spec.substr(0, colon);
+    frame = std::stoi(spec.substr(colon + 1));
+  }
+  const MotionClip clip = read_bvh(file).clip;
+  if (frame < 0 || static_cast<std::size_t>(frame) >= clip.frames.size())
+    throw Error(file + ": --start-pose frame " + std::to_string(frame) + " is outside the motion (0.." +
+                std::to_string(static_cast<long>(clip.frames.size()) - 1) + ")");
+  return forward_kinematics(clip.skeleton, clip.frames[static_cast<std::size_t>(frame)]);
+}
+
+int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  TimingContext timing;
+  const auto t0 = std::chrono::steady_clock::now();
+  const fs::path models_dir = o.models.empty() ? default_models_dir() : fs::path(o.models);
+  const bool tty = isatty(STDERR_FILENO) != 0 && &err == &std::cerr;
+  auto progress = [&](const std::string& line) {
+    if (g.quiet || o.json) return;
+    err << (tty ? "\r\033[K" : "") << line << (tty ? "" : "\n") << std::flush;
+  };
+  // Everything that can fail on input is checked before any work: models, scene, start pose.
+  ensure_output_dir(o.out_dir);
+  ModelSet models;
+  {
+    ScopedTimer t(&timing, "load_models");
+    models = ModelSet::load(models_dir);
+  }
+  SceneLoadOptions lo;
+  lo.threads = g.threads;
+  Scene scene = load_scene(o.scene, lo, &timing);
+  GenerateOptions go;
+  go.samples = o.samples;
+  go.steps = o.steps;
+  go.eta = o.eta;
+  go.guided = !o.no_guidance;
+  go.guidance = o.guidance;
+  go.t_stop = o.t_stop;
+  go.temperature = o.temperature;
+  go.seed = o.seed;
+  go.threads = g.threads;
+  go.plan.voxel = o.voxel;
+  go.plan.body_radius = o.radius;
+  go.plan.threads = g.threads;
+  go.progress = progress;
+  if (!o.start_pose.empty()) go.start_pose = start_pose_from(o.start_pose);
+  set_engine_threads(g.threads);
+  GenerateResult res = generate_motions(scene, models, go, &timing);
+
+  progress("generate: collision check of " + std::to_string(res.samples.size()) + " samples");
+  SceneIndex index;
+  {
+    ScopedTimer t(&timing, "scene_index");
+    index = build_scene_index(scene, o.voxel, g.threads);
+  }
+  const LengthUnit units = parse_length_unit(o.bvh_units);
+  AtomicOutputSet files;
+  std::ostringstream csv;
+  csv << kFramesCsvHeader;
+  json samples = json::array();
+  std::vector<PenetrationReport> reps;
+  SvgSamples svg;
+  const ScenePlan& plan0 = res.plans[0];
+  for (std::size_t si = 0; si < res.samples.size(); ++si) {
+    const GeneratedSample& smp = res.samples[si];
+    BodyProxy body;
+    {
+      ScopedTimer t(&timing, "body_proxy");
+      body = build_body_proxy(smp.clip.skeleton, BodyShape{}, o.points);
+    }
+    {
+      ScopedTimer t(&timing, "collision");
+      reps.push_back(check_penetration(index, smp.clip, body, smp.actions, g.threads));
+    }
+    const PenetrationReport& rep = reps.back();
+    append_frames_csv(csv, static_cast<int>(si), rep, index, smp.clip.fps);
+    // Goal errors at the interaction frame: pelvis vs anchor, root facing vs anchor facing.
+    const ScenePlan* plan = &plan0;
+    for (const auto& p : res.plans)
+      if (std::abs(p.anchor.position.x() - smp.goal.position.x()) < 1e-9 &&
+          std::abs(p.anchor.position.z() - smp.goal.position.y()) < 1e-9)
+        plan = &p;
+    const GlobalPose at =
+        forward_kinematics(smp.clip.skeleton, smp.clip.frames[static_cast<std::size_t>(smp.interaction_frame)]);
+    const double pe = (at.position[kPelvis] - plan->anchor.position).norm();
+    // The body's own facing (hips and shoulders of the written pose), not the planned root.
+    const Root r = root_of(at);
+    const double re = std::abs(std::remainder(r.facing_deg() - plan->anchor.facing_deg, 360.0));
+    double peak = 0, last = 0;
+    for (std::size_t f = 0; f < smp.actions.size(); ++f) {
+      const double w = smp.actions[f][kSit] + smp.actions[f][kLie];
+      peak = std::max(peak, w);
+      last = w;
+    }
+    const bool has_end = plan0.has_end;
+    const bool success = pe < 0.3 && peak > 0.7 && (!has_end || last < 0.3);
+    json sj = penetration_summary_json(rep, true);
+    sj["sample"] = si;
+    sj["anchor"] = smp.anchor;
+    sj["pe_m"] = round_to(pe, 4);
+    sj["re_deg"] = round_to(re, 2);
+    sj["interaction_peak"] = round_to(peak, 3);
+    sj["interaction_last"] = round_to(last, 3);
+    sj["success"] = success;
+    json legs = json::array();
+    for (const auto& l : smp.legs)
+      legs.push_back({{"name", l.name}, {"first_frame", l.first_frame}, {"frames", l.frames}});
+    sj["legs"] = legs;
+    samples.push_back(sj);
+
+    // sample_NNN.json: a dataset-style sidecar (readable by check and eval) plus the roots,
+    // contacts and stage boundaries.
+    json roots = json::array(), contacts = json::array(), names = json::array(), values = json::array();
+    for (std::size_t f = 0; f < smp.roots.size(); ++f) {
+      roots.push_back({round_to(smp.roots[f].position.x(), 4), round_to(smp.roots[f].position.y(), 4),
+                       round_to(smp.roots[f].facing_deg(), 2)});
+      json c = json::array();
+      for (double v : smp.contacts[f]) c.push_back(static_cast<int>(v));
+      contacts.push_back(c);
+    }
+    for (int a = 0; a < kActions; ++a) {
+      names.push_back(kActionNames[static_cast<std::size_t>(a)]);
+      json v = json::array();
+      for (const auto& w : smp.actions) v.push_back(round_to(w[static_cast<std::size_t>(a)], 4));
+      values.push_back(v);
+    }
+    json legs_out = json::array();
+    std::vector<Eigen::Vector2d> traj, ms;
+    for (const auto& r2 : smp.roots) traj.push_back(r2.position);
+    for (const auto& l : smp.legs) {
+      json m = json::array();
+      for (const auto& mr : l.milestones) {
+        m.push_back({round_to(mr.position.x(), 4), round_to(mr.position.y(), 4), round_to(mr.facing_deg(), 2)});
+        ms.push_back(mr.position);
+      }
+      legs_out.push_back({{"name", l.name}, {"first_frame", l.first_frame}, {"frames", l.frames}, {"milestones", m}});
+    }
+    svg.trajectories.push_back(traj);
+    svg.milestones.push_back(ms);
+    json motion = {{"waymark_motion", 1},
+                   {"fps", 30},
+                   {"frames", smp.clip.frames.size()},
+                   {"valid_ranges", json::array({json::array({1, smp.clip.frames.size()})})},
+                   {"labels", {{"names", names}, {"values", values}}},
+                   {"object", {{"name", scene.target()->spec.name}, {"mesh", nullptr}}},
+                   {"interaction_goal",
+                    {{"position",
+                      {round_to(plan->anchor.position.x(), 4), round_to(plan->anchor.position.y(), 4),
+                       round_to(plan->anchor.position.z(), 4)}},
+                     {"facing_deg", round_to(plan->anchor.facing_deg, 2)}}},
+                   {"seed", o.seed},
+                   {"sample", si},
+                   {"anchor", smp.anchor},
+                   {"interaction_frame", smp.interaction_frame},
+                   {"milestone_frames", smp.milestone_frames},
+                   {"legs", legs_out},
+                   {"root", roots},
+                   {"contacts", contacts}};
+    char name[32];
+    std::snprintf(name, sizeof name, "sample_%03zu", si);
+    files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
+    files.add(fs::path(o.out_dir) / (std::string(name) + ".json"), motion.dump(1) + "\n");
+  }
+  std::vector<const PenetrationReport*> rp;
+  for (const auto& r : reps) rp.push_back(&r);
+  json model_hashes = json::object();
+  for (const auto& [stage, hash] : models.files) model_hashes[stage] = hash;
+  json timings = json::object();
+  for (const auto& [name, secs] : timing.stages()) timings[name] = round_to(secs * 1000, 1);
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  timings["total"] = round_to(total * 1000, 1);
+  json report = {{"waymark_report", 1},
+                 {"command", "generate"},
+                 {"inputs",
+                  {{"scene", fs::path(o.scene).filename().string()},
+                   {"scene_hash", fnv1a_hex(o.scene)},
+                   {"models", model_hashes}}},
+                 {"options",
+                  {{"samples", o.samples},
+                   {"ddim_steps", o.steps},
+                   {"eta", o.eta},
+                   {"guidance", o.no_guidance ? json(nullptr) : json(o.guidance)},
+                   {"t_stop", o.t_stop},
+                   {"temperature", o.temperature},
+                   {"seed", o.seed},
+                   {"surface_points", o.points},
+                   {"voxel_m", o.voxel},
+                   {"body_radius_m", o.radius},
+                   {"bvh_units", o.bvh_units}}},
+                 {"objects", objects_json(index, rp)},
+                 {"samples", samples},
+                 {"timings_ms", timings}};
+  files.add(fs::path(o.out_dir) / "report.json", report.dump(2) + "\n");
+  files.add(fs::path(o.out_dir) / "frames.csv", csv.str());
+  files.add(fs::path(o.out_dir) / "plan.svg", plan_to_svg(scene, plan0, &svg));
+  files.commit();
+  if (tty && !g.quiet && !o.json) err << "\r\033[K" << std::flush;
+  if (o.json) {
+    out << json({{"out", o.out_dir}, {"samples", samples}, {"timings_ms", timings}}).dump() << "\n";
+    return 0;
+  }
+  if (g.quiet) return 0;
+  out << std::fixed << std::setprecision(2);
+  out << "generated " << res.samples.size() << " sample" << (res.samples.size() == 1 ? "" : "s") << " for " << o.scene
+      << " in " << total << " s -> " << o.out_dir << "\n";
+  for (const auto& sj : samples)
+    out << "  sample " << sj["sample"].get<int>() << ": " << sj["frames"].get<std::size_t>() << " frames, "
+        << (sj["success"].get<bool>() ? "success" : "not successful") << ", PE " << sj["pe_m"].get<double>()
+        << " m, RE " << sj["re_deg"].get<double>() << " deg, penetrating frames "
+        << sj["pct_frames_penetrating"].get<double>() << " %, foot sliding " << sj["foot_sliding_cm"].get<double>()
+        << " cm/frame\n";
+  out << "  time:";
+  for (const auto& [name, secs] : timing.stages())
+    out << " " << name << " " << std::setprecision(0) << secs * 1000 << " ms";
+  out << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
@@ -525,6 +828,13 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   dbuild->add_option("DATA_DIR", dso.data_dir, "Dataset folder (BVH + JSON takes, as formats.md)")->required();
   dbuild->add_option("-o,--out", dso.out_dir, "Output folder for the feature files")->required();
   dbuild->add_flag("--json", dso.json, "Machine-readable summary");
+  DatasetSceneOptions dsc;
+  CLI::App* dscene = dataset->add_subcommand("scene", "Write the scene of a take (its object, start and end)");
+  dscene->add_option("TAKE", dsc.take, "The take's BVH (its .json sidecar beside it)")->required();
+  dscene->add_option("-o,--out", dsc.out, "Scene file to write")->required();
+  dscene->add_option("--bvh-units", dsc.bvh_units, "Length unit of the BVH: auto, m, cm, mm, in")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
   dbuild->add_option("--bvh-units", dso.bvh_units, "Length unit of the BVH files: auto, m, cm, mm, in")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
@@ -557,6 +867,47 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
   check->add_flag("--json", co.json, "Print the summary as JSON");
+
+  GenerateCliOptions gco;
+  CLI::App* gen = app.add_subcommand("generate", "Generate motions for a scene with the trained models");
+  gen->add_option("SCENE", gco.scene, "Scene file (JSON) with one target object")->required();
+  gen->add_option("-o,--out", gco.out_dir, "Output folder (BVH, JSON, report.json, frames.csv, plan.svg)")->required();
+  gen->add_option("--models", gco.models, "Model folder (default: $WAYMARK_MODELS, ./models, or the shipped models)");
+  gen->add_option("--samples", gco.samples, "Motions to draw (one batch)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  gen->add_option("--steps", gco.steps, "DDIM steps per diffusion stage")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  gen->add_option("--eta", gco.eta, "DDIM eta (0 deterministic, 1 DDPM-like)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  gen->add_option("--guidance", gco.guidance, "A* guidance weight s of eq. 3 (1 = off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  gen->add_option("--t-stop", gco.t_stop, "Guidance applies while t >= t_stop")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 999));
+  gen->add_flag("--no-guidance", gco.no_guidance, "No A* injection; K from the length head");
+  gen->add_option("--temperature", gco.temperature, "Goal-pose code sampling temperature (0 = most likely)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  gen->add_option("--seed", gco.seed, "Random seed (same seed and inputs give identical outputs)")
+      ->capture_default_str();
+  gen->add_option("--start-pose", gco.start_pose, "Start pose from a BVH frame: FILE[:FRAME] (default: standing)");
+  gen->add_option("--bvh-units", gco.bvh_units, "Length unit of the written BVH: m or cm")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"m", "cm"}));
+  gen->add_option("--points", gco.points, "Body surface points for the collision check")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
+  gen->add_option("--voxel", gco.voxel, "Voxel / map cell size in metres")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  gen->add_option("--radius", gco.radius, "Body radius for the path planner in metres")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  gen->add_flag("--json", gco.json, "Print the per-sample summary as JSON");
 
   TrainCommand tc;
   std::string holdout;
@@ -605,8 +956,10 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (inspect->parsed()) return run_inspect(io, g, out);
     if (plan->parsed()) return run_plan(po, g, out, err);
     if (dbuild->parsed()) return run_dataset_build(dso, g, out, err);
+    if (dscene->parsed()) return run_dataset_scene(dsc, g, out);
     if (eval->parsed()) return run_eval(eo, g, out, err);
     if (check->parsed()) return run_check(co, g, out, err);
+    if (gen->parsed()) return run_generate(gco, g, out, err);
     if (train->parsed()) {
       std::stringstream ss(holdout);
       for (std::string h; std::getline(ss, h, ',');)

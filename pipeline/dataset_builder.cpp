@@ -29,7 +29,6 @@ using nlohmann::json;
 
 namespace {
 
-
 // Per-take features, computed independently (in parallel) and concatenated in take order.
 struct TakeFeatures {
   std::string name;

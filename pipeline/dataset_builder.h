@@ -11,7 +11,7 @@ namespace waymark {
 
 struct DatasetBuildOptions {
   int threads = 0;
-  std::string bvh_units = "auto";  // auto | m | cm | mm | in
+  std::string bvh_units = "auto";                    // auto | m | cm | mm | in
   int goal_pose_stride = 3;                          // frames between goal-pose samples
   int infill_stride = 30;                            // frames between infilling windows
   std::function<void(const std::string&)> progress;  // one line per take; may be empty

@@ -86,7 +86,7 @@ std::string fmt(double v) {
 
 }  // namespace
 
-std::string plan_to_svg(const Scene& scene, const ScenePlan& plan) {
+std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamples* samples) {
   const GridGeometry2& g = plan.walkable.geom;
   const double W = g.width * g.cell, H = g.height * g.cell;
   const double px = 100.0;  // pixels per metre
@@ -142,6 +142,21 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan) {
         << "\"/><line x1=\"" << X(m.position.x()) << "\" y1=\"" << Z(m.position.y()) << "\" x2=\""
         << X(m.position.x() + f.x()) << "\" y2=\"" << Z(m.position.y() + f.y()) << "\" stroke=\"" << col
         << "\" stroke-width=\"2\"/>\n";
+    }
+  }
+  if (samples) {
+    const char* palette[] = {"#e377c2", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e"};
+    for (std::size_t i = 0; i < samples->trajectories.size(); ++i) {
+      const char* col = palette[i % 6];
+      s << "<g><title>sample " << i << "</title><polyline fill=\"none\" stroke=\"" << col
+        << "\" stroke-width=\"1.5\" points=\"";
+      for (const auto& p : samples->trajectories[i]) s << X(p.x()) << "," << Z(p.y()) << " ";
+      s << "\"/>\n";
+      if (i < samples->milestones.size())
+        for (const auto& m : samples->milestones[i])
+          s << "<rect x=\"" << fmt((m.x() - g.origin.x()) * px - 3) << "\" y=\"" << fmt((m.y() - g.origin.y()) * px - 3)
+            << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/>";
+      s << "</g>\n";
     }
   }
   auto marker = [&](const Eigen::Vector2d& p, const char* colour, const char* label) {

@@ -13,7 +13,12 @@ namespace waymark {
 
 nlohmann::json plan_to_json(const Scene& scene, const ScenePlan& plan, const PlanOptions& options,
                             const TimingContext* timing);
-std::string plan_to_svg(const Scene& scene, const ScenePlan& plan);
+// Generated samples drawn over the plan (waymark generate): per sample its root trajectory
+// and its milestones (world x, z), one colour per sample.
+struct SvgSamples {
+  std::vector<std::vector<Eigen::Vector2d>> trajectories, milestones;
+};
+std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamples* samples = nullptr);
 
 // Rounds to `digits` decimals so outputs are stable and readable.
 double round_to(double v, int digits);

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The README's two quick-start commands:
-#   scripts/dev.sh demo   install what is missing, build, plan the bundled cluttered room
+#   scripts/dev.sh demo   install what is missing, build, generate motions in the bundled cluttered room
 #   scripts/dev.sh test   install what is missing, build, run the whole test suite
 # Both build in ./build (Release, warnings as errors, -march=native, with the LibTorch
 # trainer; -j2 for 2-core machines).
@@ -18,8 +18,8 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_WERROR=ON -DWA
 cmake --build build -j "${WAYMARK_JOBS:-2}"
 
 if [ "$mode" = demo ]; then
-  build/waymark plan examples/cluttered_room/scene.json -o out/cluttered_room
-  echo "open out/cluttered_room/plan.svg to see the plan"
+  build/waymark generate examples/cluttered_room/scene.json -o out/cluttered_room --samples 2
+  echo "out/cluttered_room: sample_000.bvh (open in Blender), report.json, frames.csv, plan.svg"
 else
   ctest --test-dir build -j "${WAYMARK_JOBS:-2}" --output-on-failure
 fi

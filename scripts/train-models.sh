@@ -10,20 +10,30 @@ FEAT=out/samp-features
 # One take per object type is held out for validation (docs/models.md).
 HOLD=armchair018,chair_mo017,highstool015,lie_down_9,reebokstep022,sofa020,table018
 mkdir -p models out
-"$W" dataset build "$DATA" -o "$FEAT" -q
+# One BLAS thread per process: OpenBLAS's own pool busy-waits and starves a second process.
+export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+[ -f "$FEAT/summary.json" ] || "$W" dataset build "$DATA" -o "$FEAT" -q
 common=(--data "$FEAT" --holdout "$HOLD" --threads 1 --batch 32 --d-model 128 --layers 4 --heads 4)
+# train STAGE STEPS [extra...]: skips a stage whose model exists, resumes an interrupted one.
+train() {
+  local stage=$1 steps=$2
+  shift 2
+  local out=models/$stage.safetensors resume=()
+  [ -f "$out" ] && return 0
+  [ -f "$out.ckpt/step.txt" ] && resume=(--resume)
+  "$W" train --stage "$stage" "${common[@]}" --steps "$steps" "$@" "${resume[@]}" -o "$out"
+}
 (
-  "$W" train --stage goal_pose_vq "${common[@]}" --steps 3000 -o models/goal_pose_vq.safetensors
-  "$W" train --stage goal_pose_gpt "${common[@]}" --steps 2000 --vq models/goal_pose_vq.safetensors \
-    -o models/goal_pose_gpt.safetensors
-  "$W" train --stage milestone_points "${common[@]}" --steps 5000 -o models/milestone_points.safetensors
-  "$W" train --stage trajectory "${common[@]}" --steps 4000 -o models/trajectory.safetensors
-) > out/train-queue1.log 2>&1 &
+  train goal_pose_vq 3000
+  train goal_pose_gpt 2000 --vq models/goal_pose_vq.safetensors
+  train milestone_points 5000
+  train trajectory 4000
+) >> out/train-queue1.log 2>&1 &
 q1=$!
 (
-  "$W" train --stage infilling "${common[@]}" --steps 4000 -o models/infilling.safetensors
-  "$W" train --stage milestone_poses "${common[@]}" --steps 5000 -o models/milestone_poses.safetensors
-) > out/train-queue2.log 2>&1 &
+  train infilling 4000
+  train milestone_poses 5000
+) >> out/train-queue2.log 2>&1 &
 q2=$!
 wait $q1 $q2
 rm -rf models/*.ckpt

@@ -30,7 +30,8 @@ waymark_test(test_planning
   planning/milestones_test.cpp
   planning/route_test.cpp)
 waymark_test(test_pipeline
-  pipeline/cli_test.cpp)
+  pipeline/cli_test.cpp
+  pipeline/generate_test.cpp)
 add_dependencies(test_pipeline waymark waymark-make-furniture)
 waymark_test(test_motion
   motion/bvh_test.cpp
@@ -42,9 +43,10 @@ target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_co
 waymark_test(test_diffusion
   diffusion/layers_test.cpp
   diffusion/model_test.cpp
-  diffusion/schedule_test.cpp)
+  diffusion/schedule_test.cpp
+  diffusion/vq_test.cpp)
 target_link_libraries(test_diffusion PRIVATE waymark_diffusion)
 if(WAYMARK_TRAINING)
-  waymark_test(test_training training/parity_test.cpp training/stage_parity_test.cpp)
+  waymark_test(test_training training/parity_test.cpp training/stage_parity_test.cpp training/trainer_test.cpp)
   target_link_libraries(test_training PRIVATE waymark_training waymark_diffusion)
 endif()

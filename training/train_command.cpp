@@ -1,5 +1,6 @@
 #include "training/train_command.h"
 
+#include <dlfcn.h>
 #include <torch/torch.h>
 
 #include <chrono>
@@ -48,7 +49,12 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
   const auto t0 = std::chrono::steady_clock::now();
   if (c.out.empty()) throw Error("train: -o/--out is required");
   ensure_output_dir(c.out.parent_path().empty() ? fs::path(".") : c.out.parent_path());
-  if (c.threads > 0) torch::set_num_threads(c.threads);
+  if (c.threads > 0) {
+    torch::set_num_threads(c.threads);
+    // OpenBLAS keeps its own pool, which busy-waits: cap it too (Debian's LibTorch uses it).
+    using SetThreads = void (*)(int);
+    if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(c.threads);
+  }
   const bool vq_stage = c.stage == "goal_pose_vq", gpt_stage = c.stage == "goal_pose_gpt";
   if (!vq_stage) (void)stage_layout(c.stage);  // unknown stage names fail before loading
   if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");

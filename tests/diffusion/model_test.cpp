@@ -123,3 +123,81 @@ TEST(Model, DdimRunsTheNetworkDeterministically) {
 
 }  // namespace
 }  // namespace waymark
+
+namespace waymark {
+namespace {
+
+Architecture conditioned() {
+  Architecture a = small();
+  a.prefix = {5, 7};
+  a.frame_cond = 3;
+  a.length_classes = 6;
+  a.length_min = 2;
+  return a;
+}
+
+Conditions conditions_for(int batch, int tokens, float phase) {
+  Conditions c;
+  c.prefix = {inputs(batch, 5, phase), inputs(batch, 7, phase + 1)};
+  c.frame = inputs(batch * tokens, 3, phase + 2);
+  return c;
+}
+
+TEST(Model, ConditionsShapeTheOutputAndAreChecked) {
+  StageNetwork n = StageNetwork::random(conditioned(), 9);
+  const int batch = 2, tokens = 12;
+  RowMatrix x = inputs(batch * tokens, 10, 0.2f), sc = RowMatrix::Zero(batch * tokens, 10);
+  const EncodedConditions e1 = n.encode(conditions_for(batch, tokens, 0.0f), batch, tokens);
+  const EncodedConditions e2 = n.encode(conditions_for(batch, tokens, 0.7f), batch, tokens);
+  RowMatrix a = n.forward(x, sc, {500, 500}, batch, tokens, nullptr, &e1);
+  RowMatrix b = n.forward(x, sc, {500, 500}, batch, tokens, nullptr, &e2);
+  EXPECT_EQ(a.rows(), batch * tokens);
+  EXPECT_GT((a - b).cwiseAbs().maxCoeff(), 1e-3f);
+  // Round trip through the file keeps conditions, length head and normalization.
+  Normalization norm;
+  norm.mean = Vecf::Constant(10, 0.5f);
+  norm.std = Vecf::Constant(10, 2.0f);
+  norm.min = Vecf::Constant(10, -1.5f);
+  norm.max = Vecf::Constant(10, 2.5f);
+  n.set_normalization(norm);
+  StageNetwork m = StageNetwork::from_file(parse_safetensors(serialize_safetensors(n.to_file()), "c"), "c");
+  EXPECT_EQ(m.architecture().prefix, (std::vector<int>{5, 7}));
+  EXPECT_EQ((m.forward(x, sc, {500, 500}, batch, tokens, nullptr, &e1) - a).cwiseAbs().maxCoeff(), 0.0f);
+  const RowMatrix y = m.normalization().denormalize(m.normalization().normalize(x));
+  EXPECT_LT((y - x).cwiseAbs().maxCoeff(), 1e-5f);
+  // x = mean + std · (min + (max − min)/2 · (x_n + 1)): the mean maps to 2·(0 − min)/(max − min) − 1.
+  RowMatrix mean_row = RowMatrix::Constant(1, 10, 0.5f);
+  EXPECT_NEAR(m.normalization().normalize(mean_row)(0, 0), 2.0 * 1.5 / 4.0 - 1.0, 1e-6);
+  // Length head: masked classes are −inf, the rest finite.
+  const RowMatrix logits = m.length_logits(e1);
+  ASSERT_EQ(logits.cols(), 6);
+  EXPECT_TRUE(std::isinf(logits(0, 0)) && std::isinf(logits(1, 1)));
+  EXPECT_TRUE(std::isfinite(logits(0, 2)) && std::isfinite(logits(1, 5)));
+  // Missing or misshapen conditions are errors.
+  Conditions bad = conditions_for(batch, tokens, 0.0f);
+  bad.prefix[1] = inputs(batch, 6, 0.0f);
+  EXPECT_THROW(n.encode(bad, batch, tokens), Error);
+  bad = conditions_for(batch, tokens, 0.0f);
+  bad.prefix.pop_back();
+  EXPECT_THROW(n.encode(bad, batch, tokens), Error);
+  EXPECT_THROW(n.forward(x, sc, {500, 500}, batch, tokens), Error);
+}
+
+TEST(Model, BrokenNormalizationMetadataIsAClearError) {
+  StageNetwork n = StageNetwork::random(small(), 4);
+  SafetensorsFile f = n.to_file();
+  f.metadata["waymark_normalization"] = R"({"mean": [0], "std": [1], "min": [0], "max": [1]})";
+  try {
+    StageNetwork::from_file(f, "norm.safetensors");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("norm.safetensors: waymark_normalization.mean has 1 values"),
+              std::string::npos)
+        << e.what();
+  }
+  f.metadata["waymark_normalization"] = "{not json";
+  EXPECT_THROW(StageNetwork::from_file(f, "norm.safetensors"), Error);
+}
+
+}  // namespace
+}  // namespace waymark

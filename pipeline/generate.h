@@ -1,0 +1,79 @@
+#pragma once
+// The hierarchy of `waymark generate` (reference-implementation.md, "Order and lengths"):
+// goal pose (GPT codes -> part VQ-VAE) at the anchor -> milestone points by DDIM with the
+// A* guide injected (eq. 3) and K from the path, or from the length head without guidance
+// -> trajectory completion for every milestone pair (one batch) -> milestone poses ->
+// motion infilling in 91-frame windows, blended -> a 30 fps clip per sample. Samples are
+// batched through every stage; noise is keyed by (seed, sample, stage), so a sample does not
+// depend on the others in its batch or on the thread count.
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/timing.h"
+#include "diffusion/model.h"
+#include "diffusion/vq.h"
+#include "motion/representation.h"
+#include "motion/skeleton.h"
+#include "planning/route.h"
+#include "scene/scene.h"
+
+namespace waymark {
+
+// The six model files of `models/` (goal_pose_vq, goal_pose_gpt, milestone_points,
+// trajectory, milestone_poses, infilling), checked against motion/stage_layout.h.
+struct ModelSet {
+  PartVqVae vq;
+  StageNetwork gpt, points, trajectory, poses, infilling;
+  std::vector<std::pair<std::string, std::string>> files;  // (name, FNV-1a hash)
+  static ModelSet load(const std::filesystem::path& dir);
+};
+
+struct GenerateOptions {
+  int samples = 1;
+  int steps = 50;  // DDIM steps per diffusion stage
+  double eta = 1.0;
+  bool guided = true;
+  double guidance = 0.5;  // s of eq. 3 (1 = off)
+  int t_stop = 100;
+  double temperature = 1.0;  // GPT code sampling
+  std::uint64_t seed = 0;
+  int threads = 0;
+  std::optional<GlobalPose> start_pose;  // default: a standing pose
+  PlanOptions plan;
+  std::function<void(const std::string&)> progress;
+};
+
+struct GeneratedLeg {
+  std::string name;
+  std::vector<Root> milestones;  // generated (world)
+  int first_frame = 0;           // of the sample's clip
+  int frames = 0;                // 60 (K − 1) + 1
+};
+
+struct GeneratedSample {
+  int anchor = 0;  // candidate index
+  MotionClip clip;
+  std::vector<Root> roots;
+  std::vector<ActionWeights> actions;
+  std::vector<std::array<double, kContacts>> contacts;
+  std::vector<GeneratedLeg> legs;
+  std::vector<int> milestone_frames;
+  int interaction_frame = 0;  // the goal-pose frame
+  Root goal;                  // the anchor's root
+};
+
+struct GenerateResult {
+  std::vector<ScenePlan> plans;  // per anchor used (plans[0] is anchor 0's)
+  std::vector<GeneratedSample> samples;
+};
+
+GenerateResult generate_motions(const Scene& scene, const ModelSet& models, const GenerateOptions& options,
+                                TimingContext* timing = nullptr);
+
+// A relaxed standing pose (arms down) of the default skeleton, facing +z at the origin.
+GlobalPose default_standing_pose();
+
+}  // namespace waymark

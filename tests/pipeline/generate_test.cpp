@@ -1,0 +1,158 @@
+// `waymark generate` end to end with the shipped models in models/: the hierarchy's frame
+// structure, that the motion reaches the target, no NaNs, byte-identical outputs for the same
+// seed on any thread count, and clear errors for bad models or scenes.
+#include "pipeline/generate.h"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "motion/bvh.h"
+#include "test_util.h"
+
+namespace waymark {
+namespace {
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int rc = -1;
+  std::string out;
+};
+
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(WAYMARK_BINARY) + " " + args + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+fs::path models() { return test::source_dir() / "models"; }
+std::string example(const std::string& name) {
+  return (test::source_dir() / "examples" / name / "scene.json").string();
+}
+std::string gen_args(const std::string& scene, const fs::path& out, const std::string& extra = "") {
+  return "generate " + scene + " -o " + out.string() + " --models " + models().string() + " --steps 10 " + extra;
+}
+
+TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
+  test::TempDir dir;
+  const CliRun r = run(gen_args(example("armchair"), dir / "out", "--samples 2 --seed 3"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const nlohmann::json report = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
+  ASSERT_EQ(report["samples"].size(), 2u);
+  for (const char* f : {"sample_000.bvh", "sample_000.json", "sample_001.bvh", "sample_001.json", "report.json",
+                        "frames.csv", "plan.svg"})
+    EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
+  for (int s = 0; s < 2; ++s) {
+    const nlohmann::json& sj = report["samples"][static_cast<std::size_t>(s)];
+    const nlohmann::json motion =
+        nlohmann::json::parse(test::read_text(dir / "out" / ("sample_00" + std::to_string(s) + ".json")));
+    // Each leg is 60 (K − 1) + 1 frames; legs share their boundary frame.
+    std::size_t total = 0;
+    ASSERT_EQ(motion["legs"].size(), 2u);  // the scene has an end point: approach and leave
+    for (const auto& leg : motion["legs"]) {
+      const std::size_t K = leg["milestones"].size();
+      EXPECT_GE(K, 3u);
+      EXPECT_LE(K, 19u);
+      EXPECT_EQ(leg["frames"].get<std::size_t>(), 60 * (K - 1) + 1);
+      total += leg["frames"].get<std::size_t>();
+    }
+    total -= 1;
+    EXPECT_EQ(motion["frames"].get<std::size_t>(), total);
+    EXPECT_EQ(sj["frames"].get<std::size_t>(), total);
+    EXPECT_EQ(motion["milestone_frames"].front().get<int>(), 0);
+    EXPECT_EQ(motion["milestone_frames"].back().get<std::size_t>(), total - 1);
+    // The BVH reads back with that many frames and only finite values.
+    const BvhImport b = read_bvh(dir / "out" / ("sample_00" + std::to_string(s) + ".bvh"));
+    ASSERT_EQ(b.clip.frames.size(), total);
+    for (const auto& f : b.clip.frames) {
+      ASSERT_TRUE(f.root.allFinite());
+      for (const auto& m : f.local) ASSERT_TRUE(m.allFinite());
+    }
+    // The pelvis reaches the seat: goal position error at the interaction frame.
+    EXPECT_LT(sj["pe_m"].get<double>(), 0.25) << sj.dump();
+    EXPECT_LT(sj["re_deg"].get<double>(), 30.0) << sj.dump();
+  }
+  const std::string csv = test::read_text(dir / "out/frames.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'),
+            static_cast<long>(1 + report["samples"][0]["frames"].get<std::size_t>() +
+                              report["samples"][1]["frames"].get<std::size_t>()));
+  const std::string svg = test::read_text(dir / "out/plan.svg");
+  EXPECT_NE(svg.find("<title>sample 1</title>"), std::string::npos);
+}
+
+TEST(Generate, SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads) {
+  test::TempDir dir;
+  ASSERT_EQ(run("--threads 1 " + gen_args(example("bed"), dir / "a", "--seed 7")).rc, 0);
+  ASSERT_EQ(run("--threads 2 " + gen_args(example("bed"), dir / "b", "--seed 7")).rc, 0);
+  ASSERT_EQ(run("--threads 2 " + gen_args(example("bed"), dir / "c", "--seed 8")).rc, 0);
+  for (const char* f : {"sample_000.bvh", "sample_000.json", "frames.csv", "plan.svg"})
+    EXPECT_EQ(test::read_text(dir / "a" / f), test::read_text(dir / "b" / f)) << f;
+  EXPECT_NE(test::read_text(dir / "a/sample_000.bvh"), test::read_text(dir / "c/sample_000.bvh"));
+  // report.json differs only in its timings.
+  auto strip = [](nlohmann::json j) {
+    j.erase("timings_ms");
+    return j.dump();
+  };
+  EXPECT_EQ(strip(nlohmann::json::parse(test::read_text(dir / "a/report.json"))),
+            strip(nlohmann::json::parse(test::read_text(dir / "b/report.json"))));
+}
+
+TEST(Generate, WithoutGuidanceTheLengthHeadChoosesK) {
+  test::TempDir dir;
+  const CliRun r = run(gen_args(example("armchair"), dir / "out", "--no-guidance --seed 1"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const nlohmann::json motion = nlohmann::json::parse(test::read_text(dir / "out/sample_000.json"));
+  for (const auto& leg : motion["legs"]) {
+    EXPECT_GE(leg["milestones"].size(), 3u);
+    EXPECT_LE(leg["milestones"].size(), 19u);
+  }
+  const nlohmann::json report = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
+  EXPECT_TRUE(report["options"]["guidance"].is_null());
+}
+
+TEST(Generate, BadModelsAndScenesAreClearErrorsThatLeaveNoOutput) {
+  test::TempDir dir;
+  // A models folder missing a stage.
+  fs::create_directories(dir / "m");
+  for (const auto& e : fs::directory_iterator(models()))
+    if (e.path().extension() == ".safetensors" && e.path().stem() != "trajectory")
+      fs::copy_file(e.path(), dir / "m" / e.path().filename());
+  CliRun r =
+      run("generate " + example("armchair") + " -o " + (dir / "o1").string() + " --models " + (dir / "m").string());
+  EXPECT_EQ(r.rc, 3) << r.out;
+  EXPECT_NE(r.out.find("trajectory.safetensors: missing model file"), std::string::npos) << r.out;
+  // The wrong stage under a stage's name.
+  fs::copy_file(models() / "infilling.safetensors", dir / "m/trajectory.safetensors");
+  r = run("generate " + example("armchair") + " -o " + (dir / "o2").string() + " --models " + (dir / "m").string());
+  EXPECT_EQ(r.rc, 3) << r.out;
+  EXPECT_NE(r.out.find("trajectory.safetensors: not a trajectory model"), std::string::npos) << r.out;
+  // A truncated model file.
+  const std::string bytes = test::read_text(models() / "trajectory.safetensors");
+  test::write_text(dir / "m/trajectory.safetensors", bytes.substr(0, bytes.size() / 2));
+  r = run("generate " + example("armchair") + " -o " + (dir / "o3").string() + " --models " + (dir / "m").string());
+  EXPECT_EQ(r.rc, 3) << r.out;
+  EXPECT_NE(r.out.find("trajectory.safetensors"), std::string::npos) << r.out;
+  // A scene without a target object.
+  test::write_text(dir / "scene.json", R"({"waymark_scene": 1, "objects": [{"name": "box", "mesh": ")" +
+                                           (test::source_dir() / "examples/meshes/box_small.obj").string() +
+                                           R"(", "position": [0, 0, 0]}], "start": {"position": [2, 2]}})");
+  r = run(gen_args((dir / "scene.json").string(), dir / "o4"));
+  EXPECT_NE(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("target"), std::string::npos) << r.out;
+  for (const char* o : {"o1", "o2", "o3", "o4"})
+    if (fs::exists(dir / o)) EXPECT_TRUE(fs::is_empty(dir / o)) << o;
+}
+
+}  // namespace
+}  // namespace waymark
