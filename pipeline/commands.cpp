@@ -930,6 +930,10 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   train->add_option("--lr", tc.lr, "Learning rate (default 1e-4 diffusion, 3e-4 VQ-VAE and GPT)")
       ->check(CLI::PositiveNumber);
   train->add_option("--seed", tc.seed, "Random seed")->capture_default_str();
+  train->add_option("--t-power", tc.t_power,
+                    "Diffusion steps drawn as T * u^p: 1 uniform, > 1 more low-noise steps (see docs/design-notes.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 10.0));
   train->add_option("--holdout", holdout, "Comma-separated take names kept out of training (validation)");
   train->add_option("--vq", tc.vq, "The trained goal_pose_vq model (for --stage goal_pose_gpt)");
   train->add_option("--checkpoint", tc.checkpoint, "Checkpoint folder (default OUT.ckpt)");

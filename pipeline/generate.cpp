@@ -184,17 +184,21 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
                        const GenerateOptions& o, const X0Hook& hook) {
   static const NoiseSchedule schedule = NoiseSchedule::cosine(1000);
   const int D = net.architecture().input_dim;
+  // Self-conditioning input: the previous step's x̂₀ after clamping and the hook, so guided
+  // or inpainted entries reach the network through it too (not only through x_t).
   RowMatrix sc = RowMatrix::Zero(static_cast<Eigen::Index>(batch) * tokens, D);
   Denoiser d = [&](const RowMatrix& xt, int t) {
-    RowMatrix x0 = net.forward(xt, sc, std::vector<int>(static_cast<std::size_t>(batch), t), batch, tokens, pad, &enc);
-    sc = x0.cwiseMax(-1.0f).cwiseMin(1.0f);
-    return x0;
+    return net.forward(xt, sc, std::vector<int>(static_cast<std::size_t>(batch), t), batch, tokens, pad, &enc);
+  };
+  X0Hook keep = [&](RowMatrix& x0, int t) {
+    if (hook) hook(x0, t);
+    sc = x0;
   };
   DdimOptions opt;
   opt.steps = o.steps;
   opt.eta = o.eta;
   opt.seed = o.seed;
-  return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, hook);
+  return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, keep);
 }
 
 // Noise stream ids: distinct per (sample, stage, item) so no two draws share noise.

@@ -70,6 +70,7 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
   o.batch = c.batch;
   o.seed = c.seed;
   o.lr = c.lr > 0 ? c.lr : (vq_stage || gpt_stage ? 3e-4 : 1e-4);
+  o.t_power = c.t_power;
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
   o.checkpoint_every = std::max(100, o.steps / 10);
   o.resume = c.resume;
@@ -163,7 +164,8 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
        << "| architecture | `" << arch_text << "` |\n"
        << "| parameters | " << params << " (" << (c.f32 ? "F32" : "F16") << " file, " << bytes.size() / 1024
        << " KiB) |\n"
-       << "| steps | " << o.steps << " (batch " << o.batch << ", lr " << o.lr << ", seed " << c.seed
+       << "| steps | " << o.steps << " (batch " << o.batch << ", lr " << o.lr << ", t power " << o.t_power
+       << ", seed " << c.seed
        << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string()) << ") |\n"
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
        << " steps/s, LibTorch " << torch::get_num_threads() << " threads) |\n"

@@ -103,9 +103,12 @@ struct Loop {
 
 // One diffusion loss evaluation on a batch (training mode decides dropout).
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
-                                   double cond_dropout, double length_weight, bool self_cond_allowed) {
+                                   double cond_dropout, double length_weight, bool self_cond_allowed,
+                                   double t_power) {
   const auto B = b.x.size(0);
-  auto t = torch::randint(net->arch.train_steps, {B}, torch::kInt64);
+  const auto T = net->arch.train_steps;
+  auto t = t_power == 1.0 ? torch::randint(T, {B}, torch::kInt64)
+                          : (torch::rand({B}).pow(t_power) * T).floor().clamp(0, T - 1).to(torch::kInt64);
   auto ab = alpha_bar.index_select(0, t).view({-1, 1, 1});
   auto noisy = ab.sqrt() * b.x + (1 - ab).sqrt() * torch::randn_like(b.x);
   if (b.pad.defined()) noisy = noisy.masked_fill(b.pad.unsqueeze(-1), 0.0);
@@ -137,7 +140,8 @@ double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64
   for (std::int64_t i = 0; i < data.size(); i += 64) {
     const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
     const StageData b = data.select(idx);
-    sum += diffusion_batch_loss(net, b, alpha_bar, 0.0, 0.0, false).item<double>() * static_cast<double>(idx.size(0));
+    sum += diffusion_batch_loss(net, b, alpha_bar, 0.0, 0.0, false, 1.0).item<double>() *
+           static_cast<double>(idx.size(0));
     count += idx.size(0);
   }
   if (was_training) net->train();
@@ -154,7 +158,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   net->train();
   for (int step = loop.start; step < opt.steps; ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
-    auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true);
+    auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power);
     adam.zero_grad();
     loss.backward();
     adam.step();

@@ -26,6 +26,10 @@ struct TrainOptions {
   double cond_dropout = 0.1;
   double length_weight = 1e-4;
   double beta = 0.1;  // VQ commitment
+  // Diffusion step sampling: t = floor(T · u^t_power), u uniform. 1 is uniform; > 1 puts more
+  // steps at low noise, where min-max-normalized data (narrow bulk, wide tails) is otherwise
+  // drowned by the noise on most t and the network learns to ignore x_t.
+  double t_power = 1.0;
   std::uint64_t seed = 0;
   int progress_every = 50;
   std::function<void(int step, int steps, double loss, double steps_per_s)> progress;

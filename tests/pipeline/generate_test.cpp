@@ -89,6 +89,19 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
                               report["samples"][1]["frames"].get<std::size_t>()));
   const std::string svg = test::read_text(dir / "out/plan.svg");
   EXPECT_NE(svg.find("<title>sample 1</title>"), std::string::npos);
+
+  // --start-pose: the first frame is that pose (here frame 40 of sample 1), placed at the start.
+  const CliRun r2 = run(gen_args(example("armchair"), dir / "out2", "--start-pose " +
+                                                                      (dir / "out/sample_001.bvh").string() + ":40"));
+  ASSERT_EQ(r2.rc, 0) << r2.out;
+  const MotionClip src = read_bvh(dir / "out/sample_001.bvh").clip, got = read_bvh(dir / "out2/sample_000.bvh").clip;
+  const GlobalPose a = forward_kinematics(src.skeleton, src.frames[40]), b = forward_kinematics(got.skeleton, got.frames[0]);
+  for (int j : {kPelvis, kHead, kLeftWrist, kRightAnkle})
+    EXPECT_NEAR(a.position[static_cast<std::size_t>(j)].y(), b.position[static_cast<std::size_t>(j)].y(), 0.02) << j;
+  EXPECT_NE(run(gen_args(example("armchair"), dir / "out3", "--start-pose " + (dir / "out/sample_001.bvh").string() +
+                                                                ":99999"))
+                .rc,
+            0);
 }
 
 TEST(Generate, SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads) {
@@ -151,7 +164,31 @@ TEST(Generate, BadModelsAndScenesAreClearErrorsThatLeaveNoOutput) {
   EXPECT_NE(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("target"), std::string::npos) << r.out;
   for (const char* o : {"o1", "o2", "o3", "o4"})
-    if (fs::exists(dir / o)) EXPECT_TRUE(fs::is_empty(dir / o)) << o;
+    if (fs::exists(dir / o)) {
+      EXPECT_TRUE(fs::is_empty(dir / o)) << o;
+    }
+}
+
+TEST(Generate, DatasetSceneRebuildsATakesSituation) {
+  const fs::path take = fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions/sofa020.bvh";
+  if (!fs::exists(take)) GTEST_SKIP() << "needs ../shared/data/samp";
+  test::TempDir dir;
+  CliRun r = run("dataset scene " + take.string() + " -o " + (dir / "s/scene.json").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(test::read_text(dir / "s/scene.json"));
+  ASSERT_EQ(j["objects"].size(), 1u);
+  EXPECT_EQ(j["objects"][0]["name"], "sofa");
+  EXPECT_TRUE(j["objects"][0]["target"].get<bool>());
+  EXPECT_EQ(j["objects"][0]["action"], "sit");
+  EXPECT_TRUE(j["objects"][0].contains("anchor"));
+  // The scene is usable as is: it plans (start and end are where the person was).
+  r = run("plan " + (dir / "s/scene.json").string() + " -o " + (dir / "p").string());
+  EXPECT_EQ(r.rc, 0) << r.out;
+  // A take without its sidecar is a clear error.
+  test::write_text(dir / "lonely.bvh", test::read_text(take));
+  r = run("dataset scene " + (dir / "lonely.bvh").string() + " -o " + (dir / "x.json").string());
+  EXPECT_EQ(r.rc, 3) << r.out;
+  EXPECT_FALSE(fs::exists(dir / "x.json"));
 }
 
 }  // namespace
