@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "diffusion/rng.h"
+#include "diffusion/schedule.h"
 
 namespace waymark {
 using nlohmann::json;
@@ -68,7 +69,8 @@ json arch_json_object(const Architecture& a) {
           {"frame_cond", a.frame_cond},
           {"length_classes", a.length_classes},
           {"length_min", a.length_min},
-          {"causal", a.causal}};
+          {"causal", a.causal},
+          {"skip_sigma", a.skip_sigma}};
 }
 
 json vec_json(const Vecf& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
@@ -109,6 +111,7 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     a.length_classes = j.value("length_classes", 0);
     a.length_min = j.value("length_min", 0);
     a.causal = j.value("causal", false);
+    a.skip_sigma = j.value("skip_sigma", 0.0);
   } catch (const json::exception& e) {
     throw Error(source + ": waymark_model has a field of the wrong type: " + e.what());
   }
@@ -118,6 +121,9 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
       (a.length_classes > 0 && a.length_min >= a.length_classes))
     throw Error(source + ": waymark_model frame_cond / length_classes / length_min out of range");
   if (a.length_classes > 0 && a.prefix.empty()) throw Error(source + ": a length head needs prefix condition tokens");
+  if (!(a.skip_sigma >= 0 && a.skip_sigma < 100)) throw Error(source + ": waymark_model.skip_sigma out of range");
+  if (a.skip_sigma > 0 && a.input_dim != a.output_dim)
+    throw Error(source + ": waymark_model.skip_sigma needs equal input and output widths");
   if (a.prefix_tokens() >= a.max_tokens) throw Error(source + ": max_tokens must exceed the prefix token count");
   const std::string act = j.value("activation", std::string("elu"));
   if (act == "elu")
@@ -219,6 +225,7 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
       throw Error(source + ": unexpected tensor \"" + name + "\" for this architecture");
   n.positions_ = sinusoid_table(a.max_tokens, d);
   n.time_table_ = sinusoid_table(a.train_steps, d);
+  n.alpha_bar_ = NoiseSchedule::cosine(a.train_steps).alpha_bar;
   for (const auto& [k, v] : file.metadata) {
     if (k == "waymark_normalization")
       n.norm_ = parse_normalization(v, a.output_dim, source);
@@ -460,7 +467,19 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
       rows.row(r) = (rows.row(r).array() * (1.0f + scale.array()) + shift.array()).matrix();
   }
   activate(m, a.activation);
-  return out_.forward(m + hf);
+  RowMatrix y = out_.forward(m + hf);
+  if (a.skip_sigma > 0) {
+    const double s2 = a.skip_sigma * a.skip_sigma;
+    for (int b = 0; b < batch; ++b) {
+      const double ab = alpha_bar_[static_cast<std::size_t>(t[static_cast<std::size_t>(b)])];
+      const double den = ab * s2 + 1 - ab;
+      const auto c_skip = static_cast<float>(std::sqrt(ab) * s2 / den);
+      const auto c_out = static_cast<float>(a.skip_sigma * std::sqrt(1 - ab) / std::sqrt(den));
+      const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
+      y.middleRows(r0, tokens) = c_skip * x_t.middleRows(r0, tokens) + c_out * y.middleRows(r0, tokens);
+    }
+  }
+  return y;
 }
 
 }  // namespace waymark

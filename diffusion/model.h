@@ -47,6 +47,11 @@ struct Architecture {
   int length_classes = 0;   // length head classes (0: none); classes < length_min are masked
   int length_min = 0;
   bool causal = false;
+  // > 0: the output is c_skip(t)·x_t + c_out(t)·F (Karras et al. 2022 preconditioning for
+  // an x₀ predictor, data std skip_sigma in the normalized space, ᾱ of the cosine schedule):
+  // at low noise the identity is built in, so the network cannot ignore x_t (and with it the
+  // A* guidance and inpainting carried by x_t). 0: plain F (the code GPT).
+  double skip_sigma = 0;
   int format_version = 1;
 
   int prefix_tokens() const { return static_cast<int>(prefix.size()); }
@@ -124,6 +129,7 @@ class StageNetwork {
   Vecf length_token_;
   std::vector<DecoderLayer> layers_;
   RowMatrix positions_, time_table_;
+  std::vector<double> alpha_bar_;
 };
 
 }  // namespace waymark

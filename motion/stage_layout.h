@@ -41,6 +41,9 @@ constexpr int kCodeSlots = 6, kCodesPerSlot = 8, kCodeLatent = 4;
 constexpr int kObjectGridValues = 2048, kEnvValues = 315;  // scene/features.h: kObjectGridDim, kEnvDim
 constexpr int kTransformStyleDim = 8;
 constexpr int kFrameCondDim = kStateDim + kEnvValues;  // 437
+// Data std in the normalized space for the denoisers' skip preconditioning (diffusion/model.h):
+// the median per-dimension std of every stage's SAMP training data is 0.31–0.35.
+constexpr double kSkipSigma = 0.33;
 
 struct StageLayout {
   std::string name;

@@ -934,6 +934,10 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
                     "Diffusion steps drawn as T * u^p: 1 uniform, > 1 more low-noise steps (see docs/design-notes.md)")
       ->capture_default_str()
       ->check(CLI::Range(0.1, 10.0));
+  train->add_option("--skip-sigma", tc.skip_sigma,
+                    "Skip preconditioning of the denoiser with this data std (0 = off; 0.33 suits SAMP)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
   train->add_option("--holdout", holdout, "Comma-separated take names kept out of training (validation)");
   train->add_option("--vq", tc.vq, "The trained goal_pose_vq model (for --stage goal_pose_gpt)");
   train->add_option("--checkpoint", tc.checkpoint, "Checkpoint folder (default OUT.ckpt)");

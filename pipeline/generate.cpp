@@ -441,13 +441,19 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
         const GuideMilestone& g = L.guide[static_cast<std::size_t>(k)];
         const GuideMilestone& prev = L.guide[static_cast<std::size_t>(std::max(0, k - 1))];
         const Root m = root_from(g.position, g.facing_deg), pm = root_from(prev.position, prev.facing_deg);
-        const Eigen::Vector4d rp = relative_root(pm, m), rs = relative_root(L.start, m);
+        // The reference guides the previous- and start-relative x, z; the goal-relative x, z
+        // are guided too, because the milestone roots blend start- and goal-relative
+        // predictions (weights rising along the sequence) and an unguided second half would
+        // leave the path.
+        const Eigen::Vector4d rp = relative_root(pm, m), rs = relative_root(L.start, m), rg = relative_root(L.goal, m);
         const Eigen::Index r = b * kMaxMilestones + k;
         guide(r, 0) = static_cast<float>(rp[0]);
         guide(r, 1) = static_cast<float>(rp[1]);
         guide(r, 4) = static_cast<float>(rs[0]);
         guide(r, 5) = static_cast<float>(rs[1]);
-        for (int c : {0, 1, 4, 5}) mask(r, c) = 1.0f;
+        guide(r, 8) = static_cast<float>(rg[0]);
+        guide(r, 9) = static_cast<float>(rg[1]);
+        for (int c : {0, 1, 4, 5, 8, 9}) mask(r, c) = 1.0f;
       }
     }
     const RowMatrix guide_n = net.normalization().normalize(guide);

@@ -26,7 +26,9 @@ train() {
 (
   train goal_pose_vq 3000
   train goal_pose_gpt 2000 --vq models/goal_pose_vq.safetensors
-  train milestone_points 5000
+  # Milestone points carry the A* guidance through x_t: the skip preconditioning makes the
+  # network follow x_t at low noise (docs/design-notes.md).
+  train milestone_points 5000 --skip-sigma 0.33
   train trajectory 4000
 ) >> out/train-queue1.log 2>&1 &
 q1=$!

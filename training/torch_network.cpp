@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "diffusion/schedule.h"
+
 namespace waymark {
 
 namespace {
@@ -69,6 +71,8 @@ TorchStageNetworkImpl::TorchStageNetworkImpl(const Architecture& a, double dropo
   if (a.length_classes > 0) length = register_module("length", TorchLengthHead(a.d_model, a.length_classes));
   positions = register_buffer("positions", sinusoid(a.max_tokens, a.d_model));
   time_table = register_buffer("time_table", sinusoid(a.train_steps, a.d_model));
+  const NoiseSchedule sch = NoiseSchedule::cosine(a.train_steps);
+  alpha_bar = register_buffer("alpha_bar", torch::tensor(sch.alpha_bar, torch::kFloat64).to(torch::kFloat32));
 }
 
 torch::Tensor TorchStageNetworkImpl::prefix_tokens(const TorchConditions& c) {
@@ -128,7 +132,16 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
   auto ss = head->film->forward(torch::silu(temb)).unsqueeze(1);  // [batch, 1, 2d]
   auto scale = ss.slice(-1, 0, arch.d_model), shift = ss.slice(-1, arch.d_model, 2 * arch.d_model);
   merged = act(merged * (1 + scale) + shift, arch.activation);
-  return head->out->forward(merged + h);
+  auto y = head->out->forward(merged + h);
+  if (arch.skip_sigma > 0) {
+    const double s2 = arch.skip_sigma * arch.skip_sigma;
+    auto ab = alpha_bar.index_select(0, t).to(torch::kFloat64).view({-1, 1, 1});
+    auto den = ab * s2 + 1 - ab;
+    auto c_skip = (ab.sqrt() * s2 / den).to(torch::kFloat32);
+    auto c_out = (arch.skip_sigma * (1 - ab).sqrt() / den.sqrt()).to(torch::kFloat32);
+    y = c_skip * x_t + c_out * y;
+  }
+  return y;
 }
 
 namespace {

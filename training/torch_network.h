@@ -69,6 +69,7 @@ struct TorchStageNetworkImpl : torch::nn::Module {
   torch::nn::Linear frame_cond{nullptr};
   TorchLengthHead length{nullptr};
   torch::Tensor positions, time_table;  // sinusoid tables (buffers, not exported)
+  torch::Tensor alpha_bar;              // cosine schedule (buffer, not exported)
 
  private:
   torch::Tensor prefix_tokens(const TorchConditions& c);

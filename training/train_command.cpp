@@ -106,7 +106,11 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
     file.metadata["waymark_codes_used"] = usage.str();
     arch_text = vq_architecture_json(a);
   } else {
-    const Architecture a = stage_architecture(c.stage, c.d_model, c.layers, c.heads, c.ff);
+    Architecture a = stage_architecture(c.stage, c.d_model, c.layers, c.heads, c.ff);
+    if (c.skip_sigma > 0) {
+      if (gpt_stage) throw Error("--skip-sigma applies to the diffusion stages, not the GPT");
+      a.skip_sigma = c.skip_sigma;
+    }
     TorchStageNetwork net(a, 0.1);
     for (const auto& p : net->parameters()) params += p.numel();
     if (gpt_stage) {

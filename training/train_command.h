@@ -23,6 +23,7 @@ struct TrainCommand {
   int d_model = 128, layers = 4, heads = 4, ff = 0;  // ff 0: 4 × d_model
   double lr = 0;                                     // 0: 1e-4 (diffusion), 3e-4 (VQ, GPT)
   double t_power = 1.0;                              // diffusion step sampling (trainer.h)
+  double skip_sigma = 0;                             // skip preconditioning (diffusion/model.h); 0 off
   std::uint64_t seed = 0;
   std::vector<std::string> holdout;  // take names kept out of training (validation)
   bool resume = false, f32 = false;

@@ -39,6 +39,7 @@ struct Case {
 Case make_case(const std::string& stage) {
   Case c;
   c.arch = stage_architecture(stage, 32, 2, 4, 64);
+  if (!c.arch.causal) c.arch.skip_sigma = kSkipSigma;  // the preconditioned output path
   const StageLayout L = stage_layout(stage);
   c.tokens = L.tokens;
   for (int d : L.prefix) {
