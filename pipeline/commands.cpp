@@ -269,13 +269,18 @@ int run_dataset_scene(const DatasetSceneOptions& o, const GlobalOptions& g, std:
                      {"facing_deg", take.goal->facing_deg}};
   json scene = {{"waymark_scene", 1},
                 {"objects", json::array({obj})},
-                {"start", {{"position", {round_to(r0.position.x(), 4), round_to(r0.position.y(), 4)}},
-                           {"facing_deg", round_to(r0.facing_deg(), 2)}}},
-                {"end", {{"position", {round_to(r1.position.x(), 4), round_to(r1.position.y(), 4)}}}}};
+                {"start",
+                 {{"position", {round_to(r0.position.x(), 4), round_to(r0.position.y(), 4)}},
+                  {"facing_deg", round_to(r0.facing_deg(), 2)}}}};
+  // Takes that end seated or lying have no end point: the motion ends in the interaction.
+  const auto& a_last = take.actions.empty() ? ActionWeights{} : take.actions[static_cast<std::size_t>(last - 1)];
+  const bool ends_interacting = a_last[kSit] + a_last[kLie] > 0.5;
+  if (!ends_interacting) scene["end"] = {{"position", {round_to(r1.position.x(), 4), round_to(r1.position.y(), 4)}}};
   ensure_output_dir(scene_dir);
   write_file_atomically(o.out, scene.dump(2) + "\n");
-  if (!g.quiet) out << "wrote " << o.out << " (" << take.name << ": " << obj["name"].get<std::string>() << ", "
-                    << (lie ? "lie" : "sit") << ")\n";
+  if (!g.quiet)
+    out << "wrote " << o.out << " (" << take.name << ": " << obj["name"].get<std::string>() << ", "
+        << (lie ? "lie" : "sit") << (ends_interacting ? ", ends in the interaction: no end point" : "") << ")\n";
   return 0;
 }
 
@@ -552,7 +557,7 @@ int run_train(TrainCommand c, const GlobalOptions& g, int argc, char** argv, std
 // ---- generate ------------------------------------------------------------------------------
 struct GenerateCliOptions {
   std::string scene, out_dir, models, start_pose, bvh_units = "cm";
-  int samples = 1, steps = 50, t_stop = 100, points = 2048;
+  int samples = 1, steps = 10, t_stop = 100, points = 2048;
   double eta = 1.0, guidance = 0.5, temperature = 1.0, voxel = 0.05, radius = 0.25;
   bool no_guidance = false, json = false;
   std::uint64_t seed = 0;
@@ -930,12 +935,14 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   train->add_option("--lr", tc.lr, "Learning rate (default 1e-4 diffusion, 3e-4 VQ-VAE and GPT)")
       ->check(CLI::PositiveNumber);
   train->add_option("--seed", tc.seed, "Random seed")->capture_default_str();
-  train->add_option("--t-power", tc.t_power,
-                    "Diffusion steps drawn as T * u^p: 1 uniform, > 1 more low-noise steps (see docs/design-notes.md)")
+  train
+      ->add_option("--t-power", tc.t_power,
+                   "Diffusion steps drawn as T * u^p: 1 uniform, > 1 more low-noise steps (see docs/design-notes.md)")
       ->capture_default_str()
       ->check(CLI::Range(0.1, 10.0));
-  train->add_option("--skip-sigma", tc.skip_sigma,
-                    "Skip preconditioning of the denoiser with this data std (0 = off; 0.33 suits SAMP)")
+  train
+      ->add_option("--skip-sigma", tc.skip_sigma,
+                   "Skip preconditioning of the denoiser with this data std (0 = off; 0.33 suits SAMP)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10.0));
   train->add_option("--holdout", holdout, "Comma-separated take names kept out of training (validation)");

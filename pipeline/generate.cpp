@@ -201,6 +201,8 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, keep);
 }
 
+constexpr std::size_t kInteractionHold = 2;
+
 // Noise stream ids: distinct per (sample, stage, item) so no two draws share noise.
 std::uint64_t stream_id(int sample, int stage, int item) {
   return (static_cast<std::uint64_t>(sample) * 8 + static_cast<std::uint64_t>(stage)) * 4096 +
@@ -366,6 +368,14 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
         L.goal = root_from(p.end, L.guide.back().facing_deg);
         L.start_pose = goal_poses[static_cast<std::size_t>(s)];
         L.goal_pose = standing;
+      }
+      if (L.phase == 1) {
+        // The leaving sequences of the data start at the goal frame, mid-interaction: people
+        // stay seated a few seconds before they get up. A leg of K from the path alone keeps
+        // the character seated to the end on short paths, so the leg starts with
+        // kInteractionHold milestones (2 s each) at the anchor.
+        const std::size_t hold = std::min<std::size_t>(kInteractionHold, kMaxMilestones - L.guide.size());
+        L.guide.insert(L.guide.begin(), hold, L.guide.front());
       }
       L.K = static_cast<int>(L.guide.size());
       legs.push_back(std::move(L));

@@ -33,7 +33,7 @@ struct ModelSet {
 
 struct GenerateOptions {
   int samples = 1;
-  int steps = 50;  // DDIM steps per diffusion stage
+  int steps = 10;  // DDIM steps per diffusion stage (README: no gain from more with the shipped models)
   double eta = 1.0;
   bool guided = true;
   double guidance = 0.5;  // s of eq. 3 (1 = off)

@@ -3,12 +3,12 @@
 # weights s in {0.25, 0.5, 0.75, 1.0}, N samples on the bundled cluttered room and on every
 # held-out SAMP take (its object, start and end, via `waymark dataset scene`), then success,
 # penetrating frames, foot sliding, PE/RE from the reports and FD / APD from `waymark eval`.
-# Needs jq. Usage: scripts/eval-models.sh [BUILD_DIR] [SAMPLES] [STEPS]
+# Needs jq. Usage: [SETS="room holdout"] scripts/eval-models.sh [BUILD_DIR] [SAMPLES] [STEPS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 W=${1:-build}/waymark
 N=${2:-10}
-STEPS=${3:-50}
+STEPS=${3:-10}
 SAMP=../shared/data/samp
 HOLD="armchair018 chair_mo017 highstool015 lie_down_9 reebokstep022 sofa020 table018"
 OUT=out/eval
@@ -16,7 +16,7 @@ mkdir -p "$OUT/scenes"
 for t in $HOLD; do "$W" -q dataset scene "$SAMP/motions/$t.bvh" -o "$OUT/scenes/$t.json"; done
 printf '| s | scene set | samples | success | penetrating frames | foot sliding (cm/frame) | PE (m) | RE (°) | FD | APD motion | APD pose |\n|---|---|---|---|---|---|---|---|---|---|---|\n'
 for s in 0.25 0.5 0.75 1.0; do
-  for set in room holdout; do
+  for set in ${SETS:-room holdout}; do
     dir=$OUT/s$s/$set
     rm -rf "$dir"
     mkdir -p "$dir/all"

@@ -168,9 +168,8 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
        << "| architecture | `" << arch_text << "` |\n"
        << "| parameters | " << params << " (" << (c.f32 ? "F32" : "F16") << " file, " << bytes.size() / 1024
        << " KiB) |\n"
-       << "| steps | " << o.steps << " (batch " << o.batch << ", lr " << o.lr << ", t power " << o.t_power
-       << ", seed " << c.seed
-       << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string()) << ") |\n"
+       << "| steps | " << o.steps << " (batch " << o.batch << ", lr " << o.lr << ", t power " << o.t_power << ", seed "
+       << c.seed << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string()) << ") |\n"
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
        << " steps/s, LibTorch " << torch::get_num_threads() << " threads) |\n"
        << "| final training loss | " << fixed(r.final_loss, 4) << " (mean of the last 100 steps; first step "

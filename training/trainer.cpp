@@ -103,8 +103,7 @@ struct Loop {
 
 // One diffusion loss evaluation on a batch (training mode decides dropout).
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
-                                   double cond_dropout, double length_weight, bool self_cond_allowed,
-                                   double t_power) {
+                                   double cond_dropout, double length_weight, bool self_cond_allowed, double t_power) {
   const auto B = b.x.size(0);
   const auto T = net->arch.train_steps;
   auto t = t_power == 1.0 ? torch::randint(T, {B}, torch::kInt64)
@@ -140,8 +139,8 @@ double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64
   for (std::int64_t i = 0; i < data.size(); i += 64) {
     const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
     const StageData b = data.select(idx);
-    sum += diffusion_batch_loss(net, b, alpha_bar, 0.0, 0.0, false, 1.0).item<double>() *
-           static_cast<double>(idx.size(0));
+    sum +=
+        diffusion_batch_loss(net, b, alpha_bar, 0.0, 0.0, false, 1.0).item<double>() * static_cast<double>(idx.size(0));
     count += idx.size(0);
   }
   if (was_training) net->train();

@@ -12,6 +12,8 @@
 
 #include "core/error.h"
 #include "motion/bvh.h"
+#include "motion/representation.h"
+#include "motion/rotation.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -91,15 +93,22 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
   EXPECT_NE(svg.find("<title>sample 1</title>"), std::string::npos);
 
   // --start-pose: the first frame is that pose (here frame 40 of sample 1), placed at the start.
-  const CliRun r2 = run(gen_args(example("armchair"), dir / "out2", "--start-pose " +
-                                                                      (dir / "out/sample_001.bvh").string() + ":40"));
+  const CliRun r2 =
+      run(gen_args(example("armchair"), dir / "out2", "--start-pose " + (dir / "out/sample_001.bvh").string() + ":40"));
   ASSERT_EQ(r2.rc, 0) << r2.out;
   const MotionClip src = read_bvh(dir / "out/sample_001.bvh").clip, got = read_bvh(dir / "out2/sample_000.bvh").clip;
-  const GlobalPose a = forward_kinematics(src.skeleton, src.frames[40]), b = forward_kinematics(got.skeleton, got.frames[0]);
-  for (int j : {kPelvis, kHead, kLeftWrist, kRightAnkle})
-    EXPECT_NEAR(a.position[static_cast<std::size_t>(j)].y(), b.position[static_cast<std::size_t>(j)].y(), 0.02) << j;
-  EXPECT_NE(run(gen_args(example("armchair"), dir / "out3", "--start-pose " + (dir / "out/sample_001.bvh").string() +
-                                                                ":99999"))
+  const GlobalPose a = forward_kinematics(src.skeleton, src.frames[40]),
+                   b = forward_kinematics(got.skeleton, got.frames[0]);
+  // Bone lengths come from each sample's own joints, so compare what the pose is: the pelvis
+  // height and every joint's rotation in its root frame.
+  EXPECT_NEAR(a.position[kPelvis].y(), b.position[kPelvis].y(), 0.005);
+  const Eigen::Matrix3d ya = yaw_matrix(root_of(a).facing_deg()), yb = yaw_matrix(root_of(b).facing_deg());
+  for (int j = 0; j < kJoints; ++j) {
+    const auto ju = static_cast<std::size_t>(j);
+    EXPECT_LT((ya.transpose() * a.rotation[ju] - yb.transpose() * b.rotation[ju]).norm(), 0.05) << j;
+  }
+  EXPECT_NE(run(gen_args(example("armchair"), dir / "out3",
+                         "--start-pose " + (dir / "out/sample_001.bvh").string() + ":99999"))
                 .rc,
             0);
 }

@@ -1,6 +1,8 @@
 // The training loops on small synthetic data: the conditioned diffusion loop with a length
 // head, the VQ-VAE and the GPT each cut their loss; checkpoints resume where they stopped;
 // and `waymark train` end to end on a few SAMP takes (skipped without ../shared/data).
+#include "training/trainer.h"
+
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -11,7 +13,6 @@
 #include "diffusion/vq.h"
 #include "test_util.h"
 #include "training/stage_data.h"
-#include "training/trainer.h"
 
 namespace waymark {
 namespace {
@@ -215,9 +216,10 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
             3);
   EXPECT_NE(out.find("frames.safetensors: missing"), std::string::npos) << out;
   out.clear();
-  EXPECT_EQ(run("train --stage goal_pose_gpt --data " + (dir / "feat").string() + " -o " + (dir / "x.safetensors").string(),
-                &out),
-            3);
+  EXPECT_EQ(
+      run("train --stage goal_pose_gpt --data " + (dir / "feat").string() + " -o " + (dir / "x.safetensors").string(),
+          &out),
+      3);
   EXPECT_NE(out.find("needs --vq"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
 }
