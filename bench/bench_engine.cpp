@@ -1,6 +1,6 @@
 // The Eigen engine against LibTorch on the same weights, side by side in one run: one forward
 // of each stage network (4 layers, 4 heads, FF 4d, its conditions) at the batch the pipeline
-// uses for the bundled cluttered room (721 frames: 2 legs of 7 milestones, 12 segments /
+// uses for a 721-frame motion (2 legs of 7 milestones, 12 segments /
 // infilling windows), at d = 128 (the shipped size) and d = 256 (the paper's). Both use two
 // threads. Goal: the engine ≥ 2× faster. Built with -DWAYMARK_TRAINING=ON.
 // One forward is one DDIM step, so 1000 / time(ms) is the stage's DDIM steps per second.
