@@ -2,6 +2,7 @@
 add_library(waymark_diffusion STATIC
   layers.cpp
   model.cpp
+  model_io.cpp
   vq.cpp
   codes.cpp
   rng.cpp

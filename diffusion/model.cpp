@@ -5,52 +5,14 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "diffusion/rng.h"
+#include "diffusion/model_io.h"
 #include "diffusion/schedule.h"
 
 namespace waymark {
+using model_io::activate;
 using nlohmann::json;
 
 namespace {
-
-void activate(RowMatrix& x, Activation a) {
-  if (a == Activation::Elu)
-    elu_inplace(x);
-  else
-    silu_inplace(x);
-}
-
-struct Reader {
-  const SafetensorsFile& file;
-  const std::string& source;
-  std::vector<std::string> used;
-
-  RowMatrix matrix(const std::string& name, std::int64_t rows, std::int64_t cols) {
-    used.push_back(name);
-    const Tensor& t = file.at(name, source);
-    const std::vector<std::int64_t> want =
-        cols > 0 ? std::vector<std::int64_t>{rows, cols} : std::vector<std::int64_t>{rows};
-    if (t.shape != want) {
-      auto fmt = [](const std::vector<std::int64_t>& s) {
-        std::string o = "[";
-        for (std::size_t i = 0; i < s.size(); ++i) o += (i ? ", " : "") + std::to_string(s[i]);
-        return o + "]";
-      };
-      throw Error(source + ": tensor \"" + name + "\" has shape " + fmt(t.shape) + ", the architecture needs " +
-                  fmt(want));
-    }
-    const std::vector<float> v = t.to_float();
-    RowMatrix m(rows, cols > 0 ? cols : 1);
-    std::copy(v.begin(), v.end(), m.data());
-    return m;
-  }
-  Linear linear(const std::string& p, int out, int in) {
-    return {matrix(p + ".weight", out, in), matrix(p + ".bias", out, 0).col(0)};
-  }
-  LayerNorm norm(const std::string& p, int d) {
-    return {matrix(p + ".weight", d, 0).col(0), matrix(p + ".bias", d, 0).col(0)};
-  }
-};
 
 json arch_json_object(const Architecture& a) {
   return {{"format_version", a.format_version},
@@ -190,7 +152,7 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
   StageNetwork n;
   n.arch_ = parse_architecture(it->second, source);
   const Architecture& a = n.arch_;
-  Reader r{file, source, {}};
+  model_io::Reader r(file, source);
   const int in = a.input_dim * (a.self_condition ? 2 : 1), d = a.d_model;
   n.input_ = r.linear("input", d, in);
   n.time1_ = r.linear("time.linear1", d, d);
@@ -200,8 +162,8 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
     DecoderLayer L;
     L.self_attn.heads = a.heads;
     L.self_attn.causal = a.causal;
-    L.self_attn.in_proj = {r.matrix(p + ".self_attn.in_proj_weight", 3 * d, d),
-                           r.matrix(p + ".self_attn.in_proj_bias", 3 * d, 0).col(0)};
+    L.self_attn.in_proj = {r.tensor(p + ".self_attn.in_proj_weight", {3 * d, d}),
+                           r.tensor(p + ".self_attn.in_proj_bias", {3 * d}).col(0)};
     L.self_attn.out_proj = r.linear(p + ".self_attn.out_proj", d, d);
     L.time_proj = r.linear(p + ".time_proj", d, d);
     L.linear1 = r.linear(p + ".linear1", a.ff, d);
@@ -217,23 +179,14 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
     n.cond_.push_back(r.linear("cond." + std::to_string(j), d, a.prefix[static_cast<std::size_t>(j)]));
   if (a.frame_cond > 0) n.frame_cond_ = r.linear("frame_cond", d, a.frame_cond);
   if (a.length_classes > 0) {
-    n.length_token_ = r.matrix("length.token", d, 0).col(0);
+    n.length_token_ = r.tensor("length.token", {d}).col(0);
     n.length_out_ = r.linear("length.out", a.length_classes, d);
   }
-  for (const auto& [name, t] : file.tensors)
-    if (std::find(r.used.begin(), r.used.end(), name) == r.used.end())
-      throw Error(source + ": unexpected tensor \"" + name + "\" for this architecture");
+  r.reject_unexpected();
+  r.metadata(a.output_dim, n.norm_, n.extra_metadata);
   n.positions_ = sinusoid_table(a.max_tokens, d);
   n.time_table_ = sinusoid_table(a.train_steps, d);
   n.alpha_bar_ = NoiseSchedule::cosine(a.train_steps).alpha_bar;
-  for (const auto& [k, v] : file.metadata) {
-    if (k == "waymark_normalization")
-      n.norm_ = parse_normalization(v, a.output_dim, source);
-    else if (k != "waymark_model")
-      n.extra_metadata[k] = v;
-  }
-  for (Linear* l : {&n.input_, &n.out_})
-    if (!l->weight.allFinite() || !l->bias.allFinite()) throw Error(source + ": the weights contain NaN or infinity");
   return n;
 }
 
@@ -244,47 +197,31 @@ StageNetwork StageNetwork::load(const std::filesystem::path& path) {
 StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
   SafetensorsFile f;
   f.metadata["waymark_model"] = architecture_json(a);
-  std::uint64_t stream = 0;
-  auto put = [&](const std::string& name, std::vector<std::int64_t> shape, double scale) {
-    std::size_t n = 1;
-    for (auto s : shape) n *= static_cast<std::size_t>(s);
-    std::vector<float> v(n);
-    ++stream;
-    for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<float>(scale * counter_normal(seed, stream, i));
-    f.tensors[name] = make_f32(v, std::move(shape));
-  };
-  auto linear = [&](const std::string& p, int out, int in) {
-    put(p + ".weight", {out, in}, 1.0 / std::sqrt(static_cast<double>(in)));
-    put(p + ".bias", {out}, 0.02);
-  };
-  auto norm = [&](const std::string& p, int d) {
-    f.tensors[p + ".weight"] = make_f32(std::vector<float>(static_cast<std::size_t>(d), 1.0f), {d});
-    put(p + ".bias", {d}, 0.02);
-  };
+  model_io::RandomWriter w(f, seed);
   const int in = a.input_dim * (a.self_condition ? 2 : 1), d = a.d_model;
-  linear("input", d, in);
-  linear("time.linear1", d, d);
-  linear("time.linear2", d, d);
+  w.linear("input", d, in);
+  w.linear("time.linear1", d, d);
+  w.linear("time.linear2", d, d);
   for (int l = 0; l < a.layers; ++l) {
     const std::string p = "layers." + std::to_string(l);
-    put(p + ".self_attn.in_proj_weight", {3 * d, d}, 1.0 / std::sqrt(static_cast<double>(d)));
-    put(p + ".self_attn.in_proj_bias", {3 * d}, 0.02);
-    linear(p + ".self_attn.out_proj", d, d);
-    linear(p + ".time_proj", d, d);
-    linear(p + ".linear1", a.ff, d);
-    linear(p + ".linear2", d, a.ff);
-    norm(p + ".norm1", d);
-    norm(p + ".norm2", d);
+    w.tensor(p + ".self_attn.in_proj_weight", {3 * d, d}, 1.0 / std::sqrt(static_cast<double>(d)));
+    w.tensor(p + ".self_attn.in_proj_bias", {3 * d}, 0.02);
+    w.linear(p + ".self_attn.out_proj", d, d);
+    w.linear(p + ".time_proj", d, d);
+    w.linear(p + ".linear1", a.ff, d);
+    w.linear(p + ".linear2", d, a.ff);
+    w.norm(p + ".norm1", d);
+    w.norm(p + ".norm2", d);
   }
-  linear("head.merge", d, 2 * d);
-  linear("head.film", 2 * d, d);
-  linear("head.out", a.output_dim, d);
+  w.linear("head.merge", d, 2 * d);
+  w.linear("head.film", 2 * d, d);
+  w.linear("head.out", a.output_dim, d);
   for (int j = 0; j < a.prefix_tokens(); ++j)
-    linear("cond." + std::to_string(j), d, a.prefix[static_cast<std::size_t>(j)]);
-  if (a.frame_cond > 0) linear("frame_cond", d, a.frame_cond);
+    w.linear("cond." + std::to_string(j), d, a.prefix[static_cast<std::size_t>(j)]);
+  if (a.frame_cond > 0) w.linear("frame_cond", d, a.frame_cond);
   if (a.length_classes > 0) {
-    put("length.token", {d}, 1.0);
-    linear("length.out", a.length_classes, d);
+    w.tensor("length.token", {d}, 1.0);
+    w.linear("length.out", a.length_classes, d);
   }
   return from_file(f, "random model");
 }
@@ -292,46 +229,33 @@ StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
 SafetensorsFile StageNetwork::to_file(bool f16) const {
   SafetensorsFile f;
   f.metadata["waymark_model"] = architecture_json(arch_);
-  auto put = [&](const std::string& name, const RowMatrix& m, bool vector) {
-    std::vector<float> v(m.data(), m.data() + m.size());
-    std::vector<std::int64_t> shape =
-        vector ? std::vector<std::int64_t>{m.rows()} : std::vector<std::int64_t>{m.rows(), m.cols()};
-    f.tensors[name] = f16 ? make_f16(v, shape) : make_f32(v, shape);
-  };
-  auto linear = [&](const std::string& p, const Linear& l) {
-    put(p + ".weight", l.weight, false);
-    put(p + ".bias", RowMatrix(l.bias), true);
-  };
-  auto norm = [&](const std::string& p, const LayerNorm& n) {
-    put(p + ".weight", RowMatrix(n.weight), true);
-    put(p + ".bias", RowMatrix(n.bias), true);
-  };
-  linear("input", input_);
-  linear("time.linear1", time1_);
-  linear("time.linear2", time2_);
+  model_io::Writer w(f, f16);
+  w.linear("input", input_);
+  w.linear("time.linear1", time1_);
+  w.linear("time.linear2", time2_);
   for (std::size_t l = 0; l < layers_.size(); ++l) {
     const std::string p = "layers." + std::to_string(l);
     const DecoderLayer& L = layers_[l];
-    put(p + ".self_attn.in_proj_weight", L.self_attn.in_proj.weight, false);
-    put(p + ".self_attn.in_proj_bias", RowMatrix(L.self_attn.in_proj.bias), true);
-    linear(p + ".self_attn.out_proj", L.self_attn.out_proj);
-    linear(p + ".time_proj", L.time_proj);
-    linear(p + ".linear1", L.linear1);
-    linear(p + ".linear2", L.linear2);
-    norm(p + ".norm1", L.norm1);
-    norm(p + ".norm2", L.norm2);
+    w.tensor(p + ".self_attn.in_proj_weight", L.self_attn.in_proj.weight.data(),
+             {L.self_attn.in_proj.weight.rows(), L.self_attn.in_proj.weight.cols()});
+    w.tensor(p + ".self_attn.in_proj_bias", L.self_attn.in_proj.bias.data(), {L.self_attn.in_proj.bias.size()});
+    w.linear(p + ".self_attn.out_proj", L.self_attn.out_proj);
+    w.linear(p + ".time_proj", L.time_proj);
+    w.linear(p + ".linear1", L.linear1);
+    w.linear(p + ".linear2", L.linear2);
+    w.norm(p + ".norm1", L.norm1);
+    w.norm(p + ".norm2", L.norm2);
   }
-  linear("head.merge", merge_);
-  linear("head.film", film_);
-  linear("head.out", out_);
-  for (std::size_t j = 0; j < cond_.size(); ++j) linear("cond." + std::to_string(j), cond_[j]);
-  if (arch_.frame_cond > 0) linear("frame_cond", frame_cond_);
+  w.linear("head.merge", merge_);
+  w.linear("head.film", film_);
+  w.linear("head.out", out_);
+  for (std::size_t j = 0; j < cond_.size(); ++j) w.linear("cond." + std::to_string(j), cond_[j]);
+  if (arch_.frame_cond > 0) w.linear("frame_cond", frame_cond_);
   if (arch_.length_classes > 0) {
-    put("length.token", RowMatrix(length_token_), true);
-    linear("length.out", length_out_);
+    w.tensor("length.token", length_token_.data(), {length_token_.size()});
+    w.linear("length.out", length_out_);
   }
-  for (const auto& [k, v] : extra_metadata) f.metadata[k] = v;
-  if (!norm_.empty()) f.metadata["waymark_normalization"] = normalization_json(norm_);
+  w.metadata(norm_, extra_metadata);
   return f;
 }
 

@@ -5,41 +5,13 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "diffusion/rng.h"
+#include "diffusion/model_io.h"
 
 namespace waymark {
+using model_io::activate;
 using nlohmann::json;
 
 namespace {
-
-void activate(RowMatrix& x, Activation a) {
-  if (a == Activation::Elu)
-    elu_inplace(x);
-  else
-    silu_inplace(x);
-}
-
-std::string shape_text(const std::vector<std::int64_t>& s) {
-  std::string o = "[";
-  for (std::size_t i = 0; i < s.size(); ++i) o += (i ? ", " : "") + std::to_string(s[i]);
-  return o + "]";
-}
-
-RowMatrix read_tensor(const SafetensorsFile& f, const std::string& source, const std::string& name,
-                      std::vector<std::int64_t> want, std::vector<std::string>& used) {
-  used.push_back(name);
-  const Tensor& t = f.at(name, source);
-  if (t.shape != want)
-    throw Error(source + ": tensor \"" + name + "\" has shape " + shape_text(t.shape) + ", the architecture needs " +
-                shape_text(want));
-  const std::vector<float> v = t.to_float();
-  for (float x : v)
-    if (!std::isfinite(x)) throw Error(source + ": tensor \"" + name + "\" contains NaN or infinity");
-  const std::int64_t cols = want.back();
-  RowMatrix m(static_cast<Eigen::Index>(static_cast<std::int64_t>(v.size()) / cols), cols);
-  std::copy(v.begin(), v.end(), m.data());
-  return m;
-}
 
 // The MLP layer sizes: encoder of part p: in_p -> h -> h -> latent; decoder: parts·latent -> h -> h -> h -> out.
 std::vector<std::pair<int, int>> encoder_shapes(const VqArchitecture& a, std::size_t p) {
@@ -113,31 +85,21 @@ PartVqVae PartVqVae::from_file(const SafetensorsFile& file, const std::string& s
   PartVqVae n;
   n.arch_ = parse_vq_architecture(it->second, source);
   const VqArchitecture& a = n.arch_;
-  std::vector<std::string> used;
-  auto linear = [&](const std::string& p, std::pair<int, int> s) {
-    return Linear{read_tensor(file, source, p + ".weight", {s.first, s.second}, used),
-                  read_tensor(file, source, p + ".bias", {s.first}, used).row(0).transpose()};
-  };
+  model_io::Reader r(file, source);
   for (std::size_t p = 0; p < a.parts.size(); ++p) {
     std::vector<Linear> e;
     const auto shapes = encoder_shapes(a, p);
     for (std::size_t l = 0; l < shapes.size(); ++l)
-      e.push_back(linear("encoders." + std::to_string(p) + ".l" + std::to_string(l + 1), shapes[l]));
+      e.push_back(
+          r.linear("encoders." + std::to_string(p) + ".l" + std::to_string(l + 1), shapes[l].first, shapes[l].second));
     n.encoders_.push_back(std::move(e));
   }
   const auto ds = decoder_shapes(a);
-  for (std::size_t l = 0; l < ds.size(); ++l) n.decoder_.push_back(linear("decoder.l" + std::to_string(l + 1), ds[l]));
-  n.codebooks_ =
-      read_tensor(file, source, "codebooks", {static_cast<std::int64_t>(a.parts.size()), a.codes, a.latent}, used);
-  for (const auto& [name, t] : file.tensors)
-    if (std::find(used.begin(), used.end(), name) == used.end())
-      throw Error(source + ": unexpected tensor \"" + name + "\" for this architecture");
-  for (const auto& [k, v] : file.metadata) {
-    if (k == "waymark_normalization")
-      n.norm_ = parse_normalization(v, a.input_dim, source);
-    else if (k != "waymark_model")
-      n.extra_metadata[k] = v;
-  }
+  for (std::size_t l = 0; l < ds.size(); ++l)
+    n.decoder_.push_back(r.linear("decoder.l" + std::to_string(l + 1), ds[l].first, ds[l].second));
+  n.codebooks_ = r.tensor("codebooks", {static_cast<std::int64_t>(a.parts.size()), a.codes, a.latent});
+  r.reject_unexpected();
+  r.metadata(a.input_dim, n.norm_, n.extra_metadata);
   return n;
 }
 
@@ -148,50 +110,28 @@ PartVqVae PartVqVae::load(const std::filesystem::path& path) {
 PartVqVae PartVqVae::random(const VqArchitecture& a, std::uint64_t seed) {
   SafetensorsFile f;
   f.metadata["waymark_model"] = vq_architecture_json(a);
-  std::uint64_t stream = 0;
-  auto put = [&](const std::string& name, std::vector<std::int64_t> shape, double scale) {
-    std::size_t count = 1;
-    for (auto s : shape) count *= static_cast<std::size_t>(s);
-    std::vector<float> v(count);
-    ++stream;
-    for (std::size_t i = 0; i < count; ++i) v[i] = static_cast<float>(scale * counter_normal(seed, stream, i));
-    f.tensors[name] = make_f32(v, std::move(shape));
-  };
-  auto linear = [&](const std::string& p, std::pair<int, int> s) {
-    put(p + ".weight", {s.first, s.second}, 1.0 / std::sqrt(static_cast<double>(s.second)));
-    put(p + ".bias", {s.first}, 0.02);
-  };
+  model_io::RandomWriter w(f, seed);
   for (std::size_t p = 0; p < a.parts.size(); ++p) {
     const auto shapes = encoder_shapes(a, p);
     for (std::size_t l = 0; l < shapes.size(); ++l)
-      linear("encoders." + std::to_string(p) + ".l" + std::to_string(l + 1), shapes[l]);
+      w.linear("encoders." + std::to_string(p) + ".l" + std::to_string(l + 1), shapes[l].first, shapes[l].second);
   }
   const auto ds = decoder_shapes(a);
-  for (std::size_t l = 0; l < ds.size(); ++l) linear("decoder.l" + std::to_string(l + 1), ds[l]);
-  put("codebooks", {static_cast<std::int64_t>(a.parts.size()), a.codes, a.latent}, 1.0);
+  for (std::size_t l = 0; l < ds.size(); ++l) w.linear("decoder.l" + std::to_string(l + 1), ds[l].first, ds[l].second);
+  w.tensor("codebooks", {static_cast<std::int64_t>(a.parts.size()), a.codes, a.latent}, 1.0);
   return from_file(f, "random VQ-VAE");
 }
 
 SafetensorsFile PartVqVae::to_file(bool f16) const {
   SafetensorsFile f;
   f.metadata["waymark_model"] = vq_architecture_json(arch_);
-  auto put = [&](const std::string& name, const float* data, std::vector<std::int64_t> shape) {
-    std::size_t count = 1;
-    for (auto s : shape) count *= static_cast<std::size_t>(s);
-    std::vector<float> v(data, data + count);
-    f.tensors[name] = f16 ? make_f16(v, shape) : make_f32(v, shape);
-  };
-  auto linear = [&](const std::string& p, const Linear& l) {
-    put(p + ".weight", l.weight.data(), {l.weight.rows(), l.weight.cols()});
-    put(p + ".bias", l.bias.data(), {l.bias.size()});
-  };
+  model_io::Writer w(f, f16);
   for (std::size_t p = 0; p < encoders_.size(); ++p)
     for (std::size_t l = 0; l < encoders_[p].size(); ++l)
-      linear("encoders." + std::to_string(p) + ".l" + std::to_string(l + 1), encoders_[p][l]);
-  for (std::size_t l = 0; l < decoder_.size(); ++l) linear("decoder.l" + std::to_string(l + 1), decoder_[l]);
-  put("codebooks", codebooks_.data(), {static_cast<std::int64_t>(arch_.parts.size()), arch_.codes, arch_.latent});
-  for (const auto& [k, v] : extra_metadata) f.metadata[k] = v;
-  if (!norm_.empty()) f.metadata["waymark_normalization"] = normalization_json(norm_);
+      w.linear("encoders." + std::to_string(p) + ".l" + std::to_string(l + 1), encoders_[p][l]);
+  for (std::size_t l = 0; l < decoder_.size(); ++l) w.linear("decoder.l" + std::to_string(l + 1), decoder_[l]);
+  w.tensor("codebooks", codebooks_.data(), {static_cast<std::int64_t>(arch_.parts.size()), arch_.codes, arch_.latent});
+  w.metadata(norm_, extra_metadata);
   return f;
 }
 

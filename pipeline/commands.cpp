@@ -650,11 +650,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     const PenetrationReport& rep = reps.back();
     append_frames_csv(csv, static_cast<int>(si), rep, index, smp.clip.fps);
     // Goal errors at the interaction frame: pelvis vs anchor, root facing vs anchor facing.
-    const ScenePlan* plan = &plan0;
-    for (const auto& p : res.plans)
-      if (std::abs(p.anchor.position.x() - smp.goal.position.x()) < 1e-9 &&
-          std::abs(p.anchor.position.z() - smp.goal.position.y()) < 1e-9)
-        plan = &p;
+    const ScenePlan* plan = &res.plans[static_cast<std::size_t>(smp.plan)];
     const GlobalPose at =
         forward_kinematics(smp.clip.skeleton, smp.clip.frames[static_cast<std::size_t>(smp.interaction_frame)]);
     const double pe = (at.position[kPelvis] - plan->anchor.position).norm();

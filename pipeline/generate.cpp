@@ -717,7 +717,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
     for (int s = 0; s < o.samples; ++s) {
       GeneratedSample out;
       out.anchor = sample_anchor[static_cast<std::size_t>(s)];
-      out.goal = goal_roots[static_cast<std::size_t>(s)];
+      out.plan = static_cast<int>(plan_of_anchor.at(out.anchor));
       std::vector<GlobalPose> poses;
       for (const Leg& L : legs) {
         if (L.sample != s) continue;

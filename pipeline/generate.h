@@ -4,8 +4,10 @@
 // A* guide injected (eq. 3) and K from the path, or from the length head without guidance
 // -> trajectory completion for every milestone pair (one batch) -> milestone poses ->
 // motion infilling in 91-frame windows, blended -> a 30 fps clip per sample. Samples are
-// batched through every stage; noise is keyed by (seed, sample, stage), so a sample does not
-// depend on the others in its batch or on the thread count.
+// batched through every stage; noise is keyed by (seed, sample, stage), so a sample gets the
+// same noise whatever else is in its batch, and the output is bit-identical for any thread
+// count. (Across different --samples counts a sample agrees only up to float rounding: its
+// rows fall into different fixed-size matrix-product blocks; measured: roots equal to 1e-4 m.)
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -55,6 +57,7 @@ struct GeneratedLeg {
 
 struct GeneratedSample {
   int anchor = 0;  // candidate index
+  int plan = 0;    // index into GenerateResult::plans (the plan of that anchor)
   MotionClip clip;
   std::vector<Root> roots;
   std::vector<ActionWeights> actions;
@@ -62,7 +65,6 @@ struct GeneratedSample {
   std::vector<GeneratedLeg> legs;
   std::vector<int> milestone_frames;
   int interaction_frame = 0;  // the goal-pose frame
-  Root goal;                  // the anchor's root
 };
 
 struct GenerateResult {

@@ -1,8 +1,10 @@
 #pragma once
 // Helpers shared by the test suites: temporary folders, small files, the shared data path.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -16,6 +18,24 @@ namespace waymark::test {
 namespace fs = std::filesystem;
 
 inline fs::path source_dir() { return WAYMARK_SOURCE_DIR; }
+
+// Runs the built `waymark` with `args` (a shell command line), stdout and stderr together.
+struct CliRun {
+  int rc = -1;
+  std::string out;
+};
+inline CliRun run_waymark(const std::string& args) {
+  const std::string cmd = std::string(WAYMARK_BINARY) + " " + args + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
 inline fs::path shared_dir() { return WAYMARK_SHARED_DIR; }
 inline bool have_shared() { return fs::exists(shared_dir() / "data"); }
 

@@ -30,8 +30,8 @@ struct StageData {
 };
 
 // Reads FEATURES_DIR for `stage` (goal_pose_vq, goal_pose_gpt, milestone_points, trajectory,
-// milestone_poses, infilling). goal_pose_gpt's x is left empty (codes come from the VQ-VAE);
-// its prefix conditions are filled. Errors name the file and the missing tensor.
+// milestone_poses, infilling). goal_pose_gpt has the goal poses as x (the VQ-VAE turns them
+// into codes) and its prefix conditions. Errors name the file and the missing tensor.
 StageData load_stage_data(const std::filesystem::path& features_dir, const std::string& stage);
 
 // Splits by take name: samples whose take is in `holdout` go to the second set.

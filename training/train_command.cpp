@@ -115,10 +115,8 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
     for (const auto& p : net->parameters()) params += p.numel();
     if (gpt_stage) {
       const PartVqVae engine_vq = PartVqVae::load(c.vq);
-      // Codes from the trained VQ-VAE through the engine (the one the pipeline uses); the
-      // goal-pose file's rows are the same samples in the same order.
-      StageData vqdata = load_stage_data(c.data, "goal_pose_vq");
-      auto [vtrain, vval] = split_holdout(vqdata, c.holdout);
+      // Codes of the (normalized) goal poses from the trained VQ-VAE through the engine, the
+      // one the pipeline decodes with.
       auto encode = [&](const StageData& src) {
         auto x = src.x.contiguous();
         RowMatrix m(x.size(0), x.size(1));
@@ -130,8 +128,8 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
       if (engine_vq.architecture().parts.size() != static_cast<std::size_t>(kCodeSlots))
         throw Error(c.vq.string() + ": the VQ-VAE has " + std::to_string(engine_vq.architecture().parts.size()) +
                     " parts, the GPT needs " + std::to_string(kCodeSlots));
-      train.codes = encode(vtrain);
-      if (val.size()) val.codes = encode(vval);
+      train.codes = encode(train);
+      if (val.size()) val.codes = encode(val);
       r = train_gpt(net, train, val.size() ? &val : nullptr, o);
     } else {
       r = train_diffusion_stage(net, train, val.size() ? &val : nullptr, o);

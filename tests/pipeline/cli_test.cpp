@@ -1,7 +1,6 @@
 // End-to-end tests of the `waymark` executable: outputs, exit codes, messages, and that a
 // failed run leaves nothing behind.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -13,23 +12,8 @@ namespace waymark {
 namespace {
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int rc = -1;
-  std::string out;  // stdout and stderr together
-};
-
-CliRun run(const std::string& args) {
-  std::string cmd = std::string(WAYMARK_BINARY) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  int status = pclose(p);
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test::CliRun;
+CliRun run(const std::string& args) { return test::run_waymark(args); }
 
 std::string example(const std::string& name) {
   return (test::source_dir() / "examples" / name / "scene.json").string();

@@ -4,7 +4,6 @@
 #include "training/trainer.h"
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 
@@ -174,13 +173,9 @@ TEST(Trainer, VqVaeAndGptCutTheirLosses) {
 }
 
 int run(const std::string& args, std::string* output) {
-  const std::string cmd = std::string(WAYMARK_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output->append(buf, n);
-  const int status = pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const test::CliRun r = test::run_waymark(args);
+  *output += r.out;
+  return r.rc;
 }
 
 TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
