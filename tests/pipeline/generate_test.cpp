@@ -69,6 +69,13 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
     EXPECT_LT(sj["pe_m"].get<double>(), 0.25) << sj.dump();
     EXPECT_LT(sj["re_deg"].get<double>(), 30.0) << sj.dump();
   }
+  // K comes from the A* path: the approach leg has the plan's guide milestones, the leaving
+  // leg those plus the 2 of the interaction hold.
+  ASSERT_EQ(run("plan " + example("armchair") + " -o " + (dir / "plan").string()).rc, 0);
+  const nlohmann::json plan = nlohmann::json::parse(test::read_text(dir / "plan/plan.json"));
+  const nlohmann::json m0 = nlohmann::json::parse(test::read_text(dir / "out/sample_000.json"));
+  EXPECT_EQ(m0["legs"][0]["milestones"].size(), plan["legs"][0]["milestones"].size());
+  EXPECT_EQ(m0["legs"][1]["milestones"].size(), plan["legs"][1]["milestones"].size() + 2);
   const std::string csv = test::read_text(dir / "out/frames.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'),
             static_cast<long>(1 + report["samples"][0]["frames"].get<std::size_t>() +
