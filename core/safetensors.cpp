@@ -230,7 +230,7 @@ SafetensorsFile parse_safetensors(const std::string& bytes, const std::string& s
   json header;
   try {
     header = json::parse(bytes.begin() + 8, bytes.begin() + 8 + static_cast<long>(n));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     throw Error(source + ": malformed safetensors header: " + e.what());
   }
   if (!header.is_object()) throw Error(source + ": safetensors header is not a JSON object");

@@ -43,7 +43,7 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     throw Error(source + ": __metadata__.waymark_model is not valid JSON: " + e.what());
   }
   Architecture a;

@@ -37,7 +37,7 @@ Take read_take(const fs::path& bvh, LengthUnit units) {
   try {
     std::ifstream in(take.sidecar);
     j = json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     throw Error(take.sidecar.string() + ": malformed JSON: " + e.what());
   }
   if (!j.is_object()) throw Error(take.sidecar.string() + ": expected a JSON object");

@@ -3,8 +3,36 @@ add_library(waymark_pipeline STATIC
   dataset_builder.cpp
   evaluation.cpp
   generate.cpp
-  plan_output.cpp)
+  plan_output.cpp
+  view.cpp
+  viewer_assets.cpp)
 target_compile_definitions(waymark_pipeline PRIVATE WAYMARK_DEFAULT_MODELS="${PROJECT_SOURCE_DIR}/models")
+# The viewer's page script: three.js and viewer/src/viewer.js bundled by esbuild (both from
+# the npm registry, versions pinned in viewer/package-lock.json) and embedded in the binary.
+if(WAYMARK_VIEWER)
+  find_program(WAYMARK_NPM npm)
+  if(NOT WAYMARK_NPM)
+    message(FATAL_ERROR "npm not found: install Debian's npm (scripts/install-deps.sh does) or configure with -DWAYMARK_VIEWER=OFF")
+  endif()
+  set(viewer_dir ${PROJECT_SOURCE_DIR}/viewer)
+  set(viewer_js ${CMAKE_BINARY_DIR}/viewer/viewer.js)
+  add_custom_command(OUTPUT ${viewer_dir}/node_modules/.package-lock.json
+    COMMAND ${WAYMARK_NPM} ci --no-audit --no-fund --loglevel=error
+    DEPENDS ${viewer_dir}/package.json ${viewer_dir}/package-lock.json
+    WORKING_DIRECTORY ${viewer_dir}
+    COMMENT "Installing the viewer's npm packages (three, esbuild)")
+  add_custom_command(OUTPUT ${viewer_js}
+    COMMAND ${viewer_dir}/node_modules/.bin/esbuild src/viewer.js --bundle --minify --format=iife --target=es2020
+      --legal-comments=none --log-level=warning --outfile=${viewer_js}
+    DEPENDS ${viewer_dir}/src/viewer.js ${viewer_dir}/node_modules/.package-lock.json
+    WORKING_DIRECTORY ${viewer_dir}
+    COMMENT "Bundling the viewer script")
+  add_custom_target(waymark_viewer_js DEPENDS ${viewer_js})
+  add_dependencies(waymark_pipeline waymark_viewer_js)
+  set_source_files_properties(viewer_assets.cpp PROPERTIES
+    OBJECT_DEPENDS "${viewer_js};${viewer_dir}/src/index.html"
+    COMPILE_DEFINITIONS "WAYMARK_VIEWER_JS=\"${viewer_js}\";WAYMARK_VIEWER_HTML=\"${viewer_dir}/src/index.html\"")
+endif()
 if(WAYMARK_TRAINING)
   target_link_libraries(waymark_pipeline PUBLIC waymark_training)
 else()

@@ -21,6 +21,7 @@
 #include "pipeline/evaluation.h"
 #include "pipeline/generate.h"
 #include "pipeline/plan_output.h"
+#include "pipeline/view.h"
 #include "planning/movingai.h"
 #include "planning/route.h"
 #include "scene/anchors.h"
@@ -706,6 +707,18 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
       }
       legs_out.push_back({{"name", l.name}, {"first_frame", l.first_frame}, {"frames", l.frames}, {"milestones", m}});
     }
+    // The plan this sample followed: its A* path and guide milestones per leg.
+    json plan_legs = json::array();
+    for (const auto& pl : plan->legs) {
+      json path = json::array(), guide = json::array();
+      for (const auto& p : pl.path) path.push_back({round_to(p.x(), 3), round_to(p.y(), 3)});
+      for (const auto& gm : pl.milestones)
+        guide.push_back({round_to(gm.position.x(), 3), round_to(gm.position.y(), 3), round_to(gm.facing_deg, 2)});
+      plan_legs.push_back({{"name", pl.name}, {"path", path}, {"guide_milestones", guide}});
+    }
+    json plan_j = {{"start", {round_to(plan->start.x(), 4), round_to(plan->start.y(), 4)}},
+                   {"end", plan->has_end ? json({round_to(plan->end.x(), 4), round_to(plan->end.y(), 4)}) : json()},
+                   {"legs", plan_legs}};
     svg.trajectories.push_back(traj);
     svg.milestones.push_back(ms);
     json motion = {{"waymark_motion", 1},
@@ -725,6 +738,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
                    {"interaction_frame", smp.interaction_frame},
                    {"milestone_frames", smp.milestone_frames},
                    {"legs", legs_out},
+                   {"plan", plan_j},
                    {"root", roots},
                    {"contacts", contacts}};
     char name[32];
@@ -744,6 +758,8 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
                  {"command", "generate"},
                  {"inputs",
                   {{"scene", fs::path(o.scene).filename().string()},
+                   // Relative to the output folder, for `waymark view`.
+                   {"scene_path", fs::relative(fs::absolute(o.scene), fs::absolute(o.out_dir)).generic_string()},
                    {"scene_hash", fnv1a_hex(o.scene)},
                    {"models", model_hashes}}},
                  {"options",
@@ -784,6 +800,29 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   for (const auto& [name, secs] : timing.stages())
     out << " " << name << " " << std::setprecision(0) << secs * 1000 << " ms";
   out << "\n";
+  return 0;
+}
+
+// ---- view -------------------------------------------------------------------------------
+struct ViewCliOptions {
+  std::string out_dir, scene, page;
+  bool json = false;
+};
+
+int run_view(const ViewCliOptions& o, const GlobalOptions& g, std::ostream& out) {
+  ViewOptions vo;
+  vo.out_dir = o.out_dir;
+  vo.scene = o.scene;
+  const std::string html = build_view_html(vo);
+  const fs::path page = o.page.empty() ? fs::path(o.out_dir) / "view.html" : fs::path(o.page);
+  ensure_output_dir(fs::absolute(page).parent_path());
+  write_file_atomically(page, html);
+  if (o.json) {
+    out << json({{"page", page.string()}, {"bytes", html.size()}}).dump() << "\n";
+  } else if (!g.quiet) {
+    out << "wrote " << page.string() << " (" << (html.size() + 512) / 1024
+        << " KiB, self-contained: open it in a web browser)\n";
+  }
   return 0;
 }
 
@@ -910,6 +949,13 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
       ->check(CLI::NonNegativeNumber);
   gen->add_flag("--json", gco.json, "Print the per-sample summary as JSON");
 
+  ViewCliOptions vco;
+  CLI::App* view = app.add_subcommand("view", "Write an HTML page that plays the motions of a generate folder");
+  view->add_option("OUT_DIR", vco.out_dir, "Folder written by 'waymark generate'")->required();
+  view->add_option("-o,--out", vco.page, "Page to write (default OUT_DIR/view.html)");
+  view->add_option("--scene", vco.scene, "Scene file (default: the one recorded in OUT_DIR/report.json)");
+  view->add_flag("--json", vco.json, "Print the page's path and size as JSON");
+
   TrainCommand tc;
   std::string holdout;
   CLI::App* train = app.add_subcommand("train", "Train one model stage on the feature files of 'dataset build'");
@@ -971,6 +1017,7 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (eval->parsed()) return run_eval(eo, g, out, err);
     if (check->parsed()) return run_check(co, g, out, err);
     if (gen->parsed()) return run_generate(gco, g, out, err);
+    if (view->parsed()) return run_view(vco, g, out);
     if (train->parsed()) {
       std::stringstream ss(holdout);
       for (std::string h; std::getline(ss, h, ',');)

@@ -3,12 +3,13 @@ add_library(waymark_scene STATIC
   features.cpp
   mesh.cpp
   mesh_io.cpp
+  mesh_readers.cpp
   scene.cpp
   scene_file.cpp
   voxelize.cpp
   walkable_map.cpp)
 target_link_libraries(waymark_scene PUBLIC waymark_core waymark_flags
-  PRIVATE OpenMeshCore assimp::assimp nlohmann_json::nlohmann_json waymark_scene_cgal)
+  PRIVATE assimp::assimp nlohmann_json::nlohmann_json waymark_scene_cgal)
 
 # CGAL's templates are heavy: they live in this one translation unit.
 add_library(waymark_scene_cgal STATIC mesh_checks.cpp)

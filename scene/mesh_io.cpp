@@ -1,18 +1,15 @@
 #include "scene/mesh_io.h"
 
-// OpenMesh's IO header must come before the mesh kernel.
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
-#include <OpenMesh/Core/IO/MeshIO.hh>
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-#include <OpenMesh/Core/System/omstream.hh>
 #include <algorithm>
 #include <assimp/Importer.hpp>
 #include <cctype>
 #include <cmath>
 
 #include "core/error.h"
+#include "scene/mesh_readers.h"
 
 namespace waymark {
 namespace fs = std::filesystem;
@@ -24,40 +21,6 @@ std::string lower_extension(const fs::path& path) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
-}
-
-struct DoubleTraits : public OpenMesh::DefaultTraits {
-  typedef OpenMesh::Vec3d Point;
-};
-using OMTriMesh = OpenMesh::TriMesh_ArrayKernelT<DoubleTraits>;
-
-TriangleMesh load_with_openmesh(const fs::path& path) {
-  // OpenMesh reports non-manifold faces and the like on its own streams; Waymark's mesh
-  // checks report them properly, so keep the library quiet.
-  omerr().disable();
-  omlog().disable();
-  omout().disable();
-  OMTriMesh om;
-  OpenMesh::IO::Options opt;
-  if (!OpenMesh::IO::read_mesh(om, path.string(), opt))
-    throw Error(path.string() + ": cannot parse mesh file (OpenMesh reader failed)");
-  TriangleMesh mesh;
-  mesh.vertices.reserve(om.n_vertices());
-  for (auto vh : om.vertices()) {
-    const auto& p = om.point(vh);
-    mesh.vertices.emplace_back(p[0], p[1], p[2]);
-  }
-  mesh.faces.reserve(om.n_faces());
-  for (auto fh : om.faces()) {
-    std::array<int, 3> f{};
-    int k = 0;
-    for (auto vh : om.fv_range(fh)) {
-      if (k < 3) f[static_cast<std::size_t>(k)] = vh.idx();
-      ++k;
-    }
-    if (k == 3) mesh.faces.push_back(f);
-  }
-  return mesh;
 }
 
 void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent, TriangleMesh& mesh) {
@@ -108,7 +71,7 @@ TriangleMesh load_mesh(const fs::path& path) {
   std::string ext = lower_extension(path);
   TriangleMesh raw;
   if (ext == ".obj" || ext == ".off" || ext == ".ply" || ext == ".stl") {
-    raw = load_with_openmesh(path);
+    raw = read_mesh_file(path, ext);
   } else if (ext == ".gltf" || ext == ".glb" || ext == ".fbx") {
     raw = load_with_assimp(path);
   } else {

@@ -1,7 +1,7 @@
 #pragma once
-// Mesh loading: OBJ, OFF, PLY, STL through OpenMesh; glTF, GLB, FBX through assimp. The
-// result is in the file's own frame and units, polygons triangulated, identical vertices
-// welded. Errors (missing file, unknown extension, parse failure, no triangles,
+// Mesh loading: OBJ, OFF, PLY, STL through Waymark's own readers (mesh_readers.h); glTF,
+// GLB, FBX through assimp. The result is in the file's own frame and units, polygons
+// triangulated, identical vertices welded. Errors (missing file, unknown extension, parse failure, no triangles,
 // non-finite coordinates) are waymark::Error naming the file.
 #include <filesystem>
 

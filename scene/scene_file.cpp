@@ -180,7 +180,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
   json doc;
   try {
     doc = json::parse(text, nullptr, true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     // nlohmann's message carries line and column ("parse error at line 3, column 5: ...").
     std::string what = e.what();
     auto pos = what.find("parse error");

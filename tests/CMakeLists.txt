@@ -20,6 +20,7 @@ endfunction()
 waymark_test(test_scene
   scene/scene_file_test.cpp
   scene/mesh_test.cpp
+  scene/mesh_readers_test.cpp
   scene/voxelize_test.cpp
   scene/walkable_map_test.cpp
   scene/anchors_test.cpp

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of fuzz/ (clang, ASan + UBSan) in build-fuzz and runs each.
+#   scripts/fuzz.sh [SECONDS] [RUNS]     each target for SECONDS (default 30) or RUNS
+#                                         executions (default: no limit), whichever ends first
+#   FUZZ_TARGETS="bvh mesh" scripts/fuzz.sh 60   only some targets
+# The corpus grows in build-fuzz/corpus/TARGET (seeded from fuzz/corpus/TARGET); findings
+# (crash-*, leak-*, timeout-*, oom-*) land in build-fuzz/findings/TARGET and fail the run.
+# Set WAYMARK_FUZZ_BUILD to reuse another build folder.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${1:-30}"
+runs="${2:--1}"
+build="${WAYMARK_FUZZ_BUILD:-build-fuzz}"
+targets=(${FUZZ_TARGETS:-scene_file bvh mesh safetensors})
+
+if [ ! -x "$build/fuzz/fuzz_bvh" ] || [ "${FUZZ_REBUILD:-1}" = 1 ]; then
+  CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWAYMARK_FUZZ=ON \
+    -DWAYMARK_VIEWER=OFF -DWAYMARK_BUILD_TESTS=OFF -DWAYMARK_BUILD_BENCH=OFF > "$build.configure.log" 2>&1 ||
+    { cat "$build.configure.log"; exit 1; }
+  cmake --build "$build" -j "${WAYMARK_JOBS:-2}" --target fuzzers
+fi
+
+status=0
+for t in "${targets[@]}"; do
+  corpus="$build/corpus/$t"
+  findings="$build/findings/$t"
+  mkdir -p "$corpus" "$findings"
+  cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
+  log="$build/fuzz_$t.log"
+  echo "fuzz: $t for ${seconds} s (runs limit ${runs}) -> $log"
+  # -rss_limit_mb / -malloc_limit_mb: an input that makes a parser allocate more than 2 GiB
+  # is a finding (a size field trusted without a bound).
+  if ! "$build/fuzz/fuzz_$t" "$corpus" -max_total_time="$seconds" -runs="$runs" -timeout=10 -rss_limit_mb=2048 \
+      -malloc_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" > "$log" 2>&1; then
+    echo "fuzz: $t FAILED — see $log and $findings" >&2
+    grep -E "ERROR|SUMMARY|Test unit written" "$log" | head -5 >&2 || true
+    status=1
+  fi
+  grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" | sed "s/^/  $t /" || true
+done
+exit $status
