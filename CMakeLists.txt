@@ -34,6 +34,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
+find_package(TinyGLTF REQUIRED)
 find_package(CGAL REQUIRED)
 if(WAYMARK_TRAINING)
   # Imported targets are directory-scoped: found here so tests/ sees them too.

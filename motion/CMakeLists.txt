@@ -1,9 +1,10 @@
 add_library(waymark_motion STATIC
   bvh.cpp
+  gltf.cpp
   dataset.cpp
   metrics.cpp
   representation.cpp
   stage_layout.cpp
   rotation.cpp
   skeleton.cpp)
-target_link_libraries(waymark_motion PUBLIC waymark_core waymark_flags PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(waymark_motion PUBLIC waymark_core waymark_flags PRIVATE nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)

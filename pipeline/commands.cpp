@@ -17,6 +17,7 @@
 #include "core/hash.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
+#include "motion/gltf.h"
 #include "pipeline/dataset_builder.h"
 #include "pipeline/evaluation.h"
 #include "pipeline/generate.h"
@@ -557,7 +558,7 @@ int run_train(TrainCommand c, const GlobalOptions& g, int argc, char** argv, std
 
 // ---- generate ------------------------------------------------------------------------------
 struct GenerateCliOptions {
-  std::string scene, out_dir, models, start_pose, bvh_units = "cm";
+  std::string scene, out_dir, models, start_pose, bvh_units = "cm", format = "bvh";
   int samples = 1, steps = 10, t_stop = 100, points = 2048;
   double eta = 1.0, guidance = 0.5, temperature = 1.0, voxel = 0.05, radius = 0.25;
   bool no_guidance = false, json = false;
@@ -743,7 +744,8 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
                    {"contacts", contacts}};
     char name[32];
     std::snprintf(name, sizeof name, "sample_%03zu", si);
-    files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
+    if (o.format != "gltf") files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
+    if (o.format != "bvh") files.add(fs::path(o.out_dir) / (std::string(name) + ".glb"), write_glb(smp.clip, name));
     files.add(fs::path(o.out_dir) / (std::string(name) + ".json"), motion.dump(1) + "\n");
   }
   std::vector<const PenetrationReport*> rp;
@@ -773,7 +775,8 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
                    {"surface_points", o.points},
                    {"voxel_m", o.voxel},
                    {"body_radius_m", o.radius},
-                   {"bvh_units", o.bvh_units}}},
+                   {"bvh_units", o.bvh_units},
+                   {"format", o.format}}},
                  {"objects", objects_json(index, rp)},
                  {"samples", samples},
                  {"timings_ms", timings}};
@@ -938,6 +941,9 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   gen->add_option("--bvh-units", gco.bvh_units, "Length unit of the written BVH: m or cm")
       ->capture_default_str()
       ->check(CLI::IsMember({"m", "cm"}));
+  gen->add_option("--format", gco.format, "Motion files: bvh, gltf (binary .glb, metres) or both")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"bvh", "gltf", "both"}));
   gen->add_option("--points", gco.points, "Body surface points for the collision check")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));

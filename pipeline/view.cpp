@@ -149,6 +149,9 @@ std::string build_view_html(const ViewOptions& o) {
     std::snprintf(name, sizeof name, "sample_%03d", si);
     const fs::path bvh_path = o.out_dir / (std::string(name) + ".bvh");
     const fs::path side_path = o.out_dir / (std::string(name) + ".json");
+    if (!fs::exists(bvh_path))
+      throw Error(bvh_path.string() +
+                  ": not found; the viewer reads the BVH files (generate with --format bvh or both)");
     const MotionClip clip = read_bvh(bvh_path).clip;
     const json side = read_json(side_path, "the sample's JSON");
     const auto r = rows.find(si);

@@ -12,7 +12,14 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # The trainer: LibTorch, and OpenBLAS so it does not fall back to the reference BLAS.
   libtorch-dev libopenblas0-pthread
+  # glTF export; the viewer test (headless Chromium, PNG screenshots).
+  libtinygltf-dev chromium libpng-dev
+  # Fuzzing and the sanitizer build (clang with libFuzzer and the sanitizer runtimes).
+  clang libclang-rt-14-dev
 )
+# The viewer is bundled with npm at build time: Debian's npm, unless a Node.js with npm is
+# already installed (e.g. from NodeSource, whose nodejs package ships npm itself).
+if ! command -v npm > /dev/null; then PACKAGES+=(npm); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -33,11 +33,18 @@ waymark_test(test_planning
 waymark_test(test_pipeline
   pipeline/cli_test.cpp
   pipeline/generate_test.cpp)
+if(WAYMARK_VIEWER)
+  find_package(PNG REQUIRED)
+  target_sources(test_pipeline PRIVATE pipeline/view_test.cpp)
+  target_link_libraries(test_pipeline PRIVATE PNG::PNG)
+endif()
 add_dependencies(test_pipeline waymark waymark-make-furniture)
 waymark_test(test_motion
   motion/bvh_test.cpp
+  motion/gltf_test.cpp
   motion/metrics_test.cpp
   motion/representation_test.cpp)
+target_link_libraries(test_motion PRIVATE TinyGLTF::TinyGLTF)
 waymark_test(test_collision
   collision/penetration_test.cpp)
 target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)
