@@ -1,7 +1,8 @@
-// Fuzzes mesh loading through the project's loader (load_mesh): the first byte picks the
-// format (OBJ, OFF, PLY, STL), the rest is the file, written to a per-process temporary
-// file because the readers take paths. The loaded mesh is also run through the checks
-// every scene object gets.
+// Fuzzes mesh loading through the project's loader: the first byte picks the format (OBJ,
+// OFF, PLY, STL), the rest is the file's contents, parsed in memory by the readers that
+// load_mesh uses, then welded and run through the checks every scene object gets (for
+// meshes small enough to keep the run fast). Every 64th input also goes through load_mesh
+// itself, via a per-process temporary file.
 #include <unistd.h>
 
 #include <cstdint>
@@ -12,6 +13,7 @@
 #include "core/error.h"
 #include "scene/mesh_checks.h"
 #include "scene/mesh_io.h"
+#include "scene/mesh_readers.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
@@ -21,13 +23,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::filesystem::create_directories(d);
     return d;
   }();
-  const std::filesystem::path path = dir / (std::string("mesh") + kExt[data[0] % 4]);
-  {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(data + 1), static_cast<std::streamsize>(size - 1));
-  }
+  static unsigned calls = 0;
+  const std::string ext = kExt[data[0] % 4];
+  const std::string text(reinterpret_cast<const char*>(data + 1), size - 1);
   try {
-    const waymark::TriangleMesh mesh = waymark::load_mesh(path);
+    waymark::TriangleMesh mesh;
+    if (++calls % 64 == 0) {
+      const std::filesystem::path path = dir / ("mesh" + ext);
+      std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+      mesh = waymark::load_mesh(path);
+    } else {
+      mesh = waymark::weld_identical_vertices(waymark::parse_mesh_text(text, ext, "fuzz" + ext));
+    }
     if (mesh.faces.size() < 2000) (void)waymark::check_mesh(mesh);
   } catch (const waymark::Error&) {
   }

@@ -86,19 +86,49 @@ std::string fmt(double v) {
 
 }  // namespace
 
+namespace {
+// Text for SVG content and attributes: names come from users' scene files.
+std::string xml_escape(const std::string& in) {
+  std::string out;
+  for (char c : in) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+const char* const kSamplePalette[] = {"#e377c2", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e"};
+}  // namespace
+
 std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamples* samples) {
   const GridGeometry2& g = plan.walkable.geom;
   const double W = g.width * g.cell, H = g.height * g.cell;
   const double px = 100.0;  // pixels per metre
+  const double top = 30;    // title band
+  const std::size_t n_samples = samples ? samples->trajectories.size() : 0;
+  const double width = std::max(W * px, 560.0);
+  const double legend_h = 52 + (n_samples > 0 ? 20.0 * std::ceil(static_cast<double>(n_samples) / 6.0) : 0.0);
   // Top-down: x to the right, z downwards in the picture (y_svg = z - origin.z), so the
   // picture matches a plan seen from above with +y towards the viewer.
   auto X = [&](double x) { return fmt((x - g.origin.x()) * px); };
   auto Z = [&](double z) { return fmt((z - g.origin.y()) * px); };
   std::ostringstream s;
-  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << fmt(W * px) << "\" height=\"" << fmt(H * px + 40)
-    << "\" viewBox=\"0 0 " << fmt(W * px) << " " << fmt(H * px + 40) << "\">\n";
-  s << "<title>Waymark plan: " << scene.file.path.filename().string() << "</title>\n";
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << fmt(width) << "\" height=\""
+    << fmt(top + H * px + legend_h) << "\" viewBox=\"0 0 " << fmt(width) << " " << fmt(top + H * px + legend_h)
+    << "\" font-family=\"sans-serif\">\n";
+  const std::string scene_name = xml_escape(scene.file.path.filename().string());
+  s << "<title>Waymark plan: " << scene_name << "</title>\n";
   s << "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n";
+  s << "<text x=\"10\" y=\"20\" font-size=\"14\" font-weight=\"bold\">" << scene_name
+    << "</text><text x=\"" << fmt(width - 10) << "\" y=\"20\" font-size=\"12\" text-anchor=\"end\" fill=\"#555\">"
+    << "top view: x → right, z ↓ down; grid " << fmt(g.cell) << " m"
+    << (n_samples ? ", " + std::to_string(n_samples) + (n_samples == 1 ? " sample" : " samples") : std::string())
+    << "</text>\n";
+  s << "<g transform=\"translate(0," << fmt(top) << ")\">\n";
   // Cells as horizontal runs: inflation first, then blocked on top.
   auto runs = [&](const WalkableMap& m, const char* colour) {
     s << "<g fill=\"" << colour << "\" shape-rendering=\"crispEdges\">\n";
@@ -120,22 +150,16 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
   };
   runs(plan.inflated.map, "#f3d9b1");
   runs(plan.walkable, "#6b6b6b");
-  // Object names at their box centres.
-  s << "<g font-family=\"sans-serif\" font-size=\"12\" fill=\"#202020\" text-anchor=\"middle\">\n";
-  for (const auto& o : scene.objects) {
-    const double cx = 0.5 * (o.box.min.x() + o.box.max.x()), cz = 0.5 * (o.box.min.z() + o.box.max.z());
-    s << "<text x=\"" << X(cx) << "\" y=\"" << Z(cz) << "\">" << o.spec.name << "</text>\n";
-  }
-  s << "</g>\n";
   const char* colours[] = {"#1f77b4", "#2ca02c"};
   for (std::size_t li = 0; li < plan.legs.size(); ++li) {
     const auto& leg = plan.legs[li];
     const char* col = colours[li % 2];
-    s << "<polyline fill=\"none\" stroke=\"" << col << "\" stroke-opacity=\"0.35\" stroke-width=\"2\" points=\"";
+    s << "<g><title>" << xml_escape(leg.name) << " path, " << fmt(leg.length) << " m</title>"
+      << "<polyline fill=\"none\" stroke=\"" << col << "\" stroke-opacity=\"0.35\" stroke-width=\"2\" points=\"";
     for (const auto& p : leg.grid_path) s << X(p.x()) << "," << Z(p.y()) << " ";
     s << "\"/>\n<polyline fill=\"none\" stroke=\"" << col << "\" stroke-width=\"3\" points=\"";
     for (const auto& p : leg.path) s << X(p.x()) << "," << Z(p.y()) << " ";
-    s << "\"/>\n";
+    s << "\"/></g>\n";
     for (const auto& m : leg.milestones) {
       const Eigen::Vector2d f = facing_vector(m.facing_deg) * 0.25;
       s << "<circle cx=\"" << X(m.position.x()) << "\" cy=\"" << Z(m.position.y()) << "\" r=\"5\" fill=\"" << col
@@ -144,45 +168,88 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
         << "\" stroke-width=\"2\"/>\n";
     }
   }
-  if (samples) {
-    const char* palette[] = {"#e377c2", "#8c564b", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e"};
-    for (std::size_t i = 0; i < samples->trajectories.size(); ++i) {
-      const char* col = palette[i % 6];
-      s << "<g><title>sample " << i << "</title><polyline fill=\"none\" stroke=\"" << col
-        << "\" stroke-width=\"1.5\" points=\"";
-      for (const auto& p : samples->trajectories[i]) s << X(p.x()) << "," << Z(p.y()) << " ";
-      s << "\"/>\n";
-      if (i < samples->milestones.size())
-        for (const auto& m : samples->milestones[i])
-          s << "<rect x=\"" << fmt((m.x() - g.origin.x()) * px - 3) << "\" y=\"" << fmt((m.y() - g.origin.y()) * px - 3)
-            << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/>";
-      s << "</g>\n";
-    }
+  for (std::size_t i = 0; i < n_samples; ++i) {
+    const char* col = kSamplePalette[i % 6];
+    s << "<g><title>sample " << i << "</title><polyline fill=\"none\" stroke=\"" << col
+      << "\" stroke-width=\"1.5\" points=\"";
+    for (const auto& p : samples->trajectories[i]) s << X(p.x()) << "," << Z(p.y()) << " ";
+    s << "\"/>\n";
+    if (i < samples->milestones.size())
+      for (const auto& m : samples->milestones[i])
+        s << "<rect x=\"" << fmt((m.x() - g.origin.x()) * px - 3) << "\" y=\"" << fmt((m.y() - g.origin.y()) * px - 3)
+          << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/>";
+    s << "</g>\n";
   }
-  auto marker = [&](const Eigen::Vector2d& p, const char* colour, const char* label) {
-    s << "<circle cx=\"" << X(p.x()) << "\" cy=\"" << Z(p.y()) << "\" r=\"8\" fill=\"" << colour
-      << "\" stroke=\"#000\"/><text x=\"" << X(p.x()) << "\" y=\"" << fmt((p.y() - g.origin.y()) * px - 12)
-      << "\" font-family=\"sans-serif\" font-size=\"13\" text-anchor=\"middle\">" << label << "</text>\n";
+  // Object names at their box centres, white with a dark outline so they read on any fill.
+  s << "<g font-size=\"12\" font-weight=\"bold\" fill=\"#ffffff\" stroke=\"#202020\" stroke-width=\"3\" "
+       "paint-order=\"stroke\" text-anchor=\"middle\">\n";
+  for (const auto& o : scene.objects) {
+    const double cx = 0.5 * (o.box.min.x() + o.box.max.x()), cz = 0.5 * (o.box.min.z() + o.box.max.z());
+    s << "<text x=\"" << X(cx) << "\" y=\"" << fmt((cz - g.origin.y()) * px + 4) << "\">" << xml_escape(o.spec.name)
+      << "</text>\n";
+  }
+  s << "</g>\n";
+  auto marker = [&](const Eigen::Vector2d& p, const char* colour, const char* label, double dy) {
+    s << "<circle cx=\"" << X(p.x()) << "\" cy=\"" << Z(p.y()) << "\" r=\"7\" fill=\"" << colour
+      << "\" stroke=\"#000\"/><text x=\"" << fmt((p.x() - g.origin.x()) * px + 10) << "\" y=\""
+      << fmt((p.y() - g.origin.y()) * px + dy)
+      << "\" font-size=\"12\" fill=\"#000\" stroke=\"#fff\" stroke-width=\"3\" paint-order=\"stroke\">" << label
+      << "</text>\n";
   };
-  marker(plan.start, "#2ca02c", "start");
-  marker({plan.anchor.position.x(), plan.anchor.position.z()}, "#d62728", "target");
-  marker(plan.approach, "#ff9896", "approach");
-  if (plan.has_end) marker(plan.end, "#9467bd", "end");
-  // Legend and a 1 m scale bar under the map.
-  const double ly = H * px + 24;
-  s << "<g font-family=\"sans-serif\" font-size=\"12\">\n"
-    << "<rect x=\"10\" y=\"" << fmt(ly - 10) << "\" width=\"12\" height=\"12\" fill=\"#6b6b6b\"/><text x=\"26\" y=\""
-    << fmt(ly) << "\">blocked</text>\n"
-    << "<rect x=\"90\" y=\"" << fmt(ly - 10) << "\" width=\"12\" height=\"12\" fill=\"#f3d9b1\"/><text x=\"106\" y=\""
-    << fmt(ly) << "\">body radius</text>\n"
-    << "<line x1=\"200\" y1=\"" << fmt(ly - 4) << "\" x2=\"230\" y2=\"" << fmt(ly - 4)
-    << "\" stroke=\"#1f77b4\" stroke-width=\"3\"/><text x=\"236\" y=\"" << fmt(ly) << "\">approach path</text>\n"
-    << "<line x1=\"330\" y1=\"" << fmt(ly - 4) << "\" x2=\"360\" y2=\"" << fmt(ly - 4)
-    << "\" stroke=\"#2ca02c\" stroke-width=\"3\"/><text x=\"366\" y=\"" << fmt(ly) << "\">leaving path</text>\n"
-    << "<line x1=\"" << fmt(W * px - 10 - px) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(W * px - 10)
-    << "\" y2=\"" << fmt(ly - 4) << "\" stroke=\"#000\" stroke-width=\"3\"/><text x=\"" << fmt(W * px - 10 - px / 2)
-    << "\" y=\"" << fmt(ly + 12) << "\" text-anchor=\"middle\">1 m</text>\n</g>\n";
-  s << "</svg>\n";
+  marker(plan.start, "#ffffff", "start", 4);
+  marker({plan.anchor.position.x(), plan.anchor.position.z()}, "#d62728", "target", -6);
+  marker(plan.approach, "#ff9896", "approach", 14);
+  if (plan.has_end) marker(plan.end, "#9467bd", "end", 4);
+  s << "</g>\n";
+
+  // Legend (two rows, and a row of sample colours) and a 1 m scale bar under the map.
+  double ly = top + H * px + 20;
+  s << "<g font-size=\"12\">\n";
+  double lx = 10;
+  auto swatch = [&](const char* colour, const std::string& label) {
+    s << "<rect x=\"" << fmt(lx) << "\" y=\"" << fmt(ly - 10) << "\" width=\"12\" height=\"12\" fill=\"" << colour
+      << "\"/><text x=\"" << fmt(lx + 16) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 26 + 7.0 * static_cast<double>(label.size());
+  };
+  auto line = [&](const char* colour, double w, const std::string& label) {
+    s << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
+      << fmt(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"" << fmt(w) << "\"/><text x=\""
+      << fmt(lx + 28) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 38 + 7.0 * static_cast<double>(label.size());
+  };
+  auto dot = [&](const char* colour, const std::string& label) {
+    s << "<circle cx=\"" << fmt(lx + 6) << "\" cy=\"" << fmt(ly - 4) << "\" r=\"6\" fill=\"" << colour
+      << "\" stroke=\"#000\"/><text x=\"" << fmt(lx + 16) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 26 + 7.0 * static_cast<double>(label.size());
+  };
+  swatch("#6b6b6b", "blocked");
+  swatch("#f3d9b1", "body radius");
+  line("#1f77b4", 3, "approach path");
+  line("#2ca02c", 3, "leaving path");
+  s << "<circle cx=\"" << fmt(lx + 5) << "\" cy=\"" << fmt(ly - 4) << "\" r=\"5\" fill=\"#1f77b4\"/><text x=\""
+    << fmt(lx + 14) << "\" y=\"" << fmt(ly) << "\">guide milestone (tick: facing)</text>\n";
+  ly += 20;
+  lx = 10;
+  dot("#ffffff", "start");
+  dot("#d62728", "target (anchor)");
+  dot("#ff9896", "approach");
+  if (plan.has_end) dot("#9467bd", "end");
+  s << "<line x1=\"" << fmt(width - 10 - px) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(width - 10)
+    << "\" y2=\"" << fmt(ly - 4) << "\" stroke=\"#000\" stroke-width=\"3\"/><text x=\"" << fmt(width - 16 - px)
+    << "\" y=\"" << fmt(ly) << "\" text-anchor=\"end\">scale 1 m</text>\n";
+  for (std::size_t i = 0; i < n_samples; ++i) {
+    if (i % 6 == 0) {
+      ly += 20;
+      lx = 10;
+    }
+    const char* col = kSamplePalette[i % 6];
+    s << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
+      << fmt(ly - 4) << "\" stroke=\"" << col << "\" stroke-width=\"2\"/><rect x=\"" << fmt(lx + 9) << "\" y=\""
+      << fmt(ly - 7) << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/><text x=\"" << fmt(lx + 28)
+      << "\" y=\"" << fmt(ly) << "\">sample " << i << "</text>\n";
+    lx += 100;
+  }
+  s << "</g>\n</svg>\n";
   return s.str();
 }
 

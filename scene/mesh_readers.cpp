@@ -485,12 +485,26 @@ TriangleMesh read_stl(const std::filesystem::path& path, const std::string& text
 }  // namespace
 
 TriangleMesh read_mesh_file(const std::filesystem::path& path, const std::string& lower_extension) {
-  const std::string text = read_all(path);
-  if (lower_extension == ".obj") return read_obj(path, text);
-  if (lower_extension == ".off") return read_off(path, text);
-  if (lower_extension == ".ply") return read_ply(path, text);
-  if (lower_extension == ".stl") return read_stl(path, text);
-  throw Error(path.string() + ": no reader for '" + lower_extension + "'");
+  return parse_mesh_text(read_all(path), lower_extension, path);
+}
+
+TriangleMesh parse_mesh_text(const std::string& text, const std::string& lower_extension,
+                             const std::filesystem::path& path) {
+  TriangleMesh mesh;
+  if (lower_extension == ".obj")
+    mesh = read_obj(path, text);
+  else if (lower_extension == ".off")
+    mesh = read_off(path, text);
+  else if (lower_extension == ".ply")
+    mesh = read_ply(path, text);
+  else if (lower_extension == ".stl")
+    mesh = read_stl(path, text);
+  else
+    throw Error(path.string() + ": no reader for '" + lower_extension + "'");
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+    if (!mesh.vertices[i].allFinite())
+      throw Error(path.string() + ": vertex " + std::to_string(i + 1) + " has a non-finite coordinate");
+  return mesh;
 }
 
 }  // namespace waymark

@@ -13,5 +13,8 @@ namespace waymark {
 
 // `lower_extension` is ".obj", ".off", ".ply" or ".stl".
 TriangleMesh read_mesh_file(const std::filesystem::path& path, const std::string& lower_extension);
+// The same for a file's contents already in memory (`path` names it in errors; fuzzers).
+TriangleMesh parse_mesh_text(const std::string& text, const std::string& lower_extension,
+                             const std::filesystem::path& path);
 
 }  // namespace waymark

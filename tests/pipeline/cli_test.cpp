@@ -31,7 +31,7 @@ TEST(Cli, PlanWritesPlanJsonAndSvg) {
   EXPECT_GT(j["grid"]["blocked_cells"].get<int>(), 100);
   std::string svg = test::read_text(dir / "out/plan.svg");
   EXPECT_EQ(svg.rfind("<svg", 0), 0u);
-  for (const char* s : {"start", "target", "end", "approach path", "1 m", "table", "polyline"})
+  for (const char* s : {"start", "target", "end", "approach path", "scale 1 m", "table", "polyline", "guide milestone"})
     EXPECT_NE(svg.find(s), std::string::npos) << s;
   EXPECT_TRUE(fs::is_directory(dir / "out"));
   for (const auto& e : fs::directory_iterator(dir / "out"))
