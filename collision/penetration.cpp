@@ -1,6 +1,7 @@
 #include "collision/penetration.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
@@ -158,8 +159,18 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
   rep.frames.resize(poses.size());
   const std::size_t nobj = index.objects.size();
   // Frames interleaved over the threads: penetrating frames (the expensive ones) come in runs.
-  parallel_interleaved(poses.size(), threads, [&](std::size_t t, int) {
+  std::atomic<std::size_t> done{0};
+  std::size_t next_report = 0;  // touched by worker 0 only
+  parallel_interleaved(poses.size(), threads, [&](std::size_t t, int worker) {
     thread_local std::vector<Eigen::Vector3d> pts;
+    if (worker == 0 && opt.progress) {
+      const std::size_t d = done.load(std::memory_order_relaxed);
+      if (d >= next_report) {
+        opt.progress(d, poses.size());
+        next_report = d + 1000;
+      }
+    }
+    done.fetch_add(1, std::memory_order_relaxed);
     {
       FramePenetration& fp = rep.frames[t];
       fp.object_ratio.assign(nobj, 0.0);

@@ -4,6 +4,7 @@
 // inside voxels); points in voxels near a surface get the exact per-object test — Embree
 // first-hit facing with three rays and a vote for closed, consistently oriented meshes,
 // the nearest-face pseudo-normal sign (CGAL AABB tree) for open or broken ones.
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -92,6 +93,9 @@ struct PenetrationReport {
 struct PenetrationOptions {
   bool depth = true, volume = true, contacts = true;  // ratios are always computed
   int threads = 0;
+  // Called now and then (about every 1000 frames) with frames done and the total; may be
+  // empty. Called from a worker thread, never concurrently.
+  std::function<void(std::size_t, std::size_t)> progress;
 };
 
 // Checks every frame of a clip (30 fps or not: time_s uses clip.fps). `actions` may be empty.

@@ -9,6 +9,7 @@
 #include <functional>
 #include <iomanip>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "collision/penetration.h"
@@ -220,8 +221,9 @@ int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out,
   return 0;
 }
 
-// Progress on stderr: one updating line on a terminal, plain lines otherwise, nothing when
-// quiet.
+// Progress on stderr: one updating line on a terminal, plain lines otherwise, nothing with
+// --quiet. Every command follows this; --json output goes to stdout, so progress never mixes
+// with it.
 std::function<void(const std::string&)> progress_printer(const GlobalOptions& g, std::ostream& err) {
   if (g.quiet) return {};
   const bool tty = ::isatty(STDERR_FILENO) != 0;
@@ -244,6 +246,7 @@ struct DatasetCliOptions {
 // valid frame's root and the end at the last one's. Paths are written relative to the scene.
 struct DatasetSceneOptions {
   std::string take, out, bvh_units = "auto";
+  bool json = false;
 };
 
 int run_dataset_scene(const DatasetSceneOptions& o, const GlobalOptions& g, std::ostream& out) {
@@ -280,7 +283,15 @@ int run_dataset_scene(const DatasetSceneOptions& o, const GlobalOptions& g, std:
   if (!ends_interacting) scene["end"] = {{"position", {round_to(r1.position.x(), 4), round_to(r1.position.y(), 4)}}};
   ensure_output_dir(scene_dir);
   write_file_atomically(o.out, scene.dump(2) + "\n");
-  if (!g.quiet)
+  if (o.json)
+    out << json({{"scene", o.out},
+                 {"take", take.name},
+                 {"object", obj["name"]},
+                 {"action", lie ? "lie" : "sit"},
+                 {"has_end", !ends_interacting}})
+               .dump()
+        << "\n";
+  else if (!g.quiet)
     out << "wrote " << o.out << " (" << take.name << ": " << obj["name"].get<std::string>() << ", "
         << (lie ? "lie" : "sit") << (ends_interacting ? ", ends in the interaction: no end point" : "") << ")\n";
   return 0;
@@ -343,7 +354,9 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   opt.fd_stride = o.fd_stride;
   opt.bvh_units = o.bvh_units;
   opt.threads = g.threads;
+  opt.progress = progress_printer(g, err);
   EvalReport r = evaluate(o.reference, o.generated, opt);
+  if (opt.progress && ::isatty(STDERR_FILENO)) err << "\r\033[K" << std::flush;
   if (!g.quiet)
     for (const auto& [k, v] : r.skipped) err << "waymark: warning: skipped " << k << ": " << v << "\n";
   if (o.json) {
@@ -480,7 +493,16 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   PenetrationReport rep;
   {
     ScopedTimer t(&timing, "collision");
-    rep = check_penetration(index, clip, body, actions, g.threads);
+    PenetrationOptions po;
+    po.threads = g.threads;
+    // Long motions report their progress (one updating line on a terminal).
+    const auto progress = progress_printer(g, err);
+    if (progress && clip.frames.size() >= 2000)
+      po.progress = [&](std::size_t done, std::size_t total) {
+        progress("check: " + std::to_string(done) + "/" + std::to_string(total) + " frames");
+      };
+    rep = check_penetration(index, clip, body, actions, po);
+    if (po.progress && ::isatty(STDERR_FILENO)) err << "\r\033[K" << std::flush;
   }
   const PenetrationSummary& s = rep.summary;
   const json objects = objects_json(index, {&rep});
@@ -535,24 +557,34 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   for (const auto& [name, secs] : timing.stages()) out << ", " << name << " " << secs * 1000;
   out << "\n";
   if (!o.out_dir.empty()) out << "  wrote " << o.out_dir << "/report.json, frames.csv\n";
-  (void)err;
   return 0;
 }
 
 // ---- train ------------------------------------------------------------------------------
-int run_train(TrainCommand c, const GlobalOptions& g, int argc, char** argv, std::ostream& out) {
+int run_train(TrainCommand c, bool as_json, const GlobalOptions& g, int argc, char** argv, std::ostream& out,
+              std::ostream& err) {
   c.threads = g.threads;
   for (int i = 0; i < argc; ++i) c.command_line += (i ? " " : "") + std::string(i == 0 ? "waymark" : argv[i]);
-  const bool tty = isatty(STDOUT_FILENO) != 0 && &out == &std::cout;
-  run_train_command(c, [&](const std::string& l) {
-    if (g.quiet) return;
-    // One updating line on a terminal for step lines; plain lines otherwise.
-    const bool step_line = l.find(": step ") != std::string::npos;
-    if (tty && step_line)
-      out << "\r" << l << "\033[K" << std::flush;
-    else
-      out << (tty ? "\r\033[K" : "") << l << "\n" << std::flush;
+  const auto progress = progress_printer(g, err);
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const TrainSummary s = run_train_command(c, [&](const std::string& l) {
+    if (!progress) return;
+    // Step lines update one line on a terminal; other lines stay.
+    progress(l);
+    if (tty && l.find(": step ") == std::string::npos) err << "\n";
   });
+  if (progress && tty) err << "\r\033[K" << std::flush;
+  if (as_json)
+    out << json({{"model", s.model.string()},
+                 {"card", s.card.string()},
+                 {"stage", c.stage},
+                 {"steps", s.steps},
+                 {"resumed_at", s.first_step},
+                 {"final_loss", round_to(s.final_loss, 6)},
+                 {"validation_loss", s.validation_loss >= 0 ? json(round_to(s.validation_loss, 6)) : json()},
+                 {"seconds", round_to(s.seconds, 1)}})
+               .dump()
+        << "\n";
   return 0;
 }
 
@@ -563,6 +595,7 @@ struct GenerateCliOptions {
   double eta = 1.0, guidance = 0.5, temperature = 1.0, voxel = 0.05, radius = 0.25;
   bool no_guidance = false, json = false;
   std::uint64_t seed = 0;
+  std::string manifest, shard;  // batch mode
 };
 
 std::filesystem::path default_models_dir() {
@@ -591,10 +624,10 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   TimingContext timing;
   const auto t0 = std::chrono::steady_clock::now();
   const fs::path models_dir = o.models.empty() ? default_models_dir() : fs::path(o.models);
-  const bool tty = isatty(STDERR_FILENO) != 0 && &err == &std::cerr;
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const auto printer = progress_printer(g, err);
   auto progress = [&](const std::string& line) {
-    if (g.quiet || o.json) return;
-    err << (tty ? "\r\033[K" : "") << line << (tty ? "" : "\n") << std::flush;
+    if (printer) printer(line);
   };
   // Everything that can fail on input is checked before any work: models, scene, start pose.
   ensure_output_dir(o.out_dir);
@@ -640,6 +673,9 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   const ScenePlan& plan0 = res.plans[0];
   for (std::size_t si = 0; si < res.samples.size(); ++si) {
     const GeneratedSample& smp = res.samples[si];
+    if (res.samples.size() > 1)
+      progress("generate: collision check of sample " + std::to_string(si + 1) + "/" +
+               std::to_string(res.samples.size()));
     BodyProxy body;
     {
       ScopedTimer t(&timing, "body_proxy");
@@ -784,7 +820,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   files.add(fs::path(o.out_dir) / "frames.csv", csv.str());
   files.add(fs::path(o.out_dir) / "plan.svg", plan_to_svg(scene, plan0, &svg));
   files.commit();
-  if (tty && !g.quiet && !o.json) err << "\r\033[K" << std::flush;
+  if (tty && printer) err << "\r\033[K" << std::flush;
   if (o.json) {
     out << json({{"out", o.out_dir}, {"samples", samples}, {"timings_ms", timings}}).dump() << "\n";
     return 0;
@@ -827,6 +863,122 @@ int run_view(const ViewCliOptions& o, const GlobalOptions& g, std::ostream& out)
         << " KiB, self-contained: open it in a web browser)\n";
   }
   return 0;
+}
+
+// ---- generate --manifest (batch) ----------------------------------------------------------
+struct ManifestEntry {
+  std::size_t index = 0;  // among the manifest's scenes, from 0
+  int line = 0;
+  fs::path scene;
+  std::string name;  // output folder under -o
+};
+
+// One scene per line ("SCENE [NAME]"); blank lines and lines starting with # are skipped;
+// relative paths are relative to the manifest's folder. NAME defaults to the scene's index
+// (4 digits) and its folder's name, e.g. 0003-armchair.
+std::vector<ManifestEntry> read_manifest(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot read the manifest");
+  std::vector<ManifestEntry> out;
+  std::set<std::string> names;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    std::istringstream ss(line);
+    std::string scene, name, extra;
+    if (!(ss >> scene) || scene[0] == '#') continue;
+    ss >> name;
+    if (ss >> extra) throw Error(path.string() + ":" + std::to_string(n) + ": expected 'SCENE [NAME]', got more");
+    ManifestEntry e;
+    e.index = out.size();
+    e.line = n;
+    e.scene = fs::path(scene).is_absolute() ? fs::path(scene) : path.parent_path() / scene;
+    if (name.empty()) {
+      char buf[16];
+      std::snprintf(buf, sizeof buf, "%04zu-", e.index);
+      std::string base = fs::absolute(e.scene).parent_path().filename().string();
+      if (base.empty()) base = e.scene.stem().string();
+      name = buf + base;
+    }
+    if (name.find('/') != std::string::npos || name == "." || name == "..")
+      throw Error(path.string() + ":" + std::to_string(n) + ": NAME '" + name + "' must be a plain folder name");
+    if (!names.insert(name).second)
+      throw Error(path.string() + ":" + std::to_string(n) + ": output name '" + name + "' is used twice");
+    e.name = name;
+    out.push_back(e);
+  }
+  if (out.empty()) throw Error(path.string() + ": the manifest lists no scenes");
+  return out;
+}
+
+// "I/N" with 0 <= I < N.
+std::pair<std::size_t, std::size_t> parse_shard(const std::string& s) {
+  const auto slash = s.find('/');
+  std::size_t i = 0, n = 0;
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("");
+    std::size_t used = 0;
+    i = std::stoul(s.substr(0, slash), &used);
+    if (used != slash) throw std::invalid_argument("");
+    n = std::stoul(s.substr(slash + 1), &used);
+    if (used != s.size() - slash - 1) throw std::invalid_argument("");
+  } catch (const std::logic_error&) {
+    throw Error("--shard '" + s + "': expected I/N, e.g. 0/4 (the first of four shards)");
+  }
+  if (n == 0 || i >= n) throw Error("--shard '" + s + "': needs 0 <= I < N");
+  return {i, n};
+}
+
+// Runs `generate` for this shard's scenes of the manifest, each into OUT/NAME. A scene that
+// fails is reported and the others still run; the exit status is that of the first failure.
+// OUT/shard-I-of-N.json lists every scene of the shard with its status.
+int run_generate_batch(const GenerateCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  if (!o.scene.empty()) throw Error("generate: give either SCENE or --manifest, not both");
+  const std::vector<ManifestEntry> all = read_manifest(o.manifest);
+  const auto [shard, shards] = o.shard.empty() ? std::make_pair(std::size_t{0}, std::size_t{1}) : parse_shard(o.shard);
+  std::vector<ManifestEntry> mine;
+  for (const auto& e : all)
+    if (e.index % shards == shard) mine.push_back(e);
+  ensure_output_dir(o.out_dir);
+  const auto progress = progress_printer(g, err);
+  json listing = json::array();
+  int status = 0;
+  std::size_t failed = 0;
+  for (std::size_t k = 0; k < mine.size(); ++k) {
+    const ManifestEntry& e = mine[k];
+    if (progress) {
+      progress("batch: scene " + std::to_string(k + 1) + "/" + std::to_string(mine.size()) + " " + e.scene.string());
+      if (::isatty(STDERR_FILENO)) err << "\n";
+    }
+    GenerateCliOptions one = o;
+    one.manifest.clear();
+    one.scene = e.scene.string();
+    one.out_dir = (fs::path(o.out_dir) / e.name).string();
+    json item = {{"index", e.index}, {"scene", e.scene.string()}, {"out", one.out_dir}};
+    try {
+      run_generate(one, g, out, err);
+      item["status"] = "ok";
+    } catch (const Error& ex) {
+      const std::string what = o.manifest + ":" + std::to_string(e.line) + ": " + ex.what();
+      err << "waymark: error: " << what << "\n";
+      item["status"] = "failed";
+      item["error"] = what;
+      std::error_code ec;
+      fs::remove(one.out_dir, ec);  // only if empty: nothing of a failed scene is left
+      item["exit_code"] = static_cast<int>(ex.kind());
+      if (status == 0) status = static_cast<int>(ex.kind());
+      ++failed;
+    }
+    listing.push_back(item);
+  }
+  char name[64];
+  std::snprintf(name, sizeof name, "shard-%zu-of-%zu.json", shard, shards);
+  write_file_atomically(
+      fs::path(o.out_dir) / name,
+      json({{"manifest", o.manifest}, {"shard", shard}, {"shards", shards}, {"scenes", listing}}).dump(2) + "\n");
+  if (!g.quiet && !o.json)
+    out << "batch: " << mine.size() - failed << " of " << mine.size() << " scenes of shard " << shard << "/" << shards
+        << " done (" << all.size() << " in the manifest) -> " << o.out_dir << "/" << name << "\n";
+  return status;
 }
 
 }  // namespace
@@ -875,6 +1027,7 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   CLI::App* dscene = dataset->add_subcommand("scene", "Write the scene of a take (its object, start and end)");
   dscene->add_option("TAKE", dsc.take, "The take's BVH (its .json sidecar beside it)")->required();
   dscene->add_option("-o,--out", dsc.out, "Scene file to write")->required();
+  dscene->add_flag("--json", dsc.json, "Print what was written as JSON");
   dscene->add_option("--bvh-units", dsc.bvh_units, "Length unit of the BVH: auto, m, cm, mm, in")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
@@ -913,7 +1066,9 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
 
   GenerateCliOptions gco;
   CLI::App* gen = app.add_subcommand("generate", "Generate motions for a scene with the trained models");
-  gen->add_option("SCENE", gco.scene, "Scene file (JSON) with one target object")->required();
+  gen->add_option("SCENE", gco.scene, "Scene file (JSON) with one target object");
+  gen->add_option("--manifest", gco.manifest, "Batch mode: a file of scenes, one per line ('SCENE [NAME]')");
+  gen->add_option("--shard", gco.shard, "Batch mode: run only shard I of N of the manifest (I/N, I from 0)");
   gen->add_option("-o,--out", gco.out_dir, "Output folder (BVH, JSON, report.json, frames.csv, plan.svg)")->required();
   gen->add_option("--models", gco.models, "Model folder (default: $WAYMARK_MODELS, ./models, or the shipped models)");
   gen->add_option("--samples", gco.samples, "Motions to draw (one batch)")
@@ -998,6 +1153,8 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   train->add_option("--checkpoint", tc.checkpoint, "Checkpoint folder (default OUT.ckpt)");
   train->add_flag("--resume", tc.resume, "Continue from the checkpoint folder");
   train->add_flag("--f32", tc.f32, "Store the weights as F32 (default F16)");
+  bool train_json = false;
+  train->add_flag("--json", train_json, "Print a summary of the run as JSON (progress stays on stderr)");
 
   try {
     app.parse(argc, argv);
@@ -1022,13 +1179,18 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (dscene->parsed()) return run_dataset_scene(dsc, g, out);
     if (eval->parsed()) return run_eval(eo, g, out, err);
     if (check->parsed()) return run_check(co, g, out, err);
-    if (gen->parsed()) return run_generate(gco, g, out, err);
+    if (gen->parsed()) {
+      if (!gco.manifest.empty()) return run_generate_batch(gco, g, out, err);
+      if (!gco.shard.empty()) throw Error("generate: --shard needs --manifest");
+      if (gco.scene.empty()) throw Error("generate: give a SCENE file (or --manifest FILE)");
+      return run_generate(gco, g, out, err);
+    }
     if (view->parsed()) return run_view(vco, g, out);
     if (train->parsed()) {
       std::stringstream ss(holdout);
       for (std::string h; std::getline(ss, h, ',');)
         if (!h.empty()) tc.holdout.push_back(h);
-      return run_train(tc, g, argc, argv, out);
+      return run_train(tc, train_json, g, argc, argv, out, err);
     }
   } catch (const Error& e) {
     err << "waymark: error: " << e.what() << "\n";

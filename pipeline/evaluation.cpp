@@ -138,11 +138,17 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
   for (const fs::path& d : {reference, generated})
     if (!fs::is_directory(d, ec)) throw Error(d.string() + ": not a dataset folder");
   EvalReport rep;
+  auto stage = [&](const std::string& l) {
+    if (opt.progress) opt.progress("eval: " + l);
+  };
+  stage("reading the reference " + reference.string());
   SetData ref = load_set(reference, opt, &rep.skipped);
   if (ref.fd_rows.rows() < 2) throw Error(reference.string() + ": too few frames for FD statistics");
   const Gaussian g = fit_gaussian(ref.fd_rows);
   const bool same = fs::equivalent(reference, generated, ec);
+  if (!same) stage("reading the generated motions " + generated.string());
   SetData gen = same ? ref : load_set(generated, opt, &rep.skipped);
+  stage("metrics of " + std::to_string(ref.takes.size()) + " + " + std::to_string(gen.takes.size()) + " takes");
   rep.reference = metrics_of(ref, g);
   rep.generated = same ? rep.reference : metrics_of(gen, g);
   // Floor for FD: the even takes against the odd takes of the reference.

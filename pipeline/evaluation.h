@@ -2,6 +2,7 @@
 // `waymark eval`: the motion metrics of metrics.md for a set of motions against a reference
 // set (both in the BVH + JSON dataset format).
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct EvalOptions {
   int fd_stride = 5;  // frames between FD feature samples
   int threads = 0;
   std::string bvh_units = "auto";
+  std::function<void(const std::string&)> progress;  // stage lines; may be empty
 };
 
 EvalReport evaluate(const std::filesystem::path& reference, const std::filesystem::path& generated,

@@ -92,11 +92,20 @@ std::string xml_escape(const std::string& in) {
   std::string out;
   for (char c : in) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -123,8 +132,8 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
   const std::string scene_name = xml_escape(scene.file.path.filename().string());
   s << "<title>Waymark plan: " << scene_name << "</title>\n";
   s << "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n";
-  s << "<text x=\"10\" y=\"20\" font-size=\"14\" font-weight=\"bold\">" << scene_name
-    << "</text><text x=\"" << fmt(width - 10) << "\" y=\"20\" font-size=\"12\" text-anchor=\"end\" fill=\"#555\">"
+  s << "<text x=\"10\" y=\"20\" font-size=\"14\" font-weight=\"bold\">" << scene_name << "</text><text x=\""
+    << fmt(width - 10) << "\" y=\"20\" font-size=\"12\" text-anchor=\"end\" fill=\"#555\">"
     << "top view: x → right, z ↓ down; grid " << fmt(g.cell) << " m"
     << (n_samples ? ", " + std::to_string(n_samples) + (n_samples == 1 ? " sample" : " samples") : std::string())
     << "</text>\n";
@@ -213,8 +222,8 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
   };
   auto line = [&](const char* colour, double w, const std::string& label) {
     s << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
-      << fmt(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"" << fmt(w) << "\"/><text x=\""
-      << fmt(lx + 28) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+      << fmt(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"" << fmt(w) << "\"/><text x=\"" << fmt(lx + 28)
+      << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
     lx += 38 + 7.0 * static_cast<double>(label.size());
   };
   auto dot = [&](const char* colour, const std::string& label) {
@@ -234,9 +243,9 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
   dot("#d62728", "target (anchor)");
   dot("#ff9896", "approach");
   if (plan.has_end) dot("#9467bd", "end");
-  s << "<line x1=\"" << fmt(width - 10 - px) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(width - 10)
-    << "\" y2=\"" << fmt(ly - 4) << "\" stroke=\"#000\" stroke-width=\"3\"/><text x=\"" << fmt(width - 16 - px)
-    << "\" y=\"" << fmt(ly) << "\" text-anchor=\"end\">scale 1 m</text>\n";
+  s << "<line x1=\"" << fmt(width - 10 - px) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(width - 10) << "\" y2=\""
+    << fmt(ly - 4) << "\" stroke=\"#000\" stroke-width=\"3\"/><text x=\"" << fmt(width - 16 - px) << "\" y=\""
+    << fmt(ly) << "\" text-anchor=\"end\">scale 1 m</text>\n";
   for (std::size_t i = 0; i < n_samples; ++i) {
     if (i % 6 == 0) {
       ly += 20;
@@ -245,8 +254,8 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
     const char* col = kSamplePalette[i % 6];
     s << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
       << fmt(ly - 4) << "\" stroke=\"" << col << "\" stroke-width=\"2\"/><rect x=\"" << fmt(lx + 9) << "\" y=\""
-      << fmt(ly - 7) << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/><text x=\"" << fmt(lx + 28)
-      << "\" y=\"" << fmt(ly) << "\">sample " << i << "</text>\n";
+      << fmt(ly - 7) << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/><text x=\"" << fmt(lx + 28) << "\" y=\""
+      << fmt(ly) << "\">sample " << i << "</text>\n";
     lx += 100;
   }
   s << "</g>\n</svg>\n";

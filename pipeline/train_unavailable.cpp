@@ -6,7 +6,7 @@ namespace waymark {
 
 bool trainer_available() { return false; }
 
-void run_train_command(const TrainCommand&, const std::function<void(const std::string&)>&) {
+TrainSummary run_train_command(const TrainCommand&, const std::function<void(const std::string&)>&) {
   throw Error(
       "this waymark was built without the trainer: configure with -DWAYMARK_TRAINING=ON (needs Debian's "
       "libtorch-dev) and rebuild");

@@ -45,7 +45,7 @@ std::string duration(double s) {
 
 }  // namespace
 
-void run_train_command(const TrainCommand& c, const std::function<void(const std::string&)>& line) {
+TrainSummary run_train_command(const TrainCommand& c, const std::function<void(const std::string&)>& line) {
   const auto t0 = std::chrono::steady_clock::now();
   if (c.out.empty()) throw Error("train: -o/--out is required");
   ensure_output_dir(c.out.parent_path().empty() ? fs::path(".") : c.out.parent_path());
@@ -190,6 +190,15 @@ void run_train_command(const TrainCommand& c, const std::function<void(const std
     line("train " + c.stage + ": wrote " + c.out.string() + " and " + card_path.string() + " (final loss " +
          fixed(r.final_loss, 4) + (r.validation_loss >= 0 ? ", validation " + fixed(r.validation_loss, 4) : "") + ", " +
          duration(secs) + ")");
+  TrainSummary summary;
+  summary.model = c.out;
+  summary.card = card_path;
+  summary.steps = o.steps;
+  summary.first_step = r.first_step;
+  summary.final_loss = r.final_loss;
+  summary.validation_loss = r.validation_loss;
+  summary.seconds = secs;
+  return summary;
 }
 
 }  // namespace waymark

@@ -55,7 +55,14 @@ inline Architecture stage_architecture(const std::string& stage, int d_model, in
 
 // True when this build includes the trainer.
 bool trainer_available();
+// What a finished run wrote and measured (`waymark train --json`).
+struct TrainSummary {
+  std::filesystem::path model, card;
+  int steps = 0, first_step = 0;                             // first_step > 0: resumed
+  double final_loss = 0, validation_loss = -1, seconds = 0;  // validation -1: nothing held out
+};
+
 // Runs the command; `line` gets progress lines (may be empty). Throws Error.
-void run_train_command(const TrainCommand& c, const std::function<void(const std::string&)>& line);
+TrainSummary run_train_command(const TrainCommand& c, const std::function<void(const std::string&)>& line);
 
 }  // namespace waymark
