@@ -5,6 +5,8 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Every module is also linked into the shared library libwaymark (find_package(Waymark)).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(WAYMARK_NATIVE "Compile for the building machine's CPU (-march=native)" ON)
 option(WAYMARK_WERROR "Treat compiler warnings as errors" OFF)
@@ -70,6 +72,8 @@ add_subdirectory(examples)
 if(WAYMARK_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+include(cmake/install.cmake)
 
 if(WAYMARK_BUILD_TESTS)
   enable_testing()

@@ -598,9 +598,17 @@ struct GenerateCliOptions {
   std::string manifest, shard;  // batch mode
 };
 
+// $WAYMARK_MODELS, ./models, the installed models beside the binary
+// (PREFIX/share/waymark/models for PREFIX/bin/waymark), then the source tree's.
 std::filesystem::path default_models_dir() {
   if (const char* env = std::getenv("WAYMARK_MODELS")) return env;
   if (fs::is_directory("models")) return "models";
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share/waymark/models";
+    if (fs::is_directory(installed, ec)) return installed;
+  }
   return fs::path(WAYMARK_DEFAULT_MODELS);
 }
 

@@ -58,3 +58,10 @@ if(WAYMARK_TRAINING)
   waymark_test(test_training training/parity_test.cpp training/stage_parity_test.cpp training/trainer_test.cpp)
   target_link_libraries(test_training PRIVATE waymark_training waymark_diffusion)
 endif()
+
+# The installed package, used from a project outside this tree (tests/consumer).
+add_test(NAME InstalledPackage.ConsumerBuildsAndRunsAgainstTheInstall
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DWORK_DIR=${CMAKE_BINARY_DIR}/consumer-test -DCXX=${CMAKE_CXX_COMPILER}
+    -P ${PROJECT_SOURCE_DIR}/tests/consumer/run_consumer_test.cmake)
+set_tests_properties(InstalledPackage.ConsumerBuildsAndRunsAgainstTheInstall PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
