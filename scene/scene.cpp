@@ -80,6 +80,14 @@ Scene load_scene(const SceneFile& file, const SceneLoadOptions& options, TimingC
     parallel_chunks(scene.objects.size(), options.threads, [&](std::size_t b, std::size_t e, int) {
       for (std::size_t i = b; i < e; ++i) scene.objects[i].checks = check_mesh(scene.objects[i].world);
     });
+    // A mesh of zero-area triangles only has no surface to collide with or sit on.
+    for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+      const MeshChecks& c = scene.objects[i].checks;
+      if (c.triangles > 0 && c.degenerate_faces == c.triangles)
+        throw Error(file.path.string() + ": objects[" + std::to_string(i) + "] (\"" + scene.objects[i].spec.name +
+                    "\"): " + scene.objects[i].spec.mesh.string() + ": every one of its " +
+                    std::to_string(c.triangles) + " triangles is degenerate (zero area)");
+    }
   }
   return scene;
 }

@@ -237,8 +237,8 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
       std::string ext = mp.extension().string();
       for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
       if (!is_supported_mesh_extension(ext))
-        o.fail_msg(o.key("mesh"),
-                   "unsupported mesh format '" + ext + "' (expected .obj, .off, .ply, .stl, .gltf, .glb or .fbx)");
+        o.fail_msg(o.key("mesh"), mp.string() + ": unsupported mesh format '" + ext +
+                                      "' (expected .obj, .off, .ply, .stl, .gltf, .glb or .fbx)");
     }
     obj.mesh = mp.lexically_normal();
     if (o.has("position")) {

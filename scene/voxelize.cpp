@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -243,13 +244,34 @@ VoxelGridGeometry scene_grid_geometry(const Scene& scene, double voxel) {
   VoxelGridGeometry g;
   g.voxel = voxel;
   g.origin = Eigen::Vector3d(b.min.x(), scene.file.floor, b.min.y());
-  g.nx = static_cast<int>(std::ceil((b.max.x() - b.min.x()) / voxel - 1e-9));
-  g.nz = static_cast<int>(std::ceil((b.max.y() - b.min.y()) / voxel - 1e-9));
-  g.ny = static_cast<int>(std::ceil((top - scene.file.floor) / voxel - 1e-9));
-  const double cells = static_cast<double>(g.nx) * g.ny * g.nz;
-  if (cells > 2.0e9)
-    throw Error("voxel grid of " + std::to_string(g.nx) + "x" + std::to_string(g.ny) + "x" + std::to_string(g.nz) +
-                " cells is too large: use a larger --voxel or smaller bounds");
+  // Sizes in double first: a mesh in the wrong units (millimetres read as metres) or with
+  // absurd coordinates must end in a clear error, not an integer overflow or gigabytes.
+  const double fx = std::ceil((b.max.x() - b.min.x()) / voxel - 1e-9);
+  const double fz = std::ceil((b.max.y() - b.min.y()) / voxel - 1e-9);
+  const double fy = std::ceil((top - scene.file.floor) / voxel - 1e-9);
+  constexpr double kMaxAxis = 16384, kMaxCells = 1.5e8;  // ~2 GB of grids and distance fields
+  if (!(fx <= kMaxAxis && fy <= kMaxAxis && fz <= kMaxAxis && fx * fy * fz <= kMaxCells)) {
+    std::string biggest;
+    double size = 0;
+    for (const auto& o : scene.objects) {
+      const double e = (o.box.max - o.box.min).maxCoeff();
+      if (e > size) {
+        size = e;
+        biggest = "\"" + o.spec.name + "\" (" + o.spec.mesh.filename().string() + ")";
+      }
+    }
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "the scene spans %.3g x %.3g x %.3g m, too large for a %.3g m voxel grid (at most %.0f voxels a "
+                  "side, %.0f million in all); the largest object is %s, %.3g m across",
+                  b.max.x() - b.min.x(), top - scene.file.floor, b.max.y() - b.min.y(), voxel, kMaxAxis,
+                  kMaxCells / 1e6, biggest.c_str(), size);
+    throw Error(scene.file.path.string() + ": " + buf +
+                ": check the scene's \"units\" and the objects' scale, or give \"bounds\" or a larger --voxel");
+  }
+  g.nx = static_cast<int>(fx);
+  g.nz = static_cast<int>(fz);
+  g.ny = static_cast<int>(fy);
   return g;
 }
 

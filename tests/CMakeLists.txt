@@ -32,7 +32,8 @@ waymark_test(test_planning
   planning/route_test.cpp)
 waymark_test(test_pipeline
   pipeline/cli_test.cpp
-  pipeline/generate_test.cpp)
+  pipeline/generate_test.cpp
+  pipeline/bad_inputs_test.cpp)
 if(WAYMARK_VIEWER)
   find_package(PNG REQUIRED)
   target_sources(test_pipeline PRIVATE pipeline/view_test.cpp)

@@ -1,0 +1,312 @@
+// The bad-input catalogue (docs/user-guide.md, "Errors and exit codes"): every case runs the
+// real CLI and must exit with its documented code, print "waymark: error:" with the file and
+// the problem, and leave no output file behind.
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "motion/bvh.h"
+#include "test_util.h"
+
+namespace waymark {
+namespace {
+namespace fs = std::filesystem;
+
+struct BadInput {
+  const char* name;
+  std::map<std::string, std::string> files;  // written into the case's folder
+  std::string command;                       // {dir}: the case's folder, {out}: its output folder
+  int rc;
+  std::vector<std::string> message;
+};
+
+std::string replace_all(std::string s, const std::string& from, const std::string& to) {
+  for (std::size_t p = 0; (p = s.find(from, p)) != std::string::npos; p += to.size()) s.replace(p, from.size(), to);
+  return s;
+}
+
+// A scene with the armchair as target and extra JSON members / objects.
+std::string scene(const std::string& extra_objects = "", const std::string& extra = "",
+                  const std::string& start = R"("start": {"position": [2, 2]})") {
+  return R"({"waymark_scene": 1, "objects": [{"name": "armchair", "mesh": "chair.obj", "target": true})" +
+         extra_objects + "], " + start + extra + "}";
+}
+std::string obstacle(const std::string& mesh, const std::string& more = "") {
+  return R"(, {"name": "x", "mesh": ")" + mesh + R"(", "position": [0, 0, 3])" + more + "}";
+}
+
+std::string standing_bvh(int frames) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  for (int f = 0; f < frames; ++f) {
+    PoseFrame p;
+    p.root = Eigen::Vector3d(2, 0.93, 2 - 0.01 * f);
+    for (auto& r : p.local) r.setIdentity();
+    clip.frames.push_back(p);
+  }
+  return write_bvh(clip);
+}
+
+std::vector<BadInput> catalogue() {
+  const std::string chair = test::read_text(test::source_dir() / "examples/meshes/armchair.obj");
+  const std::string models = (test::source_dir() / "models").string();
+  const std::string bvh = standing_bvh(40);
+  const std::string trajectory = test::read_text(test::source_dir() / "models/trajectory.safetensors");
+  const std::string plan = "plan {dir}/scene.json -o {out}";
+  const std::string check = "check {dir}/scene.json {dir}/walk.bvh -o {out}";
+  const std::string gen = "generate {dir}/scene.json -o {out} --steps 2 --models ";
+  auto with_chair = [&](std::map<std::string, std::string> f) {
+    f["chair.obj"] = chair;
+    return f;
+  };
+  // A model folder with one stage replaced.
+  auto models_with = [&](const std::string& stage_bytes) {
+    std::map<std::string, std::string> f = with_chair({{"scene.json", scene()}});
+    for (const auto& e : fs::directory_iterator(test::source_dir() / "models"))
+      if (e.path().extension() == ".safetensors")
+        f["m/" + e.path().filename().string()] =
+            e.path().stem() == "trajectory" ? stage_bytes : test::read_text(e.path());
+    return f;
+  };
+  std::string truncated_bvh = bvh.substr(0, bvh.size() - 200);
+  std::string renamed_bvh = replace_all(bvh, "left_knee", "knee_of_the_left_leg");
+  std::string short_bvh = replace_all(bvh, "Frames: 40", "Frames: 41");
+  std::string word_bvh = bvh;
+  word_bvh.replace(word_bvh.rfind("0.000000"), 8, "zero");
+  return {
+      // ---- scene files ----
+      {"malformed JSON",
+       with_chair({{"scene.json", "{\"waymark_scene\": 1, \"objects\": [}"}}),
+       plan,
+       3,
+       {"scene.json", "malformed JSON", "line 1"}},
+      {"truncated JSON",
+       with_chair({{"scene.json", scene().substr(0, 40)}}),
+       plan,
+       3,
+       {"scene.json", "malformed JSON"}},
+      {"not an object", with_chair({{"scene.json", "[1, 2, 3]"}}), plan, 3, {"scene.json", "object"}},
+      {"number overflow (fuzzer finding)",
+       with_chair({{"scene.json", scene("", ", \"floor\": 1e999")}}),
+       plan,
+       3,
+       {"scene.json", "malformed JSON"}},
+      {"unknown key",
+       with_chair({{"scene.json", scene("", ", \"statr\": 1")}}),
+       plan,
+       3,
+       {"scene.json", "statr", "unknown key"}},
+      {"unknown object key",
+       with_chair({{"scene.json", scene(obstacle("chair.obj", ", \"colour\": 1"))}}),
+       plan,
+       3,
+       {"scene.json", "objects[1].colour"}},
+      {"wrong type",
+       with_chair({{"scene.json", scene(obstacle("chair.obj", ", \"scale\": \"big\""))}}),
+       plan,
+       3,
+       {"scene.json", "objects[1].scale"}},
+      {"wrong version",
+       with_chair({{"scene.json", replace_all(scene(), "\"waymark_scene\": 1", "\"waymark_scene\": 7")}}),
+       plan,
+       3,
+       {"scene.json", "waymark_scene"}},
+      {"zero scale",
+       with_chair({{"scene.json", scene(obstacle("chair.obj", ", \"scale\": [1, 0, 1]"))}}),
+       plan,
+       3,
+       {"scene.json", "objects[1].scale"}},
+      {"duplicate names",
+       with_chair({{"scene.json", scene(replace_all(obstacle("chair.obj"), "\"x\"", "\"armchair\""))}}),
+       plan,
+       3,
+       {"scene.json", "duplicate object name"}},
+      {"two targets",
+       with_chair({{"scene.json", scene(obstacle("chair.obj", ", \"target\": true, \"action\": \"sit\""))}}),
+       plan,
+       3,
+       {"scene.json", "target"}},
+      {"no start",
+       with_chair({{"scene.json", scene("", "", "\"floor\": 0")}}),
+       plan,
+       3,
+       {"scene.json", "\"start\" is required"}},
+      // ---- meshes ----
+      {"missing mesh", with_chair({{"scene.json", scene(obstacle("gone.obj"))}}), plan, 3, {"scene.json", "gone.obj"}},
+      {"empty mesh",
+       with_chair({{"scene.json", scene(obstacle("e.obj"))}, {"e.obj", ""}}),
+       plan,
+       3,
+       {"e.obj", "mesh file is empty"}},
+      {"mesh is a folder",
+       with_chair({{"scene.json", scene(obstacle("d.obj"))}, {"d.obj/x", "x"}}),
+       plan,
+       3,
+       {"d.obj", "not a regular file"}},
+      {"unsupported format",
+       with_chair({{"scene.json", scene(obstacle("m.xyz"))}, {"m.xyz", "1 2 3\n"}}),
+       plan,
+       3,
+       {"m.xyz", "unsupported mesh format"}},
+      {"NaN vertex",
+       with_chair({{"scene.json", scene(obstacle("n.obj"))}, {"n.obj", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"}}),
+       plan,
+       3,
+       {"n.obj", "non-finite coordinate"}},
+      {"face index out of range",
+       with_chair({{"scene.json", scene(obstacle("r.obj"))}, {"r.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"}}),
+       plan,
+       3,
+       {"r.obj:4", "face index 9"}},
+      {"no triangles",
+       with_chair({{"scene.json", scene(obstacle("p.obj"))}, {"p.obj", "v 0 0 0\nv 1 0 0\n"}}),
+       plan,
+       3,
+       {"p.obj", "no triangles"}},
+      {"degenerate mesh",
+       with_chair({{"scene.json", scene(obstacle("g.obj"))},
+                   {"g.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 2 3\nf 2 3 4\n"}}),
+       plan,
+       3,
+       {"g.obj", "degenerate"}},
+      {"huge mesh (wrong units)",
+       with_chair({{"scene.json", scene(obstacle("h.obj"))}, {"h.obj", test::box_obj(0, 0, 0, 5e4, 1, 5e4)}}),
+       plan,
+       3,
+       {"scene.json", "too large", "\"x\" (h.obj)", "units"}},
+      {"PLY header without end_header (fuzzer finding)",
+       with_chair({{"scene.json", scene(obstacle("b.ply"))}, {"b.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"}}),
+       plan,
+       3,
+       {"b.ply", "end_header"}},
+      {"truncated binary STL",
+       with_chair({{"scene.json", scene(obstacle("t.stl"))}, {"t.stl", std::string(80, ' ') + "\x10\0\0\0" + "xyz"}}),
+       plan,
+       3,
+       {"t.stl", "truncated"}},
+      // ---- the task itself ----
+      {"start inside an obstacle",
+       with_chair({{"scene.json", scene(obstacle("c.obj"), "", R"("start": {"position": [0, 3]})")},
+                   {"c.obj", test::box_obj(-0.5, 0, -0.5, 0.5, 1, 0.5)}}),
+       plan,
+       4,
+       {"scene.json", "start (0.00, 3.00) is inside obstacle \"x\""}},
+      {"end inside an obstacle",
+       with_chair({{"scene.json", scene(obstacle("c.obj"), R"(, "end": {"position": [0, 3]})")},
+                   {"c.obj", test::box_obj(-0.5, 0, -0.5, 0.5, 1, 0.5)}}),
+       plan,
+       4,
+       {"scene.json", "end (0.00, 3.00) is inside obstacle \"x\""}},
+      {"unreachable target (walled in)",
+       with_chair({{"scene.json", R"({"waymark_scene": 1, "objects": [
+          {"name": "armchair", "mesh": "chair.obj", "target": true},
+          {"name": "north", "mesh": "ns.obj", "position": [0, 0, -1.5]},
+          {"name": "south", "mesh": "ns.obj", "position": [0, 0, 1.5]},
+          {"name": "west", "mesh": "ew.obj", "position": [-1.5, 0, 0]},
+          {"name": "east", "mesh": "ew.obj", "position": [1.5, 0, 0]}], "start": {"position": [4, 4]}})"},
+                   {"ns.obj", test::box_obj(-1.7, 0, -0.1, 1.7, 2, 0.1)},
+                   {"ew.obj", test::box_obj(-0.1, 0, -1.7, 0.1, 2, 1.7)}}),
+       plan,
+       4,
+       {"scene.json", "no path"}},
+      {"no target object",
+       with_chair({{"scene.json", replace_all(scene(), "\"target\": true", "\"target\": false")}}),
+       gen + models,
+       3,
+       {"scene.json", "target"}},
+      // ---- motions (check) ----
+      {"truncated BVH",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", truncated_bvh}}),
+       check,
+       3,
+       {"walk.bvh", "frame"}},
+      {"BVH frame count mismatch",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", short_bvh}}),
+       check,
+       3,
+       {"walk.bvh"}},
+      {"BVH missing joints",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", renamed_bvh}}),
+       check,
+       3,
+       {"walk.bvh", "left_knee"}},
+      {"BVH word for a number",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", word_bvh}}),
+       check,
+       3,
+       {"walk.bvh:174", "expected a number in frame 40"}},
+      {"empty BVH", with_chair({{"scene.json", scene()}, {"walk.bvh", ""}}), check, 3, {"walk.bvh"}},
+      {"malformed BVH sidecar",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", bvh}, {"walk.json", "{\"fps\": 30,"}}),
+       check,
+       3,
+       {"walk.json", "malformed JSON"}},
+      {"missing motion", with_chair({{"scene.json", scene()}}), check, 3, {"walk.bvh"}},
+      // ---- model files (generate) ----
+      {"missing model folder", with_chair({{"scene.json", scene()}}), gen + "{dir}/nomodels", 3, {"nomodels"}},
+      {"truncated model file",
+       models_with(trajectory.substr(0, trajectory.size() / 3)),
+       gen + "{dir}/m",
+       3,
+       {"trajectory.safetensors"}},
+      {"model file of garbage", models_with(std::string(4096, '\x7f')), gen + "{dir}/m", 3, {"trajectory.safetensors"}},
+      {"model of the wrong stage",
+       models_with(test::read_text(test::source_dir() / "models/milestone_poses.safetensors")),
+       gen + "{dir}/m",
+       3,
+       {"trajectory.safetensors", "not a trajectory model"}},
+      {"start pose frame out of range",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", bvh}}),
+       gen + models + " --start-pose {dir}/walk.bvh:4000",
+       3,
+       {"walk.bvh", "outside the motion"}},
+      // ---- outputs and other commands ----
+      {"output folder is a file",
+       with_chair({{"scene.json", scene()}, {"blocker", "x"}}),
+       "plan {dir}/scene.json -o {dir}/blocker/sub",
+       5,
+       {"blocker"}},
+      {"view of a folder without report.json", {}, "view {dir}", 3, {"report.json"}},
+      {"manifest missing", {}, "generate --manifest {dir}/list.txt -o {out}", 3, {"list.txt"}},
+      {"bad shard",
+       {{"list.txt", "a.json\n"}},
+       "generate --manifest {dir}/list.txt --shard 2/2 -o {out}",
+       3,
+       {"--shard '2/2'"}},
+      {"malformed Moving AI map",
+       {{"m.map", "type octile\nheight 2\nwidth x\n"}, {"m.scen", "version 1\n"}},
+       "plan --movingai {dir}/m.map --scen {dir}/m.scen",
+       3,
+       {"m.map"}},
+  };
+}
+
+TEST(BadInputs, EveryCaseOfTheCatalogueFailsClearlyAndLeavesNoOutput) {
+  const std::vector<BadInput> cases = catalogue();
+  ASSERT_GE(cases.size(), 30u);
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const BadInput& c = cases[i];
+    SCOPED_TRACE(c.name);
+    test::TempDir dir;
+    for (const auto& [name, text] : c.files) test::write_text(dir / name, text);
+    const fs::path out = dir / "out";
+    const std::string cmd = replace_all(replace_all(c.command, "{out}", out.string()), "{dir}", dir.path().string());
+    const test::CliRun r = test::run_waymark(cmd);
+    EXPECT_EQ(r.rc, c.rc) << cmd << "\n" << r.out;
+    EXPECT_NE(r.out.find("waymark: error:"), std::string::npos) << r.out;
+    for (const auto& m : c.message)
+      EXPECT_NE(r.out.find(m), std::string::npos) << "expected \"" << m << "\" in\n" << r.out;
+    if (fs::exists(out)) {
+      std::vector<std::string> left;
+      for (const auto& e : fs::recursive_directory_iterator(out))
+        if (e.is_regular_file()) left.push_back(e.path().filename().string());
+      EXPECT_TRUE(left.empty()) << "left behind: " << (left.empty() ? "" : left.front());
+    }
+    // No temporary files of the atomic writer either.
+    for (const auto& e : fs::recursive_directory_iterator(dir.path()))
+      EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+  }
+}
+
+}  // namespace
+}  // namespace waymark
