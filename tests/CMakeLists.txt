@@ -33,7 +33,8 @@ waymark_test(test_planning
 waymark_test(test_pipeline
   pipeline/cli_test.cpp
   pipeline/generate_test.cpp
-  pipeline/bad_inputs_test.cpp)
+  pipeline/bad_inputs_test.cpp
+  pipeline/determinism_test.cpp)
 if(WAYMARK_VIEWER)
   find_package(PNG REQUIRED)
   target_sources(test_pipeline PRIVATE pipeline/view_test.cpp)

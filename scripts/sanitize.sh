@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (clang), in
+# build-asan: any report fails its test. The trainer (LibTorch, not instrumented) is left
+# out; its code runs in the main build's tests.
+#   scripts/sanitize.sh            configure, build, run every test
+#   scripts/sanitize.sh -R View    extra arguments go to ctest
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build="${WAYMARK_ASAN_BUILD:-build-asan}"
+mkdir -p "$build"
+CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWAYMARK_SANITIZE=ON \
+  -DWAYMARK_TRAINING=OFF -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_WERROR=OFF > "$build/configure.log" 2>&1 ||
+  { cat "$build/configure.log"; exit 1; }
+cmake --build "$build" -j "${WAYMARK_JOBS:-2}"
+# detect_leaks: LeakSanitizer too; halt_on_error: the first report ends the test.
+export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0:strict_string_checks=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+ctest --test-dir "$build" -j "${WAYMARK_JOBS:-2}" --output-on-failure --timeout 1800 "$@"
