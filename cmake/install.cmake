@@ -27,6 +27,10 @@ target_link_libraries(waymark_library
 if(WAYMARK_NATIVE)
   target_compile_options(waymark_library INTERFACE -march=native)
 endif()
+# A sanitizer build's library needs the sanitizer runtime in the programs that use it.
+if(WAYMARK_SANITIZE OR WAYMARK_FUZZ)
+  target_link_options(waymark_library INTERFACE -fsanitize=address,undefined)
+endif()
 target_include_directories(waymark_library INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/waymark> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 set_target_properties(waymark_library PROPERTIES OUTPUT_NAME waymark EXPORT_NAME waymark

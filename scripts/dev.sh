@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The README's two quick-start commands:
 #   scripts/dev.sh demo   install what is missing, build, generate motions in the bundled cluttered room
-#   scripts/dev.sh test   install what is missing, build, run the whole test suite
+#   scripts/dev.sh test   install what is missing, build, run the whole test suite, then
+#                         the suite again under ASan + UBSan (clang, build-asan) and every
+#                         fuzzer for 20 s (WAYMARK_QUICK=1 skips these two steps)
 # Both build in ./build (Release, warnings as errors, -march=native, with the LibTorch
 # trainer; -j2 for 2-core machines).
 set -euo pipefail
@@ -19,7 +21,12 @@ cmake --build build -j "${WAYMARK_JOBS:-2}"
 
 if [ "$mode" = demo ]; then
   build/waymark generate examples/cluttered_room/scene.json -o out/cluttered_room --samples 2
-  echo "out/cluttered_room: sample_000.bvh (open in Blender), report.json, frames.csv, plan.svg"
+  build/waymark view out/cluttered_room
+  echo "out/cluttered_room: view.html (open in a browser), sample_000.bvh (Blender), report.json, frames.csv, plan.svg"
 else
   ctest --test-dir build -j "${WAYMARK_JOBS:-2}" --output-on-failure
+  if [ "${WAYMARK_QUICK:-0}" != 1 ]; then
+    scripts/sanitize.sh
+    WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0 scripts/fuzz.sh "${WAYMARK_FUZZ_SECONDS:-20}"
+  fi
 fi

@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # The whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (clang), in
 # build-asan: any report fails its test. The trainer (LibTorch, not instrumented) is left
-# out; its code runs in the main build's tests.
+# out; its code runs in the main build's tests. The same build has the libFuzzer targets
+# (WAYMARK_FUZZ: coverage hooks are inert outside a fuzzer), which scripts/fuzz.sh can run
+# with WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0.
 #   scripts/sanitize.sh            configure, build, run every test
 #   scripts/sanitize.sh -R View    extra arguments go to ctest
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${WAYMARK_ASAN_BUILD:-build-asan}"
 mkdir -p "$build"
-CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWAYMARK_SANITIZE=ON \
+# -O1 with line tables: quick to build, and reports carry file:line.
+CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DWAYMARK_SANITIZE=ON -DWAYMARK_FUZZ=ON \
   -DWAYMARK_TRAINING=OFF -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_WERROR=OFF > "$build/configure.log" 2>&1 ||
   { cat "$build/configure.log"; exit 1; }
 cmake --build "$build" -j "${WAYMARK_JOBS:-2}"
