@@ -999,7 +999,7 @@ int run_cli(int argc, char** argv, std::ostream& out, std::ostream& err) {
   GlobalOptions g;
   app.add_option("--threads", g.threads, "Worker threads (default: all cores; results do not depend on it)")
       ->check(CLI::NonNegativeNumber);
-  app.add_flag("-q,--quiet", g.quiet, "Print nothing but errors");
+  app.add_flag("-q,--quiet", g.quiet, "No progress and no summaries (errors and --json results still print)");
 
   InspectOptions io;
   CLI::App* inspect = app.add_subcommand("inspect", "Show a scene's objects, mesh checks and anchors");

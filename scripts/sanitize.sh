@@ -19,4 +19,6 @@ cmake --build "$build" -j "${WAYMARK_JOBS:-2}"
 # detect_leaks: LeakSanitizer too; halt_on_error: the first report ends the test.
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+# The Moving AI tests run every 10th of their 15,930 scenarios here (the same code paths).
+export WAYMARK_TEST_SCENARIO_STRIDE="${WAYMARK_TEST_SCENARIO_STRIDE:-10}"
 ctest --test-dir "$build" -j "${WAYMARK_JOBS:-2}" --output-on-failure --timeout 1800 "$@"

@@ -211,7 +211,7 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   test::TempDir dir;
   copy_samp_subset(dir / "data");
   const std::string d = (dir / "data").string();
-  CliRun r = run("eval --reference " + d + " --generated " + d + " --json");
+  CliRun r = run("-q eval --reference " + d + " --generated " + d + " --json");
   ASSERT_EQ(r.rc, 0) << r.out;
   nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["generated"]["fd"].get<double>(), 0.0);

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 
 #include "core/error.h"
 #include "planning/movingai.h"
@@ -62,13 +63,19 @@ void check_map(const std::string& name) {
   AStar a;
   std::size_t bad = 0;
   double worst = 0;
-  for (const auto& s : scen) {
+  // Under the sanitizers (scripts/sanitize.sh) every k-th scenario: the same code, a tenth
+  // of the time.
+  const char* stride_env = std::getenv("WAYMARK_TEST_SCENARIO_STRIDE");
+  const std::size_t stride = stride_env ? std::max(1, std::atoi(stride_env)) : 1;
+  for (std::size_t i = 0; i < scen.size(); i += stride) {
+    const auto& s = scen[i];
     AStarResult r = a.search(map.view(), {s.start_x, s.start_y}, {s.goal_x, s.goal_y});
     double rel = r.found ? std::abs(r.length - s.optimal) / std::max(1.0, s.optimal) : 1.0;
     worst = std::max(worst, rel);
     bad += rel > 1e-4;
   }
-  std::printf("  %s: %zu scenarios, worst relative error %.2e\n", name.c_str(), scen.size(), worst);
+  std::printf("  %s: %zu of %zu scenarios, worst relative error %.2e\n", name.c_str(),
+              (scen.size() + stride - 1) / stride, scen.size(), worst);
   EXPECT_EQ(bad, 0u);
 }
 
