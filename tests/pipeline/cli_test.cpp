@@ -38,6 +38,23 @@ TEST(Cli, PlanWritesPlanJsonAndSvg) {
     EXPECT_TRUE(e.path().filename() == "plan.json" || e.path().filename() == "plan.svg") << e.path();
 }
 
+// Object names come from users: the SVG escapes them (a raw "<" or "&" would break the file).
+TEST(Cli, PlanSvgEscapesObjectNamesAndLabelsEveryObject) {
+  test::TempDir dir;
+  test::write_text(dir / "chair.obj", test::read_text(test::source_dir() / "examples/meshes/armchair.obj"));
+  test::write_text(dir / "crate.obj", test::box_obj(-0.3, 0, -0.3, 0.3, 0.8, 0.3));
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [
+      {"name": "seat <1> & \"co\"", "mesh": "chair.obj", "target": true},
+      {"name": "crate", "mesh": "crate.obj", "position": [1.5, 0, 1.5]}], "start": {"position": [3, 3]}})");
+  CliRun r = run("plan " + (dir / "s.json").string() + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const std::string svg = test::read_text(dir / "out/plan.svg");
+  EXPECT_NE(svg.find(">seat &lt;1&gt; &amp; &quot;co&quot;</text>"), std::string::npos);
+  EXPECT_EQ(svg.find("seat <1>"), std::string::npos);
+  EXPECT_NE(svg.find(">crate</text>"), std::string::npos);
+  EXPECT_NE(svg.find("top view"), std::string::npos);
+}
+
 TEST(Cli, SameInputsGiveByteIdenticalFilesOnAnyThreadCount) {
   test::TempDir dir;
   ASSERT_EQ(run("--threads 1 plan " + example("bed") + " -o " + (dir / "a").string()).rc, 0);

@@ -82,6 +82,7 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
                               report["samples"][1]["frames"].get<std::size_t>()));
   const std::string svg = test::read_text(dir / "out/plan.svg");
   EXPECT_NE(svg.find("<title>sample 1</title>"), std::string::npos);
+  EXPECT_NE(svg.find(">sample 1</text>"), std::string::npos);  // the legend names every sample
 
   // --start-pose: the first frame is that pose (here frame 40 of sample 1), placed at the start.
   const CliRun r2 =
