@@ -9,6 +9,7 @@
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
 #include <CGAL/Surface_mesh.h>
 
+#include <Eigen/Geometry>
 #include <sstream>
 
 namespace waymark {
@@ -44,12 +45,21 @@ MeshChecks check_mesh(const TriangleMesh& mesh) {
   std::vector<std::vector<std::size_t>> polygons;
   polygons.reserve(mesh.faces.size());
   for (const auto& f : mesh.faces) {
+    // A face naming one vertex twice (in the file, or after welding identical vertices) is
+    // degenerate and cannot be part of a halfedge mesh: counted, and left out of the
+    // topology checks (CGAL's preconditions require a valid mesh; fuzzer finding).
+    if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) {
+      ++c.degenerate_faces;
+      continue;
+    }
     polygons.push_back(
         {static_cast<std::size_t>(f[0]), static_cast<std::size_t>(f[1]), static_cast<std::size_t>(f[2])});
     if (CGAL::collinear(points[static_cast<std::size_t>(f[0])], points[static_cast<std::size_t>(f[1])],
                         points[static_cast<std::size_t>(f[2])]))
       ++c.degenerate_faces;
   }
+
+  if (polygons.empty()) return c;  // nothing but repeated-index faces: no topology to check
 
   // A soup that is a valid halfedge mesh as given is manifold and consistently oriented
   // (two faces traversing an edge in the same direction cannot be stitched).
@@ -81,8 +91,26 @@ MeshChecks check_mesh(const TriangleMesh& mesh) {
 
   c.self_intersecting = PMP::does_self_intersect(sm);
   if (c.closed && c.consistently_oriented) {
-    c.outward_oriented = PMP::is_outward_oriented(sm);
-    if (!c.self_intersecting) c.volume_m3 = std::abs(CGAL::to_double(PMP::volume(sm)));
+    // Signed volume (divergence theorem) of the consistently oriented closed mesh: positive
+    // when the faces wind outward. Not PMP::is_outward_oriented, which asserts on flat
+    // closed meshes (two faces back to back; fuzzer finding): such a mesh encloses nothing
+    // and is not outward oriented.
+    double six_v = 0;
+    for (const auto& f : polygons) {
+      const Eigen::Vector3d& a = mesh.vertices[f[0]];
+      const Eigen::Vector3d& b = mesh.vertices[f[1]];
+      const Eigen::Vector3d& d = mesh.vertices[f[2]];
+      six_v += a.dot(b.cross(d));
+    }
+    const double volume = six_v / 6.0;
+    Eigen::Vector3d lo = mesh.vertices.front(), hi = lo;
+    for (const auto& v : mesh.vertices) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    const double scale = (hi - lo).prod();  // the box's volume: "flat" is relative to it
+    c.outward_oriented = volume > 1e-9 * std::max(scale, 1e-300);
+    if (!c.self_intersecting) c.volume_m3 = std::abs(volume);
   }
   return c;
 }

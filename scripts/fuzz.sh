@@ -15,7 +15,9 @@ targets=(${FUZZ_TARGETS:-scene_file bvh mesh safetensors})
 
 mkdir -p "$build"
 if [ ! -x "$build/fuzz/fuzz_bvh" ] || [ "${FUZZ_REBUILD:-1}" = 1 ]; then
-  CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWAYMARK_FUZZ=ON \
+  # No NDEBUG: CGAL's and Eigen's own assertions stay on (findings in the mesh checks).
+  CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only" -DWAYMARK_FUZZ=ON \
     -DWAYMARK_VIEWER=OFF -DWAYMARK_BUILD_TESTS=OFF -DWAYMARK_BUILD_BENCH=OFF > "$build/configure.log" 2>&1 ||
     { cat "$build/configure.log"; exit 1; }
   cmake --build "$build" -j "${WAYMARK_JOBS:-2}" --target fuzzers

@@ -10,7 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${WAYMARK_ASAN_BUILD:-build-asan}"
 mkdir -p "$build"
-# -O1 with line tables: quick to build, and reports carry file:line.
+# -O1 with line tables: quick to build, and reports carry file:line. No NDEBUG: the
+# assertions of CGAL and Eigen stay on too.
 CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DWAYMARK_SANITIZE=ON -DWAYMARK_FUZZ=ON \
   -DWAYMARK_TRAINING=OFF -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_WERROR=OFF > "$build/configure.log" 2>&1 ||

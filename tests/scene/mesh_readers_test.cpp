@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "scene/mesh_checks.h"
 #include "scene/mesh_io.h"
 #include "test_util.h"
 
@@ -144,5 +145,29 @@ TEST(MeshReaders, MalformedFilesAreErrorsNamingFileAndProblem) {
   }
 }
 
+}  // namespace
+}  // namespace waymark
+
+namespace waymark {
+namespace {
+// Fuzzer findings in the mesh checks (with CGAL's assertions on, as in the sanitizer build):
+// a face naming a vertex twice, and a closed mesh of two faces back to back (zero volume).
+TEST(MeshChecks, RepeatedIndicesAndFlatClosedMeshesAreDegenerateNotCrashes) {
+  TriangleMesh repeated;
+  repeated.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  repeated.faces = {{0, 2, 2}};
+  MeshChecks c = check_mesh(repeated);
+  EXPECT_EQ(c.degenerate_faces, 1u);
+  EXPECT_FALSE(c.closed);
+
+  TriangleMesh flat;
+  flat.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  flat.faces = {{0, 2, 1}, {1, 2, 0}};
+  c = check_mesh(flat);
+  EXPECT_TRUE(c.closed);
+  EXPECT_FALSE(c.outward_oriented);
+  EXPECT_FALSE(c.solid());
+  EXPECT_EQ(c.volume_m3, 0.0);
+}
 }  // namespace
 }  // namespace waymark
