@@ -228,6 +228,10 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
     SceneObjectSpec obj;
     obj.name = o.string("name");
     if (obj.name.empty()) o.fail_msg(o.key("name"), "must not be empty");
+    // Names are columns of frames.csv (objects_hit is ';'-separated): no separators there.
+    for (char ch : obj.name)
+      if (ch == ',' || ch == ';' || static_cast<unsigned char>(ch) < 0x20)
+        o.fail_msg(o.key("name"), "\"" + obj.name + "\" must not contain ',', ';' or control characters");
     if (!names.insert(obj.name).second) o.fail_msg(o.key("name"), "duplicate object name \"" + obj.name + "\"");
     std::string mesh = o.string("mesh");
     fs::path mp = fs::path(mesh).is_absolute() ? fs::path(mesh) : base / mesh;
