@@ -17,6 +17,12 @@ function recordError(message) {
   }
 }
 window.addEventListener('error', (e) => recordError(e.message));
+// three.js reports shader and WebGL problems with console.error: those count too.
+const consoleError = console.error.bind(console);
+console.error = (...args) => {
+  recordError(args.map(String).join(' '));
+  consoleError(...args);
+};
 window.addEventListener('unhandledrejection', (e) => recordError(e.reason));
 
 const BACKGROUND = 0x1d2129;
