@@ -128,12 +128,9 @@ std::string build_view_html(const ViewOptions& o) {
       for (int k : f) idx.push_back(k);
     objects.push_back({{"name", ob.spec.name}, {"target", ob.spec.target}, {"positions", pos}, {"indices", idx}});
   }
-  const Aabb3 box = scene.box();
   const Bounds2 pb = scene.planning_bounds();
-  json scene_j = {{"objects", objects},
-                  {"floor", scene.file.floor},
-                  {"bounds", {{"min", xz(pb.min)}, {"max", xz(pb.max)}}},
-                  {"height", box.max.y()}};
+  json scene_j = {
+      {"objects", objects}, {"floor", scene.file.floor}, {"bounds", {{"min", xz(pb.min)}, {"max", xz(pb.max)}}}};
 
   const fs::path csv_path = o.out_dir / "frames.csv";
   const std::map<int, FrameRows> rows = read_frames_csv(csv_path, object_index);

@@ -67,7 +67,7 @@ struct Lines {
         const auto hash = l.find('#');
         if (hash != std::string_view::npos) l = l.substr(0, hash);
       }
-      if (!split(l).empty()) {
+      if (l.find_first_not_of(" \t\r\f\v") != std::string_view::npos) {  // callers split it
         line = l;
         return true;
       }
