@@ -24,8 +24,8 @@ target_link_libraries(waymark_library
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 # Eigen's fixed-size types cross the API: consumers must compile for the same instruction
 # set (with WAYMARK_NATIVE, the same -march=native; see docs/user-guide.md, "As a library").
-if(WAYMARK_NATIVE)
-  target_compile_options(waymark_library INTERFACE -march=native)
+if(WAYMARK_MARCH_FLAG)
+  target_compile_options(waymark_library INTERFACE ${WAYMARK_MARCH_FLAG})
 endif()
 # A sanitizer build's library needs the sanitizer runtime in the programs that use it.
 if(WAYMARK_SANITIZE OR WAYMARK_FUZZ)

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 
+#include "core/heading.h"
 #include "motion/rotation.h"
 
 namespace waymark {
@@ -16,10 +17,7 @@ int dominant_action(const ActionWeights& w) {
   return static_cast<int>(std::max_element(w.begin(), w.end()) - w.begin());
 }
 
-double Root::facing_deg() const {
-  double d = std::atan2(facing.x(), facing.y()) * 180.0 / M_PI;
-  return d < 0 ? d + 360.0 : d;
-}
+double Root::facing_deg() const { return facing_deg_of(facing); }
 
 Root root_of(const GlobalPose& pose) {
   Root r;
@@ -64,6 +62,36 @@ Eigen::Vector3d from_root_frame(const Root& ref, const Eigen::Vector3d& q) {
   return {w.x(), q.y(), w.y()};
 }
 
+Eigen::Vector3d dir_from_root_frame(const Root& ref, const Eigen::Vector3d& d) {
+  const Eigen::Vector2d right = right_of(ref);
+  const Eigen::Vector2d w = d.x() * right + d.z() * ref.facing;
+  return {w.x(), d.y(), w.y()};
+}
+
+Root root_at(const Eigen::Vector2d& p, double facing_deg) {
+  Root r;
+  r.position = p;
+  r.facing = facing_vector(facing_deg);
+  return r;
+}
+
+Root compose_root(const Root& ref, const Eigen::Vector4d& rel) {
+  const Eigen::Vector2d right = right_of(ref);
+  Root o;
+  o.position = ref.position + rel[0] * right + rel[1] * ref.facing;
+  const Eigen::Vector2d f = rel[2] * right + rel[3] * ref.facing;
+  o.facing = f.norm() > 1e-6 ? f.normalized() : ref.facing;
+  return o;
+}
+
+Root blend_roots(const Root& a, const Root& b, double w) {
+  Root o;
+  o.position = (1 - w) * a.position + w * b.position;
+  const Eigen::Vector2d f = (1 - w) * a.facing + w * b.facing;
+  o.facing = f.norm() > 1e-6 ? f.normalized() : b.facing;
+  return o;
+}
+
 Vec pose_vector(const std::vector<GlobalPose>& poses, const std::vector<Root>& roots, std::size_t t, double fps) {
   Vec v(kPoseDim);
   const Root& r = roots[t];
@@ -71,10 +99,11 @@ Vec pose_vector(const std::vector<GlobalPose>& poses, const std::vector<Root>& r
   for (int j = 0; j < kJoints; ++j) {
     const auto ju = static_cast<std::size_t>(j);
     const Eigen::Matrix3d& rot = poses[t].rotation[ju];
-    v.segment<3>(12 * j) = to_root_frame(r, poses[t].position[ju]);
-    v.segment<3>(12 * j + 3) = dir_to_root_frame(r, rot.col(2));
-    v.segment<3>(12 * j + 6) = dir_to_root_frame(r, rot.col(1));
-    v.segment<3>(12 * j + 9) = dir_to_root_frame(r, (poses[b].position[ju] - poses[a].position[ju]) * fps);
+    v.segment<3>(pose_offset(j, kPosePosition)) = to_root_frame(r, poses[t].position[ju]);
+    v.segment<3>(pose_offset(j, kPoseForward)) = dir_to_root_frame(r, rot.col(2));
+    v.segment<3>(pose_offset(j, kPoseUp)) = dir_to_root_frame(r, rot.col(1));
+    v.segment<3>(pose_offset(j, kPoseVelocity)) =
+        dir_to_root_frame(r, (poses[b].position[ju] - poses[a].position[ju]) * fps);
   }
   return v;
 }
@@ -83,10 +112,11 @@ Vec trajectory_window(const std::vector<Root>& roots, const std::vector<ActionWe
   Vec v(kWindowDim);
   const long n = static_cast<long>(roots.size());
   for (int k = 0; k < kWindowSamples; ++k) {
-    const long s = std::clamp(static_cast<long>(t) - 30 + 5 * k, 0L, n - 1);
+    const long s = std::clamp(static_cast<long>(t) + kWindowStep * (k - kWindowCentre), 0L, n - 1);
     const auto su = static_cast<std::size_t>(s);
-    v.segment<4>(9 * k) = relative_root(roots[t], roots[su]);
-    for (int a = 0; a < kActions; ++a) v[9 * k + 4 + a] = actions[su][static_cast<std::size_t>(a)];
+    v.segment<4>(kWindowSampleDim * k) = relative_root(roots[t], roots[su]);
+    for (int a = 0; a < kActions; ++a)
+      v[kWindowSampleDim * k + kWindowActions + a] = actions[su][static_cast<std::size_t>(a)];
   }
   return v;
 }
@@ -109,16 +139,16 @@ std::array<double, kContacts> contacts_at(const std::vector<GlobalPose>& poses, 
 Vec state_vector(const Vec& window, const std::array<double, kContacts>& contacts) {
   Vec v(kStateDim);
   v.head<kWindowDim>() = window;
-  for (int k = 0; k < kContacts; ++k) v[kWindowDim + k] = contacts[static_cast<std::size_t>(k)];
+  for (int k = 0; k < kContacts; ++k) v[kStateContacts + k] = contacts[static_cast<std::size_t>(k)];
   return v;
 }
 
 Vec milestone_point(const Root& milestone, const Root& previous, const Root& start, const Root& goal,
                     const Vec& state) {
   Vec v(kMilestoneDim);
-  v.segment<4>(0) = relative_root(previous, milestone);
-  v.segment<4>(4) = relative_root(start, milestone);
-  v.segment<4>(8) = relative_root(goal, milestone);
+  v.segment<4>(kMilestoneFromPrevious) = relative_root(previous, milestone);
+  v.segment<4>(kMilestoneFromStart) = relative_root(start, milestone);
+  v.segment<4>(kMilestoneFromGoal) = relative_root(goal, milestone);
   v.tail<kStateDim>() = state;
   return v;
 }
@@ -128,7 +158,7 @@ Vec fd_feature(const std::vector<GlobalPose>& poses, const std::vector<Root>& ro
   const long n = static_cast<long>(poses.size());
   const Root& r = roots[t];
   for (int k = 0; k < kWindowSamples; ++k) {
-    const auto s = static_cast<std::size_t>(std::clamp(static_cast<long>(t) - 30 + 5 * k, 0L, n - 1));
+    const auto s = static_cast<std::size_t>(std::clamp(static_cast<long>(t) + kWindowStep * (k - kWindowCentre), 0L, n - 1));
     const int base = 135 * k;
     v.segment<3>(base) = to_root_frame(r, poses[s].position[kPelvis]);
     for (int j = 0; j < kJoints; ++j) {

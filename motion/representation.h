@@ -28,6 +28,22 @@ constexpr int kStateDim = 122;      // window + contacts
 constexpr int kMilestoneDim = 134;  // 12 root-relative values + state
 constexpr int kFdDim = 1807;        // 13 × (3 + 132) + 13 × 4
 
+// Pose θ: joint j's 12 values start at kPoseJointDim · j, in this order (root frame).
+constexpr int kPoseJointDim = 12;
+constexpr int kPosePosition = 0, kPoseForward = 3, kPoseUp = 6, kPoseVelocity = 9;
+constexpr int pose_offset(int joint, int field) { return kPoseJointDim * joint + field; }
+// Trajectory window: sample k's 9 values (x, z, fx, fz, then the 5 action weights) start at
+// kWindowSampleDim · k; sample kWindowCentre is the frame itself (offset 0).
+constexpr int kWindowSampleDim = 9, kWindowCentre = 6, kWindowActions = 4;
+constexpr int kWindowStep = 5;  // frames between window samples
+// State: the window, then the contacts from kStateContacts.
+constexpr int kStateContacts = kWindowDim;
+// Milestone point: the milestone's root seen from the previous milestone, from the start
+// root and from the goal root (x, z, fx, fz each), then the state.
+constexpr int kMilestoneFromPrevious = 0, kMilestoneFromStart = 4, kMilestoneFromGoal = 8, kMilestoneState = 12;
+// The action weights of the frame itself inside a milestone-point row.
+constexpr int kMilestoneActions = kMilestoneState + kWindowSampleDim * kWindowCentre + kWindowActions;
+
 struct Root {
   Eigen::Vector2d position = Eigen::Vector2d::Zero();  // x, z
   Eigen::Vector2d facing = Eigen::Vector2d(0, 1);      // unit (fx, fz)
@@ -47,6 +63,15 @@ Eigen::Vector3d to_root_frame(const Root& ref, const Eigen::Vector3d& p);
 Eigen::Vector3d dir_to_root_frame(const Root& ref, const Eigen::Vector3d& d);
 // The root-frame point q back to the world.
 Eigen::Vector3d from_root_frame(const Root& ref, const Eigen::Vector3d& q);
+// A root-frame direction back to the world (the inverse of dir_to_root_frame).
+Eigen::Vector3d dir_from_root_frame(const Root& ref, const Eigen::Vector3d& d);
+// The root at floor point p facing the yaw `facing_deg` (core/heading.h).
+Root root_at(const Eigen::Vector2d& p, double facing_deg);
+// The root whose coordinates seen from `ref` are rel (x, z, fx, fz): the inverse of
+// relative_root; a zero facing keeps ref's.
+Root compose_root(const Root& ref, const Eigen::Vector4d& rel);
+// (1 − w) a + w b for positions and facings (the facing renormalized; b's when they cancel).
+Root blend_roots(const Root& a, const Root& b, double w);
 
 using Vec = Eigen::VectorXd;
 

@@ -48,7 +48,10 @@ Eigen::Matrix<double, 6, 1> rotation_to_6d(const Eigen::Matrix3d& r) {
 }
 
 Eigen::Matrix3d rotation_from_6d(const Eigen::Matrix<double, 6, 1>& v) {
-  Eigen::Vector3d f = v.head<3>(), u = v.tail<3>();
+  return rotation_from_forward_up(v.head<3>(), v.tail<3>());
+}
+
+Eigen::Matrix3d rotation_from_forward_up(Eigen::Vector3d f, Eigen::Vector3d u) {
   if (u.norm() < 1e-12) u = Eigen::Vector3d::UnitY();
   u.normalize();
   f -= f.dot(u) * u;

@@ -18,6 +18,8 @@ Eigen::Matrix<double, 6, 1> rotation_to_6d(const Eigen::Matrix3d& r);
 // The nearest rotation to a (possibly unnormalized) 6D pair: up normalized, forward made
 // orthogonal to it.
 Eigen::Matrix3d rotation_from_6d(const Eigen::Matrix<double, 6, 1>& v);
+// The same from the two 3-vectors (forward R·ẑ, up R·ŷ).
+Eigen::Matrix3d rotation_from_forward_up(Eigen::Vector3d forward, Eigen::Vector3d up);
 
 // Rotation of `deg` degrees about +y (a yaw: 0° faces +z, 90° faces +x).
 Eigen::Matrix3d yaw_matrix(double deg);

@@ -3,6 +3,14 @@ add_library(waymark_pipeline STATIC
   dataset_builder.cpp
   evaluation.cpp
   generate.cpp
+  stages/assembly.cpp
+  stages/goal_pose.cpp
+  stages/legs.cpp
+  stages/milestone_points.cpp
+  stages/milestone_poses.cpp
+  stages/motion_infilling.cpp
+  stages/sampling.cpp
+  stages/trajectory_completion.cpp
   plan_output.cpp
   view.cpp
   viewer_assets.cpp)

@@ -74,19 +74,9 @@ TakeFeatures compute_take(const Take& take, const std::map<fs::path, std::pair<T
   const TriangleMesh object = transformed(local, o.rotation.toRotationMatrix(), o.scale, o.position);
   const Aabb3 box = bounds(object);
 
-  // A 2 cm grid tight around the object for distances (contacts, I), a 5 cm grid with room
-  // for the 2 m sensor around every root for env.
-  auto grid_around = [&](double voxel, double margin_xz, double top) {
-    VoxelGridGeometry g;
-    g.voxel = voxel;
-    g.origin = Eigen::Vector3d(box.min.x() - margin_xz, 0.0, box.min.z() - margin_xz);
-    g.nx = static_cast<int>(std::ceil((box.max.x() - box.min.x() + 2 * margin_xz) / voxel));
-    g.nz = static_cast<int>(std::ceil((box.max.z() - box.min.z() + 2 * margin_xz) / voxel));
-    g.ny = static_cast<int>(std::ceil(std::max(top, box.max.y() + 0.1) / voxel));
-    return g;
-  };
-  const OccupancyGrid fine = voxelize({{&object, solid}}, grid_around(0.02, 0.3, 0.0), 1);
-  const DistanceField df = distance_field(fine, 1);
+  // The object's distance field (contacts, I) as generation computes it; a 5 cm grid with
+  // room for the 2 m sensor around every root for env.
+  const DistanceField df = object_distance_field(object, solid, 0.0, 1);
   std::vector<GlobalPose> poses = forward_kinematics(take.clip);
   std::vector<Root> roots = roots_of(poses);
 
@@ -104,7 +94,7 @@ TakeFeatures compute_take(const Take& take, const std::map<fs::path, std::pair<T
   {
     // env: only the object is in these scenes, so only frames within reach of it can see
     // anything; the others are exactly zero and skip the lookups.
-    const OccupancyGrid coarse = voxelize({{&object, solid}}, grid_around(0.05, 0.5, 2.2), 1);
+    const OccupancyGrid coarse = voxelize({{&object, solid}}, grid_around(box, 0.05, 0.5, 2.2), 1);
     tf.env.assign(n * kEnvDim, 0.0f);
     for (std::size_t t = 0; t < n; ++t) {
       const Eigen::Vector2d c(0.5 * (box.min.x() + box.max.x()), 0.5 * (box.min.z() + box.max.z()));

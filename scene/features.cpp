@@ -191,4 +191,9 @@ Eigen::VectorXd cylinder_sensor(const OccupancyGrid& grid, const FloorFrame& fra
   return out;
 }
 
+DistanceField object_distance_field(const TriangleMesh& object, bool solid, double floor, int threads) {
+  const VoxelGridGeometry g = grid_around(bounds(object), kObjectFieldVoxel, kObjectFieldMargin, 0.0, floor);
+  return distance_field(voxelize({{&object, solid}}, g, threads), threads);
+}
+
 }  // namespace waymark

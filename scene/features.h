@@ -33,6 +33,13 @@ struct DistanceField {
 };
 DistanceField distance_field(const OccupancyGrid& grid, int threads = 0);
 
+// The target object's distance field behind I and the contact labels: 2 cm voxels (a
+// tenth of the smallest I cell over a chair seat) around the object's box with 0.3 m on
+// each side (I's 0.1 m padding plus the 0.22 m pelvis contact reach). Dataset building and
+// generation both call this, so training and inference features agree by construction.
+constexpr double kObjectFieldVoxel = 0.02, kObjectFieldMargin = 0.3;
+DistanceField object_distance_field(const TriangleMesh& object, bool solid, double floor = 0.0, int threads = 0);
+
 constexpr int kObjectGridCells = 8;
 constexpr int kObjectGridDim = 8 * 8 * 8 * 4;  // 2048
 constexpr int kEnvDim = 315;                   // 5 layers × (6 + 13 + 19 + 25)

@@ -24,17 +24,6 @@ Eigen::Matrix3d euler_xyz_deg(const Eigen::Vector3d& deg) {
   return r;
 }
 
-Eigen::Vector2d facing_vector(double facing_deg) {
-  const double a = facing_deg * M_PI / 180.0;
-  return {std::sin(a), std::cos(a)};
-}
-
-double facing_deg_of(const Eigen::Vector2d& dir) {
-  double d = std::atan2(dir.x(), dir.y()) * 180.0 / M_PI;
-  if (d < 0) d += 360.0;
-  return d;
-}
-
 int SceneFile::target_index() const {
   for (std::size_t i = 0; i < objects.size(); ++i)
     if (objects[i].target) return static_cast<int>(i);

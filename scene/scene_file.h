@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "core/heading.h"
+
 namespace waymark {
 
 enum class Action { Sit, Lie };
@@ -62,8 +64,5 @@ SceneFile parse_scene_text(const std::string& text, const std::filesystem::path&
 // Rotation of "rotation_deg": [x, y, z]: about world X first, then Y, then Z
 // (R = Rz · Ry · Rx).
 Eigen::Matrix3d euler_xyz_deg(const Eigen::Vector3d& deg);
-// Unit floor direction (x, z) of a yaw; 0° = +z, 90° = +x.
-Eigen::Vector2d facing_vector(double facing_deg);
-double facing_deg_of(const Eigen::Vector2d& dir);
 
 }  // namespace waymark

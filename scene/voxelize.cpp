@@ -236,6 +236,17 @@ OccupancyGrid voxelize(const std::vector<VoxelizeInput>& meshes, const VoxelGrid
   return grid;
 }
 
+VoxelGridGeometry grid_around(const Aabb3& box, double voxel, double margin_xz, double top, double floor,
+                              double headroom) {
+  VoxelGridGeometry g;
+  g.voxel = voxel;
+  g.origin = Eigen::Vector3d(box.min.x() - margin_xz, floor, box.min.z() - margin_xz);
+  g.nx = static_cast<int>(std::ceil((box.max.x() - box.min.x() + 2 * margin_xz) / voxel));
+  g.nz = static_cast<int>(std::ceil((box.max.z() - box.min.z() + 2 * margin_xz) / voxel));
+  g.ny = static_cast<int>(std::ceil(std::max(top, box.max.y() + headroom - floor) / voxel));
+  return g;
+}
+
 VoxelGridGeometry scene_grid_geometry(const Scene& scene, double voxel) {
   if (!(voxel > 0) || !std::isfinite(voxel)) throw Error("voxel size must be a positive number of metres");
   Bounds2 b = scene.planning_bounds();

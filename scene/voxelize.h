@@ -46,6 +46,12 @@ struct VoxelizeInput {
 
 OccupancyGrid voxelize(const std::vector<VoxelizeInput>& meshes, const VoxelGridGeometry& geom, int threads = 0);
 
+// A grid around one box: `margin_xz` metres added on each side in x and z, from the floor
+// up to `headroom` above the box's top (at least `top`). Used for the target object's
+// distance field (features), dataset building and the collision index of one object.
+VoxelGridGeometry grid_around(const Aabb3& box, double voxel, double margin_xz, double top = 0.0,
+                              double floor = 0.0, double headroom = 0.1);
+
 // The grid over the scene's planning bounds (x, z) from the floor up to the top of the
 // scene (at least 2 m), at `voxel` metres.
 VoxelGridGeometry scene_grid_geometry(const Scene& scene, double voxel);

@@ -1,0 +1,78 @@
+// Assembly: a sample's legs (poses θ in their roots' frames) → world joint positions and
+// rotations → one clip on a skeleton whose bone offsets are read off the generated joints.
+#include "motion/rotation.h"
+#include "motion/stage_layout.h"
+#include "pipeline/stages/stages.h"
+
+namespace waymark {
+
+namespace {
+
+// World joint positions and rotations of θ at root r.
+GlobalPose world_pose(const Root& r, const Vec& th) {
+  GlobalPose g;
+  for (int j = 0; j < kJoints; ++j) {
+    const auto ju = static_cast<std::size_t>(j);
+    g.position[ju] = from_root_frame(r, th.segment<3>(pose_offset(j, kPosePosition)));
+    g.rotation[ju] = rotation_from_forward_up(dir_from_root_frame(r, th.segment<3>(pose_offset(j, kPoseForward))),
+                                              dir_from_root_frame(r, th.segment<3>(pose_offset(j, kPoseUp))));
+  }
+  return g;
+}
+
+// Bone offsets from the generated joints: offset_j = R_parentᵀ (p_j − p_parent), averaged
+// over the frames (constant for motion-capture data, so this recovers its skeleton).
+Skeleton skeleton_of(const std::vector<GlobalPose>& poses) {
+  Skeleton sk = default_adult_skeleton();
+  for (int j = 1; j < kJoints; ++j) {
+    const auto ju = static_cast<std::size_t>(j), pu = static_cast<std::size_t>(kJointParents[ju]);
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (const auto& g : poses) m += g.rotation[pu].transpose() * (g.position[ju] - g.position[pu]);
+    sk.offsets[ju] = m / static_cast<double>(poses.size());
+  }
+  return sk;
+}
+
+}  // namespace
+
+GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample) {
+  GeneratedSample out;
+  std::vector<GlobalPose> poses;
+  for (const Leg& L : legs) {
+    if (L.sample != sample) continue;
+    GeneratedLeg gl;
+    gl.name = L.name;
+    gl.milestones = L.milestones;
+    const std::size_t skip = poses.empty() ? 0 : 1;  // legs share their boundary frame
+    gl.first_frame = static_cast<int>(poses.size()) - static_cast<int>(skip);
+    gl.frames = static_cast<int>(L.roots.size());
+    for (int k = 0; k < L.K; ++k) {
+      const int f = gl.first_frame + k * kSegment;
+      if (out.milestone_frames.empty() || out.milestone_frames.back() != f) out.milestone_frames.push_back(f);
+    }
+    if (L.phase == 0) out.interaction_frame = gl.first_frame + gl.frames - 1;
+    for (std::size_t f = skip; f < L.roots.size(); ++f) {
+      poses.push_back(world_pose(L.roots[f], L.poses[f]));
+      out.roots.push_back(L.roots[f]);
+      out.actions.push_back(L.actions[f]);
+      out.contacts.push_back(L.contacts[f]);
+    }
+    out.legs.push_back(std::move(gl));
+  }
+  out.clip.skeleton = skeleton_of(poses);
+  out.clip.fps = 30.0;
+  for (const auto& g : poses) {
+    PoseFrame f;
+    f.root = g.position[kPelvis];
+    for (int j = 0; j < kJoints; ++j) {
+      const auto ju = static_cast<std::size_t>(j);
+      f.local[ju] = j == 0 ? g.rotation[ju]
+                           : Eigen::Matrix3d(g.rotation[static_cast<std::size_t>(kJointParents[ju])].transpose() *
+                                             g.rotation[ju]);
+    }
+    out.clip.frames.push_back(f);
+  }
+  return out;
+}
+
+}  // namespace waymark

@@ -1,0 +1,54 @@
+// Stage 4, milestone poses: θ at each milestone of a leg, conditioned on the leg's end poses
+// and I, with each milestone's state and env per token; the first and last milestone are
+// inpainted with the leg's start and goal poses (x̂₀ replaced there at every step).
+#include "motion/stage_layout.h"
+#include "pipeline/stages/stages.h"
+
+namespace waymark {
+
+void sample_milestone_poses(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx) {
+  ScopedTimer timer(ctx.timing, "milestone_poses");
+  const int B = static_cast<int>(legs.size());
+  ctx.say("generate: milestone poses (" + std::to_string(B) + " legs)");
+  std::vector<Vec> start_pose, goal_pose, grid, frame;
+  std::vector<std::uint8_t> pad(static_cast<std::size_t>(B * kMaxMilestones), 0);
+  RowMatrix fixed = RowMatrix::Zero(B * kMaxMilestones, kPoseDim), mask = fixed;
+  std::vector<std::uint64_t> ids;
+  for (int b = 0; b < B; ++b) {
+    const Leg& L = legs[static_cast<std::size_t>(b)];
+    start_pose.push_back(L.start_pose);
+    goal_pose.push_back(L.goal_pose);
+    grid.push_back(L.grid_start);
+    ids.push_back(stream_id(L.sample, kMilestonePoseStream, L.index));
+    for (int k = 0; k < kMaxMilestones; ++k) {
+      if (k < L.K) {
+        const std::size_t f = static_cast<std::size_t>(k * kSegment);
+        frame.push_back(concat(L.states[f], L.env[f]));
+      } else {
+        frame.push_back(Vec::Zero(kFrameCondDim));
+        pad[static_cast<std::size_t>(b * kMaxMilestones + k)] = 1;
+      }
+    }
+    const int first = b * kMaxMilestones, last = b * kMaxMilestones + L.K - 1;
+    fixed.row(first) = L.start_pose.cast<float>().transpose();
+    fixed.row(last) = L.goal_pose.cast<float>().transpose();
+    mask.row(first).setOnes();
+    mask.row(last).setOnes();
+  }
+  Conditions c;
+  c.prefix = {rows_of(start_pose, kPoseDim), rows_of(goal_pose, kPoseDim), rows_of(grid, kObjectGridValues)};
+  c.frame = rows_of(frame, kFrameCondDim);
+  const EncodedConditions enc = net.encode(c, B, kMaxMilestones);
+  const RowMatrix fixed_n = net.normalization().normalize(fixed);
+  X0Hook inpaint = [&](RowMatrix& x0, int) { blend_towards(x0, fixed_n, mask, 0.0); };
+  const RowMatrix x =
+      net.normalization().denormalize(sample_stage(net, enc, B, kMaxMilestones, &pad, ids, ctx.options, inpaint));
+  for (int b = 0; b < B; ++b) {
+    Leg& L = legs[static_cast<std::size_t>(b)];
+    for (int k = 0; k < L.K; ++k) L.milestone_poses.push_back(x.row(b * kMaxMilestones + k).cast<double>().transpose());
+    L.milestone_poses.front() = L.start_pose;
+    L.milestone_poses.back() = L.goal_pose;
+  }
+}
+
+}  // namespace waymark

@@ -1,0 +1,75 @@
+// What the diffusion stages share: the scene features, DDIM with self-conditioning, the
+// noise streams and condition rows.
+#include <algorithm>
+
+#include "pipeline/stages/stages.h"
+
+namespace waymark {
+
+Vec SceneFeatures::env(const Root& r) const { return cylinder_sensor(*occupancy, {r.position, r.facing}, floor); }
+Vec SceneFeatures::grid(const Root& r) const {
+  return object_grid_feature(*target, target_field, {r.position, r.facing});
+}
+
+SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy, int threads) {
+  SceneFeatures f;
+  f.occupancy = &occupancy;
+  const SceneObject* t = scene.target();
+  f.target = &t->world;
+  f.target_field = object_distance_field(t->world, t->checks.solid(), 0.0, threads);
+  return f;
+}
+
+std::uint64_t stream_id(int sample, int stage, int item) {
+  // 8 stage slots per sample, 4096 items per stage.
+  return (static_cast<std::uint64_t>(sample) * 8 + static_cast<std::uint64_t>(stage)) * 4096 +
+         static_cast<std::uint64_t>(item);
+}
+
+RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, int batch, int tokens,
+                       const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
+                       const GenerateOptions& o, const X0Hook& hook) {
+  const NoiseSchedule schedule = NoiseSchedule::cosine(net.architecture().train_steps);
+  const int D = net.architecture().input_dim;
+  // Self-conditioning input: the previous step's x̂₀ after clamping and the hook, so guided
+  // or inpainted entries reach the network through it too (not only through x_t).
+  RowMatrix sc = RowMatrix::Zero(static_cast<Eigen::Index>(batch) * tokens, D);
+  Denoiser d = [&](const RowMatrix& xt, int t) {
+    return net.forward(xt, sc, std::vector<int>(static_cast<std::size_t>(batch), t), batch, tokens, pad, &enc);
+  };
+  X0Hook keep = [&](RowMatrix& x0, int t) {
+    if (hook) hook(x0, t);
+    sc = x0;
+  };
+  DdimOptions opt;
+  opt.steps = o.steps;
+  opt.eta = o.eta;
+  opt.seed = o.seed;
+  return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, keep);
+}
+
+RowMatrix rows_of(const std::vector<Vec>& v, int dim) {
+  RowMatrix m(static_cast<Eigen::Index>(v.size()), dim);
+  for (std::size_t i = 0; i < v.size(); ++i) m.row(static_cast<Eigen::Index>(i)) = v[i].cast<float>().transpose();
+  return m;
+}
+
+Vec concat(const Vec& a, const Vec& b) {
+  Vec o(a.size() + b.size());
+  o << a, b;
+  return o;
+}
+
+ActionWeights normalized_actions(const Vec& w) {
+  ActionWeights a{};
+  double s = 0;
+  for (int i = 0; i < kActions; ++i) s += a[static_cast<std::size_t>(i)] = std::clamp(w[i], 0.0, 1.0);
+  if (s < 1e-6) {
+    a = {0, 1, 0, 0, 0};  // nothing predicted: walk
+    s = 1;
+  }
+  for (double& v : a) v /= s;
+  return a;
+}
+
+}  // namespace waymark

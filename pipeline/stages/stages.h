@@ -1,0 +1,185 @@
+#pragma once
+// The stages of the hierarchy (the paper's Sec. 3; reference-implementation.md, "Order and
+// lengths"), one file each, every stage a free function over the plain structs below.
+// generate_motions (pipeline/generate.cpp) calls them in this order:
+//   legs.cpp                  the legs of each sample from its plan (approach, leave)
+//   goal_pose.cpp             1 goal pose: GPT codes → part VQ-VAE, at the anchor
+//   milestone_points.cpp      2 milestone points: DDIM with the A* guide injected (eq. 3);
+//                               K from the guide, or from the length head unguided
+//   trajectory_completion.cpp 3 trajectory completion: every milestone pair, one batch
+//   milestone_poses.cpp       4 milestone poses, the leg's end poses inpainted
+//   motion_infilling.cpp      5 motion infilling: 91-frame windows, blended
+//   assembly.cpp              a sample's legs → one skeleton clip
+// sampling.cpp holds what the diffusion stages share. Every stage batches all legs of all
+// samples; noise is keyed by (seed, sample, stage, item) so a sample's result does not
+// depend on what else is in its batch.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "diffusion/model.h"
+#include "diffusion/schedule.h"
+#include "diffusion/vq.h"
+#include "motion/representation.h"
+#include "pipeline/generate.h"
+#include "planning/milestones.h"
+#include "scene/features.h"
+#include "scene/scene.h"
+
+namespace waymark {
+
+// ---- what the stages share -----------------------------------------------------------------
+
+// The scene as the networks see it: the cylinder sensor env over the scene's occupancy and
+// the object grid I over the target's distance field, both in a root's floor frame.
+struct SceneFeatures {
+  const OccupancyGrid* occupancy = nullptr;
+  const TriangleMesh* target = nullptr;
+  DistanceField target_field;
+  double floor = 0.0;
+
+  Vec env(const Root& r) const;
+  Vec grid(const Root& r) const;
+};
+SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy, int threads);
+
+struct StageContext {
+  const GenerateOptions& options;
+  const SceneFeatures& features;
+  TimingContext* timing = nullptr;
+  void say(const std::string& line) const {
+    if (options.progress) options.progress(line);
+  }
+};
+
+// One leg of one sample (approach: start → anchor, or leave: anchor → end), filled stage by
+// stage. Poses θ (264) and states (122) are in the layouts of motion/representation.h.
+struct Leg {
+  int sample = 0, index = 0;  // index of the leg within its sample
+  int phase = 0;              // 0 approach, 1 leave (transform_style)
+  int action = kSit;          // kSit or kLie
+  std::string name;
+  Root start, goal;
+  Vec start_pose, goal_pose;
+  std::vector<GuideMilestone> guide;  // the planner's milestones (A* path), K of them
+  int K = 0;                          // milestones, ends included
+  Vec grid_start;                     // I in the start frame
+  // 2. milestone points
+  std::vector<Root> milestones;
+  std::vector<Vec> milestone_states;
+  // 3. trajectory: 60 (K − 1) + 1 frames
+  std::vector<Root> roots;
+  std::vector<ActionWeights> actions;
+  std::vector<std::array<double, kContacts>> contacts;
+  std::vector<Vec> states, env;
+  // 4. milestone poses (K) and 5. every frame's pose
+  std::vector<Vec> milestone_poses, poses;
+};
+
+// Stage numbers of the noise streams (one stream per sample, stage and item).
+enum StageStream : int {
+  kGoalPoseStream = 0,
+  kMilestonePointStream = 1,
+  kTrajectoryStream = 2,
+  kMilestonePoseStream = 3,
+  kInfillingStream = 4,
+  kAnchorStream = 7,  // which anchor candidate a sample takes
+};
+// Items per leg in a stream: room for the ≤ 18 segments or windows of a leg.
+constexpr int kItemsPerLeg = 32;
+// The length-head draw of leg i uses item kLengthDrawItem + i (apart from its DDIM noise).
+constexpr int kLengthDrawItem = 100;
+std::uint64_t stream_id(int sample, int stage, int item);
+
+// DDIM through one stage network (its own training schedule) with self-conditioning on the
+// previous x̂₀; `hook` edits x̂₀ (guidance, inpainting) before it is fed back.
+RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, int batch, int tokens,
+                       const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
+                       const GenerateOptions& o, const X0Hook& hook);
+
+// Condition rows: one row per vector, as float.
+RowMatrix rows_of(const std::vector<Vec>& v, int dim);
+Vec concat(const Vec& a, const Vec& b);
+// Action weights clamped to [0, 1] and normalized to sum 1 (walk when all are zero).
+ActionWeights normalized_actions(const Vec& w);
+
+// Seams between the 60-frame pieces of the stages are smoothed by a Gaussian over frames:
+// σ = 2.6 frames, cut at ±7 frames (2.7 σ), which keeps motion above ~2 Hz (steps) intact.
+constexpr double kSmoothingSigma = 2.6;
+constexpr int kSmoothingRadius = 7;
+// Gaussian smoothing along a sequence (kernel 2·radius + 1, edges clamped).
+template <class T, class Get, class Set>
+void gaussian_smooth(std::size_t n, const Get& get, const Set& set, double sigma = kSmoothingSigma,
+                     int radius = kSmoothingRadius) {
+  if (n < 3) return;
+  std::vector<double> k(static_cast<std::size_t>(2 * radius + 1));
+  double sum = 0;
+  for (int i = -radius; i <= radius; ++i)
+    sum += k[static_cast<std::size_t>(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
+  for (double& v : k) v /= sum;
+  std::vector<T> src(n);
+  for (std::size_t i = 0; i < n; ++i) src[i] = get(i);
+  for (std::size_t i = 0; i < n; ++i) {
+    T acc = src[i] * 0.0;
+    for (int d = -radius; d <= radius; ++d) {
+      const long j = std::clamp(static_cast<long>(i) + d, 0L, static_cast<long>(n) - 1);
+      acc = acc + src[static_cast<std::size_t>(j)] * k[static_cast<std::size_t>(d + radius)];
+    }
+    set(i, acc);
+  }
+}
+
+// ---- the stages --------------------------------------------------------------------------
+
+// The anchor candidate of every sample and one plan per candidate used: sample 0 takes the
+// best anchor, the others draw among the best kAnchorCandidates (a candidate that cannot
+// be reached falls back to the best).
+constexpr int kAnchorCandidates = 4;
+struct SamplePlans {
+  std::vector<ScenePlan> plans;     // plans[0] is the best anchor's
+  std::vector<int> sample_anchor;   // per sample: its anchor candidate
+  std::vector<std::size_t> sample_plan;  // per sample: index into plans
+};
+SamplePlans plan_samples(const Scene& scene, const GenerateOptions& o, TimingContext* timing);
+
+// The legs of every sample (approach, then leave), with their guides (at most
+// kMaxMilestones; the leave leg starts with kInteractionHold milestones at the anchor),
+// roots and end poses.
+constexpr std::size_t kInteractionHold = 2;
+std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Root>& goal_roots,
+                           const std::vector<Vec>& goal_poses, const Vec& start_pose, const Vec& standing_pose,
+                           int action, const MilestoneOptions& milestones);
+
+// The root of the interaction: the anchor on the floor, facing the anchor's way.
+Root goal_root(const ScenePlan& plan);
+// 1. The goal pose θ of each sample at its goal root (feet lifted to at least kMinFootHeight).
+constexpr double kMinFootHeight = 0.02;
+std::vector<Vec> sample_goal_poses(const PartVqVae& vq, const StageNetwork& gpt, const std::vector<Root>& goal_roots,
+                                   int action, const StageContext& ctx);
+
+// 2. Milestone points of every leg: fills milestones and milestone_states (K of each; the
+// ends are the leg's start and goal). Guided: K from the guide and eq. 3 injection of the
+// guide's x, z while t ≥ t_stop; unguided: K drawn from the length head.
+void sample_milestone_points(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx);
+
+// 3. Trajectory completion: the 61 frames between each milestone pair (roots, actions,
+// contacts), seams averaged and smoothed, the ends pinned to the leg's start and goal; then
+// states and env per frame.
+void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx);
+
+// 4. Milestone poses: θ at every milestone, the first and last inpainted with the leg's
+// start and goal poses.
+void sample_milestone_poses(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx);
+
+// 5. Motion infilling: θ at every frame from 91-frame windows around each milestone pair
+// (the two milestone poses inpainted), overlaps blended, the ends eased into the end poses.
+void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx);
+
+// A sample's legs (in order) → its skeleton clip, roots, actions, contacts and leg spans.
+GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample);
+
+}  // namespace waymark
