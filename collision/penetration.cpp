@@ -69,6 +69,19 @@ double SceneIndex::surface_distance(const Eigen::Vector3d& p, double within) con
   return d;
 }
 
+InsideMethod inside_method(const MeshChecks& checks) {
+  return checks.solid() && checks.outward_oriented ? InsideMethod::FirstHitRays : InsideMethod::PseudoNormal;
+}
+
+const char* inside_method_id(InsideMethod m) {
+  return m == InsideMethod::FirstHitRays ? "embree_first_hit_3_rays" : "nearest_face_pseudo_normal";
+}
+
+const char* inside_method_words(InsideMethod m) {
+  return m == InsideMethod::FirstHitRays ? "Embree first-hit rays (closed, outward oriented, no self-intersections)"
+                                         : "nearest-face normal sign (the mesh is open, inverted or broken)";
+}
+
 SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
   if (scene.objects.empty()) throw Error(scene.file.path.string() + ": the scene has no objects to check against");
   SceneIndex idx;
@@ -81,8 +94,8 @@ SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
     ob.name = o.spec.name;
     ob.mesh = &o.world;
     ob.box = o.box;
-    const bool solid = o.checks.solid() && o.checks.outward_oriented;
-    ob.method = solid ? InsideMethod::FirstHitRays : InsideMethod::PseudoNormal;
+    ob.method = inside_method(o.checks);
+    const bool solid = ob.method == InsideMethod::FirstHitRays;
     ob.why = o.checks.summary();
     idx.objects.push_back(ob);
     meshes.push_back(&o.world);

@@ -22,6 +22,15 @@ class EmbreeIndex;
 class CgalIndex;
 
 enum class InsideMethod { FirstHitRays, PseudoNormal };
+// The inside test an object gets, from its mesh checks (the one rule for `check`, `generate`
+// and `inspect`): closed, consistently and outward oriented meshes without self-intersections
+// vote with Embree first-hit rays; anything else uses the sign of the nearest face's
+// angle-weighted pseudo-normal.
+InsideMethod inside_method(const MeshChecks& checks);
+// Its name in report.json and `inspect --json` ("embree_first_hit_3_rays",
+// "nearest_face_pseudo_normal"), and in words for people.
+const char* inside_method_id(InsideMethod m);
+const char* inside_method_words(InsideMethod m);
 
 struct SceneIndex {
   struct Object {

@@ -58,6 +58,19 @@ bool interaction_succeeded(const std::vector<ActionWeights>& actions) {
   return mx > 0.7 && interaction_weight(actions.back()) < 0.3;
 }
 
+InteractionOutcome interaction_outcome(const std::vector<Root>& roots, const std::vector<ActionWeights>& actions,
+                                       const std::optional<AnchorGoal>& anchor, bool leaves) {
+  InteractionOutcome o;
+  for (const auto& w : actions) {
+    o.peak = std::max(o.peak, interaction_weight(w));
+    o.last = interaction_weight(w);
+  }
+  if (anchor) o.goal = goal_error(roots, actions, anchor->position, anchor->facing_deg);
+  const bool weights = !actions.empty() && o.peak > 0.7 && (!leaves || o.last < 0.3);
+  o.success = weights && (!anchor || (o.goal && o.goal->pe_cm < kSuccessRadiusCm));
+  return o;
+}
+
 Gaussian fit_gaussian(const Eigen::MatrixXd& rows) {
   if (rows.rows() < 2) throw Error("fit_gaussian: need at least two samples");
   Gaussian g;

@@ -26,8 +26,27 @@ struct GoalError {
 std::optional<GoalError> goal_error(const std::vector<Root>& roots, const std::vector<ActionWeights>& actions,
                                     const Eigen::Vector2d& anchor_xz, double anchor_facing_deg);
 
-// Successful interaction: the weight peaks above 0.7 and ends below 0.3.
+// Successful interaction by the weights alone: the weight peaks above 0.7 and ends below 0.3.
 bool interaction_succeeded(const std::vector<ActionWeights>& actions);
+
+// Success and goal errors of one motion (metrics.md, "Goal errors", "Success"), the one rule
+// `generate`, `eval` and the benchmarks apply: the root (of the written motion: pelvis on
+// the floor, facing from hips and shoulders) within kSuccessRadiusCm of the anchor at the
+// middle of the interaction (goal_error), the interaction weight peaking above 0.7 and,
+// when the motion leaves (`leaves`: the task has an end point), below 0.3 at its last frame.
+// Without an anchor only the weights are judged.
+constexpr double kSuccessRadiusCm = 30.0;
+struct InteractionOutcome {
+  std::optional<GoalError> goal;
+  double peak = 0, last = 0;  // interaction weight (sit + lie): maximum and last frame
+  bool success = false;
+};
+struct AnchorGoal {
+  Eigen::Vector2d position;  // x, z
+  double facing_deg = 0;
+};
+InteractionOutcome interaction_outcome(const std::vector<Root>& roots, const std::vector<ActionWeights>& actions,
+                                       const std::optional<AnchorGoal>& anchor, bool leaves = true);
 
 struct Gaussian {
   Eigen::VectorXd mean;

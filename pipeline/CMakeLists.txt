@@ -1,5 +1,13 @@
 add_library(waymark_pipeline STATIC
-  commands.cpp
+  cli/check.cpp
+  cli/cli.cpp
+  cli/dataset.cpp
+  cli/eval.cpp
+  cli/generate.cpp
+  cli/inspect.cpp
+  cli/plan.cpp
+  cli/train.cpp
+  cli/view.cpp
   dataset_builder.cpp
   evaluation.cpp
   generate.cpp
@@ -12,6 +20,7 @@ add_library(waymark_pipeline STATIC
   stages/sampling.cpp
   stages/trajectory_completion.cpp
   plan_output.cpp
+  reports.cpp
   view.cpp
   viewer_assets.cpp)
 target_compile_definitions(waymark_pipeline PRIVATE WAYMARK_DEFAULT_MODELS="${PROJECT_SOURCE_DIR}/models")

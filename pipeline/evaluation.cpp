@@ -84,16 +84,15 @@ MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
     const double fs_cm = foot_sliding_cm(t.poses, t.actions, &n);
     slide_sum += fs_cm * static_cast<double>(n);
     m.sliding_frames += n;
-    if (t.goal) {
-      auto e = goal_error(t.roots, t.actions, Eigen::Vector2d(t.goal->position.x(), t.goal->position.z()),
-                          t.goal->facing_deg);
-      if (e) {
-        m.pe_cm += e->pe_cm;
-        m.re_deg += e->re_deg;
-        ++m.goal_takes;
-      }
+    std::optional<AnchorGoal> anchor;
+    if (t.goal) anchor = AnchorGoal{Eigen::Vector2d(t.goal->position.x(), t.goal->position.z()), t.goal->facing_deg};
+    const InteractionOutcome out = interaction_outcome(t.roots, t.actions, anchor);
+    if (out.goal) {
+      m.pe_cm += out.goal->pe_cm;
+      m.re_deg += out.goal->re_deg;
+      ++m.goal_takes;
     }
-    if (interaction_succeeded(t.actions)) {
+    if (out.success) {
       ++success;
       groups[t.object].push_back(&t);
     }

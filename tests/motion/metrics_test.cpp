@@ -104,3 +104,41 @@ TEST(Metrics, DiscreteFrechetAndApdOnHandComputedCases) {
 
 }  // namespace
 }  // namespace waymark
+
+namespace waymark {
+namespace {
+
+// The one success rule (metrics.md): root within 30 cm of the anchor (floor plane) at the
+// middle of the interaction, weight peaking above 0.7 and, when the motion leaves, back
+// below 0.3 at the end.
+TEST(Metrics, InteractionOutcomeIsTheSuccessRuleOfMetricsMd) {
+  std::vector<Root> roots(90);
+  std::vector<ActionWeights> actions(90, ActionWeights{0, 1, 0, 0, 0});
+  for (int t = 30; t < 60; ++t) actions[static_cast<std::size_t>(t)] = {0, 0, 0, 1, 0};
+  for (std::size_t t = 0; t < roots.size(); ++t) roots[t].position = {0.25, 0.0};  // 25 cm off at the seat
+  const AnchorGoal anchor{Eigen::Vector2d(0, 0), 0.0};
+  InteractionOutcome o = interaction_outcome(roots, actions, anchor);
+  ASSERT_TRUE(o.goal.has_value());
+  EXPECT_EQ(o.goal->frame, 45u);
+  EXPECT_NEAR(o.goal->pe_cm, 25.0, 1e-9);
+  EXPECT_DOUBLE_EQ(o.peak, 1.0);
+  EXPECT_DOUBLE_EQ(o.last, 0.0);
+  EXPECT_TRUE(o.success);
+  // 35 cm off: not a success, though the weights are.
+  for (auto& r : roots) r.position = {0.0, 0.35};
+  EXPECT_FALSE(interaction_outcome(roots, actions, anchor).success);
+  // Still seated at the end: fails when the task leaves, succeeds when it ends seated.
+  for (auto& r : roots) r.position = {0.0, 0.1};
+  for (int t = 60; t < 90; ++t) actions[static_cast<std::size_t>(t)] = {0, 0, 0, 1, 0};
+  EXPECT_FALSE(interaction_outcome(roots, actions, anchor, true).success);
+  EXPECT_TRUE(interaction_outcome(roots, actions, anchor, false).success);
+  // No anchor: the weights alone; no interaction at all: no goal error and no success.
+  EXPECT_TRUE(interaction_outcome(roots, actions, std::nullopt, false).success);
+  const std::vector<ActionWeights> walking(90, ActionWeights{0, 1, 0, 0, 0});
+  o = interaction_outcome(roots, walking, anchor);
+  EXPECT_FALSE(o.goal.has_value());
+  EXPECT_FALSE(o.success);
+}
+
+}  // namespace
+}  // namespace waymark

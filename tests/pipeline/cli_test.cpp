@@ -76,7 +76,7 @@ TEST(Cli, InspectShowsObjectsChecksAndAnchors) {
   ASSERT_EQ(j.rc, 0) << j.out;
   nlohmann::json doc = nlohmann::json::parse(j.out);
   EXPECT_EQ(doc["objects"][0]["checks"]["closed"], true);
-  EXPECT_EQ(doc["objects"][0]["inside_test"], "parity");
+  EXPECT_EQ(doc["objects"][0]["inside_test"], "embree_first_hit_3_rays");
   EXPECT_EQ(doc["anchors"].size(), 1u);
 }
 

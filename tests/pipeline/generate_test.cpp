@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "motion/bvh.h"
+#include "motion/metrics.h"
 #include "motion/representation.h"
 #include "motion/rotation.h"
 #include "test_util.h"
@@ -65,8 +66,18 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
       ASSERT_TRUE(f.root.allFinite());
       for (const auto& m : f.local) ASSERT_TRUE(m.allFinite());
     }
-    // The pelvis reaches the seat: goal position error at the interaction frame.
-    EXPECT_LT(sj["pe_m"].get<double>(), 0.25) << sj.dump();
+    // The body reaches the seat: at the goal-pose frame the written motion's root is on the
+    // anchor (the hierarchy pins it there), and by the one success rule of motion/metrics.h
+    // (root within 30 cm of the anchor at the middle of the interaction, interaction weight
+    // up and down again) the sample succeeds.
+    const GlobalPose at = forward_kinematics(
+        b.clip.skeleton, b.clip.frames[motion["interaction_frame"].get<std::size_t>()]);
+    const Root seat_root = root_of(at);
+    const auto& goal = motion["interaction_goal"]["position"];
+    EXPECT_LT((seat_root.position - Eigen::Vector2d(goal[0].get<double>(), goal[2].get<double>())).norm(), 0.25)
+        << sj.dump();
+    EXPECT_TRUE(sj["success"].get<bool>()) << sj.dump();
+    EXPECT_LT(sj["pe_cm"].get<double>(), kSuccessRadiusCm) << sj.dump();
     EXPECT_LT(sj["re_deg"].get<double>(), 30.0) << sj.dump();
   }
   // K comes from the A* path: the approach leg has the plan's guide milestones, the leaving

@@ -1,0 +1,151 @@
+// waymark check SCENE MOTION.bvh [-o DIR]: per-frame penetration of any motion into a scene.
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "collision/penetration.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/hash.h"
+#include "motion/bvh.h"
+#include "motion/dataset.h"
+#include "pipeline/cli/cli.h"
+#include "pipeline/plan_output.h"
+#include "pipeline/reports.h"
+#include "scene/scene.h"
+
+namespace waymark::cli {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct CheckCliOptions {
+  std::string scene, motion, out_dir, bvh_units = "auto";
+  int points = 2048;
+  double height = 1.75, voxel = 0.05;
+  bool json = false;
+};
+
+int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  TimingContext timing;
+  SceneLoadOptions lo;
+  lo.threads = g.threads;
+  Scene scene = load_scene(o.scene, lo, &timing);
+  if (scene.objects.empty()) throw Error(o.scene + ": the scene has no objects to check against");
+  MotionClip clip;
+  std::vector<ActionWeights> actions;
+  {
+    ScopedTimer t(&timing, "motion_load");
+    const fs::path sidecar = fs::path(o.motion).replace_extension(".json");
+    if (fs::exists(sidecar)) {
+      Take take = read_take(o.motion, parse_length_unit(o.bvh_units));
+      clip = take.clip;
+      actions = take.actions;
+    } else {
+      BvhImportOptions bo;
+      bo.units = parse_length_unit(o.bvh_units);
+      clip = read_bvh(o.motion, bo).clip;
+    }
+  }
+  if (clip.frames.empty()) throw Error(o.motion + ": the motion has no frames");
+  SceneIndex index;
+  {
+    ScopedTimer t(&timing, "scene_index");
+    index = build_scene_index(scene, o.voxel, g.threads);
+  }
+  BodyShape shape;
+  shape.height = o.height;
+  BodyProxy body;
+  {
+    ScopedTimer t(&timing, "body_proxy");
+    body = build_body_proxy(clip.skeleton, shape, o.points);
+  }
+  PenetrationReport rep;
+  {
+    ScopedTimer t(&timing, "collision");
+    PenetrationOptions po;
+    po.threads = g.threads;
+    // Long motions report their progress (one updating line on a terminal).
+    const auto progress = progress_printer(g, err);
+    if (progress && clip.frames.size() >= 2000)
+      po.progress = [&](std::size_t done, std::size_t total) {
+        progress("check: " + std::to_string(done) + "/" + std::to_string(total) + " frames");
+      };
+    rep = check_penetration(index, clip, body, actions, po);
+    end_progress_line(err, static_cast<bool>(po.progress));
+  }
+  const PenetrationSummary& s = rep.summary;
+  const json objects = objects_json(index, {&rep});
+  const json summary = penetration_summary_json(rep, !actions.empty());
+  json report = {{"waymark_report", 1},
+                 {"command", "check"},
+                 {"inputs",
+                  {{"scene", fs::path(o.scene).filename().string()},
+                   {"scene_hash", fnv1a_hex(o.scene)},
+                   {"motion", fs::path(o.motion).filename().string()},
+                   {"motion_hash", fnv1a_hex(o.motion)}}},
+                 {"options",
+                  {{"surface_points", o.points},
+                   {"body", shape.name},
+                   {"height_m", o.height},
+                   {"voxel_m", o.voxel},
+                   {"body_volume_cm3", round_to(body.volume_m3 * 1e6, 1)}}},
+                 {"objects", objects},
+                 {"samples", json::array({summary})}};
+  std::ostringstream csv;
+  csv << kFramesCsvHeader;
+  append_frames_csv(csv, 0, rep, index, clip.fps);
+  if (!o.out_dir.empty()) {
+    ensure_output_dir(o.out_dir);
+    AtomicOutputSet files;
+    files.add(fs::path(o.out_dir) / "report.json", report.dump(2) + "\n");
+    files.add(fs::path(o.out_dir) / "frames.csv", csv.str());
+    files.commit();
+  }
+  if (o.json) {
+    json with = summary;
+    with["timings"] = timings_json(timing, 2, "_ms");
+    out << with.dump() << "\n";
+    return 0;
+  }
+  if (g.quiet) return 0;
+  out << std::fixed << std::setprecision(2);
+  out << "checked " << o.motion << " (" << s.frames << " frames) against " << o.scene << "\n"
+      << "  penetrating frames " << s.pct_frames_above_0 << " % (>1 %: " << s.pct_frames_above_1
+      << " %, >2 %: " << s.pct_frames_above_2 << " %, >5 %: " << s.pct_frames_above_5 << " %)\n"
+      << "  mean ratio " << std::setprecision(4) << s.mean_ratio << ", max " << s.max_ratio << std::setprecision(2)
+      << ", max depth " << s.max_depth_cm << " cm, max volume " << s.max_volume_cm3 << " cm³\n";
+  for (std::size_t i = 0; i < index.objects.size(); ++i)
+    out << "  " << index.objects[i].name << ": " << s.object_pct_frames[i] << " % of frames, "
+        << inside_method_words(index.objects[i].method) << " (" << index.objects[i].why << ")\n";
+  double total = 0;
+  for (const auto& [name, secs] : timing.stages()) total += secs;
+  out << "  time " << std::setprecision(1) << total * 1000 << " ms";
+  for (const auto& [name, secs] : timing.stages()) out << ", " << name << " " << secs * 1000;
+  out << "\n";
+  if (!o.out_dir.empty()) out << "  wrote " << o.out_dir << "/report.json, frames.csv\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_check(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<Command>& commands) {
+  auto co = std::make_shared<CheckCliOptions>();
+  CLI::App* check = app.add_subcommand("check", "Per-frame penetration of a motion into a scene");
+  check->add_option("SCENE", co->scene, "Scene file (JSON)")->required();
+  check->add_option("MOTION", co->motion, "Motion (BVH; a .json sidecar beside it adds action labels)")->required();
+  check->add_option("-o,--out", co->out_dir, "Output folder for report.json and frames.csv");
+  check->add_option("--points", co->points, "Body surface points")->capture_default_str()->check(CLI::Range(1, 1000000));
+  check->add_option("--height", co->height, "Body height in metres (scales the capsule radii)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  check->add_option("--voxel", co->voxel, "Voxel size of the scene index in metres")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  add_bvh_units_option(check, co->bvh_units, "the BVH");
+  check->add_flag("--json", co->json, "Print the summary as JSON");
+  commands.push_back({check, [co, &g, io] { return run_check(*co, g, io.out, io.err); }});
+}
+
+}  // namespace waymark::cli

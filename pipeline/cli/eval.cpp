@@ -1,0 +1,92 @@
+// waymark eval --reference DATA --generated DIR: motion metrics of a set against a reference.
+#include <iomanip>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "pipeline/cli/cli.h"
+#include "pipeline/evaluation.h"
+#include "pipeline/plan_output.h"
+
+namespace waymark::cli {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct EvalCliOptions {
+  std::string reference, generated, bvh_units = "auto";
+  int fd_stride = 5;
+  bool json = false;
+};
+
+json metrics_json(const MotionSetMetrics& m) {
+  return {{"takes", m.takes},
+          {"frames", m.frames},
+          {"foot_sliding_cm", round_to(m.foot_sliding_cm, 4)},
+          {"sliding_frames", m.sliding_frames},
+          {"pe_cm", round_to(m.pe_cm, 3)},
+          {"re_deg", round_to(m.re_deg, 3)},
+          {"goal_takes", m.goal_takes},
+          {"success_rate", round_to(m.success_rate, 4)},
+          {"fd", round_to(m.fd, 4)},
+          {"apd_motion", round_to(m.apd_motion, 4)},
+          {"apd_trajectory_cm", round_to(m.apd_trajectory, 3)},
+          {"apd_pose", round_to(m.apd_pose, 4)},
+          {"apd_groups", m.apd_groups}};
+}
+
+int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
+  EvalOptions opt;
+  opt.fd_stride = o.fd_stride;
+  opt.bvh_units = o.bvh_units;
+  opt.threads = g.threads;
+  opt.progress = progress_printer(g, err);
+  EvalReport r = evaluate(o.reference, o.generated, opt);
+  end_progress_line(err, static_cast<bool>(opt.progress));
+  if (!g.quiet)
+    for (const auto& [k, v] : r.skipped) err << "waymark: warning: skipped " << k << ": " << v << "\n";
+  if (o.json) {
+    json j = {{"reference", metrics_json(r.reference)},
+              {"generated", metrics_json(r.generated)},
+              {"fd_reference_halves", round_to(r.fd_reference_halves, 4)}};
+    out << j.dump() << "\n";
+    return 0;
+  }
+  auto row = [&](const char* name, double a, double b, int prec, const char* unit) {
+    out << "  " << std::left << std::setw(22) << name << std::right << std::setw(12) << std::fixed
+        << std::setprecision(prec) << a << std::setw(12) << b << "  " << unit << "\n";
+  };
+  out << "  " << std::left << std::setw(22) << "metric" << std::right << std::setw(12) << "reference" << std::setw(12)
+      << "generated"
+      << "\n";
+  row("takes", static_cast<double>(r.reference.takes), static_cast<double>(r.generated.takes), 0, "");
+  row("frames", static_cast<double>(r.reference.frames), static_cast<double>(r.generated.frames), 0, "");
+  row("foot sliding", r.reference.foot_sliding_cm, r.generated.foot_sliding_cm, 3, "cm/frame (walk, idle)");
+  row("PE", r.reference.pe_cm, r.generated.pe_cm, 2, "cm");
+  row("RE", r.reference.re_deg, r.generated.re_deg, 2, "deg");
+  row("success", 100 * r.reference.success_rate, 100 * r.generated.success_rate, 1, "%");
+  row("FD", r.reference.fd, r.generated.fd, 3, "(vs reference)");
+  row("APD motion", r.reference.apd_motion, r.generated.apd_motion, 3, "");
+  row("APD trajectory", r.reference.apd_trajectory, r.generated.apd_trajectory, 2, "cm");
+  row("APD pose", r.reference.apd_pose, r.generated.apd_pose, 3, "");
+  out << "  FD between the even and odd takes of the reference: " << std::setprecision(3) << r.fd_reference_halves
+      << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_eval(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<Command>& commands) {
+  auto eo = std::make_shared<EvalCliOptions>();
+  CLI::App* eval = app.add_subcommand("eval", "Motion metrics of a set of motions against a reference set");
+  eval->add_option("--reference", eo->reference, "Reference dataset folder")->required();
+  eval->add_option("--generated", eo->generated, "Folder of motions to evaluate (BVH + JSON)")->required();
+  eval->add_option("--fd-stride", eo->fd_stride, "Frames between FD samples")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  eval->add_flag("--json", eo->json, "Machine-readable output");
+  add_bvh_units_option(eval, eo->bvh_units, "the BVH files");
+  commands.push_back({eval, [eo, &g, io] { return run_eval(*eo, g, io.out, io.err); }});
+}
+
+}  // namespace waymark::cli

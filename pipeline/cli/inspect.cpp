@@ -1,0 +1,114 @@
+// waymark inspect SCENE [--json]: objects, mesh checks, the inside test each gets, anchors.
+#include <iomanip>
+#include <nlohmann/json.hpp>
+
+#include "collision/penetration.h"
+#include "core/error.h"
+#include "pipeline/cli/cli.h"
+#include "pipeline/plan_output.h"
+#include "scene/anchors.h"
+#include "scene/scene.h"
+
+namespace waymark::cli {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct InspectOptions {
+  std::string scene;
+  bool json = false;
+};
+
+int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& out) {
+  TimingContext timing;
+  SceneLoadOptions lo;
+  lo.threads = g.threads;
+  Scene scene = load_scene(o.scene, lo, &timing);
+  std::vector<Anchor> anchors;
+  std::string anchor_error;
+  if (scene.target()) {
+    try {
+      anchors = target_anchors(scene);
+    } catch (const Error& e) {
+      anchor_error = e.what();
+    }
+  }
+  if (o.json) {
+    json j;
+    j["scene"] = o.scene;
+    j["objects"] = json::array();
+    for (const auto& obj : scene.objects) {
+      const auto& c = obj.checks;
+      j["objects"].push_back(
+          {{"name", obj.spec.name},
+           {"mesh", obj.spec.mesh.string()},
+           {"triangles", c.triangles},
+           {"vertices", c.vertices},
+           {"bounds",
+            {{"min", {round_to(obj.box.min.x(), 4), round_to(obj.box.min.y(), 4), round_to(obj.box.min.z(), 4)}},
+             {"max", {round_to(obj.box.max.x(), 4), round_to(obj.box.max.y(), 4), round_to(obj.box.max.z(), 4)}}}},
+           {"checks",
+            {{"closed", c.closed},
+             {"manifold", c.manifold},
+             {"consistently_oriented", c.consistently_oriented},
+             {"outward_oriented", c.outward_oriented},
+             {"self_intersecting", c.self_intersecting},
+             {"degenerate_faces", c.degenerate_faces},
+             {"boundary_edges", c.boundary_edges},
+             {"components", c.components},
+             {"volume_m3", round_to(c.volume_m3, 6)}}},
+           {"inside_test", inside_method_id(inside_method(c))},
+           {"target", obj.spec.target},
+           {"action", obj.spec.target ? json(action_name(obj.spec.action)) : json(nullptr)}});
+    }
+    json an = json::array();
+    for (const auto& a : anchors)
+      an.push_back(
+          {{"position", {round_to(a.position.x(), 4), round_to(a.position.y(), 4), round_to(a.position.z(), 4)}},
+           {"facing_deg", round_to(a.facing_deg, 2)},
+           {"source", a.source}});
+    j["anchors"] = an;
+    if (!anchor_error.empty()) j["anchor_error"] = anchor_error;
+    j["triangles"] = scene.triangle_count();
+    out << j.dump(2) << "\n";
+    return 0;
+  }
+  out << "scene " << o.scene << ": " << scene.objects.size() << " objects, " << scene.triangle_count()
+      << " triangles\n";
+  out << std::fixed << std::setprecision(3);
+  for (const auto& obj : scene.objects) {
+    out << "\n  " << obj.spec.name
+        << (obj.spec.target ? std::string("  [target: ") + action_name(obj.spec.action) + "]" : "")
+        << "\n    mesh        " << obj.spec.mesh.string() << "\n    triangles   " << obj.checks.triangles << " ("
+        << obj.checks.vertices << " vertices, " << obj.checks.components << " components)"
+        << "\n    bounds      [" << obj.box.min.x() << ", " << obj.box.min.y() << ", " << obj.box.min.z() << "] – ["
+        << obj.box.max.x() << ", " << obj.box.max.y() << ", " << obj.box.max.z() << "] m"
+        << "\n    checks      " << obj.checks.summary();
+    if (obj.checks.volume_m3 > 0) out << ", volume " << obj.checks.volume_m3 << " m³";
+    out << "\n    inside test " << inside_method_words(inside_method(obj.checks)) << "\n";
+  }
+  if (scene.target()) {
+    out << "\n  anchors of \"" << scene.target()->spec.name << "\":\n";
+    if (!anchor_error.empty()) out << "    none: " << anchor_error << "\n";
+    for (std::size_t i = 0; i < anchors.size(); ++i) {
+      const auto& a = anchors[i];
+      out << "    [" << i << "] pelvis (" << a.position.x() << ", " << a.position.y() << ", " << a.position.z()
+          << ") facing " << std::setprecision(1) << a.facing_deg << "°" << std::setprecision(3) << "  (" << a.source
+          << ", surface " << a.surface_height << " m)\n";
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_inspect(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<Command>& commands) {
+  auto o = std::make_shared<InspectOptions>();
+  CLI::App* inspect = app.add_subcommand("inspect", "Show a scene's objects, mesh checks and anchors");
+  inspect->add_option("SCENE", o->scene, "Scene file (JSON)")->required();
+  inspect->add_flag("--json", o->json, "Machine-readable output");
+  commands.push_back({inspect, [o, &g, io] { return run_inspect(*o, g, io.out); }});
+}
+
+}  // namespace waymark::cli

@@ -1,0 +1,170 @@
+#include "pipeline/reports.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "pipeline/plan_output.h"
+
+namespace waymark {
+using nlohmann::json;
+
+const char* const kFramesCsvHeader =
+    "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts\n";
+
+json objects_json(const SceneIndex& index, const std::vector<const PenetrationReport*>& reps) {
+  json objects = json::array();
+  for (std::size_t i = 0; i < index.objects.size(); ++i) {
+    const auto& ob = index.objects[i];
+    json pct = json::array();
+    for (const auto* r : reps) pct.push_back(round_to(r->summary.object_pct_frames[i], 3));
+    objects.push_back({{"name", ob.name},
+                       {"inside_test", inside_method_id(ob.method)},
+                       {"why", ob.why},
+                       {"pct_frames", reps.size() == 1 ? pct[0] : pct}});
+  }
+  return objects;
+}
+
+json penetration_summary_json(const PenetrationReport& rep, bool have_actions) {
+  const PenetrationSummary& s = rep.summary;
+  double slide = 0;
+  std::size_t slide_n = 0;
+  for (std::size_t t = 1; t < rep.frames.size(); ++t) {
+    const int a = rep.frames[t].action;
+    if (have_actions && a != kWalk && a != kIdle) continue;
+    slide += rep.frames[t].foot_slide_cm;
+    ++slide_n;
+  }
+  return {{"frames", s.frames},
+          {"pct_frames_penetrating", round_to(s.pct_frames_above_0, 3)},
+          {"pct_frames_above_1pct", round_to(s.pct_frames_above_1, 3)},
+          {"pct_frames_above_2pct", round_to(s.pct_frames_above_2, 3)},
+          {"pct_frames_above_5pct", round_to(s.pct_frames_above_5, 3)},
+          {"mean_ratio", round_to(s.mean_ratio, 6)},
+          {"max_ratio", round_to(s.max_ratio, 6)},
+          {"max_depth_cm", round_to(s.max_depth_cm, 3)},
+          {"max_volume_cm3", round_to(s.max_volume_cm3, 2)},
+          {"foot_sliding_cm", round_to(slide_n ? slide / static_cast<double>(slide_n) : 0.0, 4)},
+          {"foot_sliding_frames", have_actions ? "walk and idle" : "all"}};
+}
+
+void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& rep, const SceneIndex& index,
+                       double fps) {
+  char buf[512];
+  for (std::size_t t = 0; t < rep.frames.size(); ++t) {
+    const auto& f = rep.frames[t];
+    std::string hit;
+    for (std::size_t i = 0; i < index.objects.size(); ++i)
+      if (f.object_ratio[i] > 0) hit += (hit.empty() ? "" : ";") + index.objects[i].name;
+    std::string contacts;
+    for (double c : f.contacts) contacts += c > 0.5 ? '1' : '0';
+    std::snprintf(buf, sizeof buf, "%d,%zu,%.4f,%s,%.6f,%.3f,%.2f,%s,%.4f,%s\n", sample, t, t / fps,
+                  f.action >= 0 ? kActionNames[static_cast<std::size_t>(f.action)] : "", f.ratio, f.max_depth_cm,
+                  f.volume_cm3, hit.c_str(), f.foot_slide_cm, contacts.c_str());
+    csv << buf;
+  }
+}
+
+json timings_json(const TimingContext& timing, int digits, const std::string& suffix) {
+  json t = json::object();
+  for (const auto& [name, secs] : timing.stages()) t[name + suffix] = round_to(secs * 1000, digits);
+  return t;
+}
+
+InteractionOutcome sample_outcome(const GeneratedSample& sample, const ScenePlan& plan) {
+  // The written motion's roots (hips and shoulders of the written pose), as eval reads them.
+  const std::vector<Root> roots = roots_of(forward_kinematics(sample.clip));
+  const AnchorGoal anchor{Eigen::Vector2d(plan.anchor.position.x(), plan.anchor.position.z()), plan.anchor.facing_deg};
+  return interaction_outcome(roots, sample.actions, anchor, plan.has_end);
+}
+
+json generated_sample_json(std::size_t index, const GeneratedSample& smp, const PenetrationReport& rep,
+                           const InteractionOutcome& outcome) {
+  json sj = penetration_summary_json(rep, true);
+  sj["sample"] = index;
+  sj["anchor"] = smp.anchor;
+  sj["pe_cm"] = outcome.goal ? json(round_to(outcome.goal->pe_cm, 2)) : json(nullptr);
+  sj["re_deg"] = outcome.goal ? json(round_to(outcome.goal->re_deg, 2)) : json(nullptr);
+  sj["interaction_peak"] = round_to(outcome.peak, 3);
+  sj["interaction_last"] = round_to(outcome.last, 3);
+  sj["success"] = outcome.success;
+  json legs = json::array();
+  for (const auto& l : smp.legs) legs.push_back({{"name", l.name}, {"first_frame", l.first_frame}, {"frames", l.frames}});
+  sj["legs"] = legs;
+  return sj;
+}
+
+json motion_sidecar_json(const Scene& scene, std::size_t si, const GeneratedSample& smp, const ScenePlan& plan,
+                         std::uint64_t seed) {
+  json roots = json::array(), contacts = json::array(), names = json::array(), values = json::array();
+  for (std::size_t f = 0; f < smp.roots.size(); ++f) {
+    roots.push_back({round_to(smp.roots[f].position.x(), 4), round_to(smp.roots[f].position.y(), 4),
+                     round_to(smp.roots[f].facing_deg(), 2)});
+    json c = json::array();
+    for (double v : smp.contacts[f]) c.push_back(static_cast<int>(v));
+    contacts.push_back(c);
+  }
+  for (int a = 0; a < kActions; ++a) {
+    names.push_back(kActionNames[static_cast<std::size_t>(a)]);
+    json v = json::array();
+    for (const auto& w : smp.actions) v.push_back(round_to(w[static_cast<std::size_t>(a)], 4));
+    values.push_back(v);
+  }
+  json legs_out = json::array();
+  for (const auto& l : smp.legs) {
+    json m = json::array();
+    for (const auto& mr : l.milestones)
+      m.push_back({round_to(mr.position.x(), 4), round_to(mr.position.y(), 4), round_to(mr.facing_deg(), 2)});
+    legs_out.push_back({{"name", l.name}, {"first_frame", l.first_frame}, {"frames", l.frames}, {"milestones", m}});
+  }
+  // The plan this sample followed: its A* path and guide milestones per leg.
+  json plan_legs = json::array();
+  for (const auto& pl : plan.legs) {
+    json path = json::array(), guide = json::array();
+    for (const auto& p : pl.path) path.push_back({round_to(p.x(), 3), round_to(p.y(), 3)});
+    for (const auto& gm : pl.milestones)
+      guide.push_back({round_to(gm.position.x(), 3), round_to(gm.position.y(), 3), round_to(gm.facing_deg, 2)});
+    plan_legs.push_back({{"name", pl.name}, {"path", path}, {"guide_milestones", guide}});
+  }
+  json plan_j = {{"start", {round_to(plan.start.x(), 4), round_to(plan.start.y(), 4)}},
+                 {"end", plan.has_end ? json({round_to(plan.end.x(), 4), round_to(plan.end.y(), 4)}) : json()},
+                 {"legs", plan_legs}};
+  return {{"waymark_motion", 1},
+          {"fps", 30},
+          {"frames", smp.clip.frames.size()},
+          {"valid_ranges", json::array({json::array({1, smp.clip.frames.size()})})},
+          {"labels", {{"names", names}, {"values", values}}},
+          {"object", {{"name", scene.target()->spec.name}, {"mesh", nullptr}}},
+          {"interaction_goal",
+           {{"position",
+             {round_to(plan.anchor.position.x(), 4), round_to(plan.anchor.position.y(), 4),
+              round_to(plan.anchor.position.z(), 4)}},
+            {"facing_deg", round_to(plan.anchor.facing_deg, 2)}}},
+          {"seed", seed},
+          {"sample", si},
+          {"anchor", smp.anchor},
+          {"interaction_frame", smp.interaction_frame},
+          {"milestone_frames", smp.milestone_frames},
+          {"legs", legs_out},
+          {"plan", plan_j},
+          {"root", roots},
+          {"contacts", contacts}};
+}
+
+json generate_options_json(const GenerateOptions& o, int surface_points, const std::string& bvh_units,
+                           const std::string& format) {
+  return {{"samples", o.samples},
+          {"ddim_steps", o.steps},
+          {"eta", o.eta},
+          {"guidance", o.guided ? json(o.guidance) : json(nullptr)},
+          {"t_stop", o.t_stop},
+          {"temperature", o.temperature},
+          {"seed", o.seed},
+          {"surface_points", surface_points},
+          {"voxel_m", o.plan.voxel},
+          {"body_radius_m", o.plan.body_radius},
+          {"bvh_units", bvh_units},
+          {"format", format}};
+}
+
+}  // namespace waymark
