@@ -112,6 +112,7 @@ SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
   g.ny = static_cast<int>(std::ceil((all.max.y() - all.min.y()) / voxel)) + 2;
   g.nz = static_cast<int>(std::ceil((all.max.z() - all.min.z()) / voxel)) + 2;
   idx.grid = g;
+  idx.floor = scene.file.floor;
   // Surface voxels are "near" (exact test per point). Every other voxel lies wholly on one
   // side of every surface (the voxelization is conservative): solid objects' interiors come
   // from the voxelizer's parity fill, and voxels in the box of an open object are decided by
@@ -330,7 +331,7 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
       // The exact distance only where the clearance field says an object may be within the
       // largest contact threshold.
       auto distance = [&](const Eigen::Vector3d& p) {
-        double d = p.y() - 0.0;
+        double d = p.y() - index.floor;
         if (index.clearance.at(p) <= 0.25 + slack) d = std::min(d, index.surface_distance(p, 0.25));
         return d;
       };

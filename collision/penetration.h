@@ -41,6 +41,7 @@ struct SceneIndex {
     std::string why;  // the mesh check behind the method
   };
   std::vector<Object> objects;
+  double floor = 0.0;  // the scene's floor height: contacts measure the distance to it
   VoxelGridGeometry grid;
   // Per voxel: -2 near a surface (exact test), -1 outside, k >= 0 inside object k.
   std::vector<std::int16_t> voxel;

@@ -17,7 +17,8 @@ inline Eigen::Vector2d facing_vector(double facing_deg) {
 inline double facing_deg_of(const Eigen::Vector2d& dir) {
   double d = std::atan2(dir.x(), dir.y()) * 180.0 / M_PI;
   if (d < 0) d += 360.0;
-  return d;
+  // A direction a rounding error left of +z gives -1e-15 + 360 = 360 exactly: that is 0.
+  return d >= 360.0 ? 0.0 : d;
 }
 
 }  // namespace waymark

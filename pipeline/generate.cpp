@@ -131,7 +131,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   {
     ScopedTimer timer(timing, "assemble");
     for (int s = 0; s < o.samples; ++s) {
-      GeneratedSample out = assemble_sample(legs, s);
+      GeneratedSample out = assemble_sample(legs, s, scene.file.floor);
       out.anchor = plans.sample_anchor[static_cast<std::size_t>(s)];
       out.plan = static_cast<int>(plans.sample_plan[static_cast<std::size_t>(s)]);
       result.samples.push_back(std::move(out));

@@ -120,15 +120,11 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
   const double top = 30;    // title band
   const std::size_t n_samples = samples ? samples->trajectories.size() : 0;
   const double width = std::max(W * px, 560.0);
-  const double legend_h = 52 + (n_samples > 0 ? 20.0 * std::ceil(static_cast<double>(n_samples) / 6.0) : 0.0);
   // Top-down: x to the right, z downwards in the picture (y_svg = z - origin.z), so the
   // picture matches a plan seen from above with +y towards the viewer.
   auto X = [&](double x) { return fmt((x - g.origin.x()) * px); };
   auto Z = [&](double z) { return fmt((z - g.origin.y()) * px); };
   std::ostringstream s;
-  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << fmt(width) << "\" height=\""
-    << fmt(top + H * px + legend_h) << "\" viewBox=\"0 0 " << fmt(width) << " " << fmt(top + H * px + legend_h)
-    << "\" font-family=\"sans-serif\">\n";
   const std::string scene_name = xml_escape(scene.file.path.filename().string());
   s << "<title>Waymark plan: " << scene_name << "</title>\n";
   s << "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n";
@@ -211,55 +207,83 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
   if (plan.has_end) marker(plan.end, "#9467bd", "end", 4);
   s << "</g>\n";
 
-  // Legend (two rows, and a row of sample colours) and a 1 m scale bar under the map.
-  double ly = top + H * px + 20;
-  s << "<g font-size=\"12\">\n";
-  double lx = 10;
+  // Legend under the map: entries flow left to right and wrap before the right edge (the
+  // page is at least 560 px wide, narrow rooms included), then the sample colours, then the
+  // 1 m scale bar on its own row. Text width is estimated at 7 px per character (12 px
+  // sans-serif).
+  constexpr double kCharPx = 7.0, kRowPx = 20.0, kMarginPx = 10.0;
+  double ly = top + H * px + kRowPx;
+  double lx = kMarginPx;
+  std::ostringstream lg;
+  lg << "<g font-size=\"12\">\n";
+  // Moves to the next row when an entry `w` pixels wide would cross the right margin.
+  auto place = [&](double w) {
+    if (lx > kMarginPx && lx + w > width - kMarginPx) {
+      ly += kRowPx;
+      lx = kMarginPx;
+    }
+  };
+  auto text_px = [&](const std::string& label) { return kCharPx * static_cast<double>(label.size()); };
   auto swatch = [&](const char* colour, const std::string& label) {
-    s << "<rect x=\"" << fmt(lx) << "\" y=\"" << fmt(ly - 10) << "\" width=\"12\" height=\"12\" fill=\"" << colour
-      << "\"/><text x=\"" << fmt(lx + 16) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
-    lx += 26 + 7.0 * static_cast<double>(label.size());
+    place(16 + text_px(label));
+    lg << "<rect x=\"" << fmt(lx) << "\" y=\"" << fmt(ly - 10) << "\" width=\"12\" height=\"12\" fill=\"" << colour
+       << "\"/><text x=\"" << fmt(lx + 16) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 26 + text_px(label);
   };
   auto line = [&](const char* colour, double w, const std::string& label) {
-    s << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
-      << fmt(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"" << fmt(w) << "\"/><text x=\"" << fmt(lx + 28)
-      << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
-    lx += 38 + 7.0 * static_cast<double>(label.size());
+    place(28 + text_px(label));
+    lg << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
+       << fmt(ly - 4) << "\" stroke=\"" << colour << "\" stroke-width=\"" << fmt(w) << "\"/><text x=\"" << fmt(lx + 28)
+       << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 38 + text_px(label);
   };
   auto dot = [&](const char* colour, const std::string& label) {
-    s << "<circle cx=\"" << fmt(lx + 6) << "\" cy=\"" << fmt(ly - 4) << "\" r=\"6\" fill=\"" << colour
-      << "\" stroke=\"#000\"/><text x=\"" << fmt(lx + 16) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
-    lx += 26 + 7.0 * static_cast<double>(label.size());
+    place(16 + text_px(label));
+    lg << "<circle cx=\"" << fmt(lx + 6) << "\" cy=\"" << fmt(ly - 4) << "\" r=\"6\" fill=\"" << colour
+       << "\" stroke=\"#000\"/><text x=\"" << fmt(lx + 16) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 26 + text_px(label);
   };
   swatch("#6b6b6b", "blocked");
   swatch("#f3d9b1", "body radius");
   line("#1f77b4", 3, "approach path");
   line("#2ca02c", 3, "leaving path");
-  s << "<circle cx=\"" << fmt(lx + 5) << "\" cy=\"" << fmt(ly - 4) << "\" r=\"5\" fill=\"#1f77b4\"/><text x=\""
-    << fmt(lx + 14) << "\" y=\"" << fmt(ly) << "\">guide milestone (tick: facing)</text>\n";
-  ly += 20;
-  lx = 10;
+  {
+    const std::string label = "guide milestone (tick: facing)";
+    place(14 + text_px(label));
+    lg << "<circle cx=\"" << fmt(lx + 5) << "\" cy=\"" << fmt(ly - 4) << "\" r=\"5\" fill=\"#1f77b4\"/><text x=\""
+       << fmt(lx + 14) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 24 + text_px(label);
+  }
   dot("#ffffff", "start");
   dot("#d62728", "target (anchor)");
   dot("#ff9896", "approach");
   if (plan.has_end) dot("#9467bd", "end");
-  s << "<line x1=\"" << fmt(width - 10 - px) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(width - 10) << "\" y2=\""
-    << fmt(ly - 4) << "\" stroke=\"#000\" stroke-width=\"3\"/><text x=\"" << fmt(width - 16 - px) << "\" y=\""
-    << fmt(ly) << "\" text-anchor=\"end\">scale 1 m</text>\n";
   for (std::size_t i = 0; i < n_samples; ++i) {
-    if (i % 6 == 0) {
-      ly += 20;
-      lx = 10;
+    const std::string label = "sample " + std::to_string(i);
+    if (i == 0) {
+      ly += kRowPx;
+      lx = kMarginPx;
     }
+    place(28 + text_px(label));
     const char* col = kSamplePalette[i % 6];
-    s << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
-      << fmt(ly - 4) << "\" stroke=\"" << col << "\" stroke-width=\"2\"/><rect x=\"" << fmt(lx + 9) << "\" y=\""
-      << fmt(ly - 7) << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/><text x=\"" << fmt(lx + 28) << "\" y=\""
-      << fmt(ly) << "\">sample " << i << "</text>\n";
-    lx += 100;
+    lg << "<line x1=\"" << fmt(lx) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(lx + 24) << "\" y2=\""
+       << fmt(ly - 4) << "\" stroke=\"" << col << "\" stroke-width=\"2\"/><rect x=\"" << fmt(lx + 9) << "\" y=\""
+       << fmt(ly - 7) << "\" width=\"6\" height=\"6\" fill=\"" << col << "\"/><text x=\"" << fmt(lx + 28) << "\" y=\""
+       << fmt(ly) << "\">" << label << "</text>\n";
+    lx += 38 + text_px(label);
   }
-  s << "</g>\n</svg>\n";
-  return s.str();
+  ly += kRowPx;
+  lg << "<line x1=\"" << fmt(width - kMarginPx - px) << "\" y1=\"" << fmt(ly - 4) << "\" x2=\"" << fmt(width - kMarginPx)
+     << "\" y2=\"" << fmt(ly - 4) << "\" stroke=\"#000\" stroke-width=\"3\"/><text x=\"" << fmt(width - 16 - px)
+     << "\" y=\"" << fmt(ly) << "\" text-anchor=\"end\">scale 1 m</text>\n";
+  lg << "</g>\n";
+  const double height = ly + kMarginPx;
+  std::ostringstream svg;
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << fmt(width) << "\" height=\"" << fmt(height)
+      << "\" viewBox=\"0 0 " << fmt(width) << " " << fmt(height) << "\" font-family=\"sans-serif\">\n";
+  svg << s.str() << lg.str() << "</svg>\n";
+  return svg.str();
+
 }
 
 }  // namespace waymark

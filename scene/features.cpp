@@ -11,13 +11,13 @@ namespace waymark {
 Eigen::Vector3d FloorFrame::to_world(const Eigen::Vector3d& q) const {
   const Eigen::Vector2d right(facing.y(), -facing.x());
   const Eigen::Vector2d w = origin + q.x() * right + q.z() * facing;
-  return {w.x(), q.y(), w.y()};
+  return {w.x(), q.y() + floor, w.y()};
 }
 
 Eigen::Vector3d FloorFrame::to_local(const Eigen::Vector3d& p) const {
   const Eigen::Vector2d right(facing.y(), -facing.x());
   const Eigen::Vector2d d(p.x() - origin.x(), p.z() - origin.y());
-  return {d.dot(right), p.y(), d.dot(facing)};
+  return {d.dot(right), p.y() - floor, d.dot(facing)};
 }
 
 namespace {

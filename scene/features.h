@@ -12,6 +12,7 @@ namespace waymark {
 struct FloorFrame {
   Eigen::Vector2d origin = Eigen::Vector2d::Zero();
   Eigen::Vector2d facing = Eigen::Vector2d(0, 1);
+  double floor = 0.0;  // world height of the frame's y = 0 (the scene's floor)
   Eigen::Vector3d to_world(const Eigen::Vector3d& local) const;
   Eigen::Vector3d to_local(const Eigen::Vector3d& world) const;
 };
@@ -53,7 +54,7 @@ Eigen::VectorXd object_grid_feature(const TriangleMesh& object, const DistanceFi
 
 // Cylinder sensor env: around `frame`, rings of 6, 13, 19, 25 spheres at radii 0.5, 1, 1.5,
 // 2 m (the first sphere of each ring straight ahead, then counter-clockwise seen from above),
-// 5 layers at heights 0.2, 0.6, 1.0, 1.4, 1.8 m above `floor`; each value is the occupied
+// 5 layers at heights 0.2, 0.6, 1.0, 1.4, 1.8 m above `floor` (added to frame.floor); each value is the occupied
 // fraction of 33 fixed sample points in a sphere of radius 0.35 m.
 Eigen::VectorXd cylinder_sensor(const OccupancyGrid& grid, const FloorFrame& frame, double floor = 0.0);
 

@@ -8,12 +8,13 @@ namespace waymark {
 
 namespace {
 
-// World joint positions and rotations of θ at root r.
-GlobalPose world_pose(const Root& r, const Vec& th) {
+// World joint positions and rotations of θ at root r on a floor at height `floor`.
+GlobalPose world_pose(const Root& r, const Vec& th, double floor) {
   GlobalPose g;
   for (int j = 0; j < kJoints; ++j) {
     const auto ju = static_cast<std::size_t>(j);
     g.position[ju] = from_root_frame(r, th.segment<3>(pose_offset(j, kPosePosition)));
+    g.position[ju].y() += floor;
     g.rotation[ju] = rotation_from_forward_up(dir_from_root_frame(r, th.segment<3>(pose_offset(j, kPoseForward))),
                                               dir_from_root_frame(r, th.segment<3>(pose_offset(j, kPoseUp))));
   }
@@ -35,7 +36,7 @@ Skeleton skeleton_of(const std::vector<GlobalPose>& poses) {
 
 }  // namespace
 
-GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample) {
+GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double floor) {
   GeneratedSample out;
   std::vector<GlobalPose> poses;
   for (const Leg& L : legs) {
@@ -52,7 +53,7 @@ GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample) {
     }
     if (L.phase == 0) out.interaction_frame = gl.first_frame + gl.frames - 1;
     for (std::size_t f = skip; f < L.roots.size(); ++f) {
-      poses.push_back(world_pose(L.roots[f], L.poses[f]));
+      poses.push_back(world_pose(L.roots[f], L.poses[f], floor));
       out.roots.push_back(L.roots[f]);
       out.actions.push_back(L.actions[f]);
       out.contacts.push_back(L.contacts[f]);

@@ -8,7 +8,7 @@ namespace waymark {
 
 Vec SceneFeatures::env(const Root& r) const { return cylinder_sensor(*occupancy, {r.position, r.facing}, floor); }
 Vec SceneFeatures::grid(const Root& r) const {
-  return object_grid_feature(*target, target_field, {r.position, r.facing});
+  return object_grid_feature(*target, target_field, {r.position, r.facing, floor});
 }
 
 SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy, int threads) {
@@ -16,7 +16,8 @@ SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy,
   f.occupancy = &occupancy;
   const SceneObject* t = scene.target();
   f.target = &t->world;
-  f.target_field = object_distance_field(t->world, t->checks.solid(), 0.0, threads);
+  f.floor = scene.file.floor;
+  f.target_field = object_distance_field(t->world, t->checks.solid(), f.floor, threads);
   return f;
 }
 

@@ -35,7 +35,8 @@ namespace waymark {
 // ---- what the stages share -----------------------------------------------------------------
 
 // The scene as the networks see it: the cylinder sensor env over the scene's occupancy and
-// the object grid I over the target's distance field, both in a root's floor frame.
+// the object grid I over the target's distance field, both in a root's floor frame (heights
+// above the scene's floor, so a raised scene looks the same to the models).
 struct SceneFeatures {
   const OccupancyGrid* occupancy = nullptr;
   const TriangleMesh* target = nullptr;
@@ -179,7 +180,8 @@ void sample_milestone_poses(const StageNetwork& net, std::vector<Leg>& legs, con
 // (the two milestone poses inpainted), overlaps blended, the ends eased into the end poses.
 void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx);
 
-// A sample's legs (in order) → its skeleton clip, roots, actions, contacts and leg spans.
-GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample);
+// A sample's legs (in order) → its skeleton clip, roots, actions, contacts and leg spans;
+// the poses' heights (above the floor) are placed on the scene's floor height.
+GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double floor);
 
 }  // namespace waymark

@@ -55,6 +55,39 @@ TEST(Cli, PlanSvgEscapesObjectNamesAndLabelsEveryObject) {
   EXPECT_NE(svg.find("top view"), std::string::npos);
 }
 
+// A small room gives the narrowest page (560 px): every legend entry must still fit inside
+// it (the legend used to run off the right edge: "guide milestone (tic…" was cut).
+TEST(Cli, PlanSvgLegendStaysInsideThePage) {
+  test::TempDir dir;
+  test::write_text(dir / "chair.obj", test::read_text(test::source_dir() / "examples/meshes/armchair.obj"));
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [
+      {"name": "chair", "mesh": "chair.obj", "target": true}],
+      "start": {"position": [1.5, 1.5]}, "end": {"position": [-1.5, 1.5]}})");
+  CliRun r = run("plan " + (dir / "s.json").string() + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const std::string svg = test::read_text(dir / "out/plan.svg");
+  const double width = std::stod(svg.substr(svg.find("width=\"") + 7));
+  EXPECT_LE(width, 600.0);  // the narrow case this test is for
+  const std::size_t legend = svg.rfind("<g font-size=\"12\">");
+  ASSERT_NE(legend, std::string::npos);
+  int entries = 0;
+  for (std::size_t at = svg.find("<text x=\"", legend); at != std::string::npos; at = svg.find("<text x=\"", at + 1)) {
+    const double x = std::stod(svg.substr(at + 9));
+    const std::size_t open = svg.find('>', at) + 1, close = svg.find("</text>", open);
+    const std::string label = svg.substr(open, close - open);
+    if (svg.substr(at, close - at).find("text-anchor=\"end\"") != std::string::npos) {
+      EXPECT_LE(x, width) << label;  // right-aligned: ends at x
+    } else {
+      // 12 px sans-serif: at most ~7 px per character (DejaVu Sans averages 6.5 on these labels).
+      EXPECT_LE(x + 7.0 * static_cast<double>(label.size()), width) << label;
+    }
+    ++entries;
+  }
+  EXPECT_GE(entries, 10);  // blocked … end, and the scale bar
+  EXPECT_NE(svg.find(">guide milestone (tick: facing)</text>"), std::string::npos);
+  EXPECT_NE(svg.find(">end</text>"), std::string::npos);
+}
+
 TEST(Cli, SameInputsGiveByteIdenticalFilesOnAnyThreadCount) {
   test::TempDir dir;
   ASSERT_EQ(run("--threads 1 plan " + example("bed") + " -o " + (dir / "a").string()).rc, 0);

@@ -133,6 +133,61 @@ TEST(Generate, SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads) {
             strip(nlohmann::json::parse(test::read_text(dir / "b/report.json"))));
 }
 
+// The scene's floor height is honoured end to end: the same room raised by 0.3 m with
+// "floor": 0.3 gives the same motion 0.3 m higher and the same report. (Not bit for bit:
+// the raised meshes' coordinates round differently in the voxel grids, which moves the
+// features by float rounding; measured: joints within 0.5 cm, penetrating frames within
+// 0.5 points. Before the floor was honoured the raised motion stood 0.3 m too low.)
+TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
+  test::TempDir dir;
+  const std::string chair = (test::source_dir() / "examples/meshes/armchair.obj").string();
+  test::write_text(dir / "crate.obj", test::box_obj(-0.3, 0, -0.3, 0.3, 0.6, 0.3));
+  auto scene = [&](double floor) {
+    const std::string y = std::to_string(floor);
+    return R"({"waymark_scene": 1, "floor": )" + y + R"(, "objects": [
+        {"name": "armchair", "mesh": ")" + chair + R"(", "position": [0, )" + y + R"(, 0], "target": true},
+        {"name": "crate", "mesh": "crate.obj", "position": [1.2, )" + y + R"(, 2.0]}],
+        "start": {"position": [0.5, 3.5], "facing_deg": 180}, "end": {"position": [2.5, 1.5]}})";
+  };
+  test::write_text(dir / "low.json", scene(0.0));
+  test::write_text(dir / "high.json", scene(0.3));
+  ASSERT_EQ(run(gen_args((dir / "low.json").string(), dir / "low", "--seed 4 -q")).rc, 0);
+  ASSERT_EQ(run(gen_args((dir / "high.json").string(), dir / "high", "--seed 4 -q")).rc, 0);
+  const MotionClip low = read_bvh(dir / "low/sample_000.bvh").clip, high = read_bvh(dir / "high/sample_000.bvh").clip;
+  ASSERT_EQ(low.frames.size(), high.frames.size());
+  const std::vector<GlobalPose> pl = forward_kinematics(low), ph = forward_kinematics(high);
+  double worst = 0;
+  for (std::size_t t = 0; t < pl.size(); ++t)
+    for (int j = 0; j < kJoints; ++j) {
+      const auto ju = static_cast<std::size_t>(j);
+      worst = std::max(worst, (ph[t].position[ju] - pl[t].position[ju] - Eigen::Vector3d(0, 0.3, 0)).norm());
+    }
+  EXPECT_LT(worst, 0.02) << "joints of the raised motion vs the low one + 0.3 m";
+  EXPECT_LT(std::abs(ph[0].position[kPelvis].y() - pl[0].position[kPelvis].y() - 0.3), 1e-4);
+  const auto a = nlohmann::json::parse(test::read_text(dir / "low/report.json"))["samples"][0];
+  const auto b = nlohmann::json::parse(test::read_text(dir / "high/report.json"))["samples"][0];
+  EXPECT_EQ(a["success"], b["success"]);
+  EXPECT_NEAR(a["pe_cm"].get<double>(), b["pe_cm"].get<double>(), 1.0);
+  EXPECT_NEAR(a["pct_frames_penetrating"].get<double>(), b["pct_frames_penetrating"].get<double>(), 1.5);
+  EXPECT_NEAR(a["max_depth_cm"].get<double>(), b["max_depth_cm"].get<double>(), 1.0);
+  EXPECT_NEAR(a["foot_sliding_cm"].get<double>(), b["foot_sliding_cm"].get<double>(), 0.05);
+  // Contacts are measured from the floor: the raised feet touch it as often as the low ones.
+  const std::string ca = test::read_text(dir / "low/frames.csv"), cb = test::read_text(dir / "high/frames.csv");
+  auto ankle_contacts = [](const std::string& csv) {
+    int n = 0;
+    for (std::size_t at = csv.find('\n'); at != std::string::npos && at + 1 < csv.size(); at = csv.find('\n', at + 1)) {
+      const std::size_t end = csv.find('\n', at + 1);
+      const std::string row = csv.substr(at + 1, end - at - 1);
+      const std::string c = row.substr(row.rfind(',') + 1);
+      n += (c.size() == 5 && c[3] == '1') + (c.size() == 5 && c[4] == '1');
+    }
+    return n;
+  };
+  const int na = ankle_contacts(ca), nb = ankle_contacts(cb);
+  EXPECT_GT(na, 100);
+  EXPECT_NEAR(na, nb, 0.05 * na);
+}
+
 TEST(Generate, WithoutGuidanceTheLengthHeadChoosesK) {
   test::TempDir dir;
   const CliRun r = run(gen_args(example("armchair"), dir / "out", "--no-guidance --seed 1"));

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Compiles every Waymark library (the Eigen-heavy code: scene, motion, diffusion, collision,
+# planning, pipeline) with -Werror for other instruction sets than this machine's, so a
+# GCC warning that only one ISA's code path raises (GCC 12 reports false -Warray-bounds and
+# -Wmaybe-uninitialized positives inside Eigen's packet code that depend on -march) fails
+# here, not on a user's machine. Nothing is run: the binaries need that CPU.
+#   scripts/check-isa.sh [ARCH ...]   default: haswell (AVX2 + FMA) skylake-avx512
+# Builds in build-isa-ARCH (Release, no tests, benchmarks, viewer or trainer).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+archs=("$@")
+if [ ${#archs[@]} -eq 0 ]; then archs=(haswell skylake-avx512); fi
+for arch in "${archs[@]}"; do
+  dir="build-isa-$arch"
+  start=$(date +%s)
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_ARCH="$arch" -DWAYMARK_WERROR=ON \
+    -DWAYMARK_BUILD_TESTS=OFF -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_VIEWER=OFF -DWAYMARK_TRAINING=OFF > "$dir.configure.log" 2>&1 ||
+    { cat "$dir.configure.log"; exit 1; }
+  if ! cmake --build "$dir" -j "${WAYMARK_JOBS:-2}" --target waymark_pipeline > "$dir.log" 2>&1; then
+    grep -E "error|warning" "$dir.log" | head -40
+    echo "check-isa: -march=$arch: the build fails with -Werror (full log: $dir.log)" >&2
+    exit 1
+  fi
+  echo "check-isa: -march=$arch: every library compiles warning-free ($(( $(date +%s) - start )) s)"
+done
