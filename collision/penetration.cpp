@@ -198,7 +198,15 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
       std::vector<Eigen::Vector3d> ray_points;
       std::vector<std::size_t> ray_index;
       std::vector<int> ray_result;
+      // Inside geometry that ends within kFloorBand above the floor over the point: the floor.
+      auto in_floor_geometry = [&](const Eigen::Vector3d& p, int o) {
+        if (p.y() >= index.floor + kFloorBand) return false;
+        if (p.y() < index.floor) return true;
+        const EmbreeIndex::Hit up = index.embree->first_hit(p, Eigen::Vector3d::UnitY());
+        return up.object == o && p.y() + up.t <= index.floor + kFloorBand;
+      };
       auto count_inside = [&](std::size_t i, int o) {
+        if (in_floor_geometry(pts[i], o)) return;
         ++inside;
         fp.object_ratio[static_cast<std::size_t>(o)] += 1;
         capsule_hit[static_cast<std::size_t>(body.point_capsule[i])] = 1;
@@ -342,6 +350,12 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
             poses[t].position[static_cast<std::size_t>(foot)] - poses[t - 1].position[static_cast<std::size_t>(foot)];
         fp.foot_slide_cm = std::hypot(d.x(), d.z()) * 100.0;
       }
+      // The skeleton's lowest joint: the proxy's capsules reach a few cm past the foot joints
+      // (their radii), below the floor even for real people standing on it (SAMP: 99 % of
+      // frames), so the joints themselves say whether a foot went through the floor.
+      double lowest = std::numeric_limits<double>::infinity();
+      for (const Eigen::Vector3d& p : poses[t].position) lowest = std::min(lowest, p.y());
+      if (lowest < index.floor) fp.below_floor_cm = (index.floor - lowest) * 100.0;
       if (t < actions.size()) fp.action = dominant_action(actions[t]);
     }
   });
@@ -358,9 +372,12 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
     s.max_depth_cm = std::max(s.max_depth_cm, f.max_depth_cm);
     s.max_volume_cm3 = std::max(s.max_volume_cm3, f.volume_cm3);
     for (std::size_t o = 0; o < nobj; ++o) s.object_pct_frames[o] += f.object_ratio[o] > 0;
+    s.pct_frames_below_floor += f.below_floor_cm > kFloorBand * 100.0;
+    s.max_below_floor_cm = std::max(s.max_below_floor_cm, f.below_floor_cm);
   }
   const double n = static_cast<double>(s.frames);
-  for (double* v : {&s.pct_frames_above_0, &s.pct_frames_above_1, &s.pct_frames_above_2, &s.pct_frames_above_5})
+  for (double* v : {&s.pct_frames_above_0, &s.pct_frames_above_1, &s.pct_frames_above_2, &s.pct_frames_above_5,
+                    &s.pct_frames_below_floor})
     *v *= 100.0 / n;
   for (double& v : s.object_pct_frames) v *= 100.0 / n;
   s.mean_ratio /= n;

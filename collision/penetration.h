@@ -84,8 +84,9 @@ struct FramePenetration {
   double max_depth_cm = 0;           // deepest inside point below its object's surface
   double volume_cm3 = 0;             // tetrahedra inside, weighted by inside corners + centroid
   std::array<double, kContacts> contacts{};
-  double foot_slide_cm = 0;  // lower foot's horizontal move since the previous frame
-  int action = -1;           // dominant action when known
+  double foot_slide_cm = 0;   // lower foot's horizontal move since the previous frame
+  double below_floor_cm = 0;  // how far the lowest joint is below the floor (0: not below)
+  int action = -1;            // dominant action when known
 };
 
 struct PenetrationSummary {
@@ -93,7 +94,16 @@ struct PenetrationSummary {
   double pct_frames_above_0 = 0, pct_frames_above_1 = 0, pct_frames_above_2 = 0, pct_frames_above_5 = 0;
   double mean_ratio = 0, max_ratio = 0, max_depth_cm = 0, max_volume_cm3 = 0;
   std::vector<double> object_pct_frames;  // per object: % frames with any point inside it
+  // Feet below the floor, a figure of its own (never object penetration): % of frames whose
+  // lowest joint is more than kFloorBand below the floor, and the deepest. (Real SAMP takes:
+  // the toe joints dip up to 2.4 cm below y = 0 in most frames.)
+  double pct_frames_below_floor = 0, max_below_floor_cm = 0;
 };
+
+// The floor is not an obstacle: body points below the floor height, and points inside scene
+// geometry whose top above them is within kFloorBand of the floor (a room's floor slab, a
+// rug, a threshold), are not penetration. Feet below the floor are reported on their own.
+constexpr double kFloorBand = 0.02;
 
 struct PenetrationReport {
   std::vector<FramePenetration> frames;

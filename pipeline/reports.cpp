@@ -9,7 +9,8 @@ namespace waymark {
 using nlohmann::json;
 
 const char* const kFramesCsvHeader =
-    "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts\n";
+    "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts,"
+    "below_floor_cm\n";
 
 json objects_json(const SceneIndex& index, const std::vector<const PenetrationReport*>& reps) {
   json objects = json::array();
@@ -45,12 +46,14 @@ json penetration_summary_json(const PenetrationReport& rep, bool have_actions) {
           {"max_depth_cm", round_to(s.max_depth_cm, 3)},
           {"max_volume_cm3", round_to(s.max_volume_cm3, 2)},
           {"foot_sliding_cm", round_to(slide_n ? slide / static_cast<double>(slide_n) : 0.0, 4)},
-          {"foot_sliding_frames", have_actions ? "walk and idle" : "all"}};
+          {"foot_sliding_frames", have_actions ? "walk and idle" : "all"},
+          {"pct_frames_below_floor", round_to(s.pct_frames_below_floor, 3)},
+          {"max_below_floor_cm", round_to(s.max_below_floor_cm, 2)}};
 }
 
 void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& rep, const SceneIndex& index,
                        double fps) {
-  char buf[512];
+  char buf[256];
   for (std::size_t t = 0; t < rep.frames.size(); ++t) {
     const auto& f = rep.frames[t];
     std::string hit;
@@ -58,9 +61,12 @@ void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& r
       if (f.object_ratio[i] > 0) hit += (hit.empty() ? "" : ";") + index.objects[i].name;
     std::string contacts;
     for (double c : f.contacts) contacts += c > 0.5 ? '1' : '0';
-    std::snprintf(buf, sizeof buf, "%d,%zu,%.4f,%s,%.6f,%.3f,%.2f,%s,%.4f,%s\n", sample, t, t / fps,
+    // Numbers by snprintf (fixed decimals); the object names may be long, so they go apart.
+    std::snprintf(buf, sizeof buf, "%d,%zu,%.4f,%s,%.6f,%.3f,%.2f,", sample, t, t / fps,
                   f.action >= 0 ? kActionNames[static_cast<std::size_t>(f.action)] : "", f.ratio, f.max_depth_cm,
-                  f.volume_cm3, hit.c_str(), f.foot_slide_cm, contacts.c_str());
+                  f.volume_cm3);
+    csv << buf << hit;
+    std::snprintf(buf, sizeof buf, ",%.4f,%s,%.2f\n", f.foot_slide_cm, contacts.c_str(), f.below_floor_cm);
     csv << buf;
   }
 }

@@ -89,6 +89,41 @@ TEST(Penetration, WalkingBesideABoxFlagsNone) {
   EXPECT_EQ(rep.summary.max_volume_cm3, 0.0);
 }
 
+// A room's floor slab (its top 1 cm above the floor) is the floor, not an obstacle: feet
+// whose lowest joint dips 3 cm below the floor height sit inside the slab, yet no frame
+// penetrates; they are reported as below the floor instead. A crate on the same floor still
+// counts.
+TEST(Penetration, TheFloorIsNotAnObstacleAndFeetBelowItAreReportedApart) {
+  test::TempDir dir;
+  test::write_text(dir / "slab.obj", test::box_obj(-3.0, -0.1, -3.0, 3.0, 0.01, 6.0));
+  test::write_text(dir / "crate.obj", test::box_obj(-0.4, 0.0, 2.0, 0.4, 0.5, 2.4));
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [{"name": "room", "mesh": "slab.obj"}]})");
+  test::write_text(dir / "c.json", R"({"waymark_scene": 1, "objects": [{"name": "room", "mesh": "slab.obj"},
+      {"name": "crate", "mesh": "crate.obj"}]})");
+  MotionClip clip = walk(60, 0.0);
+  const BodyProxy body = build_body_proxy(clip.skeleton);
+  // The lowest joint at frame 0 (every frame is the same pose) put 3 cm below y = 0: the
+  // capsules around it reach deeper still, into the slab.
+  const GlobalPose p0 = forward_kinematics(clip.skeleton, clip.frames[0]);
+  double lowest = 1e9;
+  for (const Eigen::Vector3d& p : p0.position) lowest = std::min(lowest, p.y());
+  for (auto& f : clip.frames) f.root.y() -= lowest + 0.03;
+  const SceneIndex room = build_scene_index(load_scene(dir / "s.json"), 0.05, 2);
+  const PenetrationReport rep = check_penetration(room, clip, body, {}, 2);
+  EXPECT_EQ(rep.summary.pct_frames_above_0, 0.0);
+  EXPECT_EQ(rep.summary.max_depth_cm, 0.0);
+  EXPECT_NEAR(rep.summary.pct_frames_below_floor, 100.0, 1e-9);
+  EXPECT_NEAR(rep.summary.max_below_floor_cm, 3.0, 1e-6);
+  EXPECT_NEAR(rep.frames[7].below_floor_cm, 3.0, 1e-6);
+  // The crate (bottom on the floor) is an obstacle down to the floor: the frames whose feet
+  // walk through it penetrate, the slab still not.
+  const SceneIndex with_crate = build_scene_index(load_scene(dir / "c.json"), 0.05, 2);
+  const PenetrationReport rc = check_penetration(with_crate, clip, body, {}, 2);
+  EXPECT_GT(rc.summary.pct_frames_above_0, 10.0);
+  EXPECT_EQ(rc.summary.object_pct_frames[0], 0.0);
+  EXPECT_GT(rc.summary.object_pct_frames[1], 10.0);
+}
+
 TEST(InsideTests, EmbreeAndPseudoNormalAgreeWithCgalSideOfOnClosedMeshes) {
   test::TempDir dir;
   test::write_text(dir / "chair.obj", test::read_text(test::source_dir() / "examples/meshes/armchair.obj"));

@@ -312,7 +312,8 @@ TEST(Cli, CheckWritesReportAndFramesAndRejectsBadMotions) {
   std::string csv = test::read_text(dir / "out/frames.csv");
   EXPECT_EQ(
       csv.rfind(
-          "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts\n",
+          "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts,"
+          "below_floor_cm\n",
           0),
       0u);
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 91);

@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -175,17 +177,66 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
   const std::string ca = test::read_text(dir / "low/frames.csv"), cb = test::read_text(dir / "high/frames.csv");
   auto ankle_contacts = [](const std::string& csv) {
     int n = 0;
-    for (std::size_t at = csv.find('\n'); at != std::string::npos && at + 1 < csv.size(); at = csv.find('\n', at + 1)) {
-      const std::size_t end = csv.find('\n', at + 1);
-      const std::string row = csv.substr(at + 1, end - at - 1);
-      const std::string c = row.substr(row.rfind(',') + 1);
-      n += (c.size() == 5 && c[3] == '1') + (c.size() == 5 && c[4] == '1');
+    std::istringstream in(csv);
+    std::string line;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) {
+      std::vector<std::string> cols;
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
+      const std::string& c = cols.at(9);  // contacts: pelvis, wrists, ankles
+      n += (c.at(3) == '1') + (c.at(4) == '1');
     }
     return n;
   };
   const int na = ankle_contacts(ca), nb = ankle_contacts(cb);
   EXPECT_GT(na, 100);
   EXPECT_NEAR(na, nb, 0.05 * na);
+}
+
+// Room meshes carry their own floor: a shell (a floor slab whose top is 5 mm above the floor
+// height, and four walls) as one object of the scene is not penetrated by walking on its
+// floor; feet below the floor are their own figure. (Before, the slab counted as an
+// obstacle: most frames of a generated motion "penetrated the room".)
+TEST(Generate, ARoomShellsFloorSlabIsNotAnObstacle) {
+  test::TempDir dir;
+  // Boxes into one OBJ (indices offset by 8 per box).
+  auto boxes = [](const std::vector<std::array<double, 6>>& bs) {
+    std::string out;
+    int offset = 0;
+    for (const auto& b : bs) {
+      std::istringstream in(test::box_obj(b[0], b[1], b[2], b[3], b[4], b[5]));
+      for (std::string line; std::getline(in, line);) {
+        if (line[0] == 'f') {
+          std::istringstream f(line.substr(2));
+          int a, c, d;
+          f >> a >> c >> d;
+          line = "f " + std::to_string(a + offset) + " " + std::to_string(c + offset) + " " + std::to_string(d + offset);
+        }
+        out += line + "\n";
+      }
+      offset += 8;
+    }
+    return out;
+  };
+  test::write_text(dir / "room.obj", boxes({{-2.5, -0.1, -1.5, 3.5, 0.005, 4.5},
+                                            {-2.7, -0.1, -1.7, -2.5, 2.5, 4.7},
+                                            {3.5, -0.1, -1.7, 3.7, 2.5, 4.7},
+                                            {-2.5, -0.1, -1.7, 3.5, 2.5, -1.5},
+                                            {-2.5, -0.1, 4.5, 3.5, 2.5, 4.7}}));
+  const std::string chair = (test::source_dir() / "examples/meshes/armchair.obj").string();
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [
+      {"name": "armchair", "mesh": ")" + chair + R"(", "target": true},
+      {"name": "room", "mesh": "room.obj"}],
+      "start": {"position": [0.5, 3.5], "facing_deg": 180}, "end": {"position": [2.5, 1.5]}})");
+  const CliRun r = run(gen_args((dir / "s.json").string(), dir / "out", "--seed 4 -q"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto report = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
+  ASSERT_EQ(report["objects"][1]["name"], "room");
+  EXPECT_EQ(report["objects"][1]["pct_frames"].get<double>(), 0.0) << report["objects"].dump();
+  const auto& smp = report["samples"][0];
+  EXPECT_TRUE(smp.contains("pct_frames_below_floor"));
+  EXPECT_TRUE(smp.contains("max_below_floor_cm"));
 }
 
 TEST(Generate, WithoutGuidanceTheLengthHeadChoosesK) {
