@@ -105,12 +105,8 @@ SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
   }
   idx.embree = std::make_unique<EmbreeIndex>(meshes);
   idx.cgal = std::make_unique<CgalIndex>(meshes, closed);
-  VoxelGridGeometry g;
-  g.voxel = voxel;
-  g.origin = all.min - Eigen::Vector3d::Constant(voxel);
-  g.nx = static_cast<int>(std::ceil((all.max.x() - all.min.x()) / voxel)) + 2;
-  g.ny = static_cast<int>(std::ceil((all.max.y() - all.min.y()) / voxel)) + 2;
-  g.nz = static_cast<int>(std::ceil((all.max.z() - all.min.z()) / voxel)) + 2;
+  // The objects' box with one voxel of margin on every side (below the lowest object too).
+  const VoxelGridGeometry g = grid_around(all, voxel, voxel, 0.0, all.min.y() - voxel, voxel);
   idx.grid = g;
   idx.floor = scene.file.floor;
   // Surface voxels are "near" (exact test per point). Every other voxel lies wholly on one

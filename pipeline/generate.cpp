@@ -112,7 +112,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   SceneFeatures features;
   {
     ScopedTimer timer(timing, "features");
-    features = scene_features(scene, plans.plans[0].occupancy, o.threads);
+    features = scene_features(scene, plans.plans[0].map->occupancy, o.threads);
   }
   const StageContext ctx{o, features, timing};
   std::vector<Root> goal_roots;

@@ -30,7 +30,7 @@ json anchor_json(const Anchor& a) {
 }  // namespace
 
 json plan_to_json(const Scene& scene, const ScenePlan& plan, const PlanOptions& opt, const TimingContext* timing) {
-  const GridGeometry2& g = plan.walkable.geom;
+  const GridGeometry2& g = plan.map->walkable.geom;
   json j;
   j["waymark_plan"] = 1;
   j["scene"] = scene.file.path.filename().string();
@@ -38,14 +38,14 @@ json plan_to_json(const Scene& scene, const ScenePlan& plan, const PlanOptions& 
                {"cell", opt.voxel},
                {"width", g.width},
                {"height", g.height},
-               {"voxels", {plan.occupancy.geom.nx, plan.occupancy.geom.ny, plan.occupancy.geom.nz}},
-               {"blocked_cells", plan.walkable.blocked_count()},
-               {"inflated_cells", plan.inflated.map.blocked_count()},
+               {"voxels", {plan.map->occupancy.geom.nx, plan.map->occupancy.geom.ny, plan.map->occupancy.geom.nz}},
+               {"blocked_cells", plan.map->walkable.blocked_count()},
+               {"inflated_cells", plan.map->inflated.map.blocked_count()},
                {"walkable_band", {opt.min_height, opt.max_height}},
                {"body_radius", opt.body_radius}};
   j["target"] = {{"name", scene.target()->spec.name}, {"action", action_name(scene.target()->spec.action)}};
   json cands = json::array();
-  for (const auto& a : plan.anchors) cands.push_back(anchor_json(a));
+  for (const auto& a : plan.map->anchors) cands.push_back(anchor_json(a));
   j["anchor"] = anchor_json(plan.anchor);
   j["anchor_index"] = opt.anchor_index;
   j["anchor_candidates"] = cands;
@@ -114,7 +114,7 @@ const char* const kSamplePalette[] = {"#e377c2", "#8c564b", "#17becf", "#bcbd22"
 }  // namespace
 
 std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamples* samples) {
-  const GridGeometry2& g = plan.walkable.geom;
+  const GridGeometry2& g = plan.map->walkable.geom;
   const double W = g.width * g.cell, H = g.height * g.cell;
   const double px = 100.0;  // pixels per metre
   const double top = 30;    // title band
@@ -153,8 +153,8 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
     }
     s << "</g>\n";
   };
-  runs(plan.inflated.map, "#f3d9b1");
-  runs(plan.walkable, "#6b6b6b");
+  runs(plan.map->inflated.map, "#f3d9b1");
+  runs(plan.map->walkable, "#6b6b6b");
   const char* colours[] = {"#1f77b4", "#2ca02c"};
   for (std::size_t li = 0; li < plan.legs.size(); ++li) {
     const auto& leg = plan.legs[li];

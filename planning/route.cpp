@@ -37,7 +37,7 @@ std::string obstacle_names(const Scene& scene, const Eigen::Vector2d& p, double 
 Eigen::Vector2i place_endpoint(const Scene& scene, const ScenePlan& plan, const PlanOptions& opt,
                                const Eigen::Vector2d& p, const char* what, Eigen::Vector2d* snapped,
                                std::vector<std::string>* warnings) {
-  const GridGeometry2& g = plan.walkable.geom;
+  const GridGeometry2& g = plan.map->walkable.geom;
   const std::string file = scene.file.path.string() + ": ";
   if (!g.contains(p)) {
     std::ostringstream s;
@@ -46,11 +46,11 @@ Eigen::Vector2i place_endpoint(const Scene& scene, const ScenePlan& plan, const 
     throw Error(s.str(), ErrorKind::Plan);
   }
   Eigen::Vector2i c = g.cell_of(p);
-  if (plan.walkable.is_blocked(c.x(), c.y()))
+  if (plan.map->walkable.is_blocked(c.x(), c.y()))
     throw Error(file + what + " " + fmt_point(p) + " is inside obstacle " + obstacle_names(scene, p, g.cell),
                 ErrorKind::Plan);
   *snapped = p;
-  if (!plan.inflated.map.is_blocked(c.x(), c.y())) return c;
+  if (!plan.map->inflated.map.is_blocked(c.x(), c.y())) return c;
   // Within the body radius of an obstacle: move to the nearest free cell nearby.
   const int reach = static_cast<int>(std::ceil(opt.max_snap / g.cell));
   double best = 1e300;
@@ -58,7 +58,7 @@ Eigen::Vector2i place_endpoint(const Scene& scene, const ScenePlan& plan, const 
   for (int dy = -reach; dy <= reach; ++dy)
     for (int dx = -reach; dx <= reach; ++dx) {
       int x = c.x() + dx, y = c.y() + dy;
-      if (x < 0 || y < 0 || x >= g.width || y >= g.height || plan.inflated.map.is_blocked(x, y)) continue;
+      if (x < 0 || y < 0 || x >= g.width || y >= g.height || plan.map->inflated.map.is_blocked(x, y)) continue;
       double d = (g.centre(x, y) - p).norm();
       if (d < best - 1e-12) {
         best = d;
@@ -112,18 +112,17 @@ PlannedLeg make_leg(const char* name, const GridGeometry2& g, const GridView& in
 
 }  // namespace
 
-ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* timing) {
+PlanningMap build_planning_map(const Scene& scene, const PlanOptions& opt, TimingContext* timing) {
   const std::string file = scene.file.path.string() + ": ";
   if (!scene.file.start) throw Error(file + "\"start\" is required for planning");
   if (!scene.target()) throw Error(file + "no object has \"target\": true (planning needs one)", ErrorKind::Input);
   if (!(opt.body_radius >= 0)) throw Error("body radius must not be negative");
-
-  ScenePlan plan;
+  PlanningMap map;
   std::vector<VoxelizeInput> inputs;
   for (const auto& o : scene.objects) inputs.push_back({&o.world, o.checks.solid()});
   {
     ScopedTimer t(timing, "voxelize");
-    plan.occupancy = voxelize(inputs, scene_grid_geometry(scene, opt.voxel), opt.threads);
+    map.occupancy = voxelize(inputs, scene_grid_geometry(scene, opt.voxel), opt.threads);
   }
   {
     ScopedTimer t(timing, "walkable_map");
@@ -131,22 +130,37 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
     wo.min_height = opt.min_height;
     wo.max_height = opt.max_height;
     wo.threads = opt.threads;
-    plan.walkable = build_walkable_map(inputs, plan.occupancy, scene.file.floor, wo);
-    plan.inflated = inflate(plan.walkable, opt.body_radius, opt.threads);
+    map.walkable = build_walkable_map(inputs, map.occupancy, scene.file.floor, wo);
+    map.inflated = inflate(map.walkable, opt.body_radius, opt.threads);
   }
   {
     ScopedTimer t(timing, "anchors");
-    plan.anchors = target_anchors(scene);
+    map.anchors = target_anchors(scene);
   }
-  if (opt.anchor_index < 0 || opt.anchor_index >= static_cast<int>(plan.anchors.size()))
+  return map;
+}
+
+ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* timing) {
+  return plan_on_map(scene, std::make_shared<const PlanningMap>(build_planning_map(scene, opt, timing)), opt, timing);
+}
+
+ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map, const PlanOptions& opt,
+                      TimingContext* timing) {
+  const std::string file = scene.file.path.string() + ": ";
+  if (!scene.file.start) throw Error(file + "\"start\" is required for planning");
+  if (!scene.target()) throw Error(file + "no object has \"target\": true (planning needs one)", ErrorKind::Input);
+  ScenePlan plan;
+  plan.map = std::move(map);
+  const PlanningMap& m = *plan.map;
+  if (opt.anchor_index < 0 || opt.anchor_index >= static_cast<int>(m.anchors.size()))
     throw Error("anchor index " + std::to_string(opt.anchor_index) + " is out of range: the target has " +
-                    std::to_string(plan.anchors.size()) + " anchor candidates",
+                    std::to_string(m.anchors.size()) + " anchor candidates",
                 ErrorKind::Plan);
-  plan.anchor = plan.anchors[static_cast<std::size_t>(opt.anchor_index)];
+  plan.anchor = m.anchors[static_cast<std::size_t>(opt.anchor_index)];
 
   ScopedTimer t(timing, "plan");
-  const GridGeometry2& g = plan.walkable.geom;
-  const GridView inflated = view_of(plan.inflated.map);
+  const GridGeometry2& g = m.walkable.geom;
+  const GridView inflated = view_of(m.inflated.map);
   Eigen::Vector2d start_pt;
   Eigen::Vector2i start_c =
       place_endpoint(scene, plan, opt, scene.file.start->position, "start", &start_pt, &plan.warnings);
@@ -180,7 +194,7 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
       const Eigen::Vector2d p = anchor2 + d * dir;
       if (!g.contains(p)) break;
       Eigen::Vector2i c = g.cell_of(p);
-      if (!plan.inflated.map.is_blocked(c.x(), c.y())) {
+      if (!m.inflated.map.is_blocked(c.x(), c.y())) {
         approach_c = c;
         found = true;
       }

@@ -5,6 +5,7 @@
 // milestones. Leg 1 ends at the anchor (the final steps from the approach to the seat);
 // leg 2 starts there. Impossible tasks (start/end outside the bounds or inside an obstacle,
 // no approach, no path, no anchor) throw Error(Plan) with a message naming what failed.
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -37,12 +38,20 @@ struct PlannedLeg {
   std::size_t expanded = 0;
 };
 
-struct ScenePlan {
+// The expensive part of planning, built once per scene and options and shared by the plans
+// toward every anchor candidate: the occupancy grid, the walkable map and its inflation by
+// the body radius, and the target's anchor candidates.
+struct PlanningMap {
   OccupancyGrid occupancy;
   WalkableMap walkable;
   InflatedMap inflated;
-  std::vector<Anchor> anchors;  // every candidate
-  Anchor anchor;                // the chosen one
+  std::vector<Anchor> anchors;  // every candidate, best first
+};
+PlanningMap build_planning_map(const Scene& scene, const PlanOptions& options = {}, TimingContext* timing = nullptr);
+
+struct ScenePlan {
+  std::shared_ptr<const PlanningMap> map;  // shared by the plans of one scene
+  Anchor anchor;                           // the chosen candidate
   Eigen::Vector2d approach = Eigen::Vector2d::Zero();
   Eigen::Vector2d start = Eigen::Vector2d::Zero(), end = Eigen::Vector2d::Zero();
   bool has_end = false;
@@ -51,6 +60,10 @@ struct ScenePlan {
   std::vector<std::string> warnings;
 };
 
+// The route toward options.anchor_index over a built map (A*, string pulling, milestones).
+ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map, const PlanOptions& options = {},
+                      TimingContext* timing = nullptr);
+// build_planning_map, then plan_on_map.
 ScenePlan plan_scene(const Scene& scene, const PlanOptions& options = {}, TimingContext* timing = nullptr);
 
 }  // namespace waymark

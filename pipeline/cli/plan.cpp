@@ -88,7 +88,7 @@ int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out,
     out << "planned " << o.scene << " -> " << o.out_dir << "/plan.json, plan.svg\n";
     out << "  target \"" << scene.target()->spec.name << "\" (" << action_name(scene.target()->spec.action)
         << "), anchor (" << plan.anchor.position.x() << ", " << plan.anchor.position.z() << ") facing "
-        << plan.anchor.facing_deg << "°, " << plan.anchors.size() << " candidate(s)\n";
+        << plan.anchor.facing_deg << "°, " << plan.map->anchors.size() << " candidate(s)\n";
     for (const auto& leg : plan.legs)
       out << "  leg " << leg.name << ": " << leg.length << " m, " << leg.milestones.size() << " guide milestones, "
           << leg.expanded << " cells expanded\n";

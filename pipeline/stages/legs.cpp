@@ -1,5 +1,6 @@
 // The plans of the samples (one per anchor candidate used) and the legs they make.
 #include <map>
+#include <memory>
 
 #include "core/error.h"
 #include "diffusion/rng.h"
@@ -9,24 +10,24 @@
 namespace waymark {
 
 SamplePlans plan_samples(const Scene& scene, const GenerateOptions& o, TimingContext* timing) {
-  ScopedTimer timer(timing, "plan");
   SamplePlans sp;
   std::map<int, std::size_t> plan_of_anchor;
   sp.sample_anchor.assign(static_cast<std::size_t>(o.samples), 0);
   PlanOptions po = o.plan;
   po.anchor_index = 0;
   po.threads = o.threads;
-  sp.plans.push_back(plan_scene(scene, po, nullptr));
+  // The map once; a route per anchor candidate used.
+  const auto map = std::make_shared<const PlanningMap>(build_planning_map(scene, po, timing));
+  sp.plans.push_back(plan_on_map(scene, map, po, timing));
   plan_of_anchor[0] = 0;
-  const int candidates =
-      static_cast<int>(std::min<std::size_t>(kAnchorCandidates, sp.plans[0].anchors.size()));
+  const int candidates = static_cast<int>(std::min<std::size_t>(kAnchorCandidates, map->anchors.size()));
   for (int s = 1; s < o.samples; ++s) {
     int a = std::min(candidates - 1,
                      static_cast<int>(counter_uniform(o.seed, stream_id(s, kAnchorStream, 0), 0) * candidates));
     if (!plan_of_anchor.count(a)) {
       try {
         po.anchor_index = a;
-        sp.plans.push_back(plan_scene(scene, po, nullptr));
+        sp.plans.push_back(plan_on_map(scene, map, po, timing));
         plan_of_anchor[a] = sp.plans.size() - 1;
       } catch (const Error&) {
         a = 0;  // that candidate cannot be reached: fall back to the best

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include "motion/metrics.h"
 #include "motion/representation.h"
 #include "motion/rotation.h"
+#include "pipeline/stages/stages.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -237,6 +239,32 @@ TEST(Generate, ARoomShellsFloorSlabIsNotAnObstacle) {
   const auto& smp = report["samples"][0];
   EXPECT_TRUE(smp.contains("pct_frames_below_floor"));
   EXPECT_TRUE(smp.contains("max_below_floor_cm"));
+}
+
+// Build once, query many: the planning map (voxels, walkable map, inflation, anchors) is
+// built once per generate and shared by the routes toward every anchor candidate the samples
+// draw, and the timing context sees each part.
+TEST(Generate, SamplesShareOnePlanningMapAndEveryPlanningStageIsTimed) {
+  const Scene scene = load_scene(example("cluttered_room"));
+  GenerateOptions o;
+  o.samples = 12;
+  TimingContext timing;
+  const SamplePlans sp = plan_samples(scene, o, &timing);
+  ASSERT_GT(sp.plans.size(), 1u);  // 12 samples draw among the best 4 candidates
+  for (const ScenePlan& p : sp.plans) EXPECT_EQ(p.map.get(), sp.plans[0].map.get());
+  std::vector<std::string> names;
+  for (const auto& [name, secs] : timing.stages()) names.push_back(name);
+  for (const char* stage : {"voxelize", "walkable_map", "anchors", "plan"})
+    EXPECT_NE(std::find(names.begin(), names.end(), stage), names.end()) << stage;
+  // Each plan equals planning that candidate on its own.
+  for (std::size_t s = 0; s < sp.sample_plan.size(); ++s) {
+    PlanOptions po = o.plan;
+    po.anchor_index = sp.sample_anchor[s];
+    const ScenePlan alone = plan_scene(scene, po);
+    const ScenePlan& shared = sp.plans[sp.sample_plan[s]];
+    ASSERT_EQ(alone.legs.size(), shared.legs.size());
+    for (std::size_t l = 0; l < alone.legs.size(); ++l) EXPECT_EQ(alone.legs[l].path, shared.legs[l].path);
+  }
 }
 
 TEST(Generate, WithoutGuidanceTheLengthHeadChoosesK) {

@@ -25,14 +25,14 @@ TEST(Route, ExamplePlansStayInFreeSpaceAndEndAtTheAnchor) {
     Scene scene = load_scene(test::source_dir() / "examples" / name / "scene.json");
     ScenePlan plan = plan_scene(scene);
     ASSERT_EQ(plan.legs.size(), 2u);
-    const GridGeometry2& g = plan.inflated.map.geom;
-    const GridView view{plan.inflated.map.blocked.data(), g.width, g.height};
+    const GridGeometry2& g = plan.map->inflated.map.geom;
+    const GridView view{plan.map->inflated.map.blocked.data(), g.width, g.height};
     for (const auto& leg : plan.legs) {
       EXPECT_GE(leg.milestones.size(), 3u);
       EXPECT_LE(leg.milestones.size(), 19u);
       for (const auto& p : leg.grid_path) {
         Eigen::Vector2i c = g.cell_of(p);
-        EXPECT_FALSE(plan.inflated.map.is_blocked(c.x(), c.y()));
+        EXPECT_FALSE(plan.map->inflated.map.is_blocked(c.x(), c.y()));
       }
       // Every smoothed segment between the first and last (which join the anchor) is in
       // line of sight on the inflated map.
