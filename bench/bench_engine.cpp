@@ -68,10 +68,9 @@ void BM_LibTorchForward(benchmark::State& state) {
 
 void BM_EngineForward(benchmark::State& state) {
   Pair p(kStages[static_cast<std::size_t>(state.range(0))], static_cast<int>(state.range(1)));
-  set_engine_threads(2);
   const std::vector<int> t(static_cast<std::size_t>(p.batch), 500);
   for (auto _ : state)
-    benchmark::DoNotOptimize(p.engine.forward(p.ex, p.es, t, p.batch, p.tokens, nullptr, &p.enc).data());
+    benchmark::DoNotOptimize(p.engine.forward(p.ex, p.es, t, p.batch, p.tokens, nullptr, &p.enc, 2).data());
   state.SetLabel(kStages[static_cast<std::size_t>(state.range(0))]);
 }
 

@@ -18,7 +18,8 @@ RowMatrix code_inputs(const std::vector<int>& codes, int batch, int n, int k) {
 }
 
 std::vector<int> sample_codes(const StageNetwork& gpt, const Conditions& conditions, int batch, int n,
-                              double temperature, std::uint64_t seed, const std::vector<std::uint64_t>& sample_ids) {
+                              double temperature, std::uint64_t seed, const std::vector<std::uint64_t>& sample_ids,
+                              int threads) {
   const Architecture& a = gpt.architecture();
   const int k = a.output_dim;
   if (!a.causal) throw Error("model " + a.stage + ": code sampling needs a causal network");
@@ -26,13 +27,13 @@ std::vector<int> sample_codes(const StageNetwork& gpt, const Conditions& conditi
     throw Error("model " + a.stage + ": input width " + std::to_string(a.input_dim) + " does not fit " +
                 std::to_string(n) + " codes of " + std::to_string(k));
   if (sample_ids.size() != static_cast<std::size_t>(batch)) throw Error("sample_codes: one id per sample is needed");
-  const EncodedConditions enc = gpt.encode(conditions, batch, n);
+  const EncodedConditions enc = gpt.encode(conditions, batch, n, threads);
   std::vector<int> codes(static_cast<std::size_t>(batch) * static_cast<std::size_t>(n), -1);
   const std::vector<int> t(static_cast<std::size_t>(batch), 0);
   for (int i = 0; i < n; ++i) {
     // Causal attention: later (still unknown) tokens do not change token i's output.
     const RowMatrix in = code_inputs(codes, batch, n, k);
-    const RowMatrix logits = gpt.forward(in, RowMatrix(), t, batch, n, nullptr, &enc);
+    const RowMatrix logits = gpt.forward(in, RowMatrix(), t, batch, n, nullptr, &enc, threads);
     for (int b = 0; b < batch; ++b) {
       const auto row = logits.row(static_cast<Eigen::Index>(b) * n + i);
       int pick = 0;

@@ -18,6 +18,7 @@ RowMatrix code_inputs(const std::vector<int>& codes, int batch, int n, int codes
 
 // Samples n codes per batch element. temperature <= 0 picks the most likely code.
 std::vector<int> sample_codes(const StageNetwork& gpt, const Conditions& conditions, int batch, int n,
-                              double temperature, std::uint64_t seed, const std::vector<std::uint64_t>& sample_ids);
+                              double temperature, std::uint64_t seed, const std::vector<std::uint64_t>& sample_ids,
+                              int threads = 0);
 
 }  // namespace waymark

@@ -9,15 +9,11 @@
 namespace waymark {
 
 namespace {
-int g_engine_threads = 0;
 constexpr Eigen::Index kRowBlock = 64;
 constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 }  // namespace
 
-void set_engine_threads(int threads) { g_engine_threads = threads; }
-int engine_threads() { return g_engine_threads > 0 ? g_engine_threads : default_thread_count(); }
-
-RowMatrix Linear::forward(const RowMatrix& x) const {
+RowMatrix Linear::forward(const RowMatrix& x, int threads) const {
   if (x.cols() != weight.cols())
     throw Error("Linear: input has " + std::to_string(x.cols()) + " features, the layer expects " +
                 std::to_string(weight.cols()));
@@ -29,7 +25,7 @@ RowMatrix Linear::forward(const RowMatrix& x) const {
     const Eigen::Index r0 = static_cast<Eigen::Index>(i) * kRowBlock, n = std::min(kRowBlock, x.rows() - r0);
     y.middleRows(r0, n).noalias() = x.middleRows(r0, n) * weight.transpose();
   };
-  parallel_interleaved(static_cast<std::size_t>(blocks), flops > 2e7 ? engine_threads() : 1, block);
+  parallel_interleaved(static_cast<std::size_t>(blocks), flops > 2e7 ? threads : 1, block);
   if (bias.size()) y.rowwise() += bias.transpose();
   return y;
 }
@@ -60,18 +56,18 @@ void silu_inplace(RowMatrix& x) {
 }
 
 RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
-                                      const std::vector<std::uint8_t>* key_padding) const {
+                                      const std::vector<std::uint8_t>* key_padding, int threads) const {
   const Eigen::Index d = x.cols();
   if (x.rows() != static_cast<Eigen::Index>(batch) * tokens) throw Error("attention: rows != batch × tokens");
   if (heads <= 0 || d % heads != 0) throw Error("attention: model width is not divisible by the head count");
   if (key_padding && key_padding->size() != static_cast<std::size_t>(x.rows()))
     throw Error("attention: key padding mask has the wrong size");
   const Eigen::Index dh = d / heads;
-  const RowMatrix qkv = in_proj.forward(x);  // [rows, 3d]
+  const RowMatrix qkv = in_proj.forward(x, threads);  // [rows, 3d]
   RowMatrix attended(x.rows(), d);
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
   const bool is_causal = causal;
-  parallel_interleaved(static_cast<std::size_t>(batch), batch > 1 ? engine_threads() : 1, [&](std::size_t bi, int) {
+  parallel_interleaved(static_cast<std::size_t>(batch), batch > 1 ? threads : 1, [&](std::size_t bi, int) {
     const int b = static_cast<int>(bi);
     RowMatrix scores(tokens, tokens);
     const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
@@ -98,7 +94,7 @@ RowMatrix MultiHeadAttention::forward(const RowMatrix& x, int batch, int tokens,
       attended.block(r0, h * dh, tokens, dh).noalias() = scores * v;
     }
   });
-  return out_proj.forward(attended);
+  return out_proj.forward(attended, threads);
 }
 
 RowMatrix sinusoid_table(int rows, int dim) {

@@ -14,13 +14,13 @@ using Vecf = Eigen::VectorXf;
 struct Linear {
   RowMatrix weight;                             // [out, in]
   Vecf bias;                                    // [out]
-  RowMatrix forward(const RowMatrix& x) const;  // x W^T + b (large inputs: fixed 64-row blocks in parallel)
+  // x W^T + b. Large inputs run in fixed 64-row blocks on `threads` threads (0: all cores),
+  // so the result is bit-identical for any thread count.
+  RowMatrix forward(const RowMatrix& x, int threads = 0) const;
 };
 
 // Threads the engine's matrix products and attention use (0 = default_thread_count()).
 // Work is split into fixed blocks whatever the count, so results are bit-identical for any.
-void set_engine_threads(int threads);
-int engine_threads();
 
 struct LayerNorm {
   Vecf weight, bias;
@@ -38,8 +38,8 @@ struct MultiHeadAttention {
   Linear out_proj;      // [d, d]
   // Self-attention within each of `batch` blocks of `tokens` rows. `key_padding` (optional,
   // batch · tokens entries): nonzero marks a key that no query may attend to.
-  RowMatrix forward(const RowMatrix& x, int batch, int tokens,
-                    const std::vector<std::uint8_t>* key_padding = nullptr) const;
+  RowMatrix forward(const RowMatrix& x, int batch, int tokens, const std::vector<std::uint8_t>* key_padding = nullptr,
+                    int threads = 0) const;
 };
 
 // The sinusoid table of "Attention is all you need": row p, column 2i = sin(p / 10000^(2i/d)),

@@ -259,7 +259,7 @@ SafetensorsFile StageNetwork::to_file(bool f16) const {
   return f;
 }
 
-EncodedConditions StageNetwork::encode(const Conditions& c, int batch, int tokens) const {
+EncodedConditions StageNetwork::encode(const Conditions& c, int batch, int tokens, int threads) const {
   const Architecture& a = arch_;
   const std::string who = "model " + a.stage + ": ";
   if (static_cast<int>(c.prefix.size()) != a.prefix_tokens())
@@ -276,14 +276,14 @@ EncodedConditions StageNetwork::encode(const Conditions& c, int batch, int token
       throw Error(who + "prefix condition " + std::to_string(j) + " is " + std::to_string(m.rows()) + " x " +
                   std::to_string(m.cols()) + ", expected " + std::to_string(batch) + " x " +
                   std::to_string(a.prefix[static_cast<std::size_t>(j)]));
-    const RowMatrix emb = cond_[static_cast<std::size_t>(j)].forward(m);
+    const RowMatrix emb = cond_[static_cast<std::size_t>(j)].forward(m, threads);
     for (int b = 0; b < batch; ++b) e.prefix.row(static_cast<Eigen::Index>(b) * P + j) = emb.row(b);
   }
   if (a.frame_cond > 0) {
     if (c.frame.rows() != static_cast<Eigen::Index>(batch) * tokens || c.frame.cols() != a.frame_cond)
       throw Error(who + "the frame condition must be " + std::to_string(batch * tokens) + " x " +
                   std::to_string(a.frame_cond));
-    e.frame = frame_cond_.forward(c.frame);
+    e.frame = frame_cond_.forward(c.frame, threads);
   } else if (c.frame.size()) {
     throw Error(who + "this model takes no frame condition");
   }
@@ -291,22 +291,22 @@ EncodedConditions StageNetwork::encode(const Conditions& c, int batch, int token
 }
 
 RowMatrix StageNetwork::run_layers(RowMatrix h, const RowMatrix* temb, int batch, int seq,
-                                   const std::vector<std::uint8_t>* key_padding) const {
+                                   const std::vector<std::uint8_t>* key_padding, int threads) const {
   for (const DecoderLayer& L : layers_) {
-    RowMatrix att = L.self_attn.forward(h, batch, seq, key_padding);
+    RowMatrix att = L.self_attn.forward(h, batch, seq, key_padding, threads);
     if (temb) {
-      const RowMatrix tp = L.time_proj.forward(*temb);
+      const RowMatrix tp = L.time_proj.forward(*temb, threads);
       for (int b = 0; b < batch; ++b) att.middleRows(static_cast<Eigen::Index>(b) * seq, seq).rowwise() += tp.row(b);
     }
     h = L.norm1.forward(h + att);
-    RowMatrix ff = L.linear1.forward(h);
+    RowMatrix ff = L.linear1.forward(h, threads);
     activate(ff, arch_.activation);
-    h = L.norm2.forward(h + L.linear2.forward(ff));
+    h = L.norm2.forward(h + L.linear2.forward(ff, threads));
   }
   return h;
 }
 
-RowMatrix StageNetwork::length_logits(const EncodedConditions& cond) const {
+RowMatrix StageNetwork::length_logits(const EncodedConditions& cond, int threads) const {
   const Architecture& a = arch_;
   if (a.length_classes == 0) throw Error("model " + a.stage + " has no length head");
   const int P = a.prefix_tokens(), batch = cond.batch;
@@ -316,17 +316,17 @@ RowMatrix StageNetwork::length_logits(const EncodedConditions& cond) const {
     h.row(static_cast<Eigen::Index>(b) * P) = length_token_.transpose();
     h.middleRows(static_cast<Eigen::Index>(b) * P, P) += positions_.topRows(P);
   }
-  h = run_layers(std::move(h), nullptr, batch, P, nullptr);
+  h = run_layers(std::move(h), nullptr, batch, P, nullptr, threads);
   RowMatrix first(batch, a.d_model);
   for (int b = 0; b < batch; ++b) first.row(b) = h.row(static_cast<Eigen::Index>(b) * P);
-  RowMatrix logits = length_out_.forward(first);
+  RowMatrix logits = length_out_.forward(first, threads);
   logits.leftCols(std::min(a.length_min, a.length_classes)).setConstant(-std::numeric_limits<float>::infinity());
   return logits;
 }
 
 RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond, const std::vector<int>& t, int batch,
                                 int tokens, const std::vector<std::uint8_t>* key_padding,
-                                const EncodedConditions* cond) const {
+                                const EncodedConditions* cond, int threads) const {
   const Architecture& a = arch_;
   const int P = a.prefix_tokens(), S = P + tokens;
   if (x_t.cols() != a.input_dim)
@@ -350,11 +350,11 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
       throw Error("model: diffusion step out of range");
     temb.row(b) = time_table_.row(t[static_cast<std::size_t>(b)]);
   }
-  temb = time1_.forward(temb);
+  temb = time1_.forward(temb, threads);
   silu_inplace(temb);
-  temb = time2_.forward(temb);
+  temb = time2_.forward(temb, threads);
 
-  RowMatrix emb = input_.forward(in);
+  RowMatrix emb = input_.forward(in, threads);
   if (a.frame_cond > 0) emb += cond->frame;
   RowMatrix h(static_cast<Eigen::Index>(batch) * S, a.d_model);
   for (int b = 0; b < batch; ++b) {
@@ -372,7 +372,7 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
       for (int i = 0; i < tokens; ++i)
         pad[static_cast<std::size_t>(b * S + P + i)] = (*key_padding)[static_cast<std::size_t>(b * tokens + i)];
   }
-  h = run_layers(std::move(h), &temb, batch, S, key_padding ? &pad : nullptr);
+  h = run_layers(std::move(h), &temb, batch, S, key_padding ? &pad : nullptr, threads);
   RowMatrix hf(static_cast<Eigen::Index>(batch) * tokens, a.d_model);
   for (int b = 0; b < batch; ++b)
     hf.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens) =
@@ -380,10 +380,10 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
   // FiLM residual head: merge [embedding, output], scale and shift from the time embedding.
   RowMatrix cat(hf.rows(), 2 * a.d_model);
   cat << emb, hf;
-  RowMatrix m = merge_.forward(cat);
+  RowMatrix m = merge_.forward(cat, threads);
   RowMatrix tt = temb;
   silu_inplace(tt);
-  const RowMatrix ss = film_.forward(tt);  // [batch, 2d]: scale, shift
+  const RowMatrix ss = film_.forward(tt, threads);  // [batch, 2d]: scale, shift
   for (int b = 0; b < batch; ++b) {
     auto rows = m.middleRows(static_cast<Eigen::Index>(b) * tokens, tokens);
     const auto scale = ss.row(b).head(a.d_model), shift = ss.row(b).tail(a.d_model);
@@ -391,7 +391,7 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
       rows.row(r) = (rows.row(r).array() * (1.0f + scale.array()) + shift.array()).matrix();
   }
   activate(m, a.activation);
-  RowMatrix y = out_.forward(m + hf);
+  RowMatrix y = out_.forward(m + hf, threads);
   if (a.skip_sigma > 0) {
     const double s2 = a.skip_sigma * a.skip_sigma;
     for (int b = 0; b < batch; ++b) {

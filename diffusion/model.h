@@ -101,16 +101,17 @@ class StageNetwork {
 
   // x̂₀ for `batch` blocks of `tokens` rows of x_t at diffusion steps t (one per block).
   // `self_cond` (same shape as x_t) is the previous x̂₀ or zeros; `key_padding` as in
-  // MultiHeadAttention.
+  // MultiHeadAttention. `threads`: workers of the matrix products (0: all cores); the result
+  // is bit-identical for any count.
   // `cond` is required when the architecture has conditions (it is validated against it).
   RowMatrix forward(const RowMatrix& x_t, const RowMatrix& self_cond, const std::vector<int>& t, int batch, int tokens,
-                    const std::vector<std::uint8_t>* key_padding = nullptr,
-                    const EncodedConditions* cond = nullptr) const;
+                    const std::vector<std::uint8_t>* key_padding = nullptr, const EncodedConditions* cond = nullptr,
+                    int threads = 0) const;
 
   // The condition embeddings of a batch (checks every shape).
-  EncodedConditions encode(const Conditions& c, int batch, int tokens) const;
+  EncodedConditions encode(const Conditions& c, int batch, int tokens, int threads = 0) const;
   // Length-head logits [batch, classes] (masked classes are −inf).
-  RowMatrix length_logits(const EncodedConditions& cond) const;
+  RowMatrix length_logits(const EncodedConditions& cond, int threads = 0) const;
 
   const Architecture& architecture() const { return arch_; }
   const Normalization& normalization() const { return norm_; }
@@ -120,7 +121,7 @@ class StageNetwork {
 
  private:
   RowMatrix run_layers(RowMatrix h, const RowMatrix* temb, int batch, int seq,
-                       const std::vector<std::uint8_t>* key_padding) const;
+                       const std::vector<std::uint8_t>* key_padding, int threads) const;
 
   Architecture arch_;
   Normalization norm_;

@@ -48,7 +48,7 @@ RowMatrix ddim_sample(const Denoiser& model, const NoiseSchedule& sch, Eigen::In
   // fill in parallel, each writing its own rows, so the values never depend on threads.
   auto noise = [&](RowMatrix& z, std::uint64_t step) {
     const auto n = static_cast<std::uint64_t>(per * cols);
-    parallel_interleaved(sample_ids.size(), sample_ids.size() > 1 ? engine_threads() : 1, [&](std::size_t s, int) {
+    parallel_interleaved(sample_ids.size(), sample_ids.size() > 1 ? opt.threads : 1, [&](std::size_t s, int) {
       const std::uint64_t stream = noise_stream(sample_ids[s], step);
       float* out = z.data() + static_cast<Eigen::Index>(s) * per * cols;
       for (std::uint64_t k = 0; 2 * k < n; ++k) {

@@ -28,6 +28,7 @@ struct DdimOptions {
   double eta = 1.0;
   std::uint64_t seed = 0;
   bool clamp = true;  // x̂₀ to [−1, 1]
+  int threads = 0;     // for drawing the noise (0: all cores); values never depend on it
 };
 
 // Predicts x̂₀ for a batch at timestep t: x_t (rows = samples × tokens) -> x̂₀ (same shape).

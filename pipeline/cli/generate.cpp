@@ -89,7 +89,6 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   go.plan.threads = g.threads;
   go.progress = progress;
   if (!o.start_pose.empty()) go.start_pose = start_pose_from(o.start_pose);
-  set_engine_threads(g.threads);
   GenerateResult res = generate_motions(scene, models, go, &timing);
 
   progress("generate: collision check of " + std::to_string(res.samples.size()) + " samples");

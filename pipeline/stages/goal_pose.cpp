@@ -30,7 +30,7 @@ std::vector<Vec> sample_goal_poses(const PartVqVae& vq, const StageNetwork& gpt,
   }
   Conditions c;
   c.prefix = {rows_of(env, kEnvValues), rows_of(act, 2), rows_of(grid, kObjectGridValues)};
-  const std::vector<int> codes = sample_codes(gpt, c, samples, kCodeSlots, o.temperature, o.seed, ids);
+  const std::vector<int> codes = sample_codes(gpt, c, samples, kCodeSlots, o.temperature, o.seed, ids, o.threads);
   const RowMatrix x = vq.normalization().denormalize(vq.decode(codes, samples));
   std::vector<Vec> poses;
   for (int s = 0; s < samples; ++s) {

@@ -11,9 +11,10 @@ namespace waymark {
 namespace {
 
 // K drawn from the length head's softmax over kMinMilestones..19 (one uniform per leg).
-void draw_lengths(const StageNetwork& net, const Conditions& c, std::vector<Leg>& legs, std::uint64_t seed) {
+void draw_lengths(const StageNetwork& net, const Conditions& c, std::vector<Leg>& legs, std::uint64_t seed,
+                  int threads) {
   const int B = static_cast<int>(legs.size());
-  const RowMatrix logits = net.length_logits(net.encode(c, B, kMaxMilestones));
+  const RowMatrix logits = net.length_logits(net.encode(c, B, kMaxMilestones, threads), threads);
   for (int b = 0; b < B; ++b) {
     Leg& L = legs[static_cast<std::size_t>(b)];
     const auto row = logits.row(b);
@@ -69,8 +70,8 @@ void sample_milestone_points(const StageNetwork& net, std::vector<Leg>& legs, co
                 rows_of(style_goal, kTransformStyleDim)};
     return c;
   };
-  if (!o.guided) draw_lengths(net, conditions(), legs, o.seed);
-  const EncodedConditions enc = net.encode(conditions(), B, kMaxMilestones);
+  if (!o.guided) draw_lengths(net, conditions(), legs, o.seed, o.threads);
+  const EncodedConditions enc = net.encode(conditions(), B, kMaxMilestones, o.threads);
 
   // The guide: for milestone k its root seen from the previous guide milestone, from the
   // start and from the goal (x, z only; the facings stay free).

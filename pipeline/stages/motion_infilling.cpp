@@ -53,7 +53,7 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
   Conditions c;
   c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
   c.frame = rows_of(frame, kFrameCondDim);
-  const EncodedConditions enc = net.encode(c, W, kInfillWindow);
+  const EncodedConditions enc = net.encode(c, W, kInfillWindow, ctx.options.threads);
   const RowMatrix fixed_n = net.normalization().normalize(fixed);
   X0Hook inpaint = [&](RowMatrix& x0, int) { blend_towards(x0, fixed_n, mask, 0.0); };
   const RowMatrix x =

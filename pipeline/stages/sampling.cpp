@@ -36,7 +36,8 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   // or inpainted entries reach the network through it too (not only through x_t).
   RowMatrix sc = RowMatrix::Zero(static_cast<Eigen::Index>(batch) * tokens, D);
   Denoiser d = [&](const RowMatrix& xt, int t) {
-    return net.forward(xt, sc, std::vector<int>(static_cast<std::size_t>(batch), t), batch, tokens, pad, &enc);
+    return net.forward(xt, sc, std::vector<int>(static_cast<std::size_t>(batch), t), batch, tokens, pad, &enc,
+                       o.threads);
   };
   X0Hook keep = [&](RowMatrix& x0, int t) {
     if (hook) hook(x0, t);
@@ -46,6 +47,7 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   opt.steps = o.steps;
   opt.eta = o.eta;
   opt.seed = o.seed;
+  opt.threads = o.threads;
   return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, keep);
 }
 

@@ -44,7 +44,7 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
   c.prefix = {rows_of(first, kStateDim + 4), rows_of(last, kStateDim + 4), rows_of(grid, kObjectGridValues),
               rows_of(env_first, kEnvValues), rows_of(env_last, kEnvValues)};
   const int T = kSegment + 1;
-  const EncodedConditions enc = net.encode(c, S, T);
+  const EncodedConditions enc = net.encode(c, S, T, ctx.options.threads);
   const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, S, T, nullptr, ids, ctx.options, nullptr));
 
   // Accumulate every segment's frames into its leg (roots packed as x, z, fx, fz; actions
