@@ -41,6 +41,8 @@ find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(CGAL REQUIRED)
+# OpenMesh's own package (CGAL's FindOpenMesh module would shadow it).
+find_package(OpenMesh REQUIRED CONFIG)
 if(WAYMARK_TRAINING)
   # Imported targets are directory-scoped: found here so tests/ sees them too.
   find_package(Torch REQUIRED)

@@ -6,7 +6,7 @@ include(CMakePackageConfigHelpers)
 
 set(waymark_modules waymark_pipeline waymark_diffusion waymark_collision waymark_collision_tetgen
   waymark_collision_embree waymark_collision_cgal waymark_collision_geometry waymark_planning
-  waymark_motion waymark_scene waymark_scene_cgal waymark_core)
+  waymark_motion waymark_scene waymark_scene_cgal waymark_scene_openmesh waymark_core)
 if(WAYMARK_TRAINING)
   list(APPEND waymark_modules waymark_training)
 endif()

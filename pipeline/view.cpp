@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "motion/bvh.h"
+#include "scene/mesh_layer.h"
 #include "scene/scene.h"
 
 namespace waymark {
@@ -121,12 +122,19 @@ std::string build_view_html(const ViewOptions& o) {
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& ob = scene.objects[i];
     object_index[ob.spec.name] = static_cast<int>(i);
+    // Display copy: big meshes simplified (the checks used the exact mesh).
+    const TriangleMesh shown = decimate_for_display(ob.world, o.max_triangles);
     json pos = json::array(), idx = json::array();
-    for (const auto& v : ob.world.vertices)
+    for (const auto& v : shown.vertices)
       for (int k = 0; k < 3; ++k) pos.push_back(std::round(v[k] * 1000) / 1000);
-    for (const auto& f : ob.world.faces)
+    for (const auto& f : shown.faces)
       for (int k : f) idx.push_back(k);
-    objects.push_back({{"name", ob.spec.name}, {"target", ob.spec.target}, {"positions", pos}, {"indices", idx}});
+    objects.push_back({{"name", ob.spec.name},
+                       {"target", ob.spec.target},
+                       {"positions", pos},
+                       {"indices", idx},
+                       {"triangles", ob.world.faces.size()},
+                       {"shown_triangles", shown.faces.size()}});
   }
   const Bounds2 pb = scene.planning_bounds();
   json scene_j = {

@@ -9,9 +9,14 @@
 
 namespace waymark {
 
+// A page the size of the scene's triangles: an object with more than this many triangles
+// is shown simplified (OpenMesh quadric decimation, scene/mesh_layer.h) to this many.
+constexpr std::size_t kViewTriangleBudget = 20000;
+
 struct ViewOptions {
   std::filesystem::path out_dir;  // a folder written by `waymark generate`
   std::filesystem::path scene;    // empty: the scene recorded in OUT_DIR/report.json
+  std::size_t max_triangles = kViewTriangleBudget;  // per object, for display only
 };
 
 // True when this binary was built with the viewer's script (CMake option WAYMARK_VIEWER).

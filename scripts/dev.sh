@@ -2,10 +2,14 @@
 # The README's two quick-start commands:
 #   scripts/dev.sh demo   install what is missing, build, generate motions in the bundled cluttered room
 #   scripts/dev.sh test   install what is missing, build, run the whole test suite, then
+#                         compile the libraries for the other x86-64 instruction sets
+#                         (scripts/check-isa.sh: haswell and skylake-avx512, -Werror), run
 #                         the suite again under ASan + UBSan (clang, build-asan) and every
-#                         fuzzer for 20 s (WAYMARK_QUICK=1 skips these two steps)
-# Both build in ./build (Release, warnings as errors, -march=native, with the LibTorch
-# trainer; -j2 for 2-core machines).
+#                         fuzzer for 20 s (WAYMARK_QUICK=1 skips these three steps)
+# demo builds in ./build for this CPU (Release, -march=native, with the LibTorch trainer;
+# -j2 for 2-core machines) without -Werror: a compiler warning never stops a user's build.
+# test builds the same with warnings as errors: Waymark's own code stays warning-free, and
+# check-isa.sh proves it for the instruction sets of other machines too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,7 +20,9 @@ case "$mode" in
 esac
 
 scripts/install-deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_WERROR=ON -DWAYMARK_TRAINING=ON
+werror=OFF
+if [ "$mode" = test ]; then werror=ON; fi
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_WERROR=$werror -DWAYMARK_TRAINING=ON
 cmake --build build -j "${WAYMARK_JOBS:-2}"
 
 if [ "$mode" = demo ]; then
@@ -26,6 +32,7 @@ if [ "$mode" = demo ]; then
 else
   ctest --test-dir build -j "${WAYMARK_JOBS:-2}" --output-on-failure
   if [ "${WAYMARK_QUICK:-0}" != 1 ]; then
+    scripts/check-isa.sh
     scripts/sanitize.sh
     WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0 scripts/fuzz.sh "${WAYMARK_FUZZ_SECONDS:-20}"
   fi

@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   libembree-dev libtbb-dev
-  libassimp-dev libtet1.5-dev
+  libassimp-dev libtet1.5-dev libopenmesh-dev
   nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   # The trainer: LibTorch, and OpenBLAS so it does not fall back to the reference BLAS.

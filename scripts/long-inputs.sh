@@ -59,3 +59,34 @@ measure "check, 10-minute BVH (18000 frames), cluttered room" "$W" -q check exam
 measure "check, 841-frame BVH, cluttered room (for scale)" "$W" -q check examples/cluttered_room/scene.json "$work/seed/sample_000.bvh" -o "$work/check_short"
 measure "generate, 200k-triangle target scene, 1 sample" "$W" -q generate "$work/scene_200k.json" -o "$work/gen_200k"
 measure "generate, cluttered room (for scale), 1 sample" "$W" -q generate examples/cluttered_room/scene.json -o "$work/gen_room"
+
+# 3. The view page of the 200k scene: the ottoman simplified for display to the default
+# budget, and unsimplified (--max-triangles 100000000, the page as it was before OpenMesh
+# decimation). Page size, and the wall time of headless Chromium loading it until the first
+# frame is drawn (median of 3; an empty page's time is the browser's own start).
+browser="$(command -v chromium || true)"
+load_time() {  # PAGE -> median seconds
+  local t=()
+  for k in 1 2 3; do
+    local p; p="$(mktemp -d)"
+    local s; s=$(date +%s.%N)
+    "$browser" --headless --no-sandbox --disable-gpu --use-gl=swiftshader --enable-unsafe-swiftshader \
+      --virtual-time-budget=4000 --user-data-dir="$p" --dump-dom "file://$1" > "$p/dom.html" 2> /dev/null
+    t+=("$(awk -v a="$s" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }')")
+    grep -q 'data-status="ok"' "$p/dom.html" || [ "$1" = "$work/empty.html" ] || echo "  (page did not report ok: $1)"
+    rm -rf "$p"
+  done
+  printf '%s\n' "${t[@]}" | sort -n | sed -n 2p
+}
+"$W" -q view "$work/gen_200k" -o "$work/view_200k.html"
+"$W" -q view "$work/gen_200k" -o "$work/view_200k_full.html" --max-triangles 100000000
+for page in view_200k_full view_200k; do
+  echo "view page $page.html: $(stat -c %s "$work/$page.html") bytes"
+done
+if [ -n "$browser" ]; then
+  echo '<html><body data-status="ok"></body></html>' > "$work/empty.html"
+  echo "chromium load, empty page: $(load_time "$work/empty.html") s"
+  for page in view_200k_full view_200k; do
+    echo "chromium load, $page.html: $(load_time "$(pwd)/$work/$page.html") s"
+  done
+fi

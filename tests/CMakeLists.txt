@@ -24,7 +24,8 @@ waymark_test(test_scene
   scene/voxelize_test.cpp
   scene/walkable_map_test.cpp
   scene/anchors_test.cpp
-  scene/features_test.cpp)
+  scene/features_test.cpp
+  scene/mesh_layer_test.cpp)
 waymark_test(test_planning
   planning/astar_test.cpp
   planning/smoothing_test.cpp

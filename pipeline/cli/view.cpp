@@ -13,6 +13,7 @@ namespace {
 
 struct ViewCliOptions {
   std::string out_dir, scene, page;
+  std::size_t max_triangles = kViewTriangleBudget;
   bool json = false;
 };
 
@@ -20,6 +21,7 @@ int run_view(const ViewCliOptions& o, const GlobalOptions& g, std::ostream& out)
   ViewOptions vo;
   vo.out_dir = o.out_dir;
   vo.scene = o.scene;
+  vo.max_triangles = o.max_triangles;
   const std::string html = build_view_html(vo);
   const fs::path page = o.page.empty() ? fs::path(o.out_dir) / "view.html" : fs::path(o.page);
   ensure_output_dir(fs::absolute(page).parent_path());
@@ -41,6 +43,10 @@ void add_view(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<C
   view->add_option("OUT_DIR", vco->out_dir, "Folder written by 'waymark generate'")->required();
   view->add_option("-o,--out", vco->page, "Page to write (default OUT_DIR/view.html)");
   view->add_option("--scene", vco->scene, "Scene file (default: the one recorded in OUT_DIR/report.json)");
+  view->add_option("--max-triangles", vco->max_triangles,
+                   "Objects with more triangles are shown simplified to this many (display only)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{12}, std::size_t{100000000}));
   view->add_flag("--json", vco->json, "Print the page's path and size as JSON");
   commands.push_back({view, [vco, &g, io] { return run_view(*vco, g, io.out); }});
 }

@@ -170,6 +170,39 @@ TEST(View, GltfFormatPassesTheKhronosValidator) {
   EXPECT_EQ(files, 2);
 }
 
+// The page shows big objects simplified (OpenMesh quadric decimation) to --max-triangles and
+// says so; the report's checks were made on the exact mesh.
+TEST(View, BigObjectsAreSimplifiedForDisplayOnly) {
+  test::TempDir dir;
+  const fs::path out = dir / "out";
+  const std::string scene = (test::source_dir() / "examples/cluttered_room/scene.json").string();
+  ASSERT_EQ(test::run_waymark("generate " + scene + " -o " + out.string() + " --models " +
+                              (test::source_dir() / "models").string() + " --steps 2 -q")
+                .rc,
+            0);
+  ASSERT_EQ(test::run_waymark("view " + out.string() + " -o " + (dir / "full.html").string()).rc, 0);
+  ASSERT_EQ(test::run_waymark("view " + out.string() + " -o " + (dir / "small.html").string() + " --max-triangles 1000").rc,
+            0);
+  auto data = [](const std::string& html) {
+    const std::string open = "<script id=\"waymark-data\" type=\"application/json\">";
+    const std::size_t a = html.find(open) + open.size(), b = html.find("</script>", a);
+    return nlohmann::json::parse(html.substr(a, b - a));
+  };
+  const auto full = data(test::read_text(dir / "full.html")), small = data(test::read_text(dir / "small.html"));
+  const auto& sofa_full = full["scene"]["objects"][0];
+  const auto& sofa_small = small["scene"]["objects"][0];
+  ASSERT_EQ(sofa_small["name"], "sofa");
+  EXPECT_EQ(sofa_full["triangles"].get<int>(), 8004);
+  EXPECT_EQ(sofa_full["shown_triangles"].get<int>(), 8004);  // within the default budget
+  EXPECT_EQ(sofa_small["triangles"].get<int>(), 8004);
+  EXPECT_LE(sofa_small["shown_triangles"].get<int>(), 1000);
+  EXPECT_GT(sofa_small["shown_triangles"].get<int>(), 500);
+  EXPECT_EQ(sofa_small["indices"].size(), 3 * sofa_small["shown_triangles"].get<std::size_t>());
+  // Small objects stay as they are.
+  EXPECT_EQ(small["scene"]["objects"][1]["indices"], full["scene"]["objects"][1]["indices"]);
+  EXPECT_LT(test::read_text(dir / "small.html").size(), test::read_text(dir / "full.html").size());
+}
+
 TEST(View, MissingOrForeignFoldersAreClearErrors) {
   test::TempDir dir;
   test::CliRun r = test::run_waymark("view " + (dir / "nothing").string());

@@ -1,0 +1,67 @@
+#include "scene/mesh_layer.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace waymark {
+namespace {
+
+// A UV sphere of radius r: `rings` × `segments` quads split in two, poles as triangle fans.
+TriangleMesh sphere(double r, int rings, int segments) {
+  TriangleMesh m;
+  m.vertices.emplace_back(0, r, 0);
+  for (int i = 1; i < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      const double th = M_PI * i / rings, ph = 2 * M_PI * j / segments;
+      m.vertices.emplace_back(r * std::sin(th) * std::cos(ph), r * std::cos(th), r * std::sin(th) * std::sin(ph));
+    }
+  m.vertices.emplace_back(0, -r, 0);
+  const int south = static_cast<int>(m.vertices.size()) - 1;
+  auto at = [&](int i, int j) { return 1 + (i - 1) * segments + (j % segments); };
+  for (int j = 0; j < segments; ++j) m.faces.push_back({0, at(1, j + 1), at(1, j)});
+  for (int i = 1; i + 1 < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      m.faces.push_back({at(i, j), at(i, j + 1), at(i + 1, j + 1)});
+      m.faces.push_back({at(i, j), at(i + 1, j + 1), at(i + 1, j)});
+    }
+  for (int j = 0; j < segments; ++j) m.faces.push_back({south, at(rings - 1, j), at(rings - 1, j + 1)});
+  return m;
+}
+
+TEST(MeshLayer, DecimationMeetsTheBudgetAndKeepsTheShape) {
+  const TriangleMesh s = sphere(0.5, 120, 200);  // 47,600 triangles
+  ASSERT_GT(s.faces.size(), 40000u);
+  const TriangleMesh d = decimate_for_display(s, 4000);
+  EXPECT_LE(d.faces.size(), 4000u);
+  EXPECT_GT(d.faces.size(), 3000u);
+  // Every kept vertex is a vertex of the sphere (collapses keep one end), and every face's
+  // centre lies close to the sphere: the shape survives a 12-fold reduction.
+  double worst = 0;
+  for (const auto& f : d.faces) {
+    const Eigen::Vector3d c = (d.vertices[f[0]] + d.vertices[f[1]] + d.vertices[f[2]]) / 3.0;
+    worst = std::max(worst, std::abs(c.norm() - 0.5));
+  }
+  EXPECT_LT(worst, 0.01) << "largest distance of a face centre from the sphere (m)";
+  for (const auto& v : d.vertices) EXPECT_NEAR(v.norm(), 0.5, 1e-9);
+  // Faces keep their outward winding.
+  for (const auto& f : d.faces) {
+    const Eigen::Vector3d n = (d.vertices[f[1]] - d.vertices[f[0]]).cross(d.vertices[f[2]] - d.vertices[f[0]]);
+    EXPECT_GT(n.dot(d.vertices[f[0]]), 0.0);
+  }
+  // Deterministic.
+  const TriangleMesh again = decimate_for_display(s, 4000);
+  EXPECT_EQ(again.faces, d.faces);
+  EXPECT_EQ(again.vertices, d.vertices);
+}
+
+TEST(MeshLayer, MeshesWithinTheBudgetComeBackUnchanged) {
+  const TriangleMesh s = sphere(1.0, 10, 12);
+  const TriangleMesh d = decimate_for_display(s, s.faces.size());
+  EXPECT_EQ(d.faces, s.faces);
+  EXPECT_EQ(d.vertices, s.vertices);
+}
+
+}  // namespace
+}  // namespace waymark
