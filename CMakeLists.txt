@@ -52,7 +52,8 @@ endif()
 add_library(waymark_flags INTERFACE)
 target_compile_options(waymark_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter
   # GCC 12 reports false "maybe-uninitialized" positives inside its AVX-512 intrinsics
-  # headers when Eigen is inlined with -march=native.
+  # headers (the _mm512_undefined_* of avx512fintrin.h, GCC bug 105593) when Eigen is
+  # inlined with -march=native; scripts/check-isa.sh proves the rest clean per ISA.
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(WAYMARK_WERROR)
   target_compile_options(waymark_flags INTERFACE -Werror)

@@ -2,7 +2,8 @@
 # Measures the shipped models as issue 6 asks (README "Measured figures"): for guidance
 # weights s in {0.25, 0.5, 0.75, 1.0}, N samples on the bundled cluttered room and on every
 # held-out SAMP take (its object, start and end, via `waymark dataset scene`), then success,
-# penetrating frames, foot sliding, PE/RE from the reports and FD / APD from `waymark eval`.
+# penetrating frames, feet below the floor, foot sliding, PE/RE (the one rule of
+# motion/metrics.h, as `generate` reports it) from the reports and FD / APD from `waymark eval`.
 # Needs jq. Usage: [SETS="room holdout"] scripts/eval-models.sh [BUILD_DIR] [SAMPLES] [STEPS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +15,7 @@ HOLD="armchair018 chair_mo017 highstool015 lie_down_9 reebokstep022 sofa020 tabl
 OUT=out/eval
 mkdir -p "$OUT/scenes"
 for t in $HOLD; do "$W" -q dataset scene "$SAMP/motions/$t.bvh" -o "$OUT/scenes/$t.json"; done
-printf '| s | scene set | samples | success | penetrating frames | foot sliding (cm/frame) | PE (m) | RE (°) | FD | APD motion | APD pose |\n|---|---|---|---|---|---|---|---|---|---|---|\n'
+printf '| s | scene set | samples | success | penetrating frames | frames with feet > 2 cm below the floor | foot sliding (cm/frame) | PE (cm) | RE (°) | FD | APD motion | APD pose |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n'
 for s in 0.25 0.5 0.75 1.0; do
   for set in ${SETS:-room holdout}; do
     dir=$OUT/s$s/$set
@@ -33,9 +34,11 @@ for s in 0.25 0.5 0.75 1.0; do
     done
     stats=$(jq -s '[.[].samples[]] | {n: length, success: (map(select(.success)) | length),
       pen: (map(.pct_frames_penetrating) | add / length), slide: (map(.foot_sliding_cm) | add / length),
-      pe: (map(.pe_m) | add / length), re: (map(.re_deg) | add / length)}' "$dir"/*/report.json)
+      floor: (map(.pct_frames_below_floor) | add / length),
+      pe: (map(select(.pe_cm != null) | .pe_cm) | add / length),
+      re: (map(select(.re_deg != null) | .re_deg) | add / length)}' "$dir"/*/report.json)
     ev=$("$W" -q eval --reference "$SAMP" --generated "$dir/all" --json)
     jq -rn --argjson a "$stats" --argjson e "$ev" --arg s "$s" --arg set "$set" \
-      '"| \($s) | \($set) | \($a.n) | \($a.success * 100 / $a.n | floor) % | \($a.pen * 100 | round / 100) % | \($a.slide * 1000 | round / 1000) | \($a.pe * 100 | round / 100) | \($a.re * 10 | round / 10) | \($e.generated.fd * 10 | round / 10) | \($e.generated.apd_motion * 100 | round / 100) | \($e.generated.apd_pose * 100 | round / 100) |"'
+      '"| \($s) | \($set) | \($a.n) | \($a.success * 100 / $a.n | floor) % | \($a.pen * 100 | round / 100) % | \($a.floor * 10 | round / 10) % | \($a.slide * 1000 | round / 1000) | \($a.pe * 10 | round / 10) | \($a.re * 10 | round / 10) | \($e.generated.fd * 10 | round / 10) | \($e.generated.apd_motion * 100 | round / 100) | \($e.generated.apd_pose * 100 | round / 100) |"'
   done
 done

@@ -38,11 +38,7 @@ void sample_milestone_poses(const StageNetwork& net, std::vector<Leg>& legs, con
   Conditions c;
   c.prefix = {rows_of(start_pose, kPoseDim), rows_of(goal_pose, kPoseDim), rows_of(grid, kObjectGridValues)};
   c.frame = rows_of(frame, kFrameCondDim);
-  const EncodedConditions enc = net.encode(c, B, kMaxMilestones, ctx.options.threads);
-  const RowMatrix fixed_n = net.normalization().normalize(fixed);
-  X0Hook inpaint = [&](RowMatrix& x0, int) { blend_towards(x0, fixed_n, mask, 0.0); };
-  const RowMatrix x =
-      net.normalization().denormalize(sample_stage(net, enc, B, kMaxMilestones, &pad, ids, ctx.options, inpaint));
+  const RowMatrix x = sample_inpainted(net, c, B, kMaxMilestones, &pad, ids, fixed, mask, ctx.options);
   for (int b = 0; b < B; ++b) {
     Leg& L = legs[static_cast<std::size_t>(b)];
     for (int k = 0; k < L.K; ++k) L.milestone_poses.push_back(x.row(b * kMaxMilestones + k).cast<double>().transpose());

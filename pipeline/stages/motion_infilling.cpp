@@ -53,11 +53,7 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
   Conditions c;
   c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
   c.frame = rows_of(frame, kFrameCondDim);
-  const EncodedConditions enc = net.encode(c, W, kInfillWindow, ctx.options.threads);
-  const RowMatrix fixed_n = net.normalization().normalize(fixed);
-  X0Hook inpaint = [&](RowMatrix& x0, int) { blend_towards(x0, fixed_n, mask, 0.0); };
-  const RowMatrix x =
-      net.normalization().denormalize(sample_stage(net, enc, W, kInfillWindow, nullptr, ids, ctx.options, inpaint));
+  const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, ctx.options);
 
   // Blend overlapping windows: weights ramp over the shared frames; frames covered once keep
   // their window's values.

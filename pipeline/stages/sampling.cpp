@@ -51,6 +51,15 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, keep);
 }
 
+RowMatrix sample_inpainted(const StageNetwork& net, const Conditions& c, int batch, int tokens,
+                           const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
+                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o) {
+  const EncodedConditions enc = net.encode(c, batch, tokens, o.threads);
+  const RowMatrix fixed_n = net.normalization().normalize(fixed);
+  X0Hook inpaint = [&](RowMatrix& x0, int) { blend_towards(x0, fixed_n, mask, 0.0); };
+  return net.normalization().denormalize(sample_stage(net, enc, batch, tokens, pad, ids, o, inpaint));
+}
+
 RowMatrix rows_of(const std::vector<Vec>& v, int dim) {
   RowMatrix m(static_cast<Eigen::Index>(v.size()), dim);
   for (std::size_t i = 0; i < v.size(); ++i) m.row(static_cast<Eigen::Index>(i)) = v[i].cast<float>().transpose();

@@ -102,6 +102,12 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
                        const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
                        const GenerateOptions& o, const X0Hook& hook);
 
+// A pose stage's run (milestone poses, infilling): DDIM with the rows of `mask` inpainted
+// with `fixed` (raw values; x̂₀ replaced there at every step); returns the raw x̂₀.
+RowMatrix sample_inpainted(const StageNetwork& net, const Conditions& c, int batch, int tokens,
+                           const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
+                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o);
+
 // Condition rows: one row per vector, as float.
 RowMatrix rows_of(const std::vector<Vec>& v, int dim);
 Vec concat(const Vec& a, const Vec& b);
