@@ -12,8 +12,10 @@ namespace waymark {
 
 // A copy of `mesh` with at most `max_faces` triangles for display, simplified by OpenMesh's
 // quadric-error decimater (edge collapses that keep the surface's shape, normal flips
-// refused). Meshes within the budget come back unchanged. Faces OpenMesh cannot hold (edges
-// shared by three or more faces) are left out of the simplified copy. Deterministic.
+// refused). Meshes within the budget come back unchanged. Faces OpenMesh's halfedge kernel
+// cannot hold (a third face on an edge, a vertex joining two fans: 7 % of the SAMP sofa,
+// up to 38 % of its collider meshes) are kept as they are and count against the budget, so
+// the display has no holes. Deterministic.
 TriangleMesh decimate_for_display(const TriangleMesh& mesh, std::size_t max_faces);
 
 }  // namespace waymark

@@ -56,6 +56,25 @@ TEST(MeshLayer, DecimationMeetsTheBudgetAndKeepsTheShape) {
   EXPECT_EQ(again.vertices, d.vertices);
 }
 
+// A third face on an edge (non-manifold, as in scanned and SAMP meshes) cannot go into
+// OpenMesh's halfedge kernel: it is kept as it is, inside the budget, so nothing vanishes.
+TEST(MeshLayer, FacesOpenMeshCannotHoldAreKeptWithinTheBudget) {
+  TriangleMesh s = sphere(0.5, 60, 80);
+  const int a = s.faces[100][0], b = s.faces[100][1];
+  s.vertices.emplace_back(0.0, 2.0, 0.0);  // fins on edge (a, b), far above the sphere
+  s.vertices.emplace_back(0.1, 2.5, 0.0);
+  const int f1 = static_cast<int>(s.vertices.size()) - 2, f2 = f1 + 1;
+  s.faces.push_back({a, b, f1});
+  s.faces.push_back({b, a, f2});
+  const TriangleMesh d = decimate_for_display(s, 1000);
+  EXPECT_LE(d.faces.size(), 1000u);
+  EXPECT_GT(d.faces.size(), 800u);
+  int fins = 0;
+  for (const auto& f : d.faces)
+    for (int k : f) fins += d.vertices[static_cast<std::size_t>(k)].y() > 1.9;
+  EXPECT_GE(fins, 1) << "the refused fin faces are in the display copy";
+}
+
 TEST(MeshLayer, MeshesWithinTheBudgetComeBackUnchanged) {
   const TriangleMesh s = sphere(1.0, 10, 12);
   const TriangleMesh d = decimate_for_display(s, s.faces.size());
