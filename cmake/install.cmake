@@ -4,7 +4,7 @@
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(waymark_modules waymark_pipeline waymark_diffusion waymark_collision waymark_collision_tetgen
+set(waymark_modules waymark_cli waymark_pipeline waymark_diffusion waymark_collision waymark_collision_tetgen
   waymark_collision_embree waymark_collision_cgal waymark_collision_geometry waymark_planning
   waymark_motion waymark_scene waymark_scene_cgal waymark_scene_openmesh waymark_core)
 if(WAYMARK_TRAINING)

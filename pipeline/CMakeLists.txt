@@ -1,13 +1,4 @@
 add_library(waymark_pipeline STATIC
-  cli/check.cpp
-  cli/cli.cpp
-  cli/dataset.cpp
-  cli/eval.cpp
-  cli/generate.cpp
-  cli/inspect.cpp
-  cli/plan.cpp
-  cli/train.cpp
-  cli/view.cpp
   dataset_builder.cpp
   evaluation.cpp
   generate.cpp
@@ -23,7 +14,6 @@ add_library(waymark_pipeline STATIC
   reports.cpp
   view.cpp
   viewer_assets.cpp)
-target_compile_definitions(waymark_pipeline PRIVATE WAYMARK_DEFAULT_MODELS="${PROJECT_SOURCE_DIR}/models")
 # The viewer's page script: three.js and viewer/src/viewer.js bundled by esbuild (both from
 # the npm registry, versions pinned in viewer/package-lock.json) and embedded in the binary.
 if(WAYMARK_VIEWER)
@@ -56,8 +46,23 @@ else()
   target_sources(waymark_pipeline PRIVATE train_unavailable.cpp)
 endif()
 target_link_libraries(waymark_pipeline PUBLIC waymark_diffusion waymark_collision waymark_planning waymark_motion waymark_scene waymark_core waymark_flags
-  nlohmann_json::nlohmann_json CLI11::CLI11)
+  nlohmann_json::nlohmann_json)
+
+# The command line, one file per command (CLI11 is header-only and costly to compile, so it
+# stays out of the libraries that scripts/check-isa.sh compiles for other instruction sets).
+add_library(waymark_cli STATIC
+  cli/check.cpp
+  cli/cli.cpp
+  cli/dataset.cpp
+  cli/eval.cpp
+  cli/generate.cpp
+  cli/inspect.cpp
+  cli/plan.cpp
+  cli/train.cpp
+  cli/view.cpp)
+target_compile_definitions(waymark_cli PRIVATE WAYMARK_DEFAULT_MODELS="${PROJECT_SOURCE_DIR}/models")
+target_link_libraries(waymark_cli PUBLIC waymark_pipeline waymark_flags CLI11::CLI11)
 
 add_executable(waymark main.cpp)
-target_link_libraries(waymark PRIVATE waymark_pipeline)
+target_link_libraries(waymark PRIVATE waymark_cli)
 set_target_properties(waymark PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

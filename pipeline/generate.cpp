@@ -78,7 +78,7 @@ namespace {
 Vec pose_theta(const GlobalPose& p) {
   const std::vector<GlobalPose> two = {p, p};
   const std::vector<Root> roots = roots_of(two);
-  return pose_vector(two, roots, 0, 30.0);
+  return pose_vector(two, roots, 0, kFps);
 }
 
 // The standing pose's lowest foot joint (the ankle-to-toe joint) sits this high above the
@@ -90,9 +90,13 @@ GlobalPose default_standing_pose() {
   const Skeleton sk = default_adult_skeleton();
   PoseFrame f;
   for (auto& r : f.local) r.setIdentity();
-  // Arms down from the T-pose (left arm points +x, right arm −x).
-  f.local[kLeftShoulder] = Eigen::AngleAxisd(-70.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  f.local[kRightShoulder] = Eigen::AngleAxisd(70.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  // Arms 70° down from the T-pose (left arm points +x, right arm −x): a relaxed stand with
+  // the arms 20° from the body.
+  constexpr double kArmsDownDeg = 70.0;
+  f.local[kLeftShoulder] =
+      Eigen::AngleAxisd(-kArmsDownDeg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  f.local[kRightShoulder] =
+      Eigen::AngleAxisd(kArmsDownDeg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   GlobalPose p = forward_kinematics(sk, f);
   double low = 1e9;
   for (int j : {kLeftFoot, kRightFoot}) low = std::min(low, p.position[static_cast<std::size_t>(j)].y());

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Compiles every Waymark library (the Eigen-heavy code: scene, motion, diffusion, collision,
-# planning, pipeline) with -Werror for other instruction sets than this machine's, so a
+# planning, pipeline; not the command-line files, which hold CLI11 and little math) with -Werror for other instruction sets than this machine's, so a
 # GCC warning that only one ISA's code path raises (GCC 12 reports false -Warray-bounds and
 # -Wmaybe-uninitialized positives inside Eigen's packet code that depend on -march) fails
 # here, not on a user's machine. Nothing is run: the binaries need that CPU.

@@ -61,7 +61,7 @@ GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double
     out.legs.push_back(std::move(gl));
   }
   out.clip.skeleton = skeleton_of(poses);
-  out.clip.fps = 30.0;
+  out.clip.fps = kFps;
   for (const auto& g : poses) {
     PoseFrame f;
     f.root = g.position[kPelvis];

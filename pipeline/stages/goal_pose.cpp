@@ -7,6 +7,10 @@
 
 namespace waymark {
 
+namespace {
+constexpr int kGoalActionDim = 2;  // the GPT's action condition: sit, lie
+}  // namespace
+
 Root goal_root(const ScenePlan& plan) {
   return root_at({plan.anchor.position.x(), plan.anchor.position.z()}, plan.anchor.facing_deg);
 }
@@ -22,14 +26,14 @@ std::vector<Vec> sample_goal_poses(const PartVqVae& vq, const StageNetwork& gpt,
   for (int s = 0; s < samples; ++s) {
     const Root& g = goal_roots[static_cast<std::size_t>(s)];
     env.push_back(ctx.features.env(g));
-    Vec a(2);
+    Vec a(kGoalActionDim);  // one-hot: sit, lie
     a << (action == kSit ? 1.0 : 0.0), (action == kLie ? 1.0 : 0.0);
     act.push_back(a);
     grid.push_back(ctx.features.grid(g));
     ids.push_back(stream_id(s, kGoalPoseStream, 0));
   }
   Conditions c;
-  c.prefix = {rows_of(env, kEnvValues), rows_of(act, 2), rows_of(grid, kObjectGridValues)};
+  c.prefix = {rows_of(env, kEnvValues), rows_of(act, kGoalActionDim), rows_of(grid, kObjectGridValues)};
   const std::vector<int> codes = sample_codes(gpt, c, samples, kCodeSlots, o.temperature, o.seed, ids, o.threads);
   const RowMatrix x = vq.normalization().denormalize(vq.decode(codes, samples));
   std::vector<Vec> poses;

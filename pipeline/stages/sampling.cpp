@@ -22,8 +22,10 @@ SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy,
 }
 
 std::uint64_t stream_id(int sample, int stage, int item) {
-  // 8 stage slots per sample, 4096 items per stage.
-  return (static_cast<std::uint64_t>(sample) * 8 + static_cast<std::uint64_t>(stage)) * 4096 +
+  // 8 stage slots per sample (StageStream), 4096 items per stage (kItemsPerLeg per leg).
+  constexpr std::uint64_t kStagesPerSample = 8, kItemsPerStage = 4096;
+  return (static_cast<std::uint64_t>(sample) * kStagesPerSample + static_cast<std::uint64_t>(stage)) *
+             kItemsPerStage +
          static_cast<std::uint64_t>(item);
 }
 

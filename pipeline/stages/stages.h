@@ -81,6 +81,9 @@ struct Leg {
   std::vector<Vec> milestone_poses, poses;
 };
 
+// Every stage works at the data's frame rate (representation.md: 30 fps).
+constexpr double kFps = 30.0;
+
 // Stage numbers of the noise streams (one stream per sample, stage and item).
 enum StageStream : int {
   kGoalPoseStream = 0,

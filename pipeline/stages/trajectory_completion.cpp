@@ -12,6 +12,11 @@ namespace {
 // Smoothing moves the leg's ends: the difference to the pinned start and goal roots is
 // added back, fading out over one second (30 frames) from each end.
 constexpr double kEndPinFrames = 30.0;
+// A contact label is predicted as a number in [0, 1] (trained on 0/1 labels): above one half
+// the joint touches.
+constexpr double kContactLabelThreshold = 0.5;
+// The conditions carry each end's state and the other end's root seen from it (x, z, fx, fz).
+constexpr int kEndConditionDim = kStateDim + 4;
 
 Eigen::Vector4d packed(const Root& r) { return {r.position.x(), r.position.y(), r.facing.x(), r.facing.y()}; }
 
@@ -41,7 +46,7 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
   const int S = static_cast<int>(segs.size());
   ctx.say("generate: trajectory completion (" + std::to_string(S) + " segments)");
   Conditions c;
-  c.prefix = {rows_of(first, kStateDim + 4), rows_of(last, kStateDim + 4), rows_of(grid, kObjectGridValues),
+  c.prefix = {rows_of(first, kEndConditionDim), rows_of(last, kEndConditionDim), rows_of(grid, kObjectGridValues),
               rows_of(env_first, kEnvValues), rows_of(env_last, kEnvValues)};
   const int T = kSegment + 1;
   const EncodedConditions enc = net.encode(c, S, T, ctx.options.threads);
@@ -88,7 +93,7 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       const Vec st = acc_state[b][i] / count[b][i];
       L.actions[i] = normalized_actions(st.head(kActions));
       for (int c2 = 0; c2 < kContacts; ++c2)
-        L.contacts[i][static_cast<std::size_t>(c2)] = st[kActions + c2] > 0.5 ? 1.0 : 0.0;
+        L.contacts[i][static_cast<std::size_t>(c2)] = st[kActions + c2] > kContactLabelThreshold ? 1.0 : 0.0;
     }
     gaussian_smooth<Eigen::Vector4d>(
         n, [&](std::size_t i) { return v[i]; }, [&](std::size_t i, const Eigen::Vector4d& s) { v[i] = s; });

@@ -31,8 +31,10 @@ fs::path models() { return test::source_dir() / "models"; }
 std::string example(const std::string& name) {
   return (test::source_dir() / "examples" / name / "scene.json").string();
 }
+// `extra` may set its own --steps (default 10).
 std::string gen_args(const std::string& scene, const fs::path& out, const std::string& extra = "") {
-  return "generate " + scene + " -o " + out.string() + " --models " + models().string() + " --steps 10 " + extra;
+  const std::string steps = extra.find("--steps") == std::string::npos ? " --steps 10 " : " ";
+  return "generate " + scene + " -o " + out.string() + " --models " + models().string() + steps + extra;
 }
 
 TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
@@ -155,8 +157,8 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
   };
   test::write_text(dir / "low.json", scene(0.0));
   test::write_text(dir / "high.json", scene(0.3));
-  ASSERT_EQ(run(gen_args((dir / "low.json").string(), dir / "low", "--seed 4 -q")).rc, 0);
-  ASSERT_EQ(run(gen_args((dir / "high.json").string(), dir / "high", "--seed 4 -q")).rc, 0);
+  ASSERT_EQ(run(gen_args((dir / "low.json").string(), dir / "low", "--seed 4 -q --steps 4")).rc, 0);
+  ASSERT_EQ(run(gen_args((dir / "high.json").string(), dir / "high", "--seed 4 -q --steps 4")).rc, 0);
   const MotionClip low = read_bvh(dir / "low/sample_000.bvh").clip, high = read_bvh(dir / "high/sample_000.bvh").clip;
   ASSERT_EQ(low.frames.size(), high.frames.size());
   const std::vector<GlobalPose> pl = forward_kinematics(low), ph = forward_kinematics(high);
@@ -231,7 +233,7 @@ TEST(Generate, ARoomShellsFloorSlabIsNotAnObstacle) {
       {"name": "armchair", "mesh": ")" + chair + R"(", "target": true},
       {"name": "room", "mesh": "room.obj"}],
       "start": {"position": [0.5, 3.5], "facing_deg": 180}, "end": {"position": [2.5, 1.5]}})");
-  const CliRun r = run(gen_args((dir / "s.json").string(), dir / "out", "--seed 4 -q"));
+  const CliRun r = run(gen_args((dir / "s.json").string(), dir / "out", "--seed 4 -q --steps 4 --points 512"));
   ASSERT_EQ(r.rc, 0) << r.out;
   const auto report = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
   ASSERT_EQ(report["objects"][1]["name"], "room");

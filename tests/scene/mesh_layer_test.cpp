@@ -31,11 +31,11 @@ TriangleMesh sphere(double r, int rings, int segments) {
 }
 
 TEST(MeshLayer, DecimationMeetsTheBudgetAndKeepsTheShape) {
-  const TriangleMesh s = sphere(0.5, 120, 200);  // 47,600 triangles
-  ASSERT_GT(s.faces.size(), 40000u);
-  const TriangleMesh d = decimate_for_display(s, 4000);
-  EXPECT_LE(d.faces.size(), 4000u);
-  EXPECT_GT(d.faces.size(), 3000u);
+  const TriangleMesh s = sphere(0.5, 60, 100);  // 11,800 triangles
+  ASSERT_GT(s.faces.size(), 11000u);
+  const TriangleMesh d = decimate_for_display(s, 1000);
+  EXPECT_LE(d.faces.size(), 1000u);
+  EXPECT_GT(d.faces.size(), 800u);
   // Every kept vertex is a vertex of the sphere (collapses keep one end), and every face's
   // centre lies close to the sphere: the shape survives a 12-fold reduction.
   double worst = 0;
@@ -51,7 +51,7 @@ TEST(MeshLayer, DecimationMeetsTheBudgetAndKeepsTheShape) {
     EXPECT_GT(n.dot(d.vertices[f[0]]), 0.0);
   }
   // Deterministic.
-  const TriangleMesh again = decimate_for_display(s, 4000);
+  const TriangleMesh again = decimate_for_display(s, 1000);
   EXPECT_EQ(again.faces, d.faces);
   EXPECT_EQ(again.vertices, d.vertices);
 }
@@ -59,16 +59,16 @@ TEST(MeshLayer, DecimationMeetsTheBudgetAndKeepsTheShape) {
 // A third face on an edge (non-manifold, as in scanned and SAMP meshes) cannot go into
 // OpenMesh's halfedge kernel: it is kept as it is, inside the budget, so nothing vanishes.
 TEST(MeshLayer, FacesOpenMeshCannotHoldAreKeptWithinTheBudget) {
-  TriangleMesh s = sphere(0.5, 60, 80);
+  TriangleMesh s = sphere(0.5, 30, 50);
   const int a = s.faces[100][0], b = s.faces[100][1];
   s.vertices.emplace_back(0.0, 2.0, 0.0);  // fins on edge (a, b), far above the sphere
   s.vertices.emplace_back(0.1, 2.5, 0.0);
   const int f1 = static_cast<int>(s.vertices.size()) - 2, f2 = f1 + 1;
   s.faces.push_back({a, b, f1});
   s.faces.push_back({b, a, f2});
-  const TriangleMesh d = decimate_for_display(s, 1000);
-  EXPECT_LE(d.faces.size(), 1000u);
-  EXPECT_GT(d.faces.size(), 800u);
+  const TriangleMesh d = decimate_for_display(s, 500);
+  EXPECT_LE(d.faces.size(), 500u);
+  EXPECT_GT(d.faces.size(), 400u);
   int fins = 0;
   for (const auto& f : d.faces)
     for (int k : f) fins += d.vertices[static_cast<std::size_t>(k)].y() > 1.9;
