@@ -162,7 +162,7 @@ const std::vector<Eigen::Vector3d>& ball_points() {
 }
 }  // namespace
 
-Eigen::VectorXd cylinder_sensor(const OccupancyGrid& grid, const FloorFrame& frame, double floor) {
+Eigen::VectorXd cylinder_sensor(const OccupancyGrid& grid, const FloorFrame& frame) {
   static const int counts[4] = {6, 13, 19, 25};
   static const double radii[4] = {0.5, 1.0, 1.5, 2.0};
   static const double heights[5] = {0.2, 0.6, 1.0, 1.4, 1.8};
@@ -183,7 +183,7 @@ Eigen::VectorXd cylinder_sensor(const OccupancyGrid& grid, const FloorFrame& fra
         const double a = 2.0 * M_PI * k / counts[ring];
         // Straight ahead is local +z; counter-clockwise seen from above turns towards +x.
         const Eigen::Vector3d centre =
-            frame.to_world({radii[ring] * std::sin(a), floor + h, radii[ring] * std::cos(a)});
+            frame.to_world({radii[ring] * std::sin(a), h, radii[ring] * std::cos(a)});
         int hit = 0;
         for (const auto& bp : ball_points()) hit += occupied(centre + sphere * bp);
         out[i++] = static_cast<double>(hit) / static_cast<double>(ball_points().size());

@@ -54,8 +54,8 @@ Eigen::VectorXd object_grid_feature(const TriangleMesh& object, const DistanceFi
 
 // Cylinder sensor env: around `frame`, rings of 6, 13, 19, 25 spheres at radii 0.5, 1, 1.5,
 // 2 m (the first sphere of each ring straight ahead, then counter-clockwise seen from above),
-// 5 layers at heights 0.2, 0.6, 1.0, 1.4, 1.8 m above `floor` (added to frame.floor); each value is the occupied
+// 5 layers at heights 0.2, 0.6, 1.0, 1.4, 1.8 m above the frame's floor; each value is the occupied
 // fraction of 33 fixed sample points in a sphere of radius 0.35 m.
-Eigen::VectorXd cylinder_sensor(const OccupancyGrid& grid, const FloorFrame& frame, double floor = 0.0);
+Eigen::VectorXd cylinder_sensor(const OccupancyGrid& grid, const FloorFrame& frame);
 
 }  // namespace waymark

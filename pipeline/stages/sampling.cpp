@@ -6,7 +6,7 @@
 
 namespace waymark {
 
-Vec SceneFeatures::env(const Root& r) const { return cylinder_sensor(*occupancy, {r.position, r.facing}, floor); }
+Vec SceneFeatures::env(const Root& r) const { return cylinder_sensor(*occupancy, {r.position, r.facing, floor}); }
 Vec SceneFeatures::grid(const Root& r) const {
   return object_grid_feature(*target, target_field, {r.position, r.facing, floor});
 }
