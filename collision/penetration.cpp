@@ -82,7 +82,60 @@ const char* inside_method_words(InsideMethod m) {
                                          : "nearest-face normal sign (the mesh is open, inverted or broken)";
 }
 
-SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
+namespace {
+
+// The index's grid: whole voxels of the planning lattice (scene_grid_geometry: corner at the
+// planning bounds' minimum, on the floor) over the objects' box, one voxel of margin on
+// each side in x and z. Vertically it starts on the floor when nothing lies below it (a
+// point under the grid is then under every object) and one voxel under the lowest object
+// otherwise, and ends with the layer holding the highest object. So the planning voxels,
+// cropped, are exactly the grid the index would voxelize itself.
+VoxelGridGeometry index_grid(const Scene& scene, const Aabb3& all, double voxel) {
+  const Bounds2 pb = scene.planning_bounds();
+  const Eigen::Vector3d lattice(pb.min.x(), scene.file.floor, pb.min.y());
+  Aabb3 need = all;
+  need.min -= Eigen::Vector3d(voxel, 0.0, voxel);
+  need.max += Eigen::Vector3d(voxel, 0.0, voxel);
+  if (need.min.y() < scene.file.floor) need.min.y() -= voxel;
+  const Eigen::Vector3d lo = (need.min - lattice) / voxel, hi = (need.max - lattice) / voxel;
+  Eigen::Vector3i a, b;
+  for (int k = 0; k < 3; ++k) {
+    a[k] = static_cast<int>(std::floor(lo[k]));
+    b[k] = static_cast<int>(std::ceil(hi[k]));
+    if (b[k] <= a[k]) b[k] = a[k] + 1;
+  }
+  if (all.min.y() >= scene.file.floor) a.y() = std::max(a.y(), 0);
+  VoxelGridGeometry g;
+  g.voxel = voxel;
+  g.origin = lattice + voxel * a.cast<double>();
+  g.nx = b.x() - a.x();
+  g.ny = b.y() - a.y();
+  g.nz = b.z() - a.z();
+  return g;
+}
+
+// The part of `voxels` that is the grid `g` (same lattice), or an empty grid when `voxels`
+// is on another lattice or does not hold all of `g`.
+OccupancyGrid crop(const OccupancyGrid& voxels, const VoxelGridGeometry& g) {
+  const VoxelGridGeometry& s = voxels.geom;
+  if (s.voxel != g.voxel || s.size() == 0) return {};
+  const Eigen::Vector3d off = (g.origin - s.origin) / g.voxel;
+  const Eigen::Vector3d rounded = off.array().round();
+  if ((off - rounded).cwiseAbs().maxCoeff() > 1e-6) return {};
+  const Eigen::Vector3i a = rounded.cast<int>();
+  if (a.minCoeff() < 0 || a.x() + g.nx > s.nx || a.y() + g.ny > s.ny || a.z() + g.nz > s.nz) return {};
+  OccupancyGrid out;
+  out.geom = g;
+  out.cells.resize(g.size());
+  for (int z = 0; z < g.nz; ++z)
+    for (int y = 0; y < g.ny; ++y)
+      for (int x = 0; x < g.nx; ++x) out.cells[g.index(x, y, z)] = voxels.cells[s.index(x + a.x(), y + a.y(), z + a.z())];
+  return out;
+}
+
+}  // namespace
+
+SceneIndex build_scene_index(const Scene& scene, double voxel, int threads, const OccupancyGrid* scene_voxels) {
   if (scene.objects.empty()) throw Error(scene.file.path.string() + ": the scene has no objects to check against");
   SceneIndex idx;
   std::vector<const TriangleMesh*> meshes;
@@ -100,20 +153,23 @@ SceneIndex build_scene_index(const Scene& scene, double voxel, int threads) {
     idx.objects.push_back(ob);
     meshes.push_back(&o.world);
     closed.push_back(solid);
-    vin.push_back({&o.world, solid});
+    vin.push_back({&o.world, o.checks.solid()});  // filled as the planner fills them
     all.extend(o.box);
   }
   idx.embree = std::make_unique<EmbreeIndex>(meshes);
   idx.cgal = std::make_unique<CgalIndex>(meshes, closed);
-  // The objects' box with one voxel of margin on every side (below the lowest object too).
-  const VoxelGridGeometry g = grid_around(all, voxel, voxel, 0.0, all.min.y() - voxel, voxel);
+  // The scene's planning voxels serve when they hold the index's grid (same lattice).
+  const VoxelGridGeometry g = index_grid(scene, all, voxel);
+  OccupancyGrid occ;
+  if (scene_voxels) occ = crop(*scene_voxels, g);
+  idx.reused_scene_voxels = !occ.cells.empty();
+  if (!idx.reused_scene_voxels) occ = voxelize(vin, g, threads);
   idx.grid = g;
   idx.floor = scene.file.floor;
   // Surface voxels are "near" (exact test per point). Every other voxel lies wholly on one
   // side of every surface (the voxelization is conservative): solid objects' interiors come
   // from the voxelizer's parity fill, and voxels in the box of an open object are decided by
   // the pseudo-normal test at their centre.
-  const OccupancyGrid occ = voxelize(vin, g, threads);
   idx.voxel.assign(g.size(), -1);
   parallel_chunks(static_cast<std::size_t>(g.nz), threads, [&](std::size_t zb, std::size_t ze, int) {
     for (int z = static_cast<int>(zb); z < static_cast<int>(ze); ++z)

@@ -52,6 +52,7 @@ struct SceneIndex {
   // are inside or near an object (-1 elsewhere). The distance is 1-Lipschitz, so at a point
   // p it bounds the depth to within |p − centre|: most inside points need no exact query.
   std::vector<float> centre_distance;
+  bool reused_scene_voxels = false;  // the grid came from the planning voxels (no voxelization)
   std::unique_ptr<EmbreeIndex> embree;
   std::unique_ptr<CgalIndex> cgal;
 
@@ -74,9 +75,16 @@ struct SceneIndex {
   double surface_distance(const Eigen::Vector3d& p, double within = std::numeric_limits<double>::infinity()) const;
 };
 
-// Builds the index over the scene's objects; the grid spans their boxes plus one voxel.
-// Throws Error when the scene has no objects.
-SceneIndex build_scene_index(const Scene& scene, double voxel = 0.05, int threads = 0);
+// Builds the index over the scene's objects; the grid spans their boxes plus one voxel in x
+// and z, on the planning lattice (scene_grid_geometry).
+// Throws Error when the scene has no objects. `scene_voxels`, when given, is the scene's
+// planning voxelization (planning/route.h: every object, solid ones filled): where it has
+// the same voxel size and holds the index's grid (nothing below the floor or outside the
+// planning bounds), the index crops its grid from it instead of voxelizing the scene again:
+// the same lattice, so the same verdicts (a face lying exactly on a voxel plane may mark a
+// neighbouring cell too in one of the two: both are conservative).
+SceneIndex build_scene_index(const Scene& scene, double voxel = 0.05, int threads = 0,
+                             const OccupancyGrid* scene_voxels = nullptr);
 
 struct FramePenetration {
   double ratio = 0;                  // fraction of surface points inside any object

@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "scene/mesh_checks.h"
 #include "scene/mesh_io.h"
+#include "scene/mesh_layer.h"
 #include "scene/mesh_readers.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -33,7 +34,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
       mesh = waymark::load_mesh(path);
     } else {
-      mesh = waymark::weld_identical_vertices(waymark::parse_mesh_text(text, ext, "fuzz" + ext));
+      mesh = waymark::HalfedgeMesh::from_soup(waymark::parse_mesh_text(text, ext, "fuzz" + ext)).triangles();
     }
     if (mesh.faces.size() < 2000) (void)waymark::check_mesh(mesh);
   } catch (const waymark::Error&) {

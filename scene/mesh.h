@@ -32,11 +32,6 @@ struct Aabb3 {
 
 Aabb3 bounds(const TriangleMesh& mesh);
 
-// Merges vertices with bit-identical positions (UV seams and per-face vertices of OBJ,
-// glTF and STL files) and drops faces that reference a vertex twice afterwards. Vertex order
-// follows first use, so the result is deterministic.
-TriangleMesh weld_identical_vertices(const TriangleMesh& mesh);
-
 // Applies p -> R (s ⊙ p) + t to every vertex; flips the winding when det(diag(s)) < 0 so
 // outward faces stay outward.
 TriangleMesh transformed(const TriangleMesh& mesh, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& scale,

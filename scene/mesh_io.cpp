@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "scene/mesh_layer.h"
 #include "scene/mesh_readers.h"
 
 namespace waymark {
@@ -81,7 +82,9 @@ TriangleMesh load_mesh(const fs::path& path) {
   for (std::size_t i = 0; i < raw.vertices.size(); ++i)
     if (!raw.vertices[i].allFinite())
       throw Error(path.string() + ": vertex " + std::to_string(i + 1) + " has a non-finite coordinate");
-  TriangleMesh mesh = weld_identical_vertices(raw);
+  // The soup becomes an OpenMesh mesh (welded, degenerate faces dropped); the checks and
+  // the collision index use its indexed triangles.
+  TriangleMesh mesh = HalfedgeMesh::from_soup(raw).triangles();
   if (mesh.empty()) throw Error(path.string() + ": mesh has no triangles");
   return mesh;
 }

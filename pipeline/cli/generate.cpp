@@ -95,7 +95,9 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   SceneIndex index;
   {
     ScopedTimer t(&timing, "scene_index");
-    index = build_scene_index(scene, go.plan.voxel, g.threads);
+    // The planning voxels (every plan of a scene shares one map) serve the index too.
+    const OccupancyGrid* voxels = res.plans.empty() || !res.plans.front().map ? nullptr : &res.plans.front().map->occupancy;
+    index = build_scene_index(scene, go.plan.voxel, g.threads, voxels);
   }
   const LengthUnit units = parse_length_unit(o.bvh_units);
   AtomicOutputSet files;

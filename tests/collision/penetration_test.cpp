@@ -11,6 +11,7 @@
 #include "collision/embree_index.h"
 #include "motion/dataset.h"
 #include "motion/rotation.h"
+#include "planning/route.h"
 #include "scene/mesh_io.h"
 #include "scene/scene.h"
 #include "test_util.h"
@@ -122,6 +123,68 @@ TEST(Penetration, TheFloorIsNotAnObstacleAndFeetBelowItAreReportedApart) {
   EXPECT_GT(rc.summary.pct_frames_above_0, 10.0);
   EXPECT_EQ(rc.summary.object_pct_frames[0], 0.0);
   EXPECT_GT(rc.summary.object_pct_frames[1], 10.0);
+}
+
+// One voxelization per `generate`: the collision index takes its grid from the planning
+// map's voxels and answers exactly as an index that voxelized the scene itself.
+TEST(Penetration, IndexFromThePlanningVoxelsAnswersAsItsOwn) {
+  const Scene scene = load_scene(test::source_dir() / "examples/cluttered_room/scene.json");
+  PlanOptions po;
+  po.threads = 2;
+  const PlanningMap map = build_planning_map(scene, po, nullptr);
+  const SceneIndex own = build_scene_index(scene, po.voxel, 2);
+  const SceneIndex shared = build_scene_index(scene, po.voxel, 2, &map.occupancy);
+  // The same grid, cropped from the planning voxels instead of voxelized again.
+  EXPECT_TRUE(shared.reused_scene_voxels);
+  EXPECT_FALSE(own.reused_scene_voxels);
+  EXPECT_EQ(shared.grid.origin, own.grid.origin);
+  EXPECT_EQ(shared.grid.size(), own.grid.size());
+  // Cells may differ on faces lying exactly on a voxel plane (the two grids' corners are
+  // rounded differently); both are conservative, so the verdicts agree.
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < own.voxel.size(); ++i) differ += own.voxel[i] != shared.voxel[i];
+  EXPECT_LT(differ, own.voxel.size() / 100);
+  EXPECT_LT(shared.grid.size(), map.occupancy.geom.size());
+  Aabb3 box = scene.box();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int inside = 0;
+  for (int i = 0; i < 40000; ++i) {
+    const Eigen::Array3d lo = box.min.array() - 0.1, size = (box.max - box.min).array() + 0.2;
+    const Eigen::Vector3d p = lo + size * Eigen::Array3d(u(rng), u(rng), u(rng));
+    const int a = own.inside(p);
+    ASSERT_EQ(a, shared.inside(p)) << p.transpose();
+    inside += a >= 0;
+  }
+  EXPECT_GT(inside, 1000);  // the sample reaches into the furniture
+  // The whole check gives the same report.
+  MotionClip clip = walk(120, 0.3);
+  for (auto& f : clip.frames) f.root += Eigen::Vector3d(0.0, 0.0, box.min.z());  // across the room
+  const BodyProxy body = build_body_proxy(clip.skeleton, {}, 1024);
+  const PenetrationReport ra = check_penetration(own, clip, body, {}, 2);
+  const PenetrationReport rb = check_penetration(shared, clip, body, {}, 2);
+  int touching = 0;
+  for (std::size_t t = 0; t < ra.frames.size(); ++t) {
+    EXPECT_EQ(ra.frames[t].ratio, rb.frames[t].ratio) << t;
+    EXPECT_EQ(ra.frames[t].max_depth_cm, rb.frames[t].max_depth_cm) << t;
+    touching += ra.frames[t].ratio > 0;
+  }
+  EXPECT_GT(touching, 0);
+}
+
+TEST(Penetration, IndexVoxelizesItselfWhenAnObjectReachesBelowTheFloor) {
+  test::TempDir dir;
+  test::write_text(dir / "slab.obj", test::box_obj(-2.0, -0.2, -2.0, 2.0, 0.0, 2.0));
+  test::write_text(dir / "box.obj", test::box_obj(-0.5, 0.0, 1.5, 0.5, 0.45, 2.5));
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "start": {"position": [0, -1.5]}, "objects": [
+      {"name": "slab", "mesh": "slab.obj"}, {"name": "box", "mesh": "box.obj", "target": true}]})");
+  const Scene scene = load_scene(dir / "s.json");
+  PlanOptions po;
+  const PlanningMap map = build_planning_map(scene, po, nullptr);
+  const SceneIndex shared = build_scene_index(scene, po.voxel, 2, &map.occupancy);
+  EXPECT_FALSE(shared.reused_scene_voxels);  // the planning voxels start on the floor
+  EXPECT_LT(shared.grid.origin.y(), -0.2);   // its own grid, under the slab
+  EXPECT_EQ(shared.inside(Eigen::Vector3d(1.0, -0.1, 0.0)), 0);
 }
 
 TEST(InsideTests, EmbreeAndPseudoNormalAgreeWithCgalSideOfOnClosedMeshes) {

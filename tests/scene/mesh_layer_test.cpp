@@ -82,6 +82,30 @@ TEST(MeshLayer, FacesOpenMeshCannotHoldAreKeptWithinTheBudget) {
   EXPECT_GE(fins, 1) << "the refused fin faces are in the display copy";
 }
 
+// The soup of a file becomes the OpenMesh mesh: bit-identical positions welded in first-use
+// order, degenerate faces dropped, a face the halfedge kernel refuses held on copies of its
+// corners — and triangles() gives back the file's topology, that face on the welded
+// vertices (so the checks still see the non-manifold edge).
+TEST(MeshLayer, TheSoupIsWeldedCleanedAndKeepsEveryFace) {
+  TriangleMesh soup;
+  // Two triangles sharing edge (1, 2) written with per-face vertices (as STL does), a third
+  // face on the same edge, and one face that welds into a degenerate one.
+  soup.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                   {1, 0, 0}, {0, 1, 0}, {0.5, 0.5, 1}, {2, 2, 2}, {2, 2, 2}, {3, 2, 2}};
+  soup.faces = {{0, 1, 2}, {3, 4, 5}, {6, 7, 8}, {9, 10, 11}};
+  const HalfedgeMesh h = HalfedgeMesh::from_soup(soup);
+  EXPECT_EQ(h.face_count(), 3u);
+  EXPECT_EQ(h.dropped_faces(), 1u);
+  EXPECT_EQ(h.split_faces(), 1u);  // the third face on edge (1, 2)
+  EXPECT_EQ(h.welded_vertex_count(), 7u);  // 0, 1, 2, 4, 8 welded, plus the dropped face's two
+  const TriangleMesh t = h.triangles();
+  ASSERT_EQ(t.faces.size(), 3u);
+  EXPECT_EQ(t.faces[0], (std::array<int, 3>{0, 1, 2}));
+  EXPECT_EQ(t.faces[1], (std::array<int, 3>{1, 3, 2}));
+  EXPECT_EQ(t.faces[2], (std::array<int, 3>{1, 2, 4}));  // on the welded vertices, not copies
+  EXPECT_EQ(t.vertices[4], Eigen::Vector3d(0.5, 0.5, 1));
+}
+
 TEST(MeshLayer, MeshesWithinTheBudgetComeBackUnchanged) {
   const TriangleMesh s = sphere(1.0, 10, 12);
   const TriangleMesh d = decimate_for_display(s, s.faces.size());

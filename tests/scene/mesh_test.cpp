@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "scene/mesh_checks.h"
+#include "scene/mesh_layer.h"
 #include "scene/mesh_io.h"
 #include "test_util.h"
 
@@ -138,7 +139,7 @@ TEST(Mesh, WeldMergesOnlyIdenticalPositions) {
   TriangleMesh m;
   m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 1, 1e-12}};
   m.faces = {{0, 1, 2}, {3, 4, 5}, {0, 1, 6}};
-  TriangleMesh w = weld_identical_vertices(m);
+  TriangleMesh w = HalfedgeMesh::from_soup(m).triangles();
   EXPECT_EQ(w.vertices.size(), 5u);
   EXPECT_EQ(w.faces.size(), 3u);
   EXPECT_EQ(w.faces[1][0], 1);
