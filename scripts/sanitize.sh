@@ -4,7 +4,7 @@
 # out; its code runs in the main build's tests. The same build has the libFuzzer targets
 # (WAYMARK_FUZZ: coverage hooks are inert outside a fuzzer), which scripts/fuzz.sh can run
 # with WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0.
-#   scripts/sanitize.sh            configure, build, run every test
+#   scripts/sanitize.sh            configure, build, run the tests (less three repeats, below)
 #   scripts/sanitize.sh -R View    extra arguments go to ctest
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,4 +22,11 @@ export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0:strict_stri
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # The Moving AI tests run every 10th of their 15,930 scenarios here (the same code paths).
 export WAYMARK_TEST_SCENARIO_STRIDE="${WAYMARK_TEST_SCENARIO_STRIDE:-10}"
+# Left out here (they run in the main build): tests that only repeat, several times over,
+# runs other tests make once under the sanitizers too — the determinism repeats (generate,
+# view and check three times each; the same seed on one and two threads) and the Moving AI
+# CLI mode over all 1,000+ scenarios of a map (the A* tests run every 10th scenario here).
+# Under ASan they took 310 s of test time of 640; their code paths stay covered.
+exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Cli\.MovingAiModePrintsOneJsonLinePerScenario)"
+if [ $# -eq 0 ]; then set -- -E "$exclude"; fi
 ctest --test-dir "$build" -j "${WAYMARK_JOBS:-2}" --output-on-failure --timeout 1800 "$@"
