@@ -9,6 +9,7 @@
 #include "collision/embree_index.h"
 #include "core/error.h"
 #include "core/parallel.h"
+#include "motion/metrics.h"
 
 namespace waymark {
 
@@ -86,9 +87,10 @@ namespace {
 
 // The index's grid: whole voxels of the planning lattice (scene_grid_geometry: corner at the
 // planning bounds' minimum, on the floor) over the objects' box, one voxel of margin on
-// each side in x and z. Vertically it starts on the floor when nothing lies below it (a
-// point under the grid is then under every object) and one voxel under the lowest object
-// otherwise, and ends with the layer holding the highest object. So the planning voxels,
+// each side in x and z. Vertically it starts on the floor when nothing lies more than
+// kFloorBand below it (a point under the grid is then under every object, or below the floor
+// where nothing counts) and one voxel under the lowest object otherwise, and ends with the
+// layer holding the highest object. So the planning voxels,
 // cropped, are exactly the grid the index would voxelize itself.
 VoxelGridGeometry index_grid(const Scene& scene, const Aabb3& all, double voxel) {
   const Bounds2 pb = scene.planning_bounds();
@@ -96,7 +98,7 @@ VoxelGridGeometry index_grid(const Scene& scene, const Aabb3& all, double voxel)
   Aabb3 need = all;
   need.min -= Eigen::Vector3d(voxel, 0.0, voxel);
   need.max += Eigen::Vector3d(voxel, 0.0, voxel);
-  if (need.min.y() < scene.file.floor) need.min.y() -= voxel;
+  if (need.min.y() < scene.file.floor - kFloorBand) need.min.y() -= voxel;
   const Eigen::Vector3d lo = (need.min - lattice) / voxel, hi = (need.max - lattice) / voxel;
   Eigen::Vector3i a, b;
   for (int k = 0; k < 3; ++k) {
@@ -104,7 +106,9 @@ VoxelGridGeometry index_grid(const Scene& scene, const Aabb3& all, double voxel)
     b[k] = static_cast<int>(std::ceil(hi[k]));
     if (b[k] <= a[k]) b[k] = a[k] + 1;
   }
-  if (all.min.y() >= scene.file.floor) a.y() = std::max(a.y(), 0);
+  // Meshes often dip a hair under the floor (Poly Haven's stool: 1 mm); body points below the
+  // floor never count as penetration, so such a sliver needs no cells.
+  if (all.min.y() >= scene.file.floor - kFloorBand) a.y() = std::max(a.y(), 0);
   VoxelGridGeometry g;
   g.voxel = voxel;
   g.origin = lattice + voxel * a.cast<double>();
@@ -344,8 +348,18 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         }
         fp.max_depth_cm = deepest * 100.0;
       }
+      if (opt.target >= 0) {
+        // Depth into the target itself (the nearest surface above may be another object's).
+        double deepest = 0.0;
+        for (const auto& [i, o] : inside_points)
+          if (o == opt.target) deepest = std::max(deepest, index.cgal->distance(opt.target, pts[i]));
+        fp.target_depth_cm = deepest * 100.0;
+      }
       fp.ratio = static_cast<double>(inside) / static_cast<double>(body.points.size());
-      for (double& r : fp.object_ratio) r /= static_cast<double>(body.points.size());
+      for (std::size_t o = 0; o < nobj; ++o) {
+        fp.object_ratio[o] /= static_cast<double>(body.points.size());
+        if (static_cast<int>(o) != opt.target) fp.obstacle_ratio += fp.object_ratio[o];
+      }
       // Volume: only capsules with a penetrating surface point can hold inside tetrahedra
       // (a capsule wholly inside an object has all its points inside too).
       if (inside && opt.volume) {
@@ -396,12 +410,7 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         return d;
       };
       if (opt.contacts) fp.contacts = contacts_at(poses, t, clip.fps, distance);
-      if (t > 0) {
-        const int foot = poses[t].position[kLeftFoot].y() <= poses[t].position[kRightFoot].y() ? kLeftFoot : kRightFoot;
-        const Eigen::Vector3d d =
-            poses[t].position[static_cast<std::size_t>(foot)] - poses[t - 1].position[static_cast<std::size_t>(foot)];
-        fp.foot_slide_cm = std::hypot(d.x(), d.z()) * 100.0;
-      }
+      fp.foot_slide_cm = foot_slide_cm(poses, t);
       // The skeleton's lowest joint: the proxy's capsules reach a few cm past the foot joints
       // (their radii), below the floor even for real people standing on it (SAMP: 99 % of
       // frames), so the joints themselves say whether a foot went through the floor.
@@ -411,8 +420,11 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
       if (t < actions.size()) fp.action = dominant_action(actions[t]);
     }
   });
+  const std::vector<char> walking = walking_frames(poses, clip.fps);
+  for (std::size_t t = 0; t < poses.size(); ++t) rep.frames[t].walking = walking[t] != 0;
   PenetrationSummary& s = rep.summary;
   s.frames = rep.frames.size();
+  s.foot_sliding_cm = foot_sliding_cm(poses, clip.fps, &s.walking_frames);
   s.object_pct_frames.assign(nobj, 0.0);
   for (const auto& f : rep.frames) {
     s.pct_frames_above_0 += f.ratio > 0;
@@ -425,11 +437,14 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
     s.max_volume_cm3 = std::max(s.max_volume_cm3, f.volume_cm3);
     for (std::size_t o = 0; o < nobj; ++o) s.object_pct_frames[o] += f.object_ratio[o] > 0;
     s.pct_frames_below_floor += f.below_floor_cm > kFloorBand * 100.0;
+    s.pct_frames_obstacle += f.obstacle_ratio > 0;
+    s.pct_frames_target_beyond_contact += f.target_depth_cm > kTargetContactCm;
+    s.max_target_depth_cm = std::max(s.max_target_depth_cm, f.target_depth_cm);
     s.max_below_floor_cm = std::max(s.max_below_floor_cm, f.below_floor_cm);
   }
   const double n = static_cast<double>(s.frames);
   for (double* v : {&s.pct_frames_above_0, &s.pct_frames_above_1, &s.pct_frames_above_2, &s.pct_frames_above_5,
-                    &s.pct_frames_below_floor})
+                    &s.pct_frames_below_floor, &s.pct_frames_obstacle, &s.pct_frames_target_beyond_contact})
     *v *= 100.0 / n;
   for (double& v : s.object_pct_frames) v *= 100.0 / n;
   s.mean_ratio /= n;

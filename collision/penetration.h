@@ -90,9 +90,13 @@ struct FramePenetration {
   double ratio = 0;                  // fraction of surface points inside any object
   std::vector<double> object_ratio;  // per object
   double max_depth_cm = 0;           // deepest inside point below its object's surface
+  // Against the obstacles: every object but the task's target (PenetrationOptions::target).
+  double obstacle_ratio = 0;
+  double target_depth_cm = 0;  // deepest point inside the target, below the target's surface
   double volume_cm3 = 0;             // tetrahedra inside, weighted by inside corners + centroid
   std::array<double, kContacts> contacts{};
   double foot_slide_cm = 0;   // lower foot's horizontal move since the previous frame
+  bool walking = false;       // walks by the motion's geometry (motion/metrics.h)
   double below_floor_cm = 0;  // how far the lowest joint is below the floor (0: not below)
   int action = -1;            // dominant action when known
 };
@@ -106,12 +110,21 @@ struct PenetrationSummary {
   // lowest joint is more than kFloorBand below the floor, and the deepest. (Real SAMP takes:
   // the toe joints dip up to 2.4 cm below y = 0 in most frames.)
   double pct_frames_below_floor = 0, max_below_floor_cm = 0;
+  // Obstacle-penetrating frames (obstacle_ratio > 0) and target penetration beyond contact
+  // (target_depth_cm > kTargetContactCm), % of frames (metrics.md).
+  double pct_frames_obstacle = 0, pct_frames_target_beyond_contact = 0, max_target_depth_cm = 0;
+  // Foot sliding (metrics.md): mean foot_slide_cm over the walking frames, and how many.
+  double foot_sliding_cm = 0;
+  std::size_t walking_frames = 0;
 };
 
 // The floor is not an obstacle: body points below the floor height, and points inside scene
 // geometry whose top above them is within kFloorBand of the floor (a room's floor slab, a
 // rug, a threshold), are not penetration. Feet below the floor are reported on their own.
 constexpr double kFloorBand = 0.02;
+// A body inside its seat or bed by up to this much is contact (cushions give, the proxy's
+// capsules are round): target penetration counts beyond it (metrics.md).
+constexpr double kTargetContactCm = 3.0;
 
 struct PenetrationReport {
   std::vector<FramePenetration> frames;
@@ -121,6 +134,8 @@ struct PenetrationReport {
 struct PenetrationOptions {
   bool depth = true, volume = true, contacts = true;  // ratios are always computed
   int threads = 0;
+  // The task's target (index into SceneIndex::objects), or -1: every object is an obstacle.
+  int target = -1;
   // Called now and then (about every 1000 frames) with frames done and the total; may be
   // empty. Called from a worker thread, never concurrently.
   std::function<void(std::size_t, std::size_t)> progress;
@@ -130,9 +145,11 @@ struct PenetrationOptions {
 PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& clip, const BodyProxy& body,
                                     const std::vector<ActionWeights>& actions, const PenetrationOptions& options);
 inline PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& clip, const BodyProxy& body,
-                                           const std::vector<ActionWeights>& actions = {}, int threads = 0) {
+                                           const std::vector<ActionWeights>& actions = {}, int threads = 0,
+                                           int target = -1) {
   PenetrationOptions o;
   o.threads = threads;
+  o.target = target;
   return check_penetration(index, clip, body, actions, o);
 }
 

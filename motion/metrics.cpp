@@ -8,17 +8,39 @@
 
 namespace waymark {
 
-double foot_sliding_cm(const std::vector<GlobalPose>& poses, const std::vector<ActionWeights>& actions,
-                       std::size_t* frames) {
+std::vector<char> walking_frames(const std::vector<GlobalPose>& poses, double fps) {
+  std::vector<char> walk(poses.size(), 0);
+  if (poses.size() < 2) return walk;
+  std::vector<double> heights;
+  heights.reserve(poses.size());
+  for (const auto& p : poses) heights.push_back(p.position[kPelvis].y());
+  const std::size_t k = (heights.size() - 1) * 9 / 10;
+  std::nth_element(heights.begin(), heights.begin() + static_cast<std::ptrdiff_t>(k), heights.end());
+  const double standing = heights[k];
+  for (std::size_t t = 1; t < poses.size(); ++t) {
+    const Eigen::Vector3d& a = poses[t - 1].position[kPelvis];
+    const Eigen::Vector3d& b = poses[t].position[kPelvis];
+    const double speed = std::hypot(b.x() - a.x(), b.z() - a.z()) * fps;
+    walk[t] = std::abs(b.y() - standing) <= kWalkHeightBand && speed > kWalkSpeed;
+  }
+  return walk;
+}
+
+double foot_slide_cm(const std::vector<GlobalPose>& poses, std::size_t t) {
+  if (t == 0 || t >= poses.size()) return 0.0;
+  const std::size_t foot =
+      poses[t].position[kLeftFoot].y() <= poses[t].position[kRightFoot].y() ? kLeftFoot : kRightFoot;
+  const Eigen::Vector3d d = poses[t].position[foot] - poses[t - 1].position[foot];
+  return std::hypot(d.x(), d.z()) * 100.0;
+}
+
+double foot_sliding_cm(const std::vector<GlobalPose>& poses, double fps, std::size_t* frames) {
+  const std::vector<char> walk = walking_frames(poses, fps);
   double sum = 0;
   std::size_t n = 0;
-  for (std::size_t t = 1; t < poses.size() && t < actions.size(); ++t) {
-    const int a = dominant_action(actions[t]);
-    if (a != kWalk && a != kIdle) continue;
-    const int foot = poses[t].position[kLeftFoot].y() <= poses[t].position[kRightFoot].y() ? kLeftFoot : kRightFoot;
-    const Eigen::Vector3d d =
-        poses[t].position[static_cast<std::size_t>(foot)] - poses[t - 1].position[static_cast<std::size_t>(foot)];
-    sum += std::hypot(d.x(), d.z()) * 100.0;
+  for (std::size_t t = 1; t < poses.size(); ++t) {
+    if (!walk[t]) continue;
+    sum += foot_slide_cm(poses, t);
     ++n;
   }
   if (frames) *frames = n;

@@ -8,11 +8,20 @@
 
 namespace waymark {
 
-// Mean over frames t ≥ 1 whose dominant action is walk or idle of the horizontal
-// displacement (cm) of the lower of left_foot / right_foot at t since t−1. 0 when no frame
-// qualifies; `frames` (optional) gets how many did.
-double foot_sliding_cm(const std::vector<GlobalPose>& poses, const std::vector<ActionWeights>& actions,
-                       std::size_t* frames = nullptr);
+// Which frames walk, by the motion's geometry alone (metrics.md, "Foot sliding"; never by
+// labels the motion carries): frame t ≥ 1 walks when the pelvis is within kWalkHeightBand of
+// the motion's standing height (the 90th percentile of its pelvis height over all frames:
+// people stand or walk for more than a tenth of any take) and moves faster than kWalkSpeed
+// on the floor plane between t−1 and t.
+constexpr double kWalkHeightBand = 0.10;  // m
+constexpr double kWalkSpeed = 0.10;       // m/s
+std::vector<char> walking_frames(const std::vector<GlobalPose>& poses, double fps);
+// The horizontal displacement (cm) of the lower of left_foot / right_foot at t since t−1
+// (0 at t = 0).
+double foot_slide_cm(const std::vector<GlobalPose>& poses, std::size_t t);
+// Mean of foot_slide_cm over the walking frames; 0 when none walks. `frames` (optional) gets
+// how many walked.
+double foot_sliding_cm(const std::vector<GlobalPose>& poses, double fps, std::size_t* frames = nullptr);
 
 // The frame in the middle of those whose interaction weight (sit + lie) is at least 0.9 of
 // its maximum; nullopt when the weight never rises above 0.

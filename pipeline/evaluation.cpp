@@ -19,6 +19,7 @@ struct TakeEval {
   std::vector<Root> roots;
   std::vector<ActionWeights> actions;
   std::optional<InteractionGoal> goal;
+  double fps = 30;
 };
 
 struct SetData {
@@ -38,6 +39,7 @@ SetData load_set(const fs::path& dir, const EvalOptions& opt,
       TakeEval& t = set.takes[i];
       t.object = r.takes[i].object ? r.takes[i].object->name : "";
       t.poses = forward_kinematics(r.takes[i].clip);
+      t.fps = r.takes[i].clip.fps;
       t.roots = roots_of(t.poses);
       t.actions = r.takes[i].actions;
       t.goal = r.takes[i].goal;
@@ -81,7 +83,7 @@ MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
   for (const auto& t : s.takes) {
     m.frames += t.poses.size();
     std::size_t n = 0;
-    const double fs_cm = foot_sliding_cm(t.poses, t.actions, &n);
+    const double fs_cm = foot_sliding_cm(t.poses, t.fps, &n);
     slide_sum += fs_cm * static_cast<double>(n);
     m.sliding_frames += n;
     std::optional<AnchorGoal> anchor;

@@ -10,7 +10,7 @@ using nlohmann::json;
 
 const char* const kFramesCsvHeader =
     "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts,"
-    "below_floor_cm\n";
+    "below_floor_cm,obstacle_ratio,target_depth_cm,walking\n";
 
 json objects_json(const SceneIndex& index, const std::vector<const PenetrationReport*>& reps) {
   json objects = json::array();
@@ -26,16 +26,8 @@ json objects_json(const SceneIndex& index, const std::vector<const PenetrationRe
   return objects;
 }
 
-json penetration_summary_json(const PenetrationReport& rep, bool have_actions) {
+json penetration_summary_json(const PenetrationReport& rep) {
   const PenetrationSummary& s = rep.summary;
-  double slide = 0;
-  std::size_t slide_n = 0;
-  for (std::size_t t = 1; t < rep.frames.size(); ++t) {
-    const int a = rep.frames[t].action;
-    if (have_actions && a != kWalk && a != kIdle) continue;
-    slide += rep.frames[t].foot_slide_cm;
-    ++slide_n;
-  }
   return {{"frames", s.frames},
           {"pct_frames_penetrating", round_to(s.pct_frames_above_0, 3)},
           {"pct_frames_above_1pct", round_to(s.pct_frames_above_1, 3)},
@@ -45,8 +37,11 @@ json penetration_summary_json(const PenetrationReport& rep, bool have_actions) {
           {"max_ratio", round_to(s.max_ratio, 6)},
           {"max_depth_cm", round_to(s.max_depth_cm, 3)},
           {"max_volume_cm3", round_to(s.max_volume_cm3, 2)},
-          {"foot_sliding_cm", round_to(slide_n ? slide / static_cast<double>(slide_n) : 0.0, 4)},
-          {"foot_sliding_frames", have_actions ? "walk and idle" : "all"},
+          {"foot_sliding_cm", round_to(s.foot_sliding_cm, 4)},
+          {"walking_frames", s.walking_frames},
+          {"pct_frames_obstacle", round_to(s.pct_frames_obstacle, 3)},
+          {"pct_frames_target_beyond_contact", round_to(s.pct_frames_target_beyond_contact, 3)},
+          {"max_target_depth_cm", round_to(s.max_target_depth_cm, 3)},
           {"pct_frames_below_floor", round_to(s.pct_frames_below_floor, 3)},
           {"max_below_floor_cm", round_to(s.max_below_floor_cm, 2)}};
 }
@@ -66,7 +61,8 @@ void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& r
                   f.action >= 0 ? kActionNames[static_cast<std::size_t>(f.action)] : "", f.ratio, f.max_depth_cm,
                   f.volume_cm3);
     csv << buf << hit;
-    std::snprintf(buf, sizeof buf, ",%.4f,%s,%.2f\n", f.foot_slide_cm, contacts.c_str(), f.below_floor_cm);
+    std::snprintf(buf, sizeof buf, ",%.4f,%s,%.2f,%.6f,%.3f,%d\n", f.foot_slide_cm, contacts.c_str(), f.below_floor_cm,
+                  f.obstacle_ratio, f.target_depth_cm, f.walking ? 1 : 0);
     csv << buf;
   }
 }
@@ -86,7 +82,7 @@ InteractionOutcome sample_outcome(const GeneratedSample& sample, const ScenePlan
 
 json generated_sample_json(std::size_t index, const GeneratedSample& smp, const PenetrationReport& rep,
                            const InteractionOutcome& outcome) {
-  json sj = penetration_summary_json(rep, true);
+  json sj = penetration_summary_json(rep);
   sj["sample"] = index;
   sj["anchor"] = smp.anchor;
   sj["pe_cm"] = outcome.goal ? json(round_to(outcome.goal->pe_cm, 2)) : json(nullptr);

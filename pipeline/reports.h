@@ -23,9 +23,8 @@ void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& r
 // report.json "objects": per object its name, inside test and why, and the percentage of
 // penetrating frames (a number for one motion, an array per sample for several).
 nlohmann::json objects_json(const SceneIndex& index, const std::vector<const PenetrationReport*>& reps);
-// Summary metrics of one motion; foot sliding over walk and idle frames when actions are
-// known (`have_actions`), else over all frames.
-nlohmann::json penetration_summary_json(const PenetrationReport& rep, bool have_actions);
+// Summary metrics of one motion (foot sliding over the frames that walk by geometry).
+nlohmann::json penetration_summary_json(const PenetrationReport& rep);
 // Stage timings in milliseconds (`suffix` appended to each name, e.g. "_ms").
 nlohmann::json timings_json(const TimingContext& timing, int digits, const std::string& suffix = "");
 

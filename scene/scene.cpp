@@ -22,6 +22,11 @@ Aabb3 Scene::box() const {
   return b;
 }
 
+int Scene::target_index() const {
+  const SceneObject* t = target();
+  return t ? static_cast<int>(t - objects.data()) : -1;
+}
+
 const SceneObject* Scene::target() const {
   for (const auto& o : objects)
     if (o.spec.target) return &o;

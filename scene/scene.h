@@ -23,6 +23,7 @@ struct Scene {
 
   Aabb3 box() const;
   const SceneObject* target() const;
+  int target_index() const;  // its index in `objects`, or -1
   std::size_t triangle_count() const;
   // Planning area (x, z): the file's bounds, or the objects' box grown by 1 m (and grown to
   // hold start and end).

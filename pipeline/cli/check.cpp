@@ -66,6 +66,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
     ScopedTimer t(&timing, "collision");
     PenetrationOptions po;
     po.threads = g.threads;
+    po.target = scene.target_index();
     // Long motions report their progress (one updating line on a terminal).
     const auto progress = progress_printer(g, err);
     if (progress && clip.frames.size() >= 2000)
@@ -77,7 +78,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   }
   const PenetrationSummary& s = rep.summary;
   const json objects = objects_json(index, {&rep});
-  const json summary = penetration_summary_json(rep, !actions.empty());
+  const json summary = penetration_summary_json(rep);
   json report = {{"waymark_report", 1},
                  {"command", "check"},
                  {"inputs",
@@ -115,7 +116,15 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
       << "  penetrating frames " << s.pct_frames_above_0 << " % (>1 %: " << s.pct_frames_above_1
       << " %, >2 %: " << s.pct_frames_above_2 << " %, >5 %: " << s.pct_frames_above_5 << " %)\n"
       << "  mean ratio " << std::setprecision(4) << s.mean_ratio << ", max " << s.max_ratio << std::setprecision(2)
-      << ", max depth " << s.max_depth_cm << " cm, max volume " << s.max_volume_cm3 << " cm³\n";
+      << ", max depth " << s.max_depth_cm << " cm, max volume " << s.max_volume_cm3 << " cm³\n"
+      << "  obstacle frames " << s.pct_frames_obstacle << " %"
+      << (scene.target() ? " (every object but the target \"" + scene.target()->spec.name + "\")"
+                         : " (every object: the scene names no target)");
+  if (scene.target())
+    out << ", in the target deeper than 3 cm " << s.pct_frames_target_beyond_contact << " % (max "
+        << s.max_target_depth_cm << " cm)";
+  out << "\n  foot sliding " << std::setprecision(3) << s.foot_sliding_cm << " cm/frame over " << s.walking_frames
+      << " walking frames\n" << std::setprecision(2);
   for (std::size_t i = 0; i < index.objects.size(); ++i)
     out << "  " << index.objects[i].name << ": " << s.object_pct_frames[i] << " % of frames, "
         << inside_method_words(index.objects[i].method) << " (" << index.objects[i].why << ")\n";

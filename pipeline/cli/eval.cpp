@@ -61,7 +61,7 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
       << "\n";
   row("takes", static_cast<double>(r.reference.takes), static_cast<double>(r.generated.takes), 0, "");
   row("frames", static_cast<double>(r.reference.frames), static_cast<double>(r.generated.frames), 0, "");
-  row("foot sliding", r.reference.foot_sliding_cm, r.generated.foot_sliding_cm, 3, "cm/frame (walk, idle)");
+  row("foot sliding", r.reference.foot_sliding_cm, r.generated.foot_sliding_cm, 3, "cm/frame (walking frames, by geometry)");
   row("PE", r.reference.pe_cm, r.generated.pe_cm, 2, "cm");
   row("RE", r.reference.re_deg, r.generated.re_deg, 2, "deg");
   row("success", 100 * r.reference.success_rate, 100 * r.generated.success_rate, 1, "%");

@@ -105,6 +105,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   csv << kFramesCsvHeader;
   json samples = json::array();
   std::vector<PenetrationReport> reps;
+  BodyProxy body;
   SvgSamples svg;
   for (std::size_t si = 0; si < res.samples.size(); ++si) {
     const GeneratedSample& smp = res.samples[si];
@@ -112,14 +113,14 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     if (res.samples.size() > 1)
       progress("generate: collision check of sample " + std::to_string(si + 1) + "/" +
                std::to_string(res.samples.size()));
-    BodyProxy body;
-    {
+    // Every sample is written on the same skeleton: one body proxy serves them all.
+    if (si == 0) {
       ScopedTimer t(&timing, "body_proxy");
       body = build_body_proxy(smp.clip.skeleton, BodyShape{}, o.points);
     }
     {
       ScopedTimer t(&timing, "collision");
-      reps.push_back(check_penetration(index, smp.clip, body, smp.actions, g.threads));
+      reps.push_back(check_penetration(index, smp.clip, body, smp.actions, g.threads, scene.target_index()));
     }
     append_frames_csv(csv, static_cast<int>(si), reps.back(), index, smp.clip.fps);
     samples.push_back(generated_sample_json(si, smp, reps.back(), sample_outcome(smp, plan)));
@@ -173,7 +174,8 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
         << (sj["success"].get<bool>() ? "success" : "not successful");
     if (!sj["pe_cm"].is_null())
       out << ", PE " << sj["pe_cm"].get<double>() << " cm, RE " << sj["re_deg"].get<double>() << " deg";
-    out << ", penetrating frames " << sj["pct_frames_penetrating"].get<double>() << " %, foot sliding "
+    out << ", obstacle frames " << sj["pct_frames_obstacle"].get<double>() << " %, in the target > 3 cm "
+        << sj["pct_frames_target_beyond_contact"].get<double>() << " %, foot sliding "
         << sj["foot_sliding_cm"].get<double>() << " cm/frame\n";
   }
   out << "  time:";

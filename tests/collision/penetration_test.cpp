@@ -79,6 +79,33 @@ TEST(Penetration, WalkingThroughABoxFlagsExactlyTheFramesInside) {
   EXPECT_NEAR(rep.summary.pct_frames_above_0, flagged, 1e-9);  // 100 frames: % = count
 }
 
+// The task's target is not an obstacle: its frames count as target penetration, beyond
+// contact only deeper than 3 cm; without a target the same frames are obstacle frames.
+TEST(Penetration, TheTargetIsNoObstacleAndCountsBeyondContactOnly) {
+  test::TempDir dir;
+  Scene scene = box_scene(dir);
+  const SceneIndex index = build_scene_index(scene, 0.05, 2);
+  const MotionClip clip = walk(100, 0.0);
+  const BodyProxy body = build_body_proxy(clip.skeleton, {}, 1024);
+  const PenetrationReport none = check_penetration(index, clip, body, {}, 2);
+  const PenetrationReport target = check_penetration(index, clip, body, {}, 2, 0);
+  ASSERT_GT(none.summary.pct_frames_above_0, 10.0);
+  EXPECT_EQ(none.summary.pct_frames_obstacle, none.summary.pct_frames_above_0);
+  EXPECT_EQ(none.summary.pct_frames_target_beyond_contact, 0.0);
+  EXPECT_EQ(target.summary.pct_frames_obstacle, 0.0);
+  EXPECT_EQ(target.summary.pct_frames_above_0, none.summary.pct_frames_above_0);
+  // One object: the depth into the target is the frame's depth.
+  int beyond = 0, touching = 0;
+  for (const auto& f : target.frames) {
+    EXPECT_NEAR(f.target_depth_cm, f.max_depth_cm, 1e-9);
+    beyond += f.target_depth_cm > kTargetContactCm;
+    touching += f.ratio > 0 && f.target_depth_cm <= kTargetContactCm;
+  }
+  EXPECT_GT(touching, 0);  // entering and leaving: inside, but not deeper than contact
+  EXPECT_NEAR(target.summary.pct_frames_target_beyond_contact, beyond, 1e-9);  // 100 frames
+  EXPECT_LT(target.summary.pct_frames_target_beyond_contact, target.summary.pct_frames_above_0);
+}
+
 TEST(Penetration, WalkingBesideABoxFlagsNone) {
   test::TempDir dir;
   Scene scene = box_scene(dir);

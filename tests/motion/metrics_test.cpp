@@ -17,19 +17,30 @@ ActionWeights only(int a) {
   return w;
 }
 
-TEST(Metrics, FootSlidingFollowsTheLowerFootOnWalkAndIdleFrames) {
-  std::vector<GlobalPose> poses(5);
-  std::vector<ActionWeights> actions = {only(kWalk), only(kWalk), only(kIdle), only(kSit), only(kWalk)};
-  for (int t = 0; t < 5; ++t) {
+// Walking frames come from the geometry: standing pelvis height and root speed, never labels.
+TEST(Metrics, FootSlidingFollowsTheLowerFootOnFramesThatWalkByGeometry) {
+  // 12 frames at 30 fps: 0–5 walk (pelvis at standing height 0.93 m, 3 cm per frame = 0.9
+  // m/s), 6–8 stand still, 9–11 seated (pelvis at 0.45 m) but moving.
+  std::vector<GlobalPose> poses(12);
+  for (int t = 0; t < 12; ++t) {
     auto& p = poses[static_cast<std::size_t>(t)];
     for (auto& r : p.rotation) r.setIdentity();
+    const double x = 0.03 * std::min(t, 5) + (t >= 9 ? 0.03 * (t - 8) : 0.0);
+    p.position[kPelvis] = Eigen::Vector3d(x, t >= 9 ? 0.45 : 0.93, 0);
     p.position[kLeftFoot] = Eigen::Vector3d(0.03 * t, 0.05, 0.04 * t);  // lower: 5 cm per frame
     p.position[kRightFoot] = Eigen::Vector3d(0.5 * t, 0.20, 0);         // higher, fast: ignored
   }
+  const std::vector<char> walk = walking_frames(poses, 30.0);
+  const std::vector<char> expected = {0, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0};
+  EXPECT_EQ(walk, expected);
   std::size_t n = 0;
-  // Frames 1, 2 (walk, idle) and 4 (walk) count; 3 (sit) does not.
-  EXPECT_NEAR(foot_sliding_cm(poses, actions, &n), 5.0, 1e-9);
-  EXPECT_EQ(n, 3u);
+  EXPECT_NEAR(foot_sliding_cm(poses, 30.0, &n), 5.0, 1e-9);
+  EXPECT_EQ(n, 5u);
+  EXPECT_NEAR(foot_slide_cm(poses, 7), 5.0, 1e-9);  // per frame, walking or not
+  EXPECT_EQ(foot_slide_cm(poses, 0), 0.0);
+  // Slow: 3 cm per frame at 3 fps is 0.09 m/s, below the threshold.
+  EXPECT_EQ(foot_sliding_cm(poses, 3.0, &n), 0.0);
+  EXPECT_EQ(n, 0u);
 }
 
 TEST(Metrics, GoalErrorsAtTheMiddleOfTheInteraction) {

@@ -132,7 +132,7 @@ TEST(Dataset, SampTakesReadWithLabelsRangesObjectsAndGoals) {
     EXPECT_GT(w[kSit] + w[kLie], 0.5) << t.name;
     sitting += w[kSit] > 0.5;
     std::size_t n = 0;
-    slide_sum += foot_sliding_cm(poses, t.actions, &n) * static_cast<double>(n);
+    slide_sum += foot_sliding_cm(poses, t.clip.fps, &n) * static_cast<double>(n);
     slide_n += n;
   }
   EXPECT_EQ(proxies, 17u);  // armchair (8) and highstool (9) takes have only proxies

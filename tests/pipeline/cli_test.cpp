@@ -313,9 +313,12 @@ TEST(Cli, CheckWritesReportAndFramesAndRejectsBadMotions) {
   EXPECT_EQ(
       csv.rfind(
           "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts,"
-          "below_floor_cm\n",
+          "below_floor_cm,obstacle_ratio,target_depth_cm,walking\n",
           0),
       0u);
+  // The crate is no task's target: every penetrating frame is an obstacle frame.
+  EXPECT_EQ(rep["samples"][0]["pct_frames_obstacle"], rep["samples"][0]["pct_frames_penetrating"]);
+  EXPECT_EQ(rep["samples"][0]["pct_frames_target_beyond_contact"].get<double>(), 0.0);
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 91);
   EXPECT_NE(csv.find(",crate,"), std::string::npos);
   // Same input, same bytes, any thread count.
