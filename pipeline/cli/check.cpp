@@ -9,9 +9,11 @@
 #include "core/hash.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
+#include "motion/metrics.h"
 #include "pipeline/cli/cli.h"
 #include "pipeline/plan_output.h"
 #include "pipeline/reports.h"
+#include "scene/anchors.h"
 #include "scene/scene.h"
 
 namespace waymark::cli {
@@ -78,7 +80,36 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   }
   const PenetrationSummary& s = rep.summary;
   const json objects = objects_json(index, {&rep});
-  const json summary = penetration_summary_json(rep);
+  json summary = penetration_summary_json(rep);
+  // Did the motion reach the seat? With labels (a sidecar) and a target: success and PE / RE
+  // by the one rule (motion/metrics.h) against the target's anchor — the scene file's, else
+  // the finder's candidate nearest to where the motion interacts.
+  std::optional<InteractionOutcome> outcome;
+  if (!actions.empty() && scene.target()) {
+    std::vector<Anchor> anchors;
+    try {
+      anchors = target_anchors(scene);
+    } catch (const Error& e) {
+      if (!g.quiet) err << "waymark: warning: no goal errors: " << e.what() << "\n";
+    }
+    const std::vector<Root> roots = roots_of(forward_kinematics(clip));
+    const std::optional<std::size_t> at = interaction_frame(actions);
+    if (!anchors.empty() && at && *at < roots.size()) {
+      const Eigen::Vector2d p = roots[*at].position;
+      std::size_t best = 0;
+      for (std::size_t i = 1; i < anchors.size(); ++i)
+        if ((Eigen::Vector2d(anchors[i].position.x(), anchors[i].position.z()) - p).norm() <
+            (Eigen::Vector2d(anchors[best].position.x(), anchors[best].position.z()) - p).norm())
+          best = i;
+      const Anchor& a = anchors[best];
+      outcome = interaction_outcome(roots, actions, AnchorGoal{Eigen::Vector2d(a.position.x(), a.position.z()), a.facing_deg},
+                                    scene.file.end.has_value());
+      summary["anchor_xz"] = {round_to(a.position.x(), 4), round_to(a.position.z(), 4)};
+      summary["pe_cm"] = outcome->goal ? json(round_to(outcome->goal->pe_cm, 2)) : json(nullptr);
+      summary["re_deg"] = outcome->goal ? json(round_to(outcome->goal->re_deg, 2)) : json(nullptr);
+      summary["success"] = outcome->success;
+    }
+  }
   json report = {{"waymark_report", 1},
                  {"command", "check"},
                  {"inputs",
@@ -123,6 +154,10 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   if (scene.target())
     out << ", in the target deeper than 3 cm " << s.pct_frames_target_beyond_contact << " % (max "
         << s.max_target_depth_cm << " cm)";
+  if (outcome && outcome->goal)
+    out << "\n  " << (outcome->success ? "success" : "not successful") << ": PE " << outcome->goal->pe_cm << " cm, RE "
+        << outcome->goal->re_deg << " deg (anchor at " << summary["anchor_xz"][0].get<double>() << ", "
+        << summary["anchor_xz"][1].get<double>() << ")";
   out << "\n  foot sliding " << std::setprecision(3) << s.foot_sliding_cm << " cm/frame over " << s.walking_frames
       << " walking frames\n" << std::setprecision(2);
   for (std::size_t i = 0; i < index.objects.size(); ++i)

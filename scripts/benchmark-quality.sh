@@ -1,0 +1,157 @@
+#!/usr/bin/env bash
+# The held-out quality benchmark (issue 14; figures defined in ../shared/design/metrics.md).
+# One fixed protocol, one table (Markdown + JSON) that the README quotes as is:
+#   inputs   the 7 held-out SAMP takes rebuilt as scenes (`waymark dataset scene`, the take's
+#            object, start and end; the anchor is dropped so Waymark's anchor finder picks
+#            it, and the take's first frame is the start pose — nothing else from the take)
+#            and 5 cluttered scenes: the bundled room and bench/scenes/ (Poly Haven furniture
+#            that is not in the training data: a sofa, a stool, a cabinet, a bookshelf, a
+#            table; not tuned on);
+#   runs     SAMPLES samples per scene (default 10, seed 1) at guidance s = 0.25, 0.5, 0.75
+#            and unguided (s = 1), STEPS DDIM steps (default 10);
+#   figures  success; PE / RE to the anchor (the one rule of motion/metrics.h) and, for the
+#            held-out takes, PE to where the real person sat; obstacle-penetrating frames;
+#            target penetration beyond 3 cm; foot sliding on the frames that walk by
+#            geometry; feet below the floor; FD against all of SAMP with the floor of two
+#            real halves beside it; APD motion / trajectory / pose; seconds per motion.
+#            The real held-out takes under the same code (`waymark check` on their scenes)
+#            give the rows "real".
+# Writes OUT/benchmark.md and OUT/benchmark.json (OUT=out/benchmark); RECORD=1 also copies
+# them to docs/benchmark/latest.{md,json} and appends the table to docs/benchmark/history.md.
+# Needs jq and ../shared/data. About 20 minutes on 2 cores with the defaults.
+#   Usage: [LEVELS="0.25 0.5 0.75 1.0"] [SETS="holdout cluttered"] [RECORD=1] \
+#          scripts/benchmark-quality.sh [BUILD_DIR] [SAMPLES] [STEPS] [-- extra generate flags]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+W=$(realpath "${1:-build}")/waymark
+N=${2:-10}
+STEPS=${3:-10}
+shift $(($# < 3 ? $# : 3))
+[ "${1:-}" = "--" ] && shift
+EXTRA=("$@")
+LEVELS=${LEVELS:-0.25 0.5 0.75 1.0}
+SETS=${SETS:-holdout cluttered}
+OUT=${OUT:-out/benchmark}
+SAMP=../shared/data/samp
+HOLD="armchair018 chair_mo017 highstool015 lie_down_9 reebokstep022 sofa020 table018"
+CLUTTERED="examples/cluttered_room/scene.json bench/scenes/lounge.json bench/scenes/stool_corner.json
+  bench/scenes/bedroom.json bench/scenes/office.json"
+command -v jq > /dev/null || { echo "benchmark-quality: needs jq (apt-get install jq)" >&2; exit 2; }
+[ -d "$SAMP/motions" ] || { echo "benchmark-quality: $SAMP/motions not found" >&2; exit 2; }
+[ -x "$W" ] || { echo "benchmark-quality: $W not built" >&2; exit 2; }
+
+rm -rf "$OUT"
+mkdir -p "$OUT/scenes" "$OUT/real"
+# Held-out scenes: the take's anchor (where the person sat) is kept aside for PE-to-real.
+for t in $HOLD; do
+  "$W" -q dataset scene "$SAMP/motions/$t.bvh" -o "$OUT/scenes/$t.take.json"
+  jq 'del(.objects[].anchor)' "$OUT/scenes/$t.take.json" > "$OUT/scenes/$t.json"
+  # The real take under the same code, on its own object.
+  "$W" -q check "$OUT/scenes/$t.json" "$SAMP/motions/$t.bvh" -o "$OUT/real/$t"
+done
+
+# Per set: a jq summary of the reports (frame-weighted obstacle / target / floor figures,
+# foot sliding weighted by walking frames), plus FD / APD from `waymark eval`.
+summarize() {  # DIR_WITH_SCENE_FOLDERS
+  jq -s '[.[] | .samples[]] as $s | {
+    n: ($s | length),
+    success: ($s | map(select(.success)) | length),
+    pe: ($s | map(select(.pe_cm != null) | .pe_cm) | if length > 0 then add / length else null end),
+    re: ($s | map(select(.re_deg != null) | .re_deg) | if length > 0 then add / length else null end),
+    obstacle: (($s | map(.pct_frames_obstacle * .frames) | add) / ($s | map(.frames) | add)),
+    target: (($s | map(.pct_frames_target_beyond_contact * .frames) | add) / ($s | map(.frames) | add)),
+    floor: (($s | map(.pct_frames_below_floor * .frames) | add) / ($s | map(.frames) | add)),
+    slide: (($s | map(.foot_sliding_cm * .walking_frames) | add) / ([($s | map(.walking_frames) | add), 1] | max)),
+    frames: ($s | map(.frames) | add)}' "$1"/*/report.json
+}
+
+pe_real() {  # DIR_WITH_SCENE_FOLDERS: mean PE (cm) to where the real person sat, by the one rule
+  # (`waymark check` of each sample against the take's own scene, whose anchor is that place)
+  local d j
+  for d in "$1"/*/; do
+    local name
+    name=$(basename "$d")
+    [ -f "$OUT/scenes/$name.take.json" ] || continue
+    for j in "$d"sample_*.bvh; do
+      "$W" -q check "$OUT/scenes/$name.take.json" "$j" --json
+    done
+  done | jq -s 'map(select(.pe_cm != null) | .pe_cm) | if length > 0 then add / length else null end'
+}
+
+rows="[]"
+add_row() { rows=$(jq -c --argjson r "$1" '. + [$r]' <<< "$rows"); }
+
+# The real takes: their own checks, and SAMP against itself for FD's floor.
+real=$(jq -s '{n: length,
+  obstacle: ((map(.samples[0].pct_frames_obstacle * .samples[0].frames) | add) / (map(.samples[0].frames) | add)),
+  target: ((map(.samples[0].pct_frames_target_beyond_contact * .samples[0].frames) | add) / (map(.samples[0].frames) | add)),
+  floor: ((map(.samples[0].pct_frames_below_floor * .samples[0].frames) | add) / (map(.samples[0].frames) | add)),
+  slide: ((map(.samples[0].foot_sliding_cm * .samples[0].walking_frames) | add) / (map(.samples[0].walking_frames) | add)),
+  frames: (map(.samples[0].frames) | add)}' "$OUT"/real/*/report.json)
+self=$("$W" -q eval --reference "$SAMP" --generated "$SAMP" --json)
+add_row "$(jq -cn --argjson a "$real" --argjson e "$self" '{s: "real", set: "holdout (real takes)", samples: $a.n,
+  frames: $a.frames, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target, below_floor_pct: $a.floor,
+  foot_sliding_cm: $a.slide, fd_floor: $e.fd_reference_halves, fd_reference_frames: $e.reference.frames,
+  foot_sliding_all_samp_cm: $e.reference.foot_sliding_cm, apd_motion: null, apd_trajectory_cm: null, apd_pose: null}')"
+
+for s in $LEVELS; do
+  for set in $SETS; do
+    dir=$OUT/s$s/$set
+    mkdir -p "$dir/all"
+    if [ "$set" = holdout ]; then scenes=$(for t in $HOLD; do echo "$OUT/scenes/$t.json"; done); else scenes=$CLUTTERED; fi
+    for sc in $scenes; do
+      name=$(basename "$sc" .json)
+      [ "$name" = scene ] && name=$(basename "$(dirname "$sc")")
+      start=()
+      [ "$set" = holdout ] && start=(--start-pose "$SAMP/motions/$name.bvh:0")
+      echo "benchmark: s=$s $set $name" >&2
+      "$W" -q generate "$sc" -o "$dir/$name" --samples "$N" --steps "$STEPS" --guidance "$s" --seed 1 \
+        "${start[@]}" "${EXTRA[@]}"
+      for f in "$dir/$name"/sample_*.bvh; do
+        b=$(basename "$f" .bvh)
+        cp "$f" "$dir/all/${name}_$b.bvh"
+        cp "${f%.bvh}.json" "$dir/all/${name}_$b.json"
+      done
+    done
+    stats=$(summarize "$dir")
+    secs=$(jq -s '(map(.timings_ms.total) | add) / (map(.samples | length) | add) / 1000' "$dir"/*/report.json)
+    per=$([ "$set" = holdout ] && pe_real "$dir" || echo null)
+    ev=$("$W" -q eval --reference "$SAMP" --generated "$dir/all" --json)
+    add_row "$(jq -cn --argjson a "$stats" --argjson e "$ev" --arg s "$s" --arg set "$set" --argjson t "$secs" \
+      --argjson per "$per" '{s: $s, set: $set, samples: $a.n, frames: $a.frames, success_pct: ($a.success * 100 / $a.n),
+      pe_cm: $a.pe, re_deg: $a.re, pe_real_cm: $per, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target,
+      below_floor_pct: $a.floor, foot_sliding_cm: $a.slide, fd: $e.generated.fd, fd_floor: $e.fd_reference_halves,
+      apd_motion: $e.generated.apd_motion, apd_trajectory_cm: $e.generated.apd_trajectory_cm,
+      apd_pose: $e.generated.apd_pose, seconds_per_motion: $t}')"
+  done
+done
+
+models=$(for m in models/*.safetensors; do printf '%s %s\n' "$(basename "$m")" "$(sha256sum "$m" | cut -c1-12)"; done |
+  jq -R -s 'split("\n") | map(select(length > 0) | split(" ") | {(.[0]): .[1]}) | add')
+jq -n --argjson rows "$rows" --argjson models "$models" --arg date "$(date -u +%Y-%m-%d)" \
+  --arg rev "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)" --arg cpu "$(lscpu | sed -n 's/^Model name: *//p' | head -1)" \
+  --argjson n "$N" --argjson steps "$STEPS" --arg extra "${EXTRA[*]:-}" \
+  '{date: $date, revision: $rev, cpu: $cpu, samples_per_scene: $n, steps: $steps, extra_flags: $extra,
+    models: $models, rows: $rows}' > "$OUT/benchmark.json"
+
+fmt='def f(d): if . == null then "–" else (. * pow(10; d) | round / pow(10; d) | tostring) end;'
+{
+  echo "| s | set | samples | success | PE (cm) | RE (°) | PE to the real place (cm) | obstacle frames | in the target > 3 cm | feet > 2 cm below the floor | foot sliding (cm/frame, walking) | FD (floor) | APD motion | APD trajectory (cm) | APD pose | s per motion |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+  jq -r "$fmt"' .rows[] | "| \(.s) | \(.set) | \(.samples) | \(.success_pct | f(0))\(if .success_pct == null then "" else " %" end) | \(.pe_cm | f(1)) | \(.re_deg | f(1)) | \(.pe_real_cm | f(1)) | \(.obstacle_pct | f(2)) % | \(.target_beyond_contact_pct | f(2)) % | \(.below_floor_pct | f(1)) % | \(.foot_sliding_cm | f(3)) | \(.fd | f(1)) (\(.fd_floor | f(1))) | \(.apd_motion | f(2)) | \(.apd_trajectory_cm | f(1)) | \(.apd_pose | f(2)) | \(.seconds_per_motion | f(2)) |"' "$OUT/benchmark.json"
+} > "$OUT/benchmark.md"
+cat "$OUT/benchmark.md"
+
+if [ "${RECORD:-0}" = 1 ]; then
+  mkdir -p docs/benchmark
+  cp "$OUT/benchmark.md" docs/benchmark/latest.md
+  cp "$OUT/benchmark.json" docs/benchmark/latest.json
+  {
+    echo
+    echo "## $(jq -r '"\(.date), revision \(.revision), \(.cpu), \(.samples_per_scene) samples, \(.steps) steps" + (if .extra_flags != "" then ", flags: \(.extra_flags)" else "" end)' "$OUT/benchmark.json")"
+    echo
+    echo "Models: $(jq -r '.models | to_entries | map("\(.key) \(.value)") | join(", ")' "$OUT/benchmark.json")"
+    echo
+    cat "$OUT/benchmark.md"
+  } >> docs/benchmark/history.md
+fi
