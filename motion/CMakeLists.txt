@@ -2,6 +2,7 @@ add_library(waymark_motion STATIC
   bvh.cpp
   gltf.cpp
   dataset.cpp
+  foot_contact.cpp
   metrics.cpp
   representation.cpp
   stage_layout.cpp

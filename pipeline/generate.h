@@ -17,6 +17,7 @@
 #include "core/timing.h"
 #include "diffusion/model.h"
 #include "diffusion/vq.h"
+#include "motion/foot_contact.h"
 #include "motion/representation.h"
 #include "motion/skeleton.h"
 #include "planning/route.h"
@@ -44,6 +45,10 @@ struct GenerateOptions {
   std::uint64_t seed = 0;
   int threads = 0;
   std::optional<GlobalPose> start_pose;  // default: a standing pose
+  // Contact cleanup (motion/foot_contact.h): feet locked while in contact. Off: the
+  // network's motion as is (`--raw`).
+  bool foot_lock = true;
+  FootLockOptions foot;
   PlanOptions plan;
   std::function<void(const std::string&)> progress;
 };

@@ -24,9 +24,10 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export WAYMARK_TEST_SCENARIO_STRIDE="${WAYMARK_TEST_SCENARIO_STRIDE:-10}"
 # Left out here (they run in the main build): tests that only repeat, several times over,
 # runs other tests make once under the sanitizers too — the determinism repeats (generate,
-# view and check three times each; the same seed on one and two threads) and the Moving AI
-# CLI mode over all 1,000+ scenarios of a map (the A* tests run every 10th scenario here).
+# view and check three times each; the same seed on one and two threads), the guidance
+# statistics (16 samples in the cluttered room: a check of the models, not of memory) and the
+# Moving AI CLI mode over all 1,000+ scenarios of a map (the A* tests run every 10th here).
 # Under ASan they took 310 s of test time of 640; their code paths stay covered.
-exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Cli\.MovingAiModePrintsOneJsonLinePerScenario)"
+exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Generate\.GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames|Cli\.MovingAiModePrintsOneJsonLinePerScenario)"
 if [ $# -eq 0 ]; then set -- -E "$exclude"; fi
 ctest --test-dir "$build" -j "${WAYMARK_JOBS:-2}" --output-on-failure --timeout 1800 "$@"

@@ -30,7 +30,7 @@ namespace {
 struct GenerateCliOptions {
   std::string scene, out_dir, models, start_pose, bvh_units = "cm", format = "bvh";
   int points = 2048;
-  bool no_guidance = false, json = false;
+  bool no_guidance = false, json = false, raw = false;
   GenerateOptions generate;     // the hierarchy's options, bound to the flags directly
   std::string manifest, shard;  // batch mode
 };
@@ -85,6 +85,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   Scene scene = load_scene(o.scene, lo, &timing);
   GenerateOptions go = o.generate;
   go.guided = !o.no_guidance;
+  go.foot_lock = !o.raw;
   go.threads = g.threads;
   go.plan.threads = g.threads;
   go.progress = progress;
@@ -327,6 +328,7 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->capture_default_str()
       ->check(CLI::Range(0, 999));
   gen->add_flag("--no-guidance", o->no_guidance, "No A* injection; K from the length head");
+  gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup)");
   gen->add_option("--temperature", go.temperature, "Goal-pose code sampling temperature (0 = most likely)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

@@ -37,6 +37,97 @@ std::string gen_args(const std::string& scene, const fs::path& out, const std::s
   return "generate " + scene + " -o " + out.string() + " --models " + models().string() + steps + extra;
 }
 
+// The A* guidance works where it matters (issue 14): over fixed seeds in the bundled
+// cluttered room, guided milestones (s = 0.25) lie near the A* path and unguided ones
+// (s = 1) do not, and guided samples collide with the furniture in fewer frames. Measured
+// with the shipped models (seed 7, 8 samples, 106 interior milestones): distance to the
+// path 0.13 m mean / 0.43 m max guided, 0.56 m / 1.97 m unguided; obstacle frames 31.5 % vs
+// 39.6 %. A guidance that no longer reaches the milestones (s = 0 and s = 1 alike) fails.
+double distance_to_path(double x, double z, const nlohmann::json& path) {
+  double best = 1e300;
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) {
+    const Eigen::Vector2d a(path[i][0].get<double>(), path[i][1].get<double>());
+    const Eigen::Vector2d b(path[i + 1][0].get<double>(), path[i + 1][1].get<double>());
+    const Eigen::Vector2d p(x, z), v = b - a;
+    const double t = v.squaredNorm() > 0 ? std::clamp((p - a).dot(v) / v.squaredNorm(), 0.0, 1.0) : 0.0;
+    best = std::min(best, (p - a - t * v).norm());
+  }
+  return best;
+}
+struct GuidanceFigures {
+  double mean_m = 0, max_m = 0;  // interior milestones' distance to the A* path
+  double obstacle_pct = 0;       // mean over samples
+};
+GuidanceFigures guidance_run(const fs::path& out, double s) {
+  std::ostringstream extra;
+  extra << "--samples 8 --seed 7 --guidance " << s;
+  const CliRun r = run("-q " + gen_args(example("cluttered_room"), out, extra.str()));
+  EXPECT_EQ(r.rc, 0) << r.out;
+  GuidanceFigures f;
+  int n = 0;
+  for (int i = 0; i < 8; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "sample_%03d.json", i);
+    const nlohmann::json m = nlohmann::json::parse(test::read_text(out / name));
+    for (std::size_t l = 0; l < m["legs"].size(); ++l) {
+      const auto& got = m["legs"][l]["milestones"];
+      for (std::size_t k = 1; k + 1 < got.size(); ++k) {
+        const double d = distance_to_path(got[k][0].get<double>(), got[k][1].get<double>(), m["plan"]["legs"][l]["path"]);
+        f.mean_m += d;
+        f.max_m = std::max(f.max_m, d);
+        ++n;
+      }
+    }
+  }
+  EXPECT_GT(n, 50);
+  f.mean_m /= std::max(n, 1);
+  const nlohmann::json rep = nlohmann::json::parse(test::read_text(out / "report.json"));
+  for (const auto& smp : rep["samples"]) f.obstacle_pct += smp["pct_frames_obstacle"].get<double>() / 8.0;
+  return f;
+}
+
+TEST(Generate, GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames) {
+  test::TempDir dir;
+  const GuidanceFigures guided = guidance_run(dir / "guided", 0.25), free = guidance_run(dir / "free", 1.0);
+  std::printf("  milestones to the A* path: guided %.3f m mean (%.3f max), unguided %.3f (%.3f); obstacle "
+              "frames %.2f %% vs %.2f %%\n",
+              guided.mean_m, guided.max_m, free.mean_m, free.max_m, guided.obstacle_pct, free.obstacle_pct);
+  EXPECT_LT(guided.mean_m, 0.25);
+  EXPECT_LT(guided.max_m, 0.75);
+  EXPECT_GT(free.mean_m, 0.4);
+  EXPECT_LT(guided.mean_m, 0.5 * free.mean_m);
+  EXPECT_LT(guided.obstacle_pct, free.obstacle_pct);
+}
+
+// Contact cleanup is on by default and `--raw` writes the network's motion: same roots and
+// upper body, the legs differ, and the cleaned feet slide less (fixed seeds).
+TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
+  test::TempDir dir;
+  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "clean", "--samples 2 --seed 4")).rc, 0);
+  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "raw", "--samples 2 --seed 4 --raw")).rc, 0);
+  const nlohmann::json a = nlohmann::json::parse(test::read_text(dir / "clean/report.json"));
+  const nlohmann::json b = nlohmann::json::parse(test::read_text(dir / "raw/report.json"));
+  EXPECT_EQ(a["options"]["foot_lock"], true);
+  EXPECT_EQ(b["options"]["foot_lock"], false);
+  double clean = 0, raw = 0;
+  for (int s = 0; s < 2; ++s) {
+    clean += a["samples"][s]["foot_sliding_cm"].get<double>();
+    raw += b["samples"][s]["foot_sliding_cm"].get<double>();
+  }
+  std::printf("  foot sliding: cleaned %.3f, raw %.3f cm/frame\n", clean / 2, raw / 2);
+  EXPECT_LT(clean, 0.95 * raw);
+  const MotionClip c = read_bvh((dir / "clean/sample_000.bvh").string()).clip;
+  const MotionClip r = read_bvh((dir / "raw/sample_000.bvh").string()).clip;
+  ASSERT_EQ(c.frames.size(), r.frames.size());
+  int legs_differ = 0;
+  for (std::size_t t = 0; t < c.frames.size(); ++t) {
+    EXPECT_LT((c.frames[t].root - r.frames[t].root).norm(), 1e-4);
+    EXPECT_LT((c.frames[t].local[kSpine3] - r.frames[t].local[kSpine3]).norm(), 1e-4);
+    legs_differ += (c.frames[t].local[kLeftKnee] - r.frames[t].local[kLeftKnee]).norm() > 1e-3;
+  }
+  EXPECT_GT(legs_differ, static_cast<int>(c.frames.size() / 10));
+}
+
 TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
   test::TempDir dir;
   const CliRun r = run(gen_args(example("armchair"), dir / "out", "--samples 2 --seed 3"));

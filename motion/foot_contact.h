@@ -1,0 +1,52 @@
+#pragma once
+// Feet that stay planted: contact cleanup of a generated motion (issue 14). While a foot is in
+// contact — its ankle's contact label on, the ankle low and slow — the ankle is pinned where that
+// contact began, each leg is solved by two-bone IK (hip–knee–ankle, the knee keeping its
+// side, the ankle keeping its world rotation so the toes point where they did), and the lock
+// blends in and out over a few frames; between two plants of a foot its swing clears the
+// floor. Only hip, knee and ankle rotations change; the root and the upper body stay as
+// generated.
+#include <array>
+#include <vector>
+
+#include "motion/representation.h"
+#include "motion/skeleton.h"
+
+namespace waymark {
+
+struct FootLockOptions {
+  // An ankle locks while its label (contacts[t][3 + side] > 0.5, kContactJoints order) is on
+  // and it is at most this high above the floor (m). 0.14 m is the ankle's contact distance
+  // of the training labels (ContactThresholds).
+  double max_height = 0.14;
+  // ... and moves slower than this on the floor plane (m/s, central difference). The shipped
+  // models' labels are on for nearly every frame, so height and speed decide in practice:
+  // a planted generated foot drifts at 0.1–0.4 m/s, a swinging one at 1–3 m/s.
+  double max_speed = 0.5;
+  int min_frames = 3;    // shorter contacts are left alone
+  int blend_frames = 4;  // frames to blend into and out of a lock
+  // A contact whose ankle travels farther than this (m, floor plane) from where it began is
+  // a step, not a plant: it is split so that no lock drags a leg across the room.
+  double max_travel = 0.25;
+  // A swing between two plants of one foot (at most max_swing_frames long) lifts its ankle by
+  // up to this much (m) at mid-swing: a swinging foot clears the floor.
+  double swing_lift = 0.06;
+  int max_swing_frames = 30;
+};
+
+struct FootLockReport {
+  std::size_t contacts = 0;       // locked contact intervals, both feet
+  std::size_t locked_frames = 0;  // foot-frames with full weight
+};
+
+// Two-bone IK of one leg in place on `pose`'s local rotations: moves the ankle (`ankle`,
+// whose parent is `knee`, whose parent is `hip`) to `target` (world), clamped to the leg's
+// reach. The knee stays in the plane of hip, target and its old position; the ankle's world
+// rotation is kept. Returns the distance (m) left between the ankle and the target.
+double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee, int ankle,
+                    const Eigen::Vector3d& target);
+
+FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array<double, kContacts>>& contacts,
+                                  double floor, const FootLockOptions& options = {});
+
+}  // namespace waymark

@@ -1,0 +1,108 @@
+#include "motion/foot_contact.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+
+namespace waymark {
+namespace {
+
+Eigen::Matrix3d rot_x(double deg) { return Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
+
+// A standing pose with both knees a little bent (hips flexed forward, knees back).
+PoseFrame bent_pose(const Skeleton& sk) {
+  PoseFrame p;
+  for (auto& r : p.local) r.setIdentity();
+  p.local[kLeftHip] = p.local[kRightHip] = rot_x(-20);
+  p.local[kLeftKnee] = p.local[kRightKnee] = rot_x(35);
+  p.local[kLeftAnkle] = p.local[kRightAnkle] = rot_x(-15);
+  const GlobalPose g = forward_kinematics(sk, p);
+  p.root.y() = -std::min(g.position[kLeftFoot].y(), g.position[kLeftAnkle].y()) + 0.03;
+  return p;
+}
+
+TEST(FootContact, TwoBoneIkReachesTheTargetKeepsTheFootRotationAndTheKneeSide) {
+  const Skeleton sk = default_adult_skeleton();
+  PoseFrame p = bent_pose(sk);
+  const GlobalPose before = forward_kinematics(sk, p);
+  const Eigen::Vector3d target = before.position[kLeftAnkle] + Eigen::Vector3d(0.03, 0.05, 0.08);
+  const double left = solve_leg_ik(sk, p, kLeftHip, kLeftKnee, kLeftAnkle, target);
+  const GlobalPose after = forward_kinematics(sk, p);
+  EXPECT_LT(left, 1e-9);
+  EXPECT_LT((after.position[kLeftAnkle] - target).norm(), 1e-9);
+  EXPECT_LT((after.rotation[kLeftAnkle] - before.rotation[kLeftAnkle]).norm(), 1e-9);  // toes point as before
+  EXPECT_LT((after.position[kLeftFoot] - (before.position[kLeftFoot] + Eigen::Vector3d(0.03, 0.05, 0.08))).norm(), 1e-9);
+  // The knee still bends forward (+z), and nothing else moved.
+  const Eigen::Vector3d hip = after.position[kLeftHip];
+  const Eigen::Vector3d axis = (target - hip).normalized();
+  const Eigen::Vector3d side_before = (before.position[kLeftKnee] - hip) - (before.position[kLeftKnee] - hip).dot(axis) * axis;
+  const Eigen::Vector3d side_after = (after.position[kLeftKnee] - hip) - (after.position[kLeftKnee] - hip).dot(axis) * axis;
+  EXPECT_GT(side_after.dot(side_before), 0.0);
+  EXPECT_GT(side_after.z(), 0.0);
+  for (int j : {kPelvis, kSpine3, kHead, kRightAnkle, kRightFoot, kLeftWrist})
+    EXPECT_LT((after.position[static_cast<std::size_t>(j)] - before.position[static_cast<std::size_t>(j)]).norm(), 1e-12) << j;
+  // Out of reach: the leg straightens toward the target and reports what is left.
+  PoseFrame q = bent_pose(sk);
+  const double far = solve_leg_ik(sk, q, kLeftHip, kLeftKnee, kLeftAnkle, before.position[kLeftHip] + Eigen::Vector3d(0, -2.0, 0));
+  EXPECT_GT(far, 1.0);
+}
+
+// The left ankle drifts 1 cm per frame while its label says contact: locked, it stays where
+// the contact began (after the blend in), and the body above the hips is untouched.
+TEST(FootContact, ALabelledLowFootIsPinnedWhereItsContactBeganAndBlendsOut) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  clip.fps = 30;
+  const PoseFrame base = bent_pose(clip.skeleton);
+  std::vector<std::array<double, kContacts>> contacts;
+  for (int t = 0; t < 40; ++t) {
+    PoseFrame p = base;
+    p.root.z() += 0.01 * t;  // the whole body drifts: both feet slide 1 cm per frame
+    clip.frames.push_back(p);
+    std::array<double, kContacts> c{};
+    c[3] = t >= 5 && t < 30 ? 1.0 : 0.0;  // left ankle in contact for frames 5..29
+    contacts.push_back(c);
+  }
+  const MotionClip raw = clip;
+  FootLockOptions o;
+  o.max_speed = 0.5;  // 0.3 m/s drift: slow enough to be a plant
+  const FootLockReport rep = lock_foot_contacts(clip, contacts, 0.0, o);
+  EXPECT_EQ(rep.contacts, 1u);
+  EXPECT_EQ(rep.locked_frames, 25u);
+  const std::vector<GlobalPose> before = forward_kinematics(raw), after = forward_kinematics(clip);
+  for (int t = 5; t < 30; ++t) {
+    const auto tu = static_cast<std::size_t>(t);
+    EXPECT_LT((after[tu].position[kLeftAnkle] - before[5].position[kLeftAnkle]).norm(), 1e-9) << t;
+    EXPECT_LT((after[tu].position[kSpine3] - before[tu].position[kSpine3]).norm(), 1e-12) << t;
+    EXPECT_LT((after[tu].position[kRightAnkle] - before[tu].position[kRightAnkle]).norm(), 1e-12) << t;
+  }
+  // Outside the lock and its blend the motion is as it was; within the blend it moves in
+  // small steps (no jump).
+  for (int t : {0, 35, 39})
+    EXPECT_LT((after[static_cast<std::size_t>(t)].position[kLeftAnkle] - before[static_cast<std::size_t>(t)].position[kLeftAnkle]).norm(), 1e-12);
+  for (int t = 1; t < 40; ++t)
+    EXPECT_LT((after[static_cast<std::size_t>(t)].position[kLeftAnkle] - after[static_cast<std::size_t>(t - 1)].position[kLeftAnkle]).norm(), 0.12) << t;
+  // The locked foot's toes no longer slide.
+  EXPECT_LT((after[20].position[kLeftFoot] - after[19].position[kLeftFoot]).norm(), 1e-9);
+  EXPECT_NEAR((before[20].position[kLeftFoot] - before[19].position[kLeftFoot]).norm(), 0.01, 1e-9);
+}
+
+TEST(FootContact, AHighOrFastFootIsNotLocked) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  const PoseFrame base = bent_pose(clip.skeleton);
+  std::vector<std::array<double, kContacts>> contacts;
+  for (int t = 0; t < 20; ++t) {
+    PoseFrame p = base;
+    p.root.y() += 0.3;  // both feet 30 cm up
+    clip.frames.push_back(p);
+    std::array<double, kContacts> c{};
+    c[3] = c[4] = 1.0;
+    contacts.push_back(c);
+  }
+  EXPECT_EQ(lock_foot_contacts(clip, contacts, 0.0).contacts, 0u);
+}
+
+}  // namespace
+}  // namespace waymark
