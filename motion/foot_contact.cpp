@@ -57,6 +57,50 @@ double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee
   return (ankle_new - target).norm();
 }
 
+std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWeights>& actions,
+                                   const Eigen::Vector3d& anchor, double from, double full) {
+  const std::size_t n = std::min(clip.frames.size(), actions.size());
+  std::size_t changed = 0;
+  for (std::size_t t = 0; t < n; ++t) {
+    const double w = smoothstep((actions[t][kSit] + actions[t][kLie] - from) / (full - from));
+    if (w <= 0) continue;
+    ++changed;
+    clip.frames[t].root += w * (anchor - clip.frames[t].root);  // the root is the pelvis
+  }
+  return changed;
+}
+
+std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>& actions, double floor,
+                              const SeatedFeetOptions& o) {
+  const std::size_t n = std::min(clip.frames.size(), actions.size());
+  if (n == 0) return 0;
+  // The ankle's standing height: its drop to the toe joint in the rest pose, plus the toe
+  // joint's own height above the sole.
+  PoseFrame rest;
+  for (auto& r : rest.local) r.setIdentity();
+  const GlobalPose rg = forward_kinematics(clip.skeleton, rest);
+  const double ankle_height = std::max(0.06, rg.position[kLeftAnkle].y() - rg.position[kLeftFoot].y() + 0.03);
+  const std::vector<GlobalPose> poses = forward_kinematics(clip);
+  const std::vector<Root> roots = roots_of(poses);
+  std::size_t changed = 0;
+  for (std::size_t t = 0; t < n; ++t) {
+    const double w = smoothstep((actions[t][kSit] - o.from) / (o.full - o.from));
+    if (w <= 0) continue;
+    ++changed;
+    const Eigen::Vector2d f = roots[t].facing.normalized();
+    for (int side = 0; side < 2; ++side) {
+      const auto h = static_cast<std::size_t>(kHip[side]), k = static_cast<std::size_t>(kKnee[side]);
+      const Eigen::Vector3d& hip = poses[t].position[h];
+      const double thigh = (poses[t].position[k] - hip).norm();
+      const Eigen::Vector3d seated(hip.x() + f.x() * (thigh + o.knee_ahead), floor + ankle_height,
+                                   hip.z() + f.y() * (thigh + o.knee_ahead));
+      const Eigen::Vector3d& now = poses[t].position[static_cast<std::size_t>(kAnkle[side])];
+      solve_leg_ik(clip.skeleton, clip.frames[t], kHip[side], kKnee[side], kAnkle[side], (1.0 - w) * now + w * seated);
+    }
+  }
+  return changed;
+}
+
 FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array<double, kContacts>>& contacts,
                                   double floor, const FootLockOptions& o) {
   FootLockReport rep;

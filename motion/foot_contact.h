@@ -46,6 +46,27 @@ struct FootLockReport {
 double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee, int ankle,
                     const Eigen::Vector3d& target);
 
+// The pelvis on the seat (issue 14, "poses that fit the object"): while the interaction
+// weight (sit + lie) is high the whole body moves so that the pelvis is at `anchor` (the
+// anchor's pelvis target: on the surface, kPelvisOffset above it), blended in by that weight
+// as place_seated_feet is. The network places its interaction pose relative to its own root,
+// and the written pelvis misses the anchor by 15–50 cm. Returns the frames changed.
+std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWeights>& actions,
+                                   const Eigen::Vector3d& anchor, double from = 0.5, double full = 0.8);
+
+// Feet on the floor while seated (issue 14, "poses that fit the object"): while the sit
+// weight is high, each ankle goes to the floor where a seated person's foot is — ahead of
+// its hip by the thigh's length plus `knee_ahead` along the body's facing, at the ankle's
+// standing height — blended in by the sit weight (none below 0.5, full from 0.8). Generated
+// seated legs often stretch a metre forward into whatever stands in front of the seat.
+// Returns the frames changed.
+struct SeatedFeetOptions {
+  double knee_ahead = 0.05;  // m beyond the thigh: shins slope a little forward
+  double from = 0.5, full = 0.8;
+};
+std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>& actions, double floor,
+                              const SeatedFeetOptions& options = {});
+
 FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array<double, kContacts>>& contacts,
                                   double floor, const FootLockOptions& options = {});
 

@@ -136,7 +136,12 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
     ScopedTimer timer(timing, "assemble");
     for (int s = 0; s < o.samples; ++s) {
       GeneratedSample out = assemble_sample(legs, s, scene.file.floor);
-      if (o.foot_lock) lock_foot_contacts(out.clip, out.contacts, scene.file.floor, o.foot);
+      if (o.foot_lock) {
+        const ScenePlan& plan = plans.plans[plans.sample_plan[static_cast<std::size_t>(s)]];
+        place_pelvis_on_anchor(out.clip, out.actions, plan.anchor.position);
+        place_seated_feet(out.clip, out.actions, scene.file.floor);
+        lock_foot_contacts(out.clip, out.contacts, scene.file.floor, o.foot);
+      }
       out.anchor = plans.sample_anchor[static_cast<std::size_t>(s)];
       out.plan = static_cast<int>(plans.sample_plan[static_cast<std::size_t>(s)]);
       result.samples.push_back(std::move(out));

@@ -104,5 +104,48 @@ TEST(FootContact, AHighOrFastFootIsNotLocked) {
   EXPECT_EQ(lock_foot_contacts(clip, contacts, 0.0).contacts, 0u);
 }
 
+// Seated: the pelvis goes onto the anchor and the feet onto the floor in front of the knees,
+// blended by the sit weight; standing frames are left alone.
+TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  std::vector<ActionWeights> actions;
+  const double sit[5] = {0.0, 0.4, 0.65, 0.9, 1.0};
+  for (double w : sit) {
+    PoseFrame p = bent_pose(clip.skeleton);
+    p.local[kLeftKnee] = p.local[kRightKnee] = rot_x(10);  // legs stretched far forward
+    p.local[kLeftHip] = p.local[kRightHip] = rot_x(-80);
+    p.root = Eigen::Vector3d(0.3, 0.5, 0.2);
+    clip.frames.push_back(p);
+    ActionWeights a{};
+    a[kSit] = w;
+    a[kIdle] = 1.0 - w;
+    actions.push_back(a);
+  }
+  const MotionClip raw = clip;
+  const Eigen::Vector3d anchor(0.0, 0.55, 0.0);
+  EXPECT_EQ(place_pelvis_on_anchor(clip, actions, anchor), 3u);
+  EXPECT_EQ(clip.frames[0].root, raw.frames[0].root);
+  EXPECT_EQ(clip.frames[1].root, raw.frames[1].root);
+  EXPECT_LT((clip.frames[3].root - anchor).norm(), 1e-12);
+  EXPECT_LT((clip.frames[4].root - anchor).norm(), 1e-12);
+  const double d2 = (clip.frames[2].root - anchor).norm(), d0 = (raw.frames[2].root - anchor).norm();
+  EXPECT_GT(d2, 0.1 * d0);  // half way in: blended
+  EXPECT_LT(d2, 0.9 * d0);
+  EXPECT_EQ(place_seated_feet(clip, actions, 0.0), 3u);
+  const std::vector<GlobalPose> g = forward_kinematics(clip);
+  for (int side : {kLeftAnkle, kRightAnkle}) {
+    const auto s_ = static_cast<std::size_t>(side);
+    EXPECT_LT(g[4].position[s_].y(), 0.12) << side;  // on the floor
+    EXPECT_GT(g[4].position[s_].y(), 0.03) << side;
+    const auto hip = static_cast<std::size_t>(side == kLeftAnkle ? kLeftHip : kRightHip);
+    const double ahead = g[4].position[s_].z() - g[4].position[hip].z();  // the body faces +z
+    EXPECT_GT(ahead, 0.3) << side;
+    EXPECT_LT(ahead, 0.6) << side;
+  }
+  const std::vector<GlobalPose> g0 = forward_kinematics(raw);
+  EXPECT_GT(g0[4].position[kLeftAnkle].z() - g0[4].position[kLeftHip].z(), 0.7);  // it was stretched
+}
+
 }  // namespace
 }  // namespace waymark

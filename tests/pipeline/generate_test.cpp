@@ -99,8 +99,9 @@ TEST(Generate, GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames) {
   EXPECT_LT(guided.obstacle_pct, free.obstacle_pct);
 }
 
-// Contact cleanup is on by default and `--raw` writes the network's motion: same roots and
-// upper body, the legs differ, and the cleaned feet slide less (fixed seeds).
+// Contact cleanup is on by default and `--raw` writes the network's motion: while walking the
+// same root and upper body and other legs; while seated the pelvis is on the anchor; the
+// cleaned feet slide less and hit less furniture (fixed seeds).
 TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   test::TempDir dir;
   ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "clean", "--samples 2 --seed 4")).rc, 0);
@@ -116,16 +117,31 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   }
   std::printf("  foot sliding: cleaned %.3f, raw %.3f cm/frame\n", clean / 2, raw / 2);
   EXPECT_LT(clean, 0.95 * raw);
+  double obstacle_clean = 0, obstacle_raw = 0;
+  for (int s = 0; s < 2; ++s) {
+    obstacle_clean += a["samples"][s]["pct_frames_obstacle"].get<double>();
+    obstacle_raw += b["samples"][s]["pct_frames_obstacle"].get<double>();
+  }
+  std::printf("  obstacle frames: cleaned %.2f %%, raw %.2f %%\n", obstacle_clean / 2, obstacle_raw / 2);
+  EXPECT_LT(obstacle_clean, obstacle_raw);
   const MotionClip c = read_bvh((dir / "clean/sample_000.bvh").string()).clip;
   const MotionClip r = read_bvh((dir / "raw/sample_000.bvh").string()).clip;
+  const nlohmann::json side = nlohmann::json::parse(test::read_text(dir / "clean/sample_000.json"));
+  const auto& w = side["labels"]["values"];
   ASSERT_EQ(c.frames.size(), r.frames.size());
-  int legs_differ = 0;
+  int legs_differ = 0, walking = 0;
   for (std::size_t t = 0; t < c.frames.size(); ++t) {
-    EXPECT_LT((c.frames[t].root - r.frames[t].root).norm(), 1e-4);
     EXPECT_LT((c.frames[t].local[kSpine3] - r.frames[t].local[kSpine3]).norm(), 1e-4);
     legs_differ += (c.frames[t].local[kLeftKnee] - r.frames[t].local[kLeftKnee]).norm() > 1e-3;
+    if (w[kSit][t].get<double>() + w[kLie][t].get<double>() < 0.5) {
+      ++walking;
+      EXPECT_LT((c.frames[t].root - r.frames[t].root).norm(), 1e-4) << t;
+    }
   }
+  EXPECT_GT(walking, static_cast<int>(c.frames.size() / 3));
   EXPECT_GT(legs_differ, static_cast<int>(c.frames.size() / 10));
+  // Seated, the pelvis is on the anchor: PE by the one rule is (about) zero.
+  EXPECT_LT(a["samples"][0]["pe_cm"].get<double>(), 2.0);
 }
 
 TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
