@@ -154,8 +154,9 @@ json motion_sidecar_json(const Scene& scene, std::size_t si, const GeneratedSamp
 }
 
 json generate_options_json(const GenerateOptions& o, int surface_points, const std::string& bvh_units,
-                           const std::string& format) {
+                           const std::string& format, int keep) {
   return {{"samples", o.samples},
+          {"keep", keep > 0 && keep < o.samples ? json(keep) : json(nullptr)},
           {"ddim_steps", o.steps},
           {"eta", o.eta},
           {"guidance", o.guided ? json(o.guidance) : json(nullptr)},

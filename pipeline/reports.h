@@ -43,6 +43,6 @@ nlohmann::json motion_sidecar_json(const Scene& scene, std::size_t index, const 
 
 // report.json "options" of generate.
 nlohmann::json generate_options_json(const GenerateOptions& o, int surface_points, const std::string& bvh_units,
-                                     const std::string& format);
+                                     const std::string& format, int keep = 0);
 
 }  // namespace waymark

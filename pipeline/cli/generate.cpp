@@ -27,10 +27,15 @@ using nlohmann::json;
 
 namespace {
 
+// Best of N: five points of obstacle-penetrating frames (%) weigh as much as 1 cm/frame of
+// foot sliding (generated motions: 0–60 % and 1.5–3 cm/frame).
+constexpr double kKeepSlidingWeight = 5.0;
+
 struct GenerateCliOptions {
   std::string scene, out_dir, models, start_pose, bvh_units = "cm", format = "bvh";
   int points = 2048;
   bool no_guidance = false, json = false, raw = false;
+  int keep = 0;  // best of N: write the K best samples (0: all, as drawn)
   GenerateOptions generate;     // the hierarchy's options, bound to the flags directly
   std::string manifest, shard;  // batch mode
 };
@@ -108,9 +113,9 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   std::vector<PenetrationReport> reps;
   BodyProxy body;
   SvgSamples svg;
+  std::vector<InteractionOutcome> outcomes;
   for (std::size_t si = 0; si < res.samples.size(); ++si) {
     const GeneratedSample& smp = res.samples[si];
-    const ScenePlan& plan = res.plans[static_cast<std::size_t>(smp.plan)];
     if (res.samples.size() > 1)
       progress("generate: collision check of sample " + std::to_string(si + 1) + "/" +
                std::to_string(res.samples.size()));
@@ -123,8 +128,36 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
       ScopedTimer t(&timing, "collision");
       reps.push_back(check_penetration(index, smp.clip, body, smp.actions, g.threads, scene.target_index()));
     }
-    append_frames_csv(csv, static_cast<int>(si), reps.back(), index, smp.clip.fps);
-    samples.push_back(generated_sample_json(si, smp, reps.back(), sample_outcome(smp, plan)));
+    outcomes.push_back(sample_outcome(smp, res.plans[static_cast<std::size_t>(smp.plan)]));
+  }
+  // Best of N (--keep K): successful samples first, then by obstacle frames (%) plus five
+  // times the foot sliding (cm/frame), then as drawn. Without --keep every sample is written
+  // in the order drawn.
+  std::vector<std::size_t> order(res.samples.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto score = [&](std::size_t i) {
+    return reps[i].summary.pct_frames_obstacle + kKeepSlidingWeight * reps[i].summary.foot_sliding_cm;
+  };
+  const bool ranked = o.keep > 0 && static_cast<std::size_t>(o.keep) < res.samples.size();
+  if (ranked) {
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      if (outcomes[a].success != outcomes[b].success) return outcomes[a].success;
+      return score(a) < score(b);
+    });
+    order.resize(static_cast<std::size_t>(o.keep));
+  }
+  std::vector<PenetrationReport> kept_reps;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const std::size_t si = order[k];
+    const GeneratedSample& smp = res.samples[si];
+    const ScenePlan& plan = res.plans[static_cast<std::size_t>(smp.plan)];
+    append_frames_csv(csv, static_cast<int>(k), reps[si], index, smp.clip.fps);
+    json sj = generated_sample_json(k, smp, reps[si], outcomes[si]);
+    if (ranked) {
+      sj["drawn"] = si;  // its index in the batch of --samples (the seed's stream)
+      sj["keep_score"] = round_to(score(si), 3);
+    }
+    samples.push_back(sj);
     std::vector<Eigen::Vector2d> traj, ms;
     for (const auto& r : smp.roots) traj.push_back(r.position);
     for (const auto& l : smp.legs)
@@ -132,12 +165,14 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     svg.trajectories.push_back(traj);
     svg.milestones.push_back(ms);
     char name[32];
-    std::snprintf(name, sizeof name, "sample_%03zu", si);
+    std::snprintf(name, sizeof name, "sample_%03zu", k);
     if (o.format != "gltf") files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
     if (o.format != "bvh") files.add(fs::path(o.out_dir) / (std::string(name) + ".glb"), write_glb(smp.clip, name));
     files.add(fs::path(o.out_dir) / (std::string(name) + ".json"),
               motion_sidecar_json(scene, si, smp, plan, go.seed).dump(1) + "\n");
+    kept_reps.push_back(reps[si]);
   }
+  reps = std::move(kept_reps);
   std::vector<const PenetrationReport*> rp;
   for (const auto& r : reps) rp.push_back(&r);
   json model_hashes = json::object();
@@ -153,7 +188,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
                    {"scene_path", fs::relative(fs::absolute(o.scene), fs::absolute(o.out_dir)).generic_string()},
                    {"scene_hash", fnv1a_hex(o.scene)},
                    {"models", model_hashes}}},
-                 {"options", generate_options_json(go, o.points, o.bvh_units, o.format)},
+                 {"options", generate_options_json(go, o.points, o.bvh_units, o.format, o.keep)},
                  {"objects", objects_json(index, rp)},
                  {"samples", samples},
                  {"timings_ms", timings}};
@@ -169,7 +204,9 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   if (g.quiet) return 0;
   out << std::fixed << std::setprecision(2);
   out << "generated " << res.samples.size() << " sample" << (res.samples.size() == 1 ? "" : "s") << " for " << o.scene
-      << " in " << total << " s -> " << o.out_dir << "\n";
+      << " in " << total << " s -> " << o.out_dir;
+  if (samples.size() < res.samples.size()) out << " (kept the best " << samples.size() << ")";
+  out << "\n";
   for (const auto& sj : samples) {
     out << "  sample " << sj["sample"].get<int>() << ": " << sj["frames"].get<std::size_t>() << " frames, "
         << (sj["success"].get<bool>() ? "success" : "not successful");
@@ -329,6 +366,10 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->check(CLI::Range(0, 999));
   gen->add_flag("--no-guidance", o->no_guidance, "No A* injection; K from the length head");
   gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup)");
+  gen->add_option("--keep", o->keep,
+                  "Best of N: write the K best of the --samples drawn (successful first, then obstacle frames + "
+                  "5 x foot sliding)")
+      ->check(CLI::Range(1, 256));
   gen->add_option("--temperature", go.temperature, "Goal-pose code sampling temperature (0 = most likely)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

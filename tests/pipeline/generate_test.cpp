@@ -144,6 +144,38 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   EXPECT_LT(a["samples"][0]["pe_cm"].get<double>(), 2.0);
 }
 
+// Best of N: --keep K writes the K best of the samples drawn, ranked (successful first, then
+// obstacle frames + 5 × foot sliding), each the very motion the plain run drew.
+TEST(Generate, KeepWritesTheBestSamplesOfTheBatchRanked) {
+  test::TempDir dir;
+  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "all", "--samples 4 --steps 4 --seed 5")).rc, 0);
+  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "best", "--samples 4 --steps 4 --seed 5 --keep 2")).rc, 0);
+  const nlohmann::json all = nlohmann::json::parse(test::read_text(dir / "all/report.json"));
+  const nlohmann::json best = nlohmann::json::parse(test::read_text(dir / "best/report.json"));
+  ASSERT_EQ(best["samples"].size(), 2u);
+  EXPECT_EQ(best["options"]["keep"], 2);
+  EXPECT_TRUE(all["options"]["keep"].is_null());
+  EXPECT_FALSE(fs::exists(dir / "best/sample_002.bvh"));
+  auto key = [](const nlohmann::json& s) {
+    return std::make_pair(!s["success"].get<bool>(),
+                          s["pct_frames_obstacle"].get<double>() + 5.0 * s["foot_sliding_cm"].get<double>());
+  };
+  std::vector<std::pair<bool, double>> keys;
+  for (const auto& s : all["samples"]) keys.push_back(key(s));
+  std::vector<std::pair<bool, double>> sorted = keys;
+  std::sort(sorted.begin(), sorted.end());
+  for (std::size_t k = 0; k < 2; ++k) {
+    const nlohmann::json& s = best["samples"][k];
+    const int drawn = s["drawn"].get<int>();
+    EXPECT_EQ(s["sample"], k);
+    EXPECT_NEAR(key(s).second, sorted[k].second, 1e-2) << k;  // the k-th best of the batch
+    char a[32], b[32];
+    std::snprintf(a, sizeof a, "sample_%03zu.bvh", k);
+    std::snprintf(b, sizeof b, "sample_%03d.bvh", drawn);
+    EXPECT_EQ(test::read_text(dir / "best" / a), test::read_text(dir / "all" / b)) << k;
+  }
+}
+
 TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
   test::TempDir dir;
   const CliRun r = run(gen_args(example("armchair"), dir / "out", "--samples 2 --seed 3"));
