@@ -15,7 +15,8 @@
 #            geometry; feet below the floor; FD against all of SAMP with the floor of two
 #            real halves beside it; APD motion / trajectory / pose; seconds per motion.
 #            The real held-out takes under the same code (`waymark check` on their scenes)
-#            give the rows "real".
+#            give the rows "real". At s = 0.5 (BEST_OF_LEVEL) two more rows per set: each
+#            scene's first sample (the models' own quality) and best of N (`--keep 1`).
 # Writes OUT/benchmark.md and OUT/benchmark.json (OUT=out/benchmark); RECORD=1 also copies
 # them to docs/benchmark/latest.{md,json} and appends the table to docs/benchmark/history.md.
 # Needs jq and ../shared/data. About 20 minutes on 2 cores with the defaults.
@@ -52,8 +53,8 @@ done
 
 # Per set: a jq summary of the reports (frame-weighted obstacle / target / floor figures,
 # foot sliding weighted by walking frames), plus FD / APD from `waymark eval`.
-summarize() {  # DIR_WITH_SCENE_FOLDERS
-  jq -s '[.[] | .samples[]] as $s | {
+summarize() {  # DIR_WITH_SCENE_FOLDERS [JQ_SLICE]: every sample, or e.g. "[0:1]" for each scene's first
+  jq -s "[.[] | .samples${2:-[]}] | flatten" "$1"/*/report.json | jq '. as $s | {
     n: ($s | length),
     success: ($s | map(select(.success)) | length),
     pe: ($s | map(select(.pe_cm != null) | .pe_cm) | if length > 0 then add / length else null end),
@@ -62,7 +63,7 @@ summarize() {  # DIR_WITH_SCENE_FOLDERS
     target: (($s | map(.pct_frames_target_beyond_contact * .frames) | add) / ($s | map(.frames) | add)),
     floor: (($s | map(.pct_frames_below_floor * .frames) | add) / ($s | map(.frames) | add)),
     slide: (($s | map(.foot_sliding_cm * .walking_frames) | add) / ([($s | map(.walking_frames) | add), 1] | max)),
-    frames: ($s | map(.frames) | add)}' "$1"/*/report.json
+    frames: ($s | map(.frames) | add)}'
 }
 
 pe_real() {  # DIR_WITH_SCENE_FOLDERS: mean PE (cm) to where the real person sat, by the one rule
@@ -123,6 +124,30 @@ for s in $LEVELS; do
       below_floor_pct: $a.floor, foot_sliding_cm: $a.slide, fd: $e.generated.fd, fd_floor: $e.fd_reference_halves,
       apd_motion: $e.generated.apd_motion, apd_trajectory_cm: $e.generated.apd_trajectory_cm,
       apd_pose: $e.generated.apd_pose, seconds_per_motion: $t}')"
+    # The models' own quality (each scene's first sample) and best of N (`--keep 1` of the
+    # same N samples) at the default guidance; FD and APD need more motions than one per scene.
+    if [ "$s" = "${BEST_OF_LEVEL:-0.5}" ]; then
+      first=$(summarize "$dir" "[0:1]")
+      add_row "$(jq -cn --argjson a "$first" --arg s "$s" --arg set "$set, first sample" \
+        '{s: $s, set: $set, samples: $a.n, frames: $a.frames, success_pct: ($a.success * 100 / $a.n), pe_cm: $a.pe,
+        re_deg: $a.re, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target, below_floor_pct: $a.floor,
+        foot_sliding_cm: $a.slide}')"
+      for sc in $scenes; do
+        name=$(basename "$sc" .json)
+        [ "$name" = scene ] && name=$(basename "$(dirname "$sc")")
+        start=()
+        [ "$set" = holdout ] && start=(--start-pose "$SAMP/motions/$name.bvh:0")
+        echo "benchmark: s=$s $set $name, best of $N" >&2
+        "$W" -q generate "$sc" -o "$dir-best/$name" --samples "$N" --keep 1 --steps "$STEPS" --guidance "$s" --seed 1 \
+          "${start[@]}" "${EXTRA[@]}"
+      done
+      best=$(summarize "$dir-best")
+      bper=$([ "$set" = holdout ] && pe_real "$dir-best" || echo null)
+      add_row "$(jq -cn --argjson a "$best" --arg s "$s" --arg set "$set, best of $N" --argjson per "$bper" \
+        '{s: $s, set: $set, samples: $a.n, frames: $a.frames, success_pct: ($a.success * 100 / $a.n), pe_cm: $a.pe,
+        re_deg: $a.re, pe_real_cm: $per, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target,
+        below_floor_pct: $a.floor, foot_sliding_cm: $a.slide}')"
+    fi
   done
 done
 
