@@ -41,6 +41,7 @@ command -v jq > /dev/null || { echo "benchmark-quality: needs jq (apt-get instal
 [ -d "$SAMP/motions" ] || { echo "benchmark-quality: $SAMP/motions not found" >&2; exit 2; }
 [ -x "$W" ] || { echo "benchmark-quality: $W not built" >&2; exit 2; }
 
+REV=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)  # the code measured (taken now)
 rm -rf "$OUT"
 mkdir -p "$OUT/scenes" "$OUT/real"
 # Held-out scenes: the take's anchor (where the person sat) is kept aside for PE-to-real.
@@ -154,7 +155,7 @@ done
 models=$(for m in models/*.safetensors; do printf '%s %s\n' "$(basename "$m")" "$(sha256sum "$m" | cut -c1-12)"; done |
   jq -R -s 'split("\n") | map(select(length > 0) | split(" ") | {(.[0]): .[1]}) | add')
 jq -n --argjson rows "$rows" --argjson models "$models" --arg date "$(date -u +%Y-%m-%d)" \
-  --arg rev "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)" --arg cpu "$(lscpu | sed -n 's/^Model name: *//p' | head -1)" \
+  --arg rev "$REV" --arg cpu "$(lscpu | sed -n 's/^Model name: *//p' | head -1)" \
   --argjson n "$N" --argjson steps "$STEPS" --arg extra "${EXTRA[*]:-}" \
   '{date: $date, revision: $rev, cpu: $cpu, samples_per_scene: $n, steps: $steps, extra_flags: $extra,
     models: $models, rows: $rows}' > "$OUT/benchmark.json"
