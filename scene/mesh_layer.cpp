@@ -107,7 +107,9 @@ HalfedgeMesh HalfedgeMesh::from_soup(const TriangleMesh& soup) {
     if (!m.om.add_face(c[0], c[1], c[2]).is_valid()) {
       // The kernel refuses it (complex edge or vertex): the face gets copies of its corners.
       for (int k = 0; k < 3; ++k) {
-        c[k] = m.om.add_vertex(m.om.point(c[k]));
+        // A copy of the point first: add_vertex may reallocate the array point() refers into.
+        const OmMesh::Point p = m.om.point(c[k]);
+        c[k] = m.om.add_vertex(p);
         m.stands_for.push_back(g[static_cast<std::size_t>(k)]);
       }
       m.om.add_face(c[0], c[1], c[2]);
