@@ -99,15 +99,26 @@ TEST(Generate, GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames) {
   EXPECT_LT(guided.obstacle_pct, free.obstacle_pct);
 }
 
+// Two quiet runs of the cluttered room into dir/NAME with their flags; their report.json.
+using NamedFlags = std::pair<std::string, std::string>;
+std::pair<nlohmann::json, nlohmann::json> room_twice(const test::TempDir& dir, const NamedFlags& a, const NamedFlags& b) {
+  std::array<nlohmann::json, 2> reports;
+  int i = 0;
+  for (const NamedFlags* r : {&a, &b}) {
+    const CliRun c = run("-q " + gen_args(example("cluttered_room"), dir / r->first, r->second));
+    EXPECT_EQ(c.rc, 0) << c.out;
+    if (c.rc == 0) reports[static_cast<std::size_t>(i)] = nlohmann::json::parse(test::read_text(dir / r->first / "report.json"));
+    ++i;
+  }
+  return {reports[0], reports[1]};
+}
+
 // Contact cleanup is on by default and `--raw` writes the network's motion: while walking the
 // same root and upper body and other legs; while seated the pelvis is on the anchor; the
 // cleaned feet slide less and hit less furniture (fixed seeds).
 TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   test::TempDir dir;
-  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "clean", "--samples 2 --seed 4")).rc, 0);
-  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "raw", "--samples 2 --seed 4 --raw")).rc, 0);
-  const nlohmann::json a = nlohmann::json::parse(test::read_text(dir / "clean/report.json"));
-  const nlohmann::json b = nlohmann::json::parse(test::read_text(dir / "raw/report.json"));
+  const auto [a, b] = room_twice(dir, {"clean", "--samples 2 --seed 4"}, {"raw", "--samples 2 --seed 4 --raw"});
   EXPECT_EQ(a["options"]["foot_lock"], true);
   EXPECT_EQ(b["options"]["foot_lock"], false);
   double clean = 0, raw = 0;
@@ -148,10 +159,8 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
 // obstacle frames + 5 × foot sliding), each the very motion the plain run drew.
 TEST(Generate, KeepWritesTheBestSamplesOfTheBatchRanked) {
   test::TempDir dir;
-  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "all", "--samples 4 --steps 4 --seed 5")).rc, 0);
-  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "best", "--samples 4 --steps 4 --seed 5 --keep 2")).rc, 0);
-  const nlohmann::json all = nlohmann::json::parse(test::read_text(dir / "all/report.json"));
-  const nlohmann::json best = nlohmann::json::parse(test::read_text(dir / "best/report.json"));
+  const auto [all, best] =
+      room_twice(dir, {"all", "--samples 4 --steps 4 --seed 5"}, {"best", "--samples 4 --steps 4 --seed 5 --keep 2"});
   ASSERT_EQ(best["samples"].size(), 2u);
   EXPECT_EQ(best["options"]["keep"], 2);
   EXPECT_TRUE(all["options"]["keep"].is_null());
