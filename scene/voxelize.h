@@ -48,7 +48,7 @@ OccupancyGrid voxelize(const std::vector<VoxelizeInput>& meshes, const VoxelGrid
 
 // A grid around one box: `margin_xz` metres added on each side in x and z, from the floor
 // up to `headroom` above the box's top (at least `top`). Used for the target object's
-// distance field (features), dataset building and the collision index of one object.
+// distance field (features) and dataset building.
 VoxelGridGeometry grid_around(const Aabb3& box, double voxel, double margin_xz, double top = 0.0,
                               double floor = 0.0, double headroom = 0.1);
 

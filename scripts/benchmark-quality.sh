@@ -80,6 +80,19 @@ pe_real() {  # DIR_WITH_SCENE_FOLDERS: mean PE (cm) to where the real person sat
   done | jq -s 'map(select(.pe_cm != null) | .pe_cm) | if length > 0 then add / length else null end'
 }
 
+# Generates N samples of one scene: generate_scene SCENE SET OUT_DIR [more generate flags].
+# Held-out takes start in the take's first pose. Sets $name to the scene's name.
+generate_scene() {
+  local sc=$1 set=$2 out=$3
+  shift 3
+  name=$(basename "$sc" .json)
+  [ "$name" = scene ] && name=$(basename "$(dirname "$sc")")
+  local start=()
+  [ "$set" = holdout ] && start=(--start-pose "$SAMP/motions/$name.bvh:0")
+  "$W" -q generate "$sc" -o "$out/$name" --samples "$N" --steps "$STEPS" --guidance "$s" --seed 1 \
+    "${start[@]}" "$@" "${EXTRA[@]}"
+}
+
 rows="[]"
 add_row() { rows=$(jq -c --argjson r "$1" '. + [$r]' <<< "$rows"); }
 
@@ -102,13 +115,8 @@ for s in $LEVELS; do
     mkdir -p "$dir/all"
     if [ "$set" = holdout ]; then scenes=$(for t in $HOLD; do echo "$OUT/scenes/$t.json"; done); else scenes=$CLUTTERED; fi
     for sc in $scenes; do
-      name=$(basename "$sc" .json)
-      [ "$name" = scene ] && name=$(basename "$(dirname "$sc")")
-      start=()
-      [ "$set" = holdout ] && start=(--start-pose "$SAMP/motions/$name.bvh:0")
-      echo "benchmark: s=$s $set $name" >&2
-      "$W" -q generate "$sc" -o "$dir/$name" --samples "$N" --steps "$STEPS" --guidance "$s" --seed 1 \
-        "${start[@]}" "${EXTRA[@]}"
+      echo "benchmark: s=$s $set $sc" >&2
+      generate_scene "$sc" "$set" "$dir"
       for f in "$dir/$name"/sample_*.bvh; do
         b=$(basename "$f" .bvh)
         cp "$f" "$dir/all/${name}_$b.bvh"
@@ -134,13 +142,8 @@ for s in $LEVELS; do
         re_deg: $a.re, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target, below_floor_pct: $a.floor,
         foot_sliding_cm: $a.slide}')"
       for sc in $scenes; do
-        name=$(basename "$sc" .json)
-        [ "$name" = scene ] && name=$(basename "$(dirname "$sc")")
-        start=()
-        [ "$set" = holdout ] && start=(--start-pose "$SAMP/motions/$name.bvh:0")
-        echo "benchmark: s=$s $set $name, best of $N" >&2
-        "$W" -q generate "$sc" -o "$dir-best/$name" --samples "$N" --keep 1 --steps "$STEPS" --guidance "$s" --seed 1 \
-          "${start[@]}" "${EXTRA[@]}"
+        echo "benchmark: s=$s $set $sc, best of $N" >&2
+        generate_scene "$sc" "$set" "$dir-best" --keep 1
       done
       best=$(summarize "$dir-best")
       bper=$([ "$set" = holdout ] && pe_real "$dir-best" || echo null)
