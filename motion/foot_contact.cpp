@@ -22,11 +22,35 @@ constexpr int kAnkle[2] = {kLeftAnkle, kRightAnkle};
 constexpr int kKnee[2] = {kLeftKnee, kRightKnee};
 constexpr int kHip[2] = {kLeftHip, kRightHip};
 constexpr int kAnkleContact[2] = {3, 4};  // kContactJoints: pelvis, wrists, then the ankles
+// A standing foot whose partner cannot take over yet stands on up to this times max_travel.
+constexpr double kHardTravel = 1.6;
+// A swinging foot is over its next plant at this fraction of the swing, then sets down.
+constexpr double kSwingArrive = 0.8;
+// A swinging foot's toes stay this far (m, at mid-swing) above those of a flat standing foot.
+constexpr double kToeClearance = 0.03;
+
+// The ankle's height above the floor when the foot stands flat: its drop to the toe joint in
+// the rest pose, plus the toe joint's own height above the sole.
+double standing_ankle_height(const Skeleton& skeleton) {
+  PoseFrame rest;
+  for (auto& r : rest.local) r.setIdentity();
+  const GlobalPose rg = forward_kinematics(skeleton, rest);
+  return std::max(0.06, rg.position[kLeftAnkle].y() - rg.position[kLeftFoot].y() + 0.03);
+}
+
+// The ankle-to-toe direction of the rest pose (world, all rotations identity).
+Eigen::Vector3d rest_toe_direction(const Skeleton& skeleton, int side) {
+  PoseFrame rest;
+  for (auto& r : rest.local) r.setIdentity();
+  const GlobalPose rg = forward_kinematics(skeleton, rest);
+  const int toe = side == 0 ? kLeftFoot : kRightFoot;
+  return rg.position[static_cast<std::size_t>(toe)] - rg.position[static_cast<std::size_t>(kAnkle[side])];
+}
 
 }  // namespace
 
 double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee, int ankle,
-                    const Eigen::Vector3d& target) {
+                    const Eigen::Vector3d& target, const Eigen::Matrix3d* foot_rotation) {
   const GlobalPose g = forward_kinematics(skeleton, pose);
   const auto h = static_cast<std::size_t>(hip), k = static_cast<std::size_t>(knee), a = static_cast<std::size_t>(ankle);
   const auto p = static_cast<std::size_t>(kJointParents[h]);
@@ -53,7 +77,8 @@ double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee
   const Eigen::Matrix3d rk = q2 * q1 * g.rotation[k];
   pose.local[h] = g.rotation[p].transpose() * rh;
   pose.local[k] = rh.transpose() * rk;
-  pose.local[a] = rk.transpose() * g.rotation[a];  // the foot keeps its world rotation
+  // The foot keeps its world rotation (or takes the one asked for).
+  pose.local[a] = rk.transpose() * (foot_rotation ? *foot_rotation : g.rotation[a]);
   return (ankle_new - target).norm();
 }
 
@@ -74,12 +99,7 @@ std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>
                               const SeatedFeetOptions& o) {
   const std::size_t n = std::min(clip.frames.size(), actions.size());
   if (n == 0) return 0;
-  // The ankle's standing height: its drop to the toe joint in the rest pose, plus the toe
-  // joint's own height above the sole.
-  PoseFrame rest;
-  for (auto& r : rest.local) r.setIdentity();
-  const GlobalPose rg = forward_kinematics(clip.skeleton, rest);
-  const double ankle_height = std::max(0.06, rg.position[kLeftAnkle].y() - rg.position[kLeftFoot].y() + 0.03);
+  const double ankle_height = standing_ankle_height(clip.skeleton);
   const std::vector<GlobalPose> poses = forward_kinematics(clip);
   const std::vector<Root> roots = roots_of(poses);
   std::size_t changed = 0;
@@ -107,94 +127,174 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
   const int n = static_cast<int>(std::min(clip.frames.size(), contacts.size()));
   if (n == 0) return rep;
   const std::vector<GlobalPose> poses = forward_kinematics(clip);
-  // Per foot: the frames' targets and weights.
-  std::array<std::vector<double>, 2> weight;
-  std::array<std::vector<Eigen::Vector3d>, 2> target;
-  std::array<std::vector<double>, 2> lift;
+  auto ankle_at = [&](int side, int t) -> const Eigen::Vector3d& {
+    return poses[static_cast<std::size_t>(t)].position[static_cast<std::size_t>(kAnkle[side])];
+  };
   auto speed = [&](int side, int t) {
-    const auto ankle = static_cast<std::size_t>(kAnkle[side]);
     const int a = std::max(t - 1, 0), b = std::min(t + 1, n - 1);
     if (a == b) return 0.0;
-    const Eigen::Vector3d d =
-        poses[static_cast<std::size_t>(b)].position[ankle] - poses[static_cast<std::size_t>(a)].position[ankle];
+    const Eigen::Vector3d d = ankle_at(side, b) - ankle_at(side, a);
     return std::hypot(d.x(), d.z()) * clip.fps / (b - a);
   };
+  // Per foot and frame: the IK target, the foot's world rotation, and how much of them to take.
+  struct Track {
+    std::vector<double> weight;
+    std::vector<Eigen::Vector3d> target;
+    std::vector<Eigen::Quaterniond> rotation;
+  };
+  std::array<Track, 2> track;
+  // The plants of both feet, scheduled together frame by frame so that while the feet are
+  // low someone stands: a foot that is low (label on, ankle at most max_height) and slow (at
+  // most max_speed) plants where it is; while no foot stands, the slower low foot plants (a
+  // generated gait often glides both feet); a plant ends when its foot lifts, or moves while
+  // the other foot stands, or has been dragged farther than max_travel (the other foot then
+  // takes over). A foot plants again only min_swing_frames after it lifted (a step needs time).
+  std::array<std::vector<Lock>, 2> plants;
+  std::array<bool, 2> open = {false, false};
+  std::array<int, 2> lifted = {-1000000, -1000000};
+  auto low = [&](int side, int t) {
+    return contacts[static_cast<std::size_t>(t)][static_cast<std::size_t>(kAnkleContact[side])] > 0.5 &&
+           ankle_at(side, t).y() - floor <= o.max_height;
+  };
+  auto travel = [&](int side, int t) {
+    const Eigen::Vector3d d = ankle_at(side, t) - plants[static_cast<std::size_t>(side)].back().at;
+    return std::hypot(d.x(), d.z());
+  };
+  auto can_plant = [&](int side, int t) { return low(side, t) && t - lifted[static_cast<std::size_t>(side)] >= o.min_swing_frames; };
+  // A plant is on the floor, the foot flat: the ankle at its standing height, the foot turned
+  // only about the vertical (generated stance feet float up to 10 cm and tilt).
+  const double ankle_height = standing_ankle_height(clip.skeleton);
+  auto plant = [&](int side, int t) {
+    Lock l;
+    l.first = l.last = t;
+    l.at = ankle_at(side, t);
+    if (t > 0) l.at.y() = floor + ankle_height;  // the first frame is the start pose as given
+    plants[static_cast<std::size_t>(side)].push_back(l);
+    open[static_cast<std::size_t>(side)] = true;
+  };
+  auto lift = [&](int side, int t) {
+    open[static_cast<std::size_t>(side)] = false;
+    lifted[static_cast<std::size_t>(side)] = t - 1;
+  };
+  for (int t = 0; t < n; ++t) {
+    // Both feet stand only when both are still (standing, turning in place): a second foot
+    // plants at half the speed the first may have. The motion begins standing on both feet.
+    for (int side = 0; side < 2; ++side)
+      if (!open[static_cast<std::size_t>(side)] && can_plant(side, t) &&
+          (t == 0 || speed(side, t) <= (open[static_cast<std::size_t>(1 - side)] ? 0.5 : 1.0) * o.max_speed))
+        plant(side, t);
+    if (!open[0] && !open[1]) {
+      int pick = speed(0, t) <= speed(1, t) ? 0 : 1;
+      if (!can_plant(pick, t)) pick = 1 - pick;
+      if (can_plant(pick, t)) plant(pick, t);
+    }
+    for (int side = 0; side < 2; ++side) {
+      if (!open[static_cast<std::size_t>(side)]) continue;
+      const int other = 1 - side;
+      const bool other_stands = open[static_cast<std::size_t>(other)];
+      bool end = !low(side, t);
+      if (!end && other_stands && speed(side, t) > o.max_speed) end = true;
+      // Dragged too far: the other foot takes over; until it can (it is still swinging), this
+      // one stands on, up to kHardTravel times max_travel.
+      if (!end && travel(side, t) > o.max_travel) {
+        if (!other_stands && can_plant(other, t)) plant(other, t);
+        end = open[static_cast<std::size_t>(other)] || travel(side, t) > kHardTravel * o.max_travel;
+      }
+      if (end)
+        lift(side, t);
+      else
+        plants[static_cast<std::size_t>(side)].back().last = t;
+    }
+  }
   for (int side = 0; side < 2; ++side) {
-    const auto ankle = static_cast<std::size_t>(kAnkle[side]);
-    // Slow, or the slower of two low feet: a walking person always stands on one foot, and a
-    // generated stance foot often drifts faster than any fixed threshold.
-    auto in_contact = [&](int t) {
-      const double other_height = poses[static_cast<std::size_t>(t)].position[static_cast<std::size_t>(kAnkle[1 - side])].y();
-      const bool slower = speed(side, t) <= speed(1 - side, t) && other_height - floor <= o.max_height;
-      return contacts[static_cast<std::size_t>(t)][static_cast<std::size_t>(kAnkleContact[side])] > 0.5 &&
-             poses[static_cast<std::size_t>(t)].position[ankle].y() - floor <= o.max_height &&
-             (speed(side, t) <= o.max_speed || slower);
+    const std::vector<Lock>& locks = plants[static_cast<std::size_t>(side)];
+    Track& tr = track[static_cast<std::size_t>(side)];
+    tr.weight.assign(static_cast<std::size_t>(n), 0.0);
+    tr.target.assign(static_cast<std::size_t>(n), Eigen::Vector3d::Zero());
+    tr.rotation.assign(static_cast<std::size_t>(n), Eigen::Quaterniond::Identity());
+    // The foot's rotation about the vertical only: its toe direction kept on the floor plane.
+    const Eigen::Vector3d toe_rest = rest_toe_direction(clip.skeleton, side);
+    auto flat = [&](const Eigen::Quaterniond& q) {
+      const Eigen::Vector3d d = q * toe_rest;
+      if (std::hypot(d.x(), d.z()) < 1e-6) return q;
+      const double yaw = std::atan2(d.x(), d.z()) - std::atan2(toe_rest.x(), toe_rest.z());
+      return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()));
     };
-    std::vector<Lock> locks;
-    for (int t = 0; t < n;) {
-      if (!in_contact(t)) {
-        ++t;
-        continue;
-      }
-      Lock l;
-      l.first = l.last = t;
-      l.at = poses[static_cast<std::size_t>(t)].position[ankle];
-      while (l.last + 1 < n && in_contact(l.last + 1)) {
-        const Eigen::Vector3d& q = poses[static_cast<std::size_t>(l.last + 1)].position[ankle];
-        if (std::hypot(q.x() - l.at.x(), q.z() - l.at.z()) > o.max_travel) break;  // a new step
-        ++l.last;
-      }
-      t = l.last + 1;
-      // Two plants of a foot are at least two blends apart, so the foot moves from one to the
-      // next over the frames between them instead of jumping: a plant that would begin
-      // sooner begins later (and where it began then).
-      if (!locks.empty() && l.first <= locks.back().last + 2 * o.blend_frames) {
-        l.first = locks.back().last + 2 * o.blend_frames + 1;
-        if (l.first > l.last) continue;
-        l.at = poses[static_cast<std::size_t>(l.first)].position[ankle];
-      }
-      if (l.last - l.first + 1 >= o.min_frames) locks.push_back(l);
-    }
-    weight[static_cast<std::size_t>(side)].assign(static_cast<std::size_t>(n), 0.0);
-    target[static_cast<std::size_t>(side)].assign(static_cast<std::size_t>(n), Eigen::Vector3d::Zero());
-    auto& w = weight[static_cast<std::size_t>(side)];
-    auto& tg = target[static_cast<std::size_t>(side)];
-    // Between two plants of this foot (a step: the swing), the ankle clears the floor: lifted
-    // along half a sine to o.swing_lift above its path at mid-swing, so the swinging foot is
-    // not the lower one while the other stands (generated swings often skim the floor).
-    lift[static_cast<std::size_t>(side)].assign(static_cast<std::size_t>(n), 0.0);
-    for (std::size_t i = 1; i < locks.size(); ++i) {
-      const int a = locks[i - 1].last, b = locks[i].first;  // the swing is (a, b)
-      if (b - a < 3 || b - a > o.max_swing_frames) continue;
-      for (int t = a + 1; t < b; ++t)
-        lift[static_cast<std::size_t>(side)][static_cast<std::size_t>(t)] =
-            o.swing_lift * std::sin(M_PI * static_cast<double>(t - a) / static_cast<double>(b - a));
-    }
-    for (const Lock& l : locks) {
+    auto raw_rotation = [&](int t) {
+      return Eigen::Quaterniond(poses[static_cast<std::size_t>(t)].rotation[static_cast<std::size_t>(kAnkle[side])]);
+    };
+    for (std::size_t i = 0; i < locks.size(); ++i) {
+      const Lock& l = locks[i];
       ++rep.contacts;
-      const int b = o.blend_frames;
-      for (int t = std::max(0, l.first - b); t <= std::min(n - 1, l.last + b); ++t) {
-        double wt = 1.0;
-        if (t < l.first) wt = smoothstep(static_cast<double>(t - (l.first - b - 1)) / (b + 1));
-        if (t > l.last) wt = smoothstep(static_cast<double>(l.last + b + 1 - t) / (b + 1));
-        if (wt > w[static_cast<std::size_t>(t)]) {
-          w[static_cast<std::size_t>(t)] = wt;
-          tg[static_cast<std::size_t>(t)] = l.at;
+      // The plant: the ankle where the contact began, the foot turned as it was then.
+      const Eigen::Quaterniond held = l.first > 0 ? flat(raw_rotation(l.first)) : raw_rotation(0);
+      for (int t = l.first; t <= l.last; ++t) {
+        const auto tu = static_cast<std::size_t>(t);
+        tr.weight[tu] = 1.0;
+        tr.target[tu] = l.at;
+        tr.rotation[tu] = held;
+        ++rep.locked_frames;
+      }
+      const bool step_follows = i + 1 < locks.size() && locks[i + 1].first - l.last - 1 <= o.max_swing_frames;
+      if (step_follows) {
+        // The swing to the next plant: along the floor plane by a smoothstep (the foot leaves
+        // and lands at rest), lifted by half a sine so it clears the floor and stays above the
+        // standing foot; the foot's rotation turns from one plant's to the next's, with the
+        // generated swing's own roll and pitch at mid-swing.
+        const Lock& m = locks[i + 1];
+        const Eigen::Quaterniond next = flat(raw_rotation(m.first));
+        const int a = l.last, b = m.first;
+        for (int t = a + 1; t < b; ++t) {
+          const auto tu = static_cast<std::size_t>(t);
+          // The foot is over its next plant at kSwingArrive of the swing and then sets down.
+          const double u = static_cast<double>(t - a) / (b - a), e = smoothstep(u / kSwingArrive);
+          Eigen::Vector3d p = (1 - e) * l.at + e * m.at;
+          const double base = (1 - u) * l.at.y() + u * m.at.y();
+          const double raw_lift = std::max(0.0, ankle_at(side, t).y() - base);
+          const double bump = std::sqrt(std::sin(M_PI * u));
+          p.y() = base + std::max(raw_lift, o.swing_lift * bump);
+          const Eigen::Quaterniond rot = held.slerp(e, next).slerp(std::sin(M_PI * u), raw_rotation(t));
+          // The toes clear the floor too (a pitched-down swinging foot would drag them, and be
+          // the lower foot): at least kToeClearance × bump above a flat foot's toes.
+          const double toe_flat = floor + ankle_height + toe_rest.y();
+          p.y() = std::max(p.y(), toe_flat + kToeClearance * bump - (rot * toe_rest).y());
+          tr.weight[tu] = 1.0;
+          tr.target[tu] = p;
+          tr.rotation[tu] = rot;
+        }
+      } else {
+        // No step follows (the foot stays down, or the motion sits, lies or ends): blend
+        // out of the plant over blend_frames.
+        for (int t = l.last + 1; t <= std::min(n - 1, l.last + o.blend_frames); ++t) {
+          const auto tu = static_cast<std::size_t>(t);
+          tr.weight[tu] = smoothstep(static_cast<double>(l.last + o.blend_frames + 1 - t) / (o.blend_frames + 1));
+          tr.target[tu] = l.at;
+          tr.rotation[tu] = held;
         }
       }
+      const bool step_precedes = i > 0 && l.first - locks[i - 1].last - 1 <= o.max_swing_frames;
+      if (!step_precedes)
+        for (int t = std::max(0, l.first - o.blend_frames); t < l.first; ++t) {
+          const auto tu = static_cast<std::size_t>(t);
+          const double w = smoothstep(static_cast<double>(t - (l.first - o.blend_frames - 1)) / (o.blend_frames + 1));
+          if (w <= tr.weight[tu]) continue;
+          tr.weight[tu] = w;
+          tr.target[tu] = l.at;
+          tr.rotation[tu] = held;
+        }
     }
   }
   for (int t = 0; t < n; ++t) {
     const auto tu = static_cast<std::size_t>(t);
     for (int side = 0; side < 2; ++side) {
-      const double w = weight[static_cast<std::size_t>(side)][tu];
-      const double up = lift[static_cast<std::size_t>(side)][tu];
-      if (w <= 0 && up <= 0) continue;
-      rep.locked_frames += w >= 1.0;
-      const Eigen::Vector3d& now = poses[tu].position[static_cast<std::size_t>(kAnkle[side])];
-      Eigen::Vector3d goal = (1.0 - w) * now + w * target[static_cast<std::size_t>(side)][tu];
-      goal.y() += (1.0 - w) * up;
-      solve_leg_ik(clip.skeleton, clip.frames[tu], kHip[side], kKnee[side], kAnkle[side], goal);
+      const Track& tr = track[static_cast<std::size_t>(side)];
+      const double w = tr.weight[tu];
+      if (w <= 0) continue;
+      const Eigen::Vector3d& now = ankle_at(side, t);
+      const Eigen::Vector3d goal = (1.0 - w) * now + w * tr.target[tu];
+      const Eigen::Matrix3d rot =
+          Eigen::Quaterniond(poses[tu].rotation[static_cast<std::size_t>(kAnkle[side])]).slerp(w, tr.rotation[tu]).toRotationMatrix();
+      solve_leg_ik(clip.skeleton, clip.frames[tu], kHip[side], kKnee[side], kAnkle[side], goal, &rot);
     }
   }
   return rep;

@@ -24,12 +24,16 @@ struct FootLockOptions {
   // a planted generated foot drifts at 0.1–0.4 m/s, a swinging one at 1–3 m/s.
   double max_speed = 0.5;
   int min_frames = 3;    // shorter contacts are left alone
-  int blend_frames = 4;  // frames to blend into and out of a lock
+  int blend_frames = 4;  // frames to blend into and out of a plant that no step joins
+  // A step (the swing between two plants of a foot) takes at least this many frames: a plant
+  // that would begin sooner begins later, where the foot is then.
+  int min_swing_frames = 6;
   // A contact whose ankle travels farther than this (m, floor plane) from where it began is
   // a step, not a plant: it is split so that no lock drags a leg across the room.
   double max_travel = 0.25;
-  // A swing between two plants of one foot (at most max_swing_frames long) lifts its ankle by
-  // up to this much (m) at mid-swing: a swinging foot clears the floor.
+  // A swing between two plants of one foot (at most max_swing_frames long) is made anew: the
+  // ankle goes from one plant to the next by a smoothstep, lifted by at least this much (m) at
+  // mid-swing (a swinging foot clears the floor and stays above the standing one).
   double swing_lift = 0.06;
   int max_swing_frames = 30;
 };
@@ -44,7 +48,7 @@ struct FootLockReport {
 // reach. The knee stays in the plane of hip, target and its old position; the ankle's world
 // rotation is kept. Returns the distance (m) left between the ankle and the target.
 double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee, int ankle,
-                    const Eigen::Vector3d& target);
+                    const Eigen::Vector3d& target, const Eigen::Matrix3d* foot_rotation = nullptr);
 
 // The pelvis on the seat (issue 14, "poses that fit the object"): while the interaction
 // weight (sit + lie) is high the whole body moves so that the pelvis is at `anchor` (the

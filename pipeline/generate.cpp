@@ -117,6 +117,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   {
     ScopedTimer timer(timing, "features");
     features = scene_features(scene, plans.plans[0].map->occupancy, o.threads);
+    features.inflated = &plans.plans[0].map->inflated;
   }
   const StageContext ctx{o, features, timing};
   std::vector<Root> goal_roots;

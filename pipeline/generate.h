@@ -41,6 +41,12 @@ struct GenerateOptions {
   bool guided = true;
   double guidance = 0.5;  // s of eq. 3 (1 = off)
   int t_stop = 100;
+  // Beyond the paper (docs/design-notes.md, "Trajectories that keep to free space"): the
+  // planned path also guides trajectory completion (each frame's root pulled toward the path
+  // through its two milestones, eq. 3's blend, while t >= t_stop), and walking roots left
+  // inside the body-radius inflation of an obstacle are pushed out along its clearance
+  // gradient. Off (`--milestones-only`): only the milestones are guided, as in the paper.
+  bool path_guidance = true;
   double temperature = 1.0;  // GPT code sampling
   std::uint64_t seed = 0;
   int threads = 0;

@@ -162,6 +162,7 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
           {"guidance", o.guided ? json(o.guidance) : json(nullptr)},
           {"t_stop", o.t_stop},
           {"foot_lock", o.foot_lock},
+          {"path_guidance", o.path_guidance},
           {"temperature", o.temperature},
           {"seed", o.seed},
           {"surface_points", surface_points},

@@ -10,6 +10,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/safetensors.h"
 #include "motion/stage_layout.h"
 #include "training/stage_data.h"
@@ -43,6 +44,42 @@ std::string duration(double s) {
   return o.str();
 }
 
+// Warm start: copies the parameters of a model file written by `waymark train` for the same
+// stage and size into `m`, after checking that its architecture and feature normalization are
+// this run's (a different normalization would silently mean different inputs).
+void warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json, const Normalization& norm,
+                bool with_codebooks) {
+  const SafetensorsFile f = read_safetensors(init);
+  auto meta = [&](const std::string& key) {
+    auto it = f.metadata.find(key);
+    return it == f.metadata.end() ? std::string() : it->second;
+  };
+  if (meta("waymark_model") != arch_json)
+    throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
+                " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff/--skip-sigma");
+  if (!norm.empty() && meta("waymark_normalization") != normalization_json(norm))
+    throw Error(init.string() +
+                ": --init model was trained on features with another normalization (rebuilt or augmented data?)");
+  torch::NoGradGuard ng;
+  std::size_t used = 0;
+  auto copy = [&](const std::string& name, torch::Tensor dst) {
+    const Tensor& t = f.at(name, init.string());
+    if (static_cast<std::int64_t>(t.numel()) != dst.numel())
+      throw Error(init.string() + ": tensor " + name + " has " + std::to_string(t.numel()) + " values, this run needs " +
+                  std::to_string(dst.numel()));
+    std::vector<float> v = t.to_float();
+    dst.copy_(torch::from_blob(v.data(), dst.sizes(), torch::kFloat32));
+    ++used;
+  };
+  for (auto& p : m.named_parameters()) copy(p.key(), p.value());
+  if (with_codebooks)
+    for (auto& b : m.named_buffers())
+      if (b.key() == "codebooks") copy(b.key(), b.value());
+  if (used != f.tensors.size())
+    throw Error(init.string() + ": --init model has " + std::to_string(f.tensors.size()) + " tensors, this run " +
+                std::to_string(used));
+}
+
 }  // namespace
 
 TrainSummary run_train_command(const TrainCommand& c, const std::function<void(const std::string&)>& line) {
@@ -71,6 +108,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.seed = c.seed;
   o.lr = c.lr > 0 ? c.lr : (vq_stage || gpt_stage ? 3e-4 : 1e-4);
   o.t_power = c.t_power;
+  o.lr_final_ratio = c.lr_final;
+  o.warmup = c.warmup;
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
   o.checkpoint_every = std::max(100, o.steps / 10);
   o.resume = c.resume;
@@ -83,6 +122,14 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   };
   torch::manual_seed(c.seed);
 
+  std::string init_hash, init_steps;
+  if (!c.init.empty()) {
+    init_hash = fnv1a_hex(c.init);
+    const SafetensorsFile f0 = read_safetensors(c.init);
+    auto it = f0.metadata.find("waymark_total_steps");
+    if (it == f0.metadata.end()) it = f0.metadata.find("waymark_train_steps");
+    if (it != f0.metadata.end()) init_steps = it->second;
+  }
   SafetensorsFile file;
   TrainResult r;
   std::string arch_text;
@@ -96,6 +143,11 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     a.hidden = 256;
     TorchPartVqVae vq(a);
     for (const auto& p : vq->parameters()) params += p.numel();
+    if (!c.init.empty()) {
+      warm_start(*vq, c.init, vq_architecture_json(a), all.norm, true);
+      torch::NoGradGuard ng;
+      vq->embed_sum.copy_(vq->codebooks * vq->cluster_size.unsqueeze(-1));
+    }
     r = train_vq(vq, train, val.size() ? &val : nullptr, o);
     file = export_vq_file(vq, !c.f32, all.norm);
     // Code usage on the training set (a collapsed codebook shows here).
@@ -113,6 +165,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     }
     TorchStageNetwork net(a, 0.1);
     for (const auto& p : net->parameters()) params += p.numel();
+    if (!c.init.empty()) warm_start(*net, c.init, architecture_json(a), gpt_stage ? Normalization{} : all.norm, false);
     if (gpt_stage) {
       const PartVqVae engine_vq = PartVqVae::load(c.vq);
       // Codes of the (normalized) goal poses from the trained VQ-VAE through the engine, the
@@ -143,6 +196,16 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   file.metadata["waymark_data_hash"] = all.data_hash;
   file.metadata["waymark_command"] = c.command_line;
   file.metadata["waymark_train_steps"] = std::to_string(o.steps);
+  if (!c.init.empty()) {
+    file.metadata["waymark_init"] = init_hash;
+    // Steps over the whole chain of warm starts, so a model's card says how far it was trained.
+    long long before = 0;
+    try {
+      before = init_steps.empty() ? 0 : std::stoll(init_steps);
+    } catch (const std::exception&) {
+    }
+    file.metadata["waymark_total_steps"] = std::to_string(before + o.steps);
+  }
   file.metadata["waymark_holdout"] = holdout;
   file.metadata["waymark_license"] =
       "Trained on the data named by waymark_data_hash; a model trained on SAMP inherits its non-commercial research "
@@ -167,7 +230,12 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << "| parameters | " << params << " (" << (c.f32 ? "F32" : "F16") << " file, " << bytes.size() / 1024
        << " KiB) |\n"
        << "| steps | " << o.steps << " (batch " << o.batch << ", lr " << o.lr << ", t power " << o.t_power << ", seed "
-       << c.seed << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string()) << ") |\n"
+       << c.seed << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string())
+       << (c.lr_final != 1.0 ? ", cosine decay to lr x " + fixed(c.lr_final, 3) : std::string())
+       << (c.warmup > 0 ? ", warm-up " + std::to_string(c.warmup) : std::string()) << ") |\n"
+       << (c.init.empty() ? std::string()
+                          : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
+                                (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") + ") |\n")
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
        << " steps/s, LibTorch " << torch::get_num_threads() << " threads) |\n"
        << "| final training loss | " << fixed(r.final_loss, 4) << " (mean of the last 100 steps; first step "
@@ -194,6 +262,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   summary.model = c.out;
   summary.card = card_path;
   summary.steps = o.steps;
+  summary.init_hash = init_hash;
   summary.first_step = r.first_step;
   summary.final_loss = r.final_loss;
   summary.validation_loss = r.validation_loss;

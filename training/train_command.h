@@ -18,10 +18,13 @@ struct TrainCommand {
   std::string stage;                    // goal_pose_vq, goal_pose_gpt, milestone_points, ...
   std::filesystem::path data, out, vq;  // vq: the trained VQ-VAE (goal_pose_gpt only)
   std::filesystem::path checkpoint;     // folder; default OUT.ckpt
+  std::filesystem::path init;           // warm start: a model file of the same stage and size
   int steps = 0;                        // 0: the stage's default
   int batch = 32;
   int d_model = 128, layers = 4, heads = 4, ff = 0;  // ff 0: 4 × d_model
   double lr = 0;                                     // 0: 1e-4 (diffusion), 3e-4 (VQ, GPT)
+  double lr_final = 1.0;                             // cosine decay to lr × this (1: constant)
+  int warmup = 0;                                    // linear warm-up steps
   double t_power = 1.0;                              // diffusion step sampling (trainer.h)
   double skip_sigma = 0;                             // skip preconditioning (diffusion/model.h); 0 off
   std::uint64_t seed = 0;
@@ -59,6 +62,7 @@ bool trainer_available();
 struct TrainSummary {
   std::filesystem::path model, card;
   int steps = 0, first_step = 0;                             // first_step > 0: resumed
+  std::string init_hash;                                     // warm start: the initial model's hash
   double final_loss = 0, validation_loss = -1, seconds = 0;  // validation -1: nothing held out
 };
 

@@ -1,6 +1,7 @@
 #include "training/trainer.h"
 
 #include <chrono>
+#include <cmath>
 #include <fstream>
 
 #include "core/error.h"
@@ -77,6 +78,20 @@ struct Loop {
     fs::rename(opt.checkpoint / "optimizer.pt.tmp", opt.checkpoint / "optimizer.pt");
     std::ofstream(opt.checkpoint / "step.txt.tmp") << step << "\n";
     fs::rename(opt.checkpoint / "step.txt.tmp", opt.checkpoint / "step.txt");
+  }
+
+  // Sets the learning rate of `step` (cosine decay, trainer.h) before the optimizer steps.
+  void set_lr(int step) {
+    if (opt.lr_final_ratio == 1.0 && opt.warmup <= 0) return;
+    double lr = opt.lr;
+    if (step < opt.warmup) {
+      lr *= (step + 1.0) / opt.warmup;
+    } else {
+      const double span = std::max(1, opt.steps - 1 - opt.warmup);
+      const double u = std::min(1.0, (step - opt.warmup) / span);
+      lr *= opt.lr_final_ratio + (1 - opt.lr_final_ratio) * 0.5 * (1 + std::cos(3.14159265358979323846 * u));
+    }
+    for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
   }
 
   void after_step(int step, double loss) {
@@ -160,6 +175,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power);
     adam.zero_grad();
     loss.backward();
+    loop.set_lr(step);
     adam.step();
     loop.after_step(step, loss.item<double>());
   }
@@ -210,6 +226,7 @@ TrainResult train_vq(TorchPartVqVae& vq, const StageData& train, const StageData
     auto loss = recon + commit;
     optim.zero_grad();
     loss.backward();
+    loop.set_lr(step);
     optim.step();
     vq->ema_update(z, codes);
     loop.after_step(step, recon.item<double>());
@@ -254,6 +271,7 @@ TrainResult train_gpt(TorchStageNetwork& gpt, const StageData& train, const Stag
     auto loss = gpt_loss(gpt, b, opt.cond_dropout);
     optim.zero_grad();
     loss.backward();
+    loop.set_lr(step);
     optim.step();
     loop.after_step(step, loss.item<double>());
   }

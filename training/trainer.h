@@ -22,6 +22,10 @@ struct TrainOptions {
   int steps = 1000;
   int batch = 64;
   double lr = 1e-4;
+  // Learning rate over the run: constant when lr_final_ratio is 1, else a cosine from lr
+  // (after `warmup` linear steps) down to lr × lr_final_ratio at the last step.
+  double lr_final_ratio = 1.0;
+  int warmup = 0;
   double weight_decay = 0.01;  // AdamW (VQ-VAE, GPT)
   double cond_dropout = 0.1;
   double length_weight = 1e-4;

@@ -34,7 +34,7 @@ constexpr double kKeepSlidingWeight = 5.0;
 struct GenerateCliOptions {
   std::string scene, out_dir, models, start_pose, bvh_units = "cm", format = "bvh";
   int points = 2048;
-  bool no_guidance = false, json = false, raw = false;
+  bool no_guidance = false, json = false, raw = false, milestones_only = false;
   int keep = 0;  // best of N: write the K best samples (0: all, as drawn)
   GenerateOptions generate;     // the hierarchy's options, bound to the flags directly
   std::string manifest, shard;  // batch mode
@@ -90,6 +90,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   Scene scene = load_scene(o.scene, lo, &timing);
   GenerateOptions go = o.generate;
   go.guided = !o.no_guidance;
+  go.path_guidance = !o.milestones_only;
   go.foot_lock = !o.raw;
   go.threads = g.threads;
   go.plan.threads = g.threads;
@@ -365,6 +366,9 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->capture_default_str()
       ->check(CLI::Range(0, 999));
   gen->add_flag("--no-guidance", o->no_guidance, "No A* injection; K from the length head");
+  gen->add_flag("--milestones-only", o->milestones_only,
+                "A* guidance on the milestones only, as in the paper (no path guidance of the trajectory, no push "
+                "out of obstacles)");
   gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup)");
   gen->add_option("--keep", o->keep,
                   "Best of N: write the K best of the --samples drawn (successful first, then obstacle frames + "

@@ -63,6 +63,14 @@ void add_train(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<
   train->add_option("--ff", tc->ff, "Feed-forward width (default 4 x d-model)")->check(CLI::PositiveNumber);
   train->add_option("--lr", tc->lr, "Learning rate (default 1e-4 diffusion, 3e-4 VQ-VAE and GPT)")
       ->check(CLI::PositiveNumber);
+  train
+      ->add_option("--lr-final", tc->lr_final,
+                   "Cosine learning-rate decay to lr x this at the last step (1 = constant)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  train->add_option("--warmup", tc->warmup, "Linear learning-rate warm-up steps")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   train->add_option("--seed", tc->seed, "Random seed")->capture_default_str();
   train
       ->add_option("--t-power", tc->t_power,
@@ -77,6 +85,10 @@ void add_train(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<
   train->add_option("--holdout", *holdout, "Comma-separated take names kept out of training (validation)");
   train->add_option("--vq", tc->vq, "The trained goal_pose_vq model (for --stage goal_pose_gpt)");
   train->add_option("--checkpoint", tc->checkpoint, "Checkpoint folder (default OUT.ckpt)");
+  train
+      ->add_option("--init", tc->init,
+                   "Warm start from this model file (same stage, size and feature normalization), e.g. the shipped one")
+      ->check(CLI::ExistingFile);
   train->add_flag("--resume", tc->resume, "Continue from the checkpoint folder");
   train->add_flag("--f32", tc->f32, "Store the weights as F32 (default F16)");
   train->add_flag("--json", *as_json, "Print a summary of the run as JSON (progress stays on stderr)");

@@ -39,6 +39,12 @@ SamplePlans plan_samples(const Scene& scene, const GenerateOptions& o, TimingCon
   return sp;
 }
 
+namespace {
+// The final steps onto the object run from the approach point (the first free cell in front
+// of the anchor) to the anchor; this much beyond it still counts as those steps.
+constexpr double kNearAnchorMargin = 0.15;
+}  // namespace
+
 std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Root>& goal_roots,
                            const std::vector<Vec>& goal_poses, const Vec& start_pose, const Vec& standing_pose,
                            int action, const MilestoneOptions& milestones) {
@@ -53,6 +59,9 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Root>& go
       L.name = p.legs[li].name;
       L.action = action;
       L.guide = p.legs[li].milestones;
+      L.path = p.legs[li].path;
+      L.anchor = Eigen::Vector2d(p.anchor.position.x(), p.anchor.position.z());
+      L.near_anchor = (p.approach - L.anchor).norm() + kNearAnchorMargin;
       if (L.guide.size() > static_cast<std::size_t>(kMaxMilestones)) {
         // Longer paths than the models know: spread the milestones wider. Each path segment
         // gets ceil(length / spacing) steps, so a spacing of length / (19 − 2.5) leaves

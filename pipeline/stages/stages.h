@@ -39,6 +39,7 @@ namespace waymark {
 // above the scene's floor, so a raised scene looks the same to the models).
 struct SceneFeatures {
   const OccupancyGrid* occupancy = nullptr;
+  const InflatedMap* inflated = nullptr;  // the planner's map (push out of obstacles)
   const TriangleMesh* target = nullptr;
   DistanceField target_field;
   double floor = 0.0;
@@ -67,6 +68,9 @@ struct Leg {
   Root start, goal;
   Vec start_pose, goal_pose;
   std::vector<GuideMilestone> guide;  // the planner's milestones (A* path), K of them
+  std::vector<Eigen::Vector2d> path;  // the planner's smoothed path (world x, z)
+  Eigen::Vector2d anchor = Eigen::Vector2d::Zero();  // the interaction's anchor (x, z)
+  double near_anchor = 0;  // roots this close to the anchor take the final steps onto the object
   int K = 0;                          // milestones, ends included
   Vec grid_start;                     // I in the start frame
   // 2. milestone points

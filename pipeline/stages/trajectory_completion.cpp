@@ -2,6 +2,17 @@
 // consecutive milestones, all segments of all legs in one batch. Each frame's root is the
 // blend of its prediction relative to the first and to the last milestone of the segment;
 // the frames two segments share are averaged.
+//
+// With path guidance (GenerateOptions::path_guidance, beyond the paper) the planner's path
+// guides this stage as eq. 3 guides the milestones: while t >= t_stop each frame's root in
+// x̂₀ is blended toward its corridor point, the closest point of the path between the
+// segment's two milestones shifted by their offsets from the path (so the corridor runs
+// through both milestones and bends where the path bends; the network keeps its own timing
+// along it). After the stage, walking roots still inside the body-radius inflation of an
+// obstacle are pushed out along the clearance gradient.
+#include <algorithm>
+#include <cmath>
+
 #include "motion/stage_layout.h"
 #include "pipeline/stages/stages.h"
 
@@ -19,6 +30,122 @@ constexpr double kContactLabelThreshold = 0.5;
 constexpr int kEndConditionDim = kStateDim + 4;
 
 Eigen::Vector4d packed(const Root& r) { return {r.position.x(), r.position.y(), r.facing.x(), r.facing.y()}; }
+
+// A polyline with its arc lengths.
+struct PathLine {
+  std::vector<Eigen::Vector2d> p;
+  std::vector<double> s;  // arc length at each vertex
+
+  explicit PathLine(const std::vector<Eigen::Vector2d>& pts) {
+    for (const auto& q : pts)
+      if (p.empty() || (q - p.back()).norm() > 1e-9) {
+        s.push_back(p.empty() ? 0.0 : s.back() + (q - p.back()).norm());
+        p.push_back(q);
+      }
+  }
+  double length() const { return s.empty() ? 0.0 : s.back(); }
+  Eigen::Vector2d at(double a) const {
+    if (p.size() == 1) return p[0];
+    std::size_t i = static_cast<std::size_t>(std::upper_bound(s.begin(), s.end(), a) - s.begin());
+    i = std::clamp<std::size_t>(i, 1, p.size() - 1);
+    const double len = s[i] - s[i - 1];
+    const double u = std::clamp((a - s[i - 1]) / len, 0.0, 1.0);
+    return p[i - 1] + u * (p[i] - p[i - 1]);
+  }
+  // Arc length of the point of the path within [lo, hi] closest to q.
+  double project(const Eigen::Vector2d& q, double lo, double hi) const {
+    if (p.size() < 2) return 0.0;
+    double best = lo, best_d = (at(lo) - q).squaredNorm();
+    for (std::size_t i = 1; i < p.size(); ++i) {
+      const double a0 = std::max(lo, s[i - 1]), a1 = std::min(hi, s[i]);
+      if (a0 > a1) continue;
+      const Eigen::Vector2d d = p[i] - p[i - 1];
+      const double len = s[i] - s[i - 1];
+      const double a = std::clamp(s[i - 1] + (q - p[i - 1]).dot(d) / len, a0, a1);
+      const double dist = (at(a) - q).squaredNorm();
+      if (dist < best_d) best_d = dist, best = a;
+    }
+    return best;
+  }
+};
+
+// One segment's corridor: the path between the arc lengths of its milestones, shifted by the
+// milestones' offsets from the path (interpolated along it).
+struct Corridor {
+  const PathLine* line = nullptr;  // null: no corridor (the segment holds still)
+  double s0 = 0, s1 = 0;
+  Eigen::Vector2d o0 = Eigen::Vector2d::Zero(), o1 = Eigen::Vector2d::Zero();
+  Eigen::Vector2d point(const Eigen::Vector2d& q) const {
+    const double a = line->project(q, s0, s1);
+    const double u = (a - s0) / (s1 - s0);
+    return line->at(a) + (1 - u) * o0 + u * o1;
+  }
+};
+// A segment shorter than this along the path holds still (the hold at the anchor): nothing
+// to guide.
+constexpr double kMinCorridor = 0.1;
+
+// Clearance (metres to the nearest blocked cell centre) at a floor point, bilinear.
+double clearance_at(const InflatedMap& m, const Eigen::Vector2d& q) {
+  const GridGeometry2& g = m.map.geom;
+  const Eigen::Vector2d c = (q - g.origin) / g.cell - Eigen::Vector2d(0.5, 0.5);
+  const int c0 = std::clamp(static_cast<int>(std::floor(c.x())), 0, g.width - 2);
+  const int r0 = std::clamp(static_cast<int>(std::floor(c.y())), 0, g.height - 2);
+  const double u = std::clamp(c.x() - c0, 0.0, 1.0), v = std::clamp(c.y() - r0, 0.0, 1.0);
+  auto at = [&](int col, int row) {
+    return std::min(static_cast<double>(m.clearance[g.index(col, row)]), 1e3);
+  };
+  return (1 - v) * ((1 - u) * at(c0, r0) + u * at(c0 + 1, r0)) + v * ((1 - u) * at(c0, r0 + 1) + u * at(c0 + 1, r0 + 1));
+}
+
+// Walking roots (farther from the anchor than the final steps onto the object) inside the
+// inflation, or within kPushMargin of it, move out along the clearance gradient. The moves
+// form a displacement field over the frames that is smoothed after each pass (a wide
+// Gaussian) and topped up where it fell short, so the trajectory bends instead of jumping.
+// Returns the number of roots that needed a move.
+constexpr int kPushPasses = 6;
+constexpr int kPushIterations = 8;
+constexpr double kPushMargin = 0.15;  // beyond the radius (the swinging arms reach past it)
+constexpr double kPushSigma = 6.0;  // frames
+int push_out_of_obstacles(const InflatedMap& m, const Leg& L, std::vector<Eigen::Vector4d>& v) {
+  const GridGeometry2& g = m.map.geom;
+  if (g.width < 2 || g.height < 2 || m.clearance.size() != g.size()) return 0;
+  const double want = m.radius + kPushMargin, h = g.cell;
+  const std::size_t n = v.size();
+  std::vector<Eigen::Vector2d> delta(n, Eigen::Vector2d::Zero());
+  std::vector<std::uint8_t> needed(n, 0);
+  auto grad_at = [&](const Eigen::Vector2d& q) {
+    return Eigen::Vector2d(
+        (clearance_at(m, q + Eigen::Vector2d(h, 0)) - clearance_at(m, q - Eigen::Vector2d(h, 0))) / (2 * h),
+        (clearance_at(m, q + Eigen::Vector2d(0, h)) - clearance_at(m, q - Eigen::Vector2d(0, h))) / (2 * h));
+  };
+  for (int pass = 0; pass < kPushPasses; ++pass) {
+    bool any = false;
+    for (std::size_t i = 1; i + 1 < n; ++i) {
+      Eigen::Vector2d q = v[i].head<2>() + delta[i];
+      if ((v[i].head<2>() - L.anchor).norm() <= L.near_anchor || !g.contains(q)) continue;
+      double c = clearance_at(m, q);
+      if (c >= want - 1e-3) continue;
+      for (int it = 0; it < kPushIterations && c < want; ++it) {
+        const Eigen::Vector2d grad = grad_at(q);
+        if (grad.norm() < 1e-6) break;
+        q += (want - c) * grad.normalized();
+        c = clearance_at(m, q);
+      }
+      delta[i] = q - v[i].head<2>();
+      needed[i] = 1;
+      any = true;
+    }
+    if (!any) break;
+    // The ends stay pinned: the field fades to zero at the first and last frame.
+    gaussian_smooth<Eigen::Vector2d>(
+        n, [&](std::size_t i) { return delta[i]; }, [&](std::size_t i, const Eigen::Vector2d& d) { delta[i] = d; },
+        kPushSigma, static_cast<int>(3 * kPushSigma));
+    delta.front() = delta.back() = Eigen::Vector2d::Zero();
+  }
+  for (std::size_t i = 0; i < n; ++i) v[i].head<2>() += delta[i];
+  return static_cast<int>(std::count(needed.begin(), needed.end(), 1));
+}
 
 }  // namespace
 
@@ -50,7 +177,67 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
               rows_of(env_first, kEnvValues), rows_of(env_last, kEnvValues)};
   const int T = kSegment + 1;
   const EncodedConditions enc = net.encode(c, S, T, ctx.options.threads);
-  const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, S, T, nullptr, ids, ctx.options, nullptr));
+
+  // Path guidance: one corridor per segment.
+  const GenerateOptions& o = ctx.options;
+  const bool guide = o.guided && o.path_guidance;
+  std::vector<PathLine> lines;
+  std::vector<Corridor> corridors(static_cast<std::size_t>(S));
+  if (guide) {
+    lines.reserve(legs.size());
+    for (const Leg& L : legs) lines.emplace_back(L.path);
+    double prev = 0;
+    for (int si = 0; si < S; ++si) {
+      const auto [b, k] = segs[static_cast<std::size_t>(si)];
+      const PathLine& line = lines[b];
+      if (line.p.size() < 2) continue;
+      const Leg& L = legs[b];
+      const Root &a = L.milestones[static_cast<std::size_t>(k)], &e = L.milestones[static_cast<std::size_t>(k + 1)];
+      if (k == 0) prev = 0;
+      Corridor cor;
+      cor.s0 = line.project(a.position, prev, line.length());
+      cor.s1 = line.project(e.position, cor.s0, line.length());
+      prev = cor.s0;
+      if (cor.s1 - cor.s0 < kMinCorridor) continue;
+      cor.line = &line;
+      cor.o0 = a.position - line.at(cor.s0);
+      cor.o1 = e.position - line.at(cor.s1);
+      corridors[static_cast<std::size_t>(si)] = cor;
+    }
+  }
+  const int D = net.architecture().input_dim;
+  RowMatrix target = RowMatrix::Zero(static_cast<Eigen::Index>(S) * T, D), mask = target;
+  for (int si = 0; si < S; ++si)
+    if (corridors[static_cast<std::size_t>(si)].line)
+      for (int f = 0; f < T; ++f)
+        for (int col : {kMilestoneFromStart, kMilestoneFromGoal}) mask(si * T + f, col) = mask(si * T + f, col + 1) = 1.0f;
+  X0Hook pull = [&](RowMatrix& x0, int t) {
+    if (!guide || t < o.t_stop) return;
+    const RowMatrix raw = net.normalization().denormalize(x0);
+    for (int si = 0; si < S; ++si) {
+      const Corridor& cor = corridors[static_cast<std::size_t>(si)];
+      if (!cor.line) continue;
+      const auto [b, k] = segs[static_cast<std::size_t>(si)];
+      const Leg& L = legs[b];
+      const Root &a = L.milestones[static_cast<std::size_t>(k)], &e = L.milestones[static_cast<std::size_t>(k + 1)];
+      for (int f = 0; f < T; ++f) {
+        const Eigen::Index r = si * T + f;
+        const auto row = raw.row(r).cast<double>();
+        const Root ra = compose_root(a, row.segment<4>(kMilestoneFromStart).transpose());
+        const Root re = compose_root(e, row.segment<4>(kMilestoneFromGoal).transpose());
+        const double w = static_cast<double>(f) / kSegment;
+        Root q = blend_roots(ra, re, w);
+        q.position = cor.point(q.position);
+        const Eigen::Vector4d from_a = relative_root(a, q), from_e = relative_root(e, q);
+        target(r, kMilestoneFromStart) = static_cast<float>(from_a[0]);
+        target(r, kMilestoneFromStart + 1) = static_cast<float>(from_a[1]);
+        target(r, kMilestoneFromGoal) = static_cast<float>(from_e[0]);
+        target(r, kMilestoneFromGoal + 1) = static_cast<float>(from_e[1]);
+      }
+    }
+    blend_towards(x0, net.normalization().normalize(target), mask, o.guidance);
+  };
+  const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, S, T, nullptr, ids, o, guide ? pull : X0Hook()));
 
   // Accumulate every segment's frames into its leg (roots packed as x, z, fx, fz; actions
   // and contacts as one vector), then average where segments meet.
@@ -84,6 +271,7 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       count[b][idx] += 1;
     }
   }
+  int pushed = 0;
   for (std::size_t b = 0; b < legs.size(); ++b) {
     Leg& L = legs[b];
     const std::size_t n = L.roots.size();
@@ -102,6 +290,9 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       const double a0 = std::max(0.0, 1.0 - static_cast<double>(i) / kEndPinFrames);
       const double a1 = std::max(0.0, 1.0 - static_cast<double>(n - 1 - i) / kEndPinFrames);
       v[i] += a0 * d0 + a1 * d1;
+    }
+    if (guide && feats.inflated) pushed += push_out_of_obstacles(*feats.inflated, L, v);
+    for (std::size_t i = 0; i < n; ++i) {
       Root r;
       r.position = v[i].head<2>();
       r.facing = v[i].tail<2>().norm() > 1e-6 ? Eigen::Vector2d(v[i].tail<2>().normalized()) : L.start.facing;
@@ -116,6 +307,7 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       L.env.push_back(feats.env(L.roots[i]));
     }
   }
+  if (pushed) ctx.say("generate: " + std::to_string(pushed) + " walking roots pushed out of obstacles' inflation");
 }
 
 }  // namespace waymark
