@@ -1,11 +1,13 @@
 #pragma once
-// Feet that stay planted: contact cleanup of a generated motion (issue 14). While a foot is in
-// contact — its ankle's contact label on, the ankle low and slow — the ankle is pinned where that
-// contact began, each leg is solved by two-bone IK (hip–knee–ankle, the knee keeping its
-// side, the ankle keeping its world rotation so the toes point where they did), and the lock
-// blends in and out over a few frames; between two plants of a foot its swing clears the
-// floor. Only hip, knee and ankle rotations change; the root and the upper body stay as
-// generated.
+// Feet that stay planted: contact cleanup of a generated motion (issue 14). The plants of both
+// feet are scheduled together so that while the feet are low someone stands (a slow foot
+// plants; while no foot stands the slower low one does; a plant ends when its foot lifts,
+// moves while the other stands, or is dragged too far). A plant is flat on the floor (the
+// ankle at its standing height, the foot turned only about the vertical); the swing between
+// two plants of a foot is made anew and clears the floor; each leg is solved by two-bone IK
+// (hip–knee–ankle, the knee keeping its side). Plants no step joins blend in and out over a
+// few frames. Only hip, knee and ankle rotations change; the root and the upper body stay as
+// generated. docs/design-notes.md ("Believable motion") has the measurements.
 #include <array>
 #include <vector>
 
@@ -15,21 +17,20 @@
 namespace waymark {
 
 struct FootLockOptions {
-  // An ankle locks while its label (contacts[t][3 + side] > 0.5, kContactJoints order) is on
-  // and it is at most this high above the floor (m). 0.14 m is the ankle's contact distance
-  // of the training labels (ContactThresholds).
+  // A foot can stand while its label (contacts[t][3 + side] > 0.5, kContactJoints order) is
+  // on and its ankle is at most this high above the floor (m). 0.14 m is the ankle's contact
+  // distance of the training labels (ContactThresholds).
   double max_height = 0.14;
-  // ... and moves slower than this on the floor plane (m/s, central difference). The shipped
-  // models' labels are on for nearly every frame, so height and speed decide in practice:
-  // a planted generated foot drifts at 0.1–0.4 m/s, a swinging one at 1–3 m/s.
+  // It plants when it moves slower than this on the floor plane (m/s, central difference), or
+  // when no foot stands and it is the slower one. The shipped models' labels are on for nearly
+  // every frame, so height and speed decide in practice.
   double max_speed = 0.5;
-  int min_frames = 3;    // shorter contacts are left alone
   int blend_frames = 4;  // frames to blend into and out of a plant that no step joins
   // A step (the swing between two plants of a foot) takes at least this many frames: a plant
   // that would begin sooner begins later, where the foot is then.
   int min_swing_frames = 6;
-  // A contact whose ankle travels farther than this (m, floor plane) from where it began is
-  // a step, not a plant: it is split so that no lock drags a leg across the room.
+  // A standing foot whose generated ankle travels farther than this (m, floor plane) from the
+  // plant hands over to the other foot, so that no plant drags a leg across the room.
   double max_travel = 0.25;
   // A swing between two plants of one foot (at most max_swing_frames long) is made anew: the
   // ankle goes from one plant to the next by a smoothstep, lifted by at least this much (m) at

@@ -54,7 +54,10 @@ void warm_start(torch::nn::Module& m, const fs::path& init, const std::string& a
     auto it = f.metadata.find(key);
     return it == f.metadata.end() ? std::string() : it->second;
   };
-  if (meta("waymark_model") != arch_json)
+  // Compared as parsed, so files written before a field was added still match.
+  const std::string theirs = with_codebooks ? vq_architecture_json(parse_vq_architecture(meta("waymark_model"), init.string()))
+                                            : architecture_json(parse_architecture(meta("waymark_model"), init.string()));
+  if (theirs != arch_json)
     throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
                 " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff/--skip-sigma");
   if (!norm.empty() && meta("waymark_normalization") != normalization_json(norm))

@@ -4,6 +4,8 @@
 
 #include <Eigen/Geometry>
 
+#include "motion/metrics.h"
+
 
 namespace waymark {
 namespace {
@@ -102,6 +104,52 @@ TEST(FootContact, AHighOrFastFootIsNotLocked) {
     contacts.push_back(c);
   }
   EXPECT_EQ(lock_foot_contacts(clip, contacts, 0.0).contacts, 0u);
+}
+
+// A generated gait at its worst: the body moves at 0.8 m/s and both feet glide along with it,
+// low, at the same speed (no foot is ever slow). The cleanup still makes the person walk: the
+// feet take turns standing (at most a few frames with no foot down), the standing foot does
+// not move, the swinging one travels to its next plant above the floor, and the foot sliding
+// of the metric (the lower foot on walking frames) drops from the glide's 2.7 cm/frame.
+TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  const PoseFrame base = bent_pose(clip.skeleton);
+  std::vector<std::array<double, kContacts>> contacts;
+  const int n = 90;
+  for (int t = 0; t < n; ++t) {
+    PoseFrame p = base;
+    p.root.z() += 0.8 * t / 30.0;
+    clip.frames.push_back(p);
+    std::array<double, kContacts> c{};
+    c[3] = c[4] = 1.0;
+    contacts.push_back(c);
+  }
+  const std::vector<GlobalPose> before = forward_kinematics(clip);
+  EXPECT_GT(foot_sliding_cm(before, 30.0), 2.5);
+  const FootLockReport rep = lock_foot_contacts(clip, contacts, 0.0);
+  const std::vector<GlobalPose> after = forward_kinematics(clip);
+  EXPECT_LT(foot_sliding_cm(after, 30.0), 0.3);
+  EXPECT_GE(rep.contacts, 6u);
+  int nobody = 0, switches = 0, last = -1;
+  for (int t = 1; t < n; ++t) {
+    const auto tu = static_cast<std::size_t>(t);
+    int standing = -1;
+    for (int side = 0; side < 2; ++side) {
+      const std::size_t j = side == 0 ? kLeftAnkle : kRightAnkle;
+      const Eigen::Vector3d d = after[tu].position[j] - after[tu - 1].position[j];
+      if (std::hypot(d.x(), d.z()) < 1e-3) standing = standing < 0 ? side : 2;
+    }
+    if (standing < 0) ++nobody;
+    if (standing == 0 || standing == 1) {
+      if (last >= 0 && standing != last) ++switches;
+      last = standing;
+    }
+    // Feet stay above the floor: the toes at most 1 cm into it.
+    EXPECT_GT(std::min(after[tu].position[kLeftFoot].y(), after[tu].position[kRightFoot].y()), -0.01) << t;
+  }
+  EXPECT_LE(nobody, n / 10);
+  EXPECT_GE(switches, 5);  // left, right, left, ...
 }
 
 // Seated: the pelvis goes onto the anchor and the feet onto the floor in front of the knees,

@@ -155,6 +155,43 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   EXPECT_LT(a["samples"][0]["pe_cm"].get<double>(), 2.0);
 }
 
+// Path guidance (beyond the paper, on by default): the planned path also guides trajectory
+// completion and walking roots are pushed out of the obstacles' inflation. Against the paper's
+// milestones-only guidance (fixed seeds, cluttered room) the roots keep closer to the path
+// and the body hits the furniture in under half as many frames. Measured with the shipped
+// models (seed 3, 8 samples): obstacle frames 4.1 % vs 20.8 %.
+TEST(Generate, PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames) {
+  test::TempDir dir;
+  const auto [a, b] = room_twice(dir, {"path", "--samples 4 --seed 3"}, {"paper", "--samples 4 --seed 3 --milestones-only"});
+  EXPECT_EQ(a["options"]["path_guidance"], true);
+  EXPECT_EQ(b["options"]["path_guidance"], false);
+  auto figures = [&](const char* name, const nlohmann::json& rep) {
+    double obstacle = 0, dist = 0;
+    int n = 0;
+    for (int i = 0; i < 4; ++i) {
+      obstacle += rep["samples"][i]["pct_frames_obstacle"].get<double>() / 4;
+      char file[32];
+      std::snprintf(file, sizeof file, "sample_%03d.json", i);
+      const nlohmann::json m = nlohmann::json::parse(test::read_text(dir / name / file));
+      for (std::size_t l = 0; l < m["legs"].size(); ++l) {
+        const int first = m["legs"][l]["first_frame"].get<int>(), frames = m["legs"][l]["frames"].get<int>();
+        for (int t = first; t < first + frames; t += 5) {
+          const auto& r = m["root"][static_cast<std::size_t>(t)];
+          dist += distance_to_path(r[0].get<double>(), r[1].get<double>(), m["plan"]["legs"][l]["path"]);
+          ++n;
+        }
+      }
+    }
+    return std::make_pair(obstacle, dist / std::max(n, 1));
+  };
+  const auto [obstacle_path, dist_path] = figures("path", a);
+  const auto [obstacle_paper, dist_paper] = figures("paper", b);
+  std::printf("  obstacle frames %.2f %% (milestones only %.2f %%); roots to the path %.3f m (%.3f m)\n", obstacle_path,
+              obstacle_paper, dist_path, dist_paper);
+  EXPECT_LT(obstacle_path, 0.5 * obstacle_paper);
+  EXPECT_LT(dist_path, dist_paper);
+}
+
 // Best of N: --keep K writes the K best of the samples drawn, ranked (successful first, then
 // obstacle frames + 5 × foot sliding), each the very motion the plain run drew.
 TEST(Generate, KeepWritesTheBestSamplesOfTheBatchRanked) {

@@ -204,6 +204,35 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   const std::string card = test::read_text(dir / "m/trajectory.md");
   for (const char* s : {"| stage | `trajectory` |", "held out", "table003", "validation loss", "non-commercial"})
     EXPECT_NE(card.find(s), std::string::npos) << s;
+  // Warm start: with a vanishing learning rate one step leaves the --init weights as they
+  // were (a fresh start would give random ones); the card names the model it started from and
+  // the schedule; another size is refused.
+  out.clear();
+  const std::string warm = "--threads 1 train --stage trajectory --data " + (dir / "feat").string() +
+                           " --steps 2 --batch 4 --layers 1 --heads 2 --holdout table003 --lr 1e-12 --lr-final 0.1 "
+                           "--init " + (dir / "m/trajectory.safetensors").string();
+  ASSERT_EQ(run(warm + " --d-model 16 -o " + (dir / "w/trajectory.safetensors").string(), &out), 0) << out;
+  {
+    const SafetensorsFile a = read_safetensors(dir / "m/trajectory.safetensors");
+    const SafetensorsFile b = read_safetensors(dir / "w/trajectory.safetensors");
+    ASSERT_EQ(a.tensors.size(), b.tensors.size());
+    double worst = 0;
+    for (const auto& [name, t] : a.tensors) {
+      const std::vector<float> x = t.to_float(), y = b.at(name, "warm").to_float();
+      ASSERT_EQ(x.size(), y.size()) << name;
+      for (std::size_t i = 0; i < x.size(); ++i) worst = std::max(worst, static_cast<double>(std::abs(x[i] - y[i])));
+    }
+    EXPECT_LT(worst, 1e-6);
+    EXPECT_EQ(b.metadata.at("waymark_total_steps"), "32");
+    const std::string wcard = test::read_text(dir / "w/trajectory.md");
+    EXPECT_NE(wcard.find("| warm start | `"), std::string::npos) << wcard;
+    EXPECT_NE(wcard.find("30 steps before"), std::string::npos) << wcard;
+    EXPECT_NE(wcard.find("cosine decay to lr x 0.100"), std::string::npos) << wcard;
+  }
+  out.clear();
+  EXPECT_EQ(run(warm + " --d-model 32 -o " + (dir / "w2/trajectory.safetensors").string(), &out), 3);
+  EXPECT_NE(out.find("another architecture"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "w2/trajectory.safetensors"));
   // Bad input: a missing feature folder and a GPT without its VQ-VAE are clear errors.
   out.clear();
   EXPECT_EQ(run("train --stage infilling --data " + (dir / "nope").string() + " -o " + (dir / "x.safetensors").string(),
