@@ -45,7 +45,8 @@ struct GenerateOptions {
   // planned path also guides trajectory completion (each frame's root pulled toward the path
   // through its two milestones, eq. 3's blend, while t >= t_stop), and walking roots left
   // inside the body-radius inflation of an obstacle are pushed out along its clearance
-  // gradient. Off (`--milestones-only`): only the milestones are guided, as in the paper.
+  // gradient (at any s and without guidance too: a cleanup of the trajectory). Off
+  // (`--milestones-only`): only the milestones are guided, as in the paper.
   bool path_guidance = true;
   double temperature = 1.0;  // GPT code sampling
   std::uint64_t seed = 0;

@@ -96,9 +96,13 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
   // 1. Seat-like cells and their regions (heights within 5 cm, gaps up to kBridge cells).
   std::vector<int> label(n, -1);
   std::vector<Region> regions;
+  // Upholstered surfaces bulge: a lying surface is made of cushions whose tops tilt up to 36°
+  // toward their seams (Poly Haven's sofa_03: at 0.9 its seat is three 0.54 m pieces, at 0.8
+  // one 1.78 m seat). A seat keeps the stricter test (SAMP's seats are tuned on it).
+  const double min_normal_y = lie ? 0.8 : 0.9;
   auto seat_like = [&](std::size_t i) {
     double hgt = hf.top[i] - floor;
-    return std::isfinite(hf.top[i]) && hgt >= hmin && hgt <= hmax && hf.normal_y[i] >= 0.9;
+    return std::isfinite(hf.top[i]) && hgt >= hmin && hgt <= hmax && hf.normal_y[i] >= min_normal_y;
   };
   for (int r = 0; r < hf.h; ++r)
     for (int c = 0; c < hf.w; ++c) {

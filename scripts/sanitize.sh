@@ -26,9 +26,10 @@ export WAYMARK_TEST_SCENARIO_STRIDE="${WAYMARK_TEST_SCENARIO_STRIDE:-10}"
 # runs other tests make once under the sanitizers too — the determinism repeats (generate,
 # view and check three times each; the same seed on one and two threads), the guidance
 # statistics (16 samples in the cluttered room: a check of the models, not of memory), best
-# of N (the same generate twice, 257 s under ASan) and the
+# of N (the same generate twice, 257 s under ASan), path guidance against milestones-only
+# (the same, 4 samples each: a check of the method; every generate test runs its code) and the
 # Moving AI CLI mode over all 1,000+ scenarios of a map (the A* tests run every 10th here).
 # Under ASan they took 310 s of test time of 640; their code paths stay covered.
-exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Generate\.GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames|Generate\.KeepWritesTheBestSamplesOfTheBatchRanked|Cli\.MovingAiModePrintsOneJsonLinePerScenario)"
+exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Generate\.GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames|Generate\.KeepWritesTheBestSamplesOfTheBatchRanked|Generate\.PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames|Cli\.MovingAiModePrintsOneJsonLinePerScenario)"
 if [ $# -eq 0 ]; then set -- -E "$exclude"; fi
 ctest --test-dir "$build" -j "${WAYMARK_JOBS:-2}" --output-on-failure --timeout 1800 "$@"

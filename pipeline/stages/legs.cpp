@@ -43,6 +43,9 @@ namespace {
 // The final steps onto the object run from the approach point (the first free cell in front
 // of the anchor) to the anchor; this much beyond it still counts as those steps.
 constexpr double kNearAnchorMargin = 0.15;
+// The way out of an interaction (the leaving leg after its hold) has at least this many
+// milestones, ends included.
+constexpr std::size_t kMinLeaveMilestones = 4;
 }  // namespace
 
 std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Root>& goal_roots,
@@ -85,6 +88,15 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Root>& go
         // stay seated a few seconds before they get up. A leg of K from the path alone keeps
         // the character seated to the end on short paths, so the leg starts with
         // kInteractionHold milestones (2 s each) at the anchor.
+        // Getting up and walking off takes time too: on a short way out (the end a metre or
+        // two from the seat) the path alone gives 3 milestones, and the models keep the
+        // character seated until the last 2 s (held-out sofa020, reebokstep022: still seated at
+        // the end in 8 and 10 of 10 samples), so the way out gets at least kMinLeaveMilestones.
+        if (L.guide.size() < kMinLeaveMilestones) {
+          MilestoneOptions mo = milestones;
+          mo.min_count = static_cast<int>(kMinLeaveMilestones);
+          L.guide = resample_milestones(p.legs[li].path, L.guide.front().facing_deg, L.guide.back().facing_deg, mo);
+        }
         const std::size_t hold = std::min<std::size_t>(kInteractionHold, kMaxMilestones - L.guide.size());
         L.guide.insert(L.guide.begin(), hold, L.guide.front());
       }

@@ -291,7 +291,9 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       const double a1 = std::max(0.0, 1.0 - static_cast<double>(n - 1 - i) / kEndPinFrames);
       v[i] += a0 * d0 + a1 * d1;
     }
-    if (guide && feats.inflated) pushed += push_out_of_obstacles(*feats.inflated, L, v);
+    // The push out is a cleanup of the trajectory (like the contact cleanup of the feet): it
+    // runs at any s and without guidance too; only --milestones-only turns it off.
+    if (o.path_guidance && feats.inflated) pushed += push_out_of_obstacles(*feats.inflated, L, v);
     for (std::size_t i = 0; i < n; ++i) {
       Root r;
       r.position = v[i].head<2>();

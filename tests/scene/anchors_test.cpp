@@ -56,6 +56,20 @@ TEST(Anchors, BedGivesLyingCandidatesAlongItsLength) {
   EXPECT_NE(why.find("lie"), std::string::npos) << why;
 }
 
+// Furniture nobody tuned for (issue 14): Poly Haven's sofa_03 (2.73 m wide, three seat
+// cushions with bulging tops and seams between them) can be lain on, along its seat.
+TEST(Anchors, ACushionedSofaCanBeLainOnAlongItsSeat) {
+  std::string why;
+  std::vector<Anchor> a = find_anchors(example_mesh("sofa_03_1k.gltf"), Action::Lie, 0.0, std::nullopt, {}, &why);
+  ASSERT_FALSE(a.empty()) << why;
+  EXPECT_NEAR(a[0].surface_height, 0.55, 0.05);
+  for (const auto& c : a) {
+    EXPECT_LT(std::min(angle_diff(c.facing_deg, 90), angle_diff(c.facing_deg, 270)), 10) << c.facing_deg;
+    EXPECT_LT(std::abs(c.position.x()), 0.9);  // on the seat, not on an armrest
+    EXPECT_LT(std::abs(c.position.z()), 0.45);
+  }
+}
+
 TEST(Anchors, SofaGivesSeveralSeatsAndBacklessStoolsFaceTheApproach) {
   std::vector<Anchor> sofa = find_anchors(example_mesh("sofa_03_1k.gltf"), Action::Sit, 0.0, std::nullopt);
   ASSERT_GE(sofa.size(), 3u);
