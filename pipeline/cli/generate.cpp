@@ -365,7 +365,8 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_option("--t-stop", go.t_stop, "Guidance applies while t >= t_stop")
       ->capture_default_str()
       ->check(CLI::Range(0, 999));
-  gen->add_flag("--no-guidance", o->no_guidance, "No A* injection; K from the length head");
+  gen->add_flag("--no-guidance", o->no_guidance,
+                "No A* injection; K from the length head (roots still leave obstacles: see --milestones-only)");
   gen->add_flag("--milestones-only", o->milestones_only,
                 "A* guidance on the milestones only, as in the paper (no path guidance of the trajectory, no push "
                 "out of obstacles)");
