@@ -10,7 +10,7 @@ namespace {
 
 struct Lock {
   int first = 0, last = 0;  // inclusive
-  Eigen::Vector3d at;       // the ankle where the contact began
+  Eigen::Vector3d at;       // the planted ankle: where it was at `first`, at standing height
 };
 
 double smoothstep(double x) {
@@ -29,22 +29,23 @@ constexpr double kSwingArrive = 0.8;
 // A swinging foot's toes stay this far (m, at mid-swing) above those of a flat standing foot.
 constexpr double kToeClearance = 0.03;
 
-// The ankle's height above the floor when the foot stands flat: its drop to the toe joint in
-// the rest pose, plus the toe joint's own height above the sole.
-double standing_ankle_height(const Skeleton& skeleton) {
+// Joint positions of the rest pose (all rotations identity: the foot flat, toes forward).
+GlobalPose rest_pose(const Skeleton& skeleton) {
   PoseFrame rest;
   for (auto& r : rest.local) r.setIdentity();
-  const GlobalPose rg = forward_kinematics(skeleton, rest);
-  return std::max(0.06, rg.position[kLeftAnkle].y() - rg.position[kLeftFoot].y() + 0.03);
+  return forward_kinematics(skeleton, rest);
 }
 
-// The ankle-to-toe direction of the rest pose (world, all rotations identity).
-Eigen::Vector3d rest_toe_direction(const Skeleton& skeleton, int side) {
-  PoseFrame rest;
-  for (auto& r : rest.local) r.setIdentity();
-  const GlobalPose rg = forward_kinematics(skeleton, rest);
+// The ankle's height above the floor when the foot stands flat: its drop to the toe joint in
+// the rest pose, plus the toe joint's own height above the sole.
+double standing_ankle_height(const GlobalPose& rest) {
+  return std::max(0.06, rest.position[kLeftAnkle].y() - rest.position[kLeftFoot].y() + 0.03);
+}
+
+// The ankle-to-toe direction of the rest pose (world).
+Eigen::Vector3d rest_toe_direction(const GlobalPose& rest, int side) {
   const int toe = side == 0 ? kLeftFoot : kRightFoot;
-  return rg.position[static_cast<std::size_t>(toe)] - rg.position[static_cast<std::size_t>(kAnkle[side])];
+  return rest.position[static_cast<std::size_t>(toe)] - rest.position[static_cast<std::size_t>(kAnkle[side])];
 }
 
 }  // namespace
@@ -99,7 +100,7 @@ std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>
                               const SeatedFeetOptions& o) {
   const std::size_t n = std::min(clip.frames.size(), actions.size());
   if (n == 0) return 0;
-  const double ankle_height = standing_ankle_height(clip.skeleton);
+  const double ankle_height = standing_ankle_height(rest_pose(clip.skeleton));
   const std::vector<GlobalPose> poses = forward_kinematics(clip);
   const std::vector<Root> roots = roots_of(poses);
   std::size_t changed = 0;
@@ -163,7 +164,8 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
   auto can_plant = [&](int side, int t) { return low(side, t) && t - lifted[static_cast<std::size_t>(side)] >= o.min_swing_frames; };
   // A plant is on the floor, the foot flat: the ankle at its standing height, the foot turned
   // only about the vertical (generated stance feet float up to 10 cm and tilt).
-  const double ankle_height = standing_ankle_height(clip.skeleton);
+  const GlobalPose rest = rest_pose(clip.skeleton);
+  const double ankle_height = standing_ankle_height(rest);
   auto plant = [&](int side, int t) {
     Lock l;
     l.first = l.last = t;
@@ -213,7 +215,7 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     tr.target.assign(static_cast<std::size_t>(n), Eigen::Vector3d::Zero());
     tr.rotation.assign(static_cast<std::size_t>(n), Eigen::Quaterniond::Identity());
     // The foot's rotation about the vertical only: its toe direction kept on the floor plane.
-    const Eigen::Vector3d toe_rest = rest_toe_direction(clip.skeleton, side);
+    const Eigen::Vector3d toe_rest = rest_toe_direction(rest, side);
     auto flat = [&](const Eigen::Quaterniond& q) {
       const Eigen::Vector3d d = q * toe_rest;
       if (std::hypot(d.x(), d.z()) < 1e-6) return q;
@@ -226,7 +228,8 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     for (std::size_t i = 0; i < locks.size(); ++i) {
       const Lock& l = locks[i];
       ++rep.contacts;
-      // The plant: the ankle where the contact began, the foot turned as it was then.
+      // The plant: the foot flat, turned about the vertical as it was when the plant began
+      // (the first frame's foot exactly as the start pose has it).
       const Eigen::Quaterniond held = l.first > 0 ? flat(raw_rotation(l.first)) : raw_rotation(0);
       for (int t = l.first; t <= l.last; ++t) {
         const auto tu = static_cast<std::size_t>(t);
@@ -238,8 +241,8 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
       const bool step_follows = i + 1 < locks.size() && locks[i + 1].first - l.last - 1 <= o.max_swing_frames;
       if (step_follows) {
         // The swing to the next plant: along the floor plane by a smoothstep (the foot leaves
-        // and lands at rest), lifted by half a sine so it clears the floor and stays above the
-        // standing foot; the foot's rotation turns from one plant's to the next's, with the
+        // and lands at rest), lifted by the square root of half a sine (or the generated
+        // swing's own lift) so it clears the floor and stays above the standing foot; the foot's rotation turns from one plant's to the next's, with the
         // generated swing's own roll and pitch at mid-swing.
         const Lock& m = locks[i + 1];
         const Eigen::Quaterniond next = flat(raw_rotation(m.first));

@@ -137,7 +137,7 @@ int push_out_of_obstacles(const InflatedMap& m, const Leg& L, std::vector<Eigen:
       any = true;
     }
     if (!any) break;
-    // The ends stay pinned: the field fades to zero at the first and last frame.
+    // The ends stay pinned (the leg's start and goal are free space already).
     gaussian_smooth<Eigen::Vector2d>(
         n, [&](std::size_t i) { return delta[i]; }, [&](std::size_t i, const Eigen::Vector2d& d) { delta[i] = d; },
         kPushSigma, static_cast<int>(3 * kPushSigma));
