@@ -1,7 +1,10 @@
 cmake_minimum_required(VERSION 3.20)
 project(waymark VERSION 0.1.0 LANGUAGES CXX)
 
-set(CMAKE_CXX_STANDARD 17)
+# C++17; a trainer-only build may ask for a later one (-DCMAKE_CXX_STANDARD=20) for a newer LibTorch.
+if(NOT CMAKE_CXX_STANDARD)
+  set(CMAKE_CXX_STANDARD 17)
+endif()
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
@@ -19,11 +22,23 @@ option(WAYMARK_TRAINING "Build the LibTorch trainer (needs libtorch-dev)" OFF)
 option(WAYMARK_VIEWER "Embed the HTML viewer of 'waymark view' (needs npm at build time)" ON)
 option(WAYMARK_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(WAYMARK_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies the sanitizers)" OFF)
+option(WAYMARK_TRAINER_ONLY "Build only the stand-alone trainer waymark-train (LibTorch, Eigen, CLI11, nlohmann-json; scripts/train-device.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+if(WAYMARK_ARCH)
+  set(WAYMARK_MARCH_FLAG -march=${WAYMARK_ARCH})
+elseif(WAYMARK_NATIVE)
+  set(WAYMARK_MARCH_FLAG -march=native)
+endif()
+
+if(WAYMARK_TRAINER_ONLY)
+  include(cmake/trainer_only.cmake)
+  return()
+endif()
 
 if(WAYMARK_SANITIZE OR WAYMARK_FUZZ)
   # Any report is fatal, so a sanitizer finding fails the test or the fuzz run.
@@ -57,11 +72,6 @@ target_compile_options(waymark_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(WAYMARK_WERROR)
   target_compile_options(waymark_flags INTERFACE -Werror)
-endif()
-if(WAYMARK_ARCH)
-  set(WAYMARK_MARCH_FLAG -march=${WAYMARK_ARCH})
-elseif(WAYMARK_NATIVE)
-  set(WAYMARK_MARCH_FLAG -march=native)
 endif()
 if(WAYMARK_MARCH_FLAG)
   target_compile_options(waymark_flags INTERFACE ${WAYMARK_MARCH_FLAG})

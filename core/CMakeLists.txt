@@ -1,6 +1,7 @@
 add_library(waymark_core STATIC
   atomic_file.cpp
   hash.cpp
+  packed_columns.cpp
   parallel.cpp
   safetensors.cpp
   timing.cpp)

@@ -12,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/hash.h"
+#include "core/packed_columns.h"
 #include "core/parallel.h"
 #include "core/safetensors.h"
 #include "motion/dataset.h"
@@ -495,6 +496,50 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
   out.add(out_dir / "summary.json", sj.dump(2) + "\n");
   summary.files.push_back("summary.json");
   out.commit();
+  return summary;
+}
+
+DatasetPackSummary pack_dataset(const fs::path& in, const fs::path& out) {
+  if (!fs::is_directory(in)) throw Error(in.string() + ": not a folder of feature files ('waymark dataset build')");
+  std::error_code ec;
+  if (fs::exists(out) && fs::equivalent(in, out, ec))
+    throw Error(out.string() + ": the packed copy must go to another folder than the features");
+  const char* names[] = {"frames",    "object_grids", "goal_pose", "milestone_points",
+                         "trajectory", "milestone_poses", "infilling"};
+  for (const char* n : names)
+    if (!fs::exists(in / (std::string(n) + ".safetensors")))
+      throw Error((in / (std::string(n) + ".safetensors")).string() + ": missing (run 'waymark dataset build' first)");
+  ensure_output_dir(out);
+  DatasetPackSummary summary;
+  AtomicOutputSet outs;
+  for (const char* n : names) {
+    const fs::path src = in / (std::string(n) + ".safetensors");
+    const SafetensorsFile f = read_safetensors(src);
+    if (f.metadata.count("waymark_packed")) throw Error(src.string() + ": already packed");
+    summary.bytes_in += static_cast<std::size_t>(fs::file_size(src));
+    SafetensorsFile o;
+    o.metadata = f.metadata;
+    o.metadata["waymark_packed"] = "1";
+    for (const auto& [name, t] : f.tensors) {
+      if (t.dtype == DType::F32 && t.numel() >= 65536 && name.rfind("stats.", 0) != 0 && !t.shape.empty()) {
+        put_packed_tensor(o, name, t);
+      } else {
+        o.tensors[name] = t;
+      }
+    }
+    const std::string bytes = serialize_safetensors(o);
+    summary.bytes_out += bytes.size();
+    outs.add(out / src.filename(), bytes);
+    summary.files.push_back(src.filename().string());
+  }
+  if (fs::exists(in / "summary.json")) {
+    std::ifstream s(in / "summary.json", std::ios::binary);
+    std::ostringstream ss;
+    ss << s.rdbuf();
+    outs.add(out / "summary.json", ss.str());
+    summary.files.push_back("summary.json");
+  }
+  outs.commit();
   return summary;
 }
 

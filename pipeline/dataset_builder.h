@@ -31,4 +31,20 @@ struct DatasetBuildSummary {
 DatasetBuildSummary build_dataset(const std::filesystem::path& data_dir, const std::filesystem::path& out_dir,
                                   const DatasetBuildOptions& options = {});
 
+struct DatasetPackSummary {
+  std::vector<std::string> files;        // written, relative to the output folder
+  std::size_t bytes_in = 0, bytes_out = 0;  // safetensors bytes before and after
+};
+
+// `waymark dataset pack`: a compact copy of FEATURES_DIR for carrying to another machine
+// (scripts/train-device.sh), read by the trainer like the original. F32 tensors of 64k values
+// or more (poses, states, the stages' x, the object grids) become packed columns
+// (core/packed_columns.h: 16 bits per value, within half a step of the column's range) — F16
+// is not enough for columns whose spread is small next to their values — except the
+// normalization statistics (stats.*), which stay exact so models trained on the pack keep the
+// original's normalization. Tensors of other types, metadata and summary.json are copied as they are;
+// `__metadata__.waymark_packed` is "1". Written atomically; the output folder must differ from
+// the input. Compresses well afterwards (tar -cJf: SAMP's 270 MB → about 35 MB).
+DatasetPackSummary pack_dataset(const std::filesystem::path& features_dir, const std::filesystem::path& out_dir);
+
 }  // namespace waymark

@@ -3,9 +3,11 @@
 #   scripts/dev.sh demo   install what is missing, build, generate motions in the bundled cluttered room
 #   scripts/dev.sh test   install what is missing, build, run the whole test suite, then
 #                         compile the libraries for the other x86-64 instruction sets
-#                         (scripts/check-isa.sh: haswell and skylake-avx512, -Werror), run
+#                         (scripts/check-isa.sh: haswell and skylake-avx512, -Werror), build
+#                         the stand-alone trainer alone and train a tiny plan with it
+#                         (scripts/train-device.sh --self-test: the GPU path, on this CPU), run
 #                         the suite again under ASan + UBSan (clang, build-asan) and every
-#                         fuzzer for 20 s (WAYMARK_QUICK=1 skips these three steps)
+#                         fuzzer for 20 s (WAYMARK_QUICK=1 skips these four steps)
 # demo builds in ./build for this CPU (Release, -march=native, with the LibTorch trainer;
 # -j2 for 2-core machines) without -Werror: a compiler warning never stops a user's build.
 # test builds the same with warnings as errors: Waymark's own code stays warning-free, and
@@ -33,6 +35,7 @@ else
   ctest --test-dir build -j "${WAYMARK_JOBS:-2}" --output-on-failure
   if [ "${WAYMARK_QUICK:-0}" != 1 ]; then
     scripts/check-isa.sh
+    scripts/train-device.sh --self-test
     scripts/sanitize.sh
     WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0 scripts/fuzz.sh "${WAYMARK_FUZZ_SECONDS:-20}"
   fi

@@ -52,6 +52,8 @@ target_link_libraries(test_motion PRIVATE TinyGLTF::TinyGLTF)
 waymark_test(test_collision
   collision/penetration_test.cpp)
 target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)
+waymark_test(test_core
+  core/packed_columns_test.cpp)
 waymark_test(test_diffusion
   diffusion/layers_test.cpp
   diffusion/model_test.cpp
@@ -61,6 +63,8 @@ target_link_libraries(test_diffusion PRIVATE waymark_diffusion)
 if(WAYMARK_TRAINING)
   waymark_test(test_training training/parity_test.cpp training/stage_parity_test.cpp training/trainer_test.cpp)
   target_link_libraries(test_training PRIVATE waymark_training waymark_diffusion)
+  target_compile_definitions(test_training PRIVATE WAYMARK_TRAIN_BINARY="$<TARGET_FILE:waymark-train>")
+  add_dependencies(test_training waymark waymark-train)
 endif()
 
 # The installed package, used from a project outside this tree (tests/consumer).

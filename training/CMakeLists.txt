@@ -6,3 +6,11 @@ target_link_libraries(waymark_training PUBLIC waymark_motion waymark_diffusion w
 # LibTorch's headers are not warning-clean under our flags: include them as system headers.
 target_include_directories(waymark_training SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 target_compile_options(waymark_training PUBLIC -Wno-pedantic -Wno-shadow)
+
+# The stand-alone trainer (the `waymark train` command alone; scripts/train-device.sh). The
+# trainer-only configuration (cmake/trainer_only.cmake) builds it without the rest of Waymark.
+if(NOT WAYMARK_TRAINER_ONLY)
+  add_executable(waymark-train train_main.cpp)
+  target_link_libraries(waymark-train PRIVATE waymark_training CLI11::CLI11 nlohmann_json::nlohmann_json)
+  set_target_properties(waymark-train PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+endif()

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/packed_columns.h"
 #include "core/safetensors.h"
 #include "motion/stage_layout.h"
 
@@ -18,8 +19,9 @@ struct Array {
 };
 
 Array array(const SafetensorsFile& f, const std::string& name, const std::string& source) {
-  const Tensor& t = f.at(name, source);
   Array a;
+  const Tensor packed = has_packed_columns(f, name) ? read_packed_tensor(f, name, source) : Tensor{};  // `dataset pack`
+  const Tensor& t = has_packed_columns(f, name) ? packed : f.at(name, source);
   a.v = t.to_float();
   a.rows = t.shape.empty() ? 1 : t.shape[0];
   a.cols = a.rows ? static_cast<std::int64_t>(a.v.size()) / a.rows : 0;
@@ -73,14 +75,31 @@ StageData StageData::select(const torch::Tensor& index) const {
   o.stage = stage;
   o.norm = norm;
   o.data_hash = data_hash;
-  if (x.defined()) o.x = x.index_select(0, index);
-  if (pad.defined()) o.pad = pad.index_select(0, index);
-  for (const auto& p : prefix) o.prefix.push_back(p.index_select(0, index));
-  if (frame.defined()) o.frame = frame.index_select(0, index);
-  if (length.defined()) o.length = length.index_select(0, index);
-  if (codes.defined()) o.codes = codes.index_select(0, index);
-  auto acc = index.accessor<std::int64_t, 1>();
+  // `index` lives on the CPU (the take names are read through it); the tensors may not.
+  const torch::Tensor cpu = index.to(torch::kCPU);
+  const torch::Tensor on = x.defined() ? cpu.to(x.device()) : cpu;
+  if (x.defined()) o.x = x.index_select(0, on);
+  if (pad.defined()) o.pad = pad.index_select(0, on);
+  for (const auto& p : prefix) o.prefix.push_back(p.index_select(0, on));
+  if (frame.defined()) o.frame = frame.index_select(0, on);
+  if (length.defined()) o.length = length.index_select(0, on);
+  if (codes.defined()) o.codes = codes.index_select(0, on);
+  auto acc = cpu.accessor<std::int64_t, 1>();
   for (std::int64_t i = 0; i < index.size(0); ++i) o.take.push_back(take[static_cast<std::size_t>(acc[i])]);
+  return o;
+}
+
+StageData StageData::to(const torch::Device& device) const {
+  StageData o = *this;
+  auto move = [&](torch::Tensor& t) {
+    if (t.defined()) t = t.to(device);
+  };
+  move(o.x);
+  move(o.pad);
+  for (auto& p : o.prefix) move(p);
+  move(o.frame);
+  move(o.length);
+  move(o.codes);
   return o;
 }
 

@@ -26,7 +26,8 @@ struct StageData {
   torch::Tensor codes;  // [N, 6] int64 (goal_pose_gpt, from the VQ-VAE)
 
   std::int64_t size() const { return static_cast<std::int64_t>(take.size()); }
-  StageData select(const torch::Tensor& index) const;
+  StageData select(const torch::Tensor& index) const;  // index: int64 on the CPU
+  StageData to(const torch::Device& device) const;      // every tensor moved to `device`
 };
 
 // Reads FEATURES_DIR for `stage` (goal_pose_vq, goal_pose_gpt, milestone_points, trajectory,

@@ -90,8 +90,9 @@ torch::Tensor TorchStageNetworkImpl::run_layers(torch::Tensor h, const torch::Te
     const auto S = h.size(0);
     // Additive float mask: LibTorch 1.13's C++ attention adds attn_mask to the scores, so a
     // bool mask would add 1 instead of masking.
-    mask = torch::zeros({S, S}).masked_fill(torch::ones({S, S}, torch::kBool).triu(1),
-                                            -std::numeric_limits<float>::infinity());
+    const auto on = h.options();
+    mask = torch::zeros({S, S}, on).masked_fill(torch::ones({S, S}, on.dtype(torch::kBool)).triu(1),
+                                                -std::numeric_limits<float>::infinity());
   }
   for (const auto& m : *layers) h = m->as<TorchDecoderLayerImpl>()->forward(h, temb, key_padding, mask);
   return h;
@@ -105,7 +106,7 @@ torch::Tensor TorchStageNetworkImpl::length_logits(const TorchConditions& c) {
   h = run_layers(h, {}, {});
   auto logits = length->out->forward(h[0]);
   if (arch.length_min > 0) {
-    auto m = torch::zeros({arch.length_classes}, torch::kBool);
+    auto m = torch::zeros({arch.length_classes}, logits.options().dtype(torch::kBool));
     m.slice(0, 0, arch.length_min).fill_(true);
     logits = logits.masked_fill(m, -std::numeric_limits<float>::infinity());
   }
@@ -125,7 +126,7 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
   const auto S = seq.size(1);
   auto h = (seq + positions.slice(0, 0, S).unsqueeze(0)).transpose(0, 1);  // [S, batch, d]
   torch::Tensor pad = key_padding;
-  if (pad.defined() && P) pad = torch::cat({torch::zeros({batch, P}, torch::kBool), key_padding}, 1);
+  if (pad.defined() && P) pad = torch::cat({torch::zeros({batch, P}, key_padding.options()), key_padding}, 1);
   h = run_layers(h, temb, pad);
   h = h.transpose(0, 1).slice(1, P, P + tokens);  // [batch, tokens, d]
   auto merged = head->merge->forward(torch::cat({emb, h}, -1));
@@ -202,7 +203,8 @@ TorchPartVqVaeImpl::TorchPartVqVaeImpl(const VqArchitecture& a) : arch(a) {
 torch::Tensor TorchPartVqVaeImpl::encode(const torch::Tensor& x) {
   std::vector<torch::Tensor> z;
   for (std::size_t p = 0; p < arch.parts.size(); ++p) {
-    auto cols = torch::tensor(std::vector<std::int64_t>(arch.parts[p].begin(), arch.parts[p].end()));
+    auto cols =
+        torch::tensor(std::vector<std::int64_t>(arch.parts[p].begin(), arch.parts[p].end())).to(x.device());
     z.push_back(encoders[p]->as<TorchMlpImpl>()->forward(x.index_select(1, cols)).unsqueeze(1));
   }
   return torch::cat(z, 1);
@@ -228,12 +230,14 @@ void TorchPartVqVaeImpl::ema_update(const torch::Tensor& z, const torch::Tensor&
   auto smoothed = (cluster_size + 1e-5) / (n + K * 1e-5) * n;
   codebooks.copy_(embed_sum / smoothed.unsqueeze(-1));
   // Restart dead codes at random encodings of this batch.
-  auto dead = cluster_size < 1e-3;
+  // (The mask is read on the CPU: one transfer, not one per code, on a GPU.)
+  auto dead = (cluster_size < 1e-3).to(torch::kCPU);
   if (dead.any().item<bool>()) {
     auto pick = torch::randint(z.size(0), {P, K}, torch::kInt64);
+    auto is_dead = dead.accessor<bool, 2>();
     for (std::int64_t p = 0; p < P; ++p)
       for (std::int64_t k = 0; k < K; ++k)
-        if (dead[p][k].item<bool>()) {
+        if (is_dead[p][k]) {
           codebooks[p][k].copy_(z[pick[p][k].item<std::int64_t>()][p]);
           embed_sum[p][k].copy_(codebooks[p][k]);
           cluster_size[p][k].fill_(1.0);

@@ -95,6 +95,11 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     using SetThreads = void (*)(int);
     if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(c.threads);
   }
+  if (c.device != "cpu" && c.device != "cuda") throw Error("--device must be cpu or cuda, not '" + c.device + "'");
+  if (c.device == "cuda" && !torch::cuda::is_available())
+    throw Error("--device cuda: this LibTorch has no CUDA support or sees no GPU (build the trainer against a CUDA "
+                "LibTorch: scripts/train-device.sh)");
+  const torch::Device device(c.device == "cuda" ? torch::kCUDA : torch::kCPU);
   const bool vq_stage = c.stage == "goal_pose_vq", gpt_stage = c.stage == "goal_pose_gpt";
   if (!vq_stage) (void)stage_layout(c.stage);  // unknown stage names fail before loading
   if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");
@@ -116,6 +121,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
   o.checkpoint_every = std::max(100, o.steps / 10);
   o.resume = c.resume;
+  o.time_limit_s = c.time_limit;
   o.progress_every = 25;
   o.progress = [&](int step, int steps, double loss, double sps) {
     if (!line) return;
@@ -151,10 +157,12 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       torch::NoGradGuard ng;
       vq->embed_sum.copy_(vq->codebooks * vq->cluster_size.unsqueeze(-1));
     }
-    r = train_vq(vq, train, val.size() ? &val : nullptr, o);
+    vq->to(device);
+    const StageData train_on = train.to(device), val_on = val.to(device);
+    r = train_vq(vq, train_on, val.size() ? &val_on : nullptr, o);
     file = export_vq_file(vq, !c.f32, all.norm);
     // Code usage on the training set (a collapsed codebook shows here).
-    auto codes = vq_codes(vq, train.x);
+    auto codes = vq_codes(vq, train_on.x).to(torch::kCPU);
     std::ostringstream usage;
     for (std::int64_t p = 0; p < codes.size(1); ++p)
       usage << (p ? ", " : "") << std::get<0>(at::_unique(codes.select(1, p))).size(0);
@@ -186,9 +194,13 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                     " parts, the GPT needs " + std::to_string(kCodeSlots));
       train.codes = encode(train);
       if (val.size()) val.codes = encode(val);
-      r = train_gpt(net, train, val.size() ? &val : nullptr, o);
+      net->to(device);
+      const StageData train_on = train.to(device), val_on = val.to(device);
+      r = train_gpt(net, train_on, val.size() ? &val_on : nullptr, o);
     } else {
-      r = train_diffusion_stage(net, train, val.size() ? &val : nullptr, o);
+      net->to(device);
+      const StageData train_on = train.to(device), val_on = val.to(device);
+      r = train_diffusion_stage(net, train_on, val.size() ? &val_on : nullptr, o);
     }
     file = export_model_file(net, !c.f32, gpt_stage ? Normalization{} : all.norm);
     arch_text = architecture_json(a);
@@ -198,7 +210,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   for (const auto& h : c.holdout) holdout += (holdout.empty() ? "" : ",") + h;
   file.metadata["waymark_data_hash"] = all.data_hash;
   file.metadata["waymark_command"] = c.command_line;
-  file.metadata["waymark_train_steps"] = std::to_string(o.steps);
+  const int steps_done = r.last_step;  // o.steps unless the time limit stopped the run
+  file.metadata["waymark_train_steps"] = std::to_string(steps_done);
   if (!c.init.empty()) {
     file.metadata["waymark_init"] = init_hash;
     // Steps over the whole chain of warm starts, so a model's card says how far it was trained.
@@ -207,7 +220,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       before = init_steps.empty() ? 0 : std::stoll(init_steps);
     } catch (const std::exception&) {
     }
-    file.metadata["waymark_total_steps"] = std::to_string(before + o.steps);
+    file.metadata["waymark_total_steps"] = std::to_string(before + steps_done);
   }
   file.metadata["waymark_holdout"] = holdout;
   file.metadata["waymark_license"] =
@@ -232,7 +245,10 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << "| architecture | `" << arch_text << "` |\n"
        << "| parameters | " << params << " (" << (c.f32 ? "F32" : "F16") << " file, " << bytes.size() / 1024
        << " KiB) |\n"
-       << "| steps | " << o.steps << " (batch " << o.batch << ", lr " << o.lr << ", t power " << o.t_power << ", seed "
+       << "| steps | " << steps_done
+       << (r.time_limited ? " of " + std::to_string(o.steps) + ", stopped by --time-limit " + fixed(c.time_limit, 0) + " s"
+                          : std::string())
+       << " (batch " << o.batch << ", lr " << o.lr << ", t power " << o.t_power << ", seed "
        << c.seed << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string())
        << (c.lr_final != 1.0 ? ", cosine decay to lr x " + fixed(c.lr_final, 3) : std::string())
        << (c.warmup > 0 ? ", warm-up " + std::to_string(c.warmup) : std::string()) << ") |\n"
@@ -240,7 +256,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
                                 (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") + ") |\n")
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
-       << " steps/s, LibTorch " << torch::get_num_threads() << " threads) |\n"
+       << " steps/s, " << (c.device == "cuda" ? "CUDA" : "CPU") << ", LibTorch " << TORCH_VERSION << ", "
+       << torch::get_num_threads() << " threads) |\n"
        << "| final training loss | " << fixed(r.final_loss, 4) << " (mean of the last 100 steps; first step "
        << (r.losses.empty() ? std::string("-") : fixed(r.losses.front(), 4)) << ") |\n"
        << "| validation loss | " << (r.validation_loss >= 0 ? fixed(r.validation_loss, 4) : std::string("-"))
@@ -264,7 +281,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   TrainSummary summary;
   summary.model = c.out;
   summary.card = card_path;
-  summary.steps = o.steps;
+  summary.steps = steps_done;
+  summary.time_limited = r.time_limited;
   summary.init_hash = init_hash;
   summary.first_step = r.first_step;
   summary.final_loss = r.final_loss;

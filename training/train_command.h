@@ -31,6 +31,8 @@ struct TrainCommand {
   std::vector<std::string> holdout;  // take names kept out of training (validation)
   bool resume = false, f32 = false;
   int threads = 0;
+  std::string device = "cpu";  // cpu | cuda (a LibTorch built with CUDA and a visible GPU)
+  double time_limit = 0;       // seconds; > 0: stop after this long (the learning rate decays to it)
   std::string command_line;  // recorded in the model card
 };
 
@@ -61,7 +63,8 @@ bool trainer_available();
 // What a finished run wrote and measured (`waymark train --json`).
 struct TrainSummary {
   std::filesystem::path model, card;
-  int steps = 0, first_step = 0;                             // first_step > 0: resumed
+  int steps = 0, first_step = 0;                             // steps run in all; first_step > 0: resumed
+  bool time_limited = false;                                 // stopped by time_limit before the last step
   std::string init_hash;                                     // warm start: the initial model's hash
   double final_loss = 0, validation_loss = -1, seconds = 0;  // validation -1: nothing held out
 };

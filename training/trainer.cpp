@@ -14,9 +14,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-torch::Tensor alpha_bar_table(int steps) {
+torch::Tensor alpha_bar_table(int steps, const torch::Device& device) {
   const NoiseSchedule sch = NoiseSchedule::cosine(steps);
-  return torch::tensor(std::vector<float>(sch.alpha_bar.begin(), sch.alpha_bar.end()));
+  return torch::tensor(std::vector<float>(sch.alpha_bar.begin(), sch.alpha_bar.end())).to(device);
 }
 
 TorchConditions conditions_of(const StageData& b) {
@@ -29,7 +29,9 @@ TorchConditions conditions_of(const StageData& b) {
 // Zeroes every condition of a sample with probability p (classifier-free guidance training).
 void drop_conditions(TorchConditions& c, double p, std::int64_t batch) {
   if (p <= 0) return;
-  auto keep = (torch::rand({batch}) >= p).to(torch::kFloat32);
+  const auto device = c.prefix.empty() ? (c.frame.defined() ? c.frame.device() : torch::Device(torch::kCPU))
+                                        : c.prefix.front().device();
+  auto keep = (torch::rand({batch}) >= p).to(torch::kFloat32).to(device);
   for (auto& t : c.prefix) t = t * keep.view({-1, 1});
   if (c.frame.defined()) c.frame = c.frame * keep.view({-1, 1, 1});
 }
@@ -80,6 +82,18 @@ struct Loop {
     fs::rename(opt.checkpoint / "step.txt.tmp", opt.checkpoint / "step.txt");
   }
 
+  double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+  // True when the time limit (if any) has run out; checked before each step.
+  bool more(int step) {
+    if (step >= opt.steps) return false;
+    if (opt.time_limit_s > 0 && step > start && elapsed() >= opt.time_limit_s) {
+      result.time_limited = true;
+      return false;
+    }
+    return true;
+  }
+
   // Sets the learning rate of `step` (cosine decay, trainer.h) before the optimizer steps.
   void set_lr(int step) {
     if (opt.lr_final_ratio == 1.0 && opt.warmup <= 0) return;
@@ -88,7 +102,8 @@ struct Loop {
       lr *= (step + 1.0) / opt.warmup;
     } else {
       const double span = std::max(1, opt.steps - 1 - opt.warmup);
-      const double u = std::min(1.0, (step - opt.warmup) / span);
+      double u = std::min(1.0, (step - opt.warmup) / span);
+      if (opt.time_limit_s > 0) u = std::max(u, std::min(1.0, elapsed() / opt.time_limit_s));
       lr *= opt.lr_final_ratio + (1 - opt.lr_final_ratio) * 0.5 * (1 + std::cos(3.14159265358979323846 * u));
     }
     for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
@@ -107,7 +122,9 @@ struct Loop {
   }
 
   TrainResult finish() {
-    result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    result.seconds = elapsed();
+    result.last_step = start + static_cast<int>(result.losses.size());
+    if (result.time_limited && !opt.checkpoint.empty()) save(result.last_step);
     const std::size_t n = std::min<std::size_t>(100, result.losses.size());
     double s = 0;
     for (std::size_t i = result.losses.size() - n; i < result.losses.size(); ++i) s += result.losses[i];
@@ -121,8 +138,10 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power) {
   const auto B = b.x.size(0);
   const auto T = net->arch.train_steps;
-  auto t = t_power == 1.0 ? torch::randint(T, {B}, torch::kInt64)
-                          : (torch::rand({B}).pow(t_power) * T).floor().clamp(0, T - 1).to(torch::kInt64);
+  // Drawn on the CPU (the same numbers on any device), then moved to the data's device.
+  auto t = (t_power == 1.0 ? torch::randint(T, {B}, torch::kInt64)
+                           : (torch::rand({B}).pow(t_power) * T).floor().clamp(0, T - 1).to(torch::kInt64))
+               .to(b.x.device());
   auto ab = alpha_bar.index_select(0, t).view({-1, 1, 1});
   auto noisy = ab.sqrt() * b.x + (1 - ab).sqrt() * torch::randn_like(b.x);
   if (b.pad.defined()) noisy = noisy.masked_fill(b.pad.unsqueeze(-1), 0.0);
@@ -148,7 +167,7 @@ double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64
   const bool was_training = net->is_training();
   net->eval();
   torch::manual_seed(seed);
-  const auto alpha_bar = alpha_bar_table(net->arch.train_steps);
+  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
   double sum = 0;
   std::int64_t count = 0;
   for (std::int64_t i = 0; i < data.size(); i += 64) {
@@ -166,11 +185,11 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
                                   const TrainOptions& opt) {
   if (!train.x.defined() || train.x.dim() != 3 || train.x.size(2) != net->arch.input_dim)
     throw Error("train: data must be [samples, tokens, " + std::to_string(net->arch.input_dim) + "]");
-  const auto alpha_bar = alpha_bar_table(net->arch.train_steps);
+  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, train.x.device());
   torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(opt.lr));
   Loop loop(opt, *net, adam);
   net->train();
-  for (int step = loop.start; step < opt.steps; ++step) {
+  for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power);
     adam.zero_grad();
@@ -215,12 +234,12 @@ TrainResult train_vq(TorchPartVqVae& vq, const StageData& train, const StageData
   // Start the codebooks at encodings of real samples (avoids dead codes from the start).
   if (loop.start == 0) {
     torch::NoGradGuard ng;
-    auto z = vq->encode(train.x.index_select(0, batch_index(train.size(), vq->arch.codes)));
+    auto z = vq->encode(train.x.index_select(0, batch_index(train.size(), vq->arch.codes).to(train.x.device())));
     vq->codebooks.copy_(z.transpose(0, 1));
     vq->embed_sum.copy_(vq->codebooks);
   }
-  for (int step = loop.start; step < opt.steps; ++step) {
-    const auto x = train.x.index_select(0, batch_index(train.size(), opt.batch));
+  for (int step = loop.start; loop.more(step); ++step) {
+    const auto x = train.x.index_select(0, batch_index(train.size(), opt.batch).to(train.x.device()));
     torch::Tensor z, codes;
     auto [recon, commit] = vq_losses(vq, x, opt.beta, &z, &codes);
     auto loss = recon + commit;
@@ -244,7 +263,7 @@ namespace {
 torch::Tensor gpt_inputs(const torch::Tensor& codes, int k) {
   // Token i: one-hot of code i − 1 in slot i − 1; token 0 zeros.
   const auto B = codes.size(0), n = codes.size(1);
-  auto in = torch::zeros({B, n, n * k});
+  auto in = torch::zeros({B, n, n * k}, codes.options().dtype(torch::kFloat32));
   for (std::int64_t i = 1; i < n; ++i)
     in.select(1, i).scatter_(1, (codes.select(1, i - 1) + (i - 1) * k).unsqueeze(1), 1.0);
   return in;
@@ -254,7 +273,7 @@ torch::Tensor gpt_loss(TorchStageNetwork& gpt, const StageData& b, double cond_d
   const int k = gpt->arch.output_dim;
   TorchConditions c = conditions_of(b);
   drop_conditions(c, cond_dropout, b.size());
-  auto t = torch::zeros({b.size()}, torch::kInt64);
+  auto t = torch::zeros({b.size()}, b.codes.options().dtype(torch::kInt64));
   auto in = gpt_inputs(b.codes, k);
   auto logits = gpt->forward(in, torch::Tensor(), t, {}, c);  // [B, n, k]
   return torch::cross_entropy_loss(logits.reshape({-1, k}), b.codes.reshape({-1}));
@@ -266,7 +285,7 @@ TrainResult train_gpt(TorchStageNetwork& gpt, const StageData& train, const Stag
   torch::optim::AdamW optim(gpt->parameters(), torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weight_decay));
   Loop loop(opt, *gpt, optim);
   gpt->train();
-  for (int step = loop.start; step < opt.steps; ++step) {
+  for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = gpt_loss(gpt, b, opt.cond_dropout);
     optim.zero_grad();

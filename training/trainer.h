@@ -40,11 +40,17 @@ struct TrainOptions {
   std::filesystem::path checkpoint;  // folder; empty: none
   int checkpoint_every = 500;
   bool resume = false;
+  // > 0: stop once this many seconds have passed; the learning-rate schedule then runs on
+  // whichever is further along, the steps or the time (a time-limited run is not repeatable
+  // step for step: how far it gets depends on the machine).
+  double time_limit_s = 0;
 };
 
 struct TrainResult {
   std::vector<double> losses;   // per step run in this call
   int first_step = 0;           // > 0 when resumed
+  int last_step = 0;            // steps done at the end (first_step + losses.size())
+  bool time_limited = false;    // stopped by time_limit_s
   double final_loss = 0;        // mean of the last 100 steps (or fewer)
   double validation_loss = -1;  // on the held-out set; −1 without one
   double seconds = 0;

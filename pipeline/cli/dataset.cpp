@@ -1,5 +1,6 @@
 // waymark dataset build DATA_DIR -o FEATURES: the training arrays of every stage;
-// waymark dataset scene TAKE.bvh -o SCENE.json: the scene of a mocap take.
+// waymark dataset scene TAKE.bvh -o SCENE.json: the scene of a mocap take;
+// waymark dataset pack FEATURES -o PACKED: a compact copy of the features for another machine.
 #include <chrono>
 #include <iomanip>
 #include <nlohmann/json.hpp>
@@ -107,6 +108,24 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
   return 0;
 }
 
+// `dataset pack`: the compact copy of the features (pipeline/dataset_builder.h).
+struct DatasetPackOptions {
+  std::string features, out;
+  bool json = false;
+};
+
+int run_dataset_pack(const DatasetPackOptions& o, const GlobalOptions& g, std::ostream& out) {
+  const DatasetPackSummary s = pack_dataset(o.features, o.out);
+  if (o.json) {
+    out << json({{"out", o.out}, {"files", s.files}, {"bytes_in", s.bytes_in}, {"bytes_out", s.bytes_out}}).dump()
+        << "\n";
+  } else if (!g.quiet) {
+    out << "packed " << o.features << " into " << o.out << ": " << s.bytes_in / 1000000 << " MB -> "
+        << s.bytes_out / 1000000 << " MB (compress it further with: tar -C " << o.out << " -cJf PACK.tar.xz .)\n";
+  }
+  return 0;
+}
+
 }  // namespace
 
 void add_dataset(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<Command>& commands) {
@@ -122,10 +141,17 @@ void add_dataset(CLI::App& app, const GlobalOptions& g, const Io& io, std::vecto
   dscene->add_option("TAKE", dsc->take, "The take's BVH (its .json sidecar beside it)")->required();
   dscene->add_option("-o,--out", dsc->out, "Scene file to write")->required();
   dscene->add_flag("--json", dsc->json, "Print what was written as JSON");
+  auto dpk = std::make_shared<DatasetPackOptions>();
+  CLI::App* dpack = dataset->add_subcommand(
+      "pack", "Write a compact copy of the feature files for another machine (the trainer reads it as is)");
+  dpack->add_option("FEATURES_DIR", dpk->features, "Feature folder written by 'dataset build'")->required();
+  dpack->add_option("-o,--out", dpk->out, "Output folder for the packed copy")->required();
+  dpack->add_flag("--json", dpk->json, "Machine-readable summary");
   add_bvh_units_option(dscene, dsc->bvh_units, "the BVH");
   add_bvh_units_option(dbuild, dso->bvh_units, "the BVH files");
   commands.push_back({dbuild, [dso, &g, io] { return run_dataset_build(*dso, g, io.out, io.err); }});
   commands.push_back({dscene, [dsc, &g, io] { return run_dataset_scene(*dsc, g, io.out); }});
+  commands.push_back({dpack, [dpk, &g, io] { return run_dataset_pack(*dpk, g, io.out); }});
 }
 
 }  // namespace waymark::cli

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <fstream>
 
 #include "core/safetensors.h"
 #include "diffusion/model.h"
@@ -178,11 +179,8 @@ int run(const std::string& args, std::string* output) {
   return r.rc;
 }
 
-TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
-  const fs::path samp = fs::path(WAYMARK_SHARED_DIR) / "data/samp";
-  if (!fs::exists(samp / "motions")) GTEST_SKIP() << "needs ../shared/data/samp";
-  test::TempDir dir;
-  // A three-take dataset of links (nothing is copied).
+// A three-take dataset of links to SAMP (nothing is copied) and its features in DIR/feat.
+void three_take_features(const fs::path& dir, const fs::path& samp) {
   fs::create_directories(dir / "data/motions");
   fs::create_directory_symlink(samp / "objects", dir / "data/objects");
   for (const char* t : {"armchair002", "sofa001", "table003"})
@@ -190,7 +188,37 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
       fs::create_symlink(samp / "motions" / (std::string(t) + ext), dir / "data/motions" / (std::string(t) + ext));
   std::string out;
   ASSERT_EQ(run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "feat").string(), &out), 0) << out;
-  out.clear();
+}
+
+// A shell command's exit status and output (stdout and stderr together).
+test::CliRun shell(const std::string& cmd) {
+  test::CliRun r;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
+  if (!a.defined() && !b.defined()) return 0;
+  EXPECT_TRUE(a.defined() && b.defined());
+  if (!a.defined() || !b.defined()) return 1e9;
+  EXPECT_EQ(a.sizes(), b.sizes());
+  if (a.sizes() != b.sizes()) return 1e9;
+  return (a.to(torch::kFloat64) - b.to(torch::kFloat64)).abs().max().item<double>();
+}
+
+TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
+  const fs::path samp = fs::path(WAYMARK_SHARED_DIR) / "data/samp";
+  if (!fs::exists(samp / "motions")) GTEST_SKIP() << "needs ../shared/data/samp";
+  test::TempDir dir;
+  three_take_features(dir.path(), samp);
+  if (HasFatalFailure()) return;
+  std::string out;
   const int rc = run("--threads 1 train --stage trajectory --data " + (dir / "feat").string() + " -o " +
                          (dir / "m/trajectory.safetensors").string() +
                          " --steps 30 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003",
@@ -246,6 +274,116 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
       3);
   EXPECT_NE(out.find("needs --vq"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+}
+
+// The GPU path, on the CPU: `dataset pack` gives the trainer the same samples (within the
+// packing's precision) and the same normalization; --time-limit stops a run and its card
+// says so; --device cuda on a LibTorch without CUDA is a clear error; and
+// scripts/train-device.sh trains its tiny plan from a pack with the stand-alone trainer and
+// brings back every model plus a report with the cards.
+TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackModelsAndCards) {
+  const fs::path samp = fs::path(WAYMARK_SHARED_DIR) / "data/samp";
+  if (!fs::exists(samp / "motions")) GTEST_SKIP() << "needs ../shared/data/samp";
+  test::TempDir dir;
+  three_take_features(dir.path(), samp);
+  if (HasFatalFailure()) return;
+  std::string out;
+  ASSERT_EQ(run("dataset pack " + (dir / "feat").string() + " -o " + (dir / "packed").string(), &out), 0) << out;
+  EXPECT_NE(out.find(" MB -> "), std::string::npos) << out;
+  EXPECT_LT(fs::file_size(dir / "packed/frames.safetensors"), fs::file_size(dir / "feat/frames.safetensors") * 3 / 4);
+  for (const char* stage :
+       {"goal_pose_vq", "goal_pose_gpt", "milestone_points", "trajectory", "milestone_poses", "infilling"}) {
+    SCOPED_TRACE(stage);
+    const StageData a = load_stage_data(dir / "feat", stage), b = load_stage_data(dir / "packed", stage);
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_EQ(a.take, b.take);
+    EXPECT_EQ(normalization_json(a.norm), normalization_json(b.norm));
+    // x is normalized to [-1, 1]; conditions are raw metres, unit vectors, grids, sensors.
+    EXPECT_LT(max_abs_diff(a.x, b.x), 1e-3);  // F16 would give 0.15 here
+    EXPECT_GT(a.x.abs().max().item<double>(), 0.5);  // not comparing zeros
+    ASSERT_EQ(a.prefix.size(), b.prefix.size());
+    for (std::size_t j = 0; j < a.prefix.size(); ++j) EXPECT_LT(max_abs_diff(a.prefix[j], b.prefix[j]), 2e-3) << j;
+    EXPECT_LT(max_abs_diff(a.frame, b.frame), 2e-3);
+    EXPECT_EQ(max_abs_diff(a.pad, b.pad), 0);
+    EXPECT_EQ(max_abs_diff(a.length, b.length), 0);
+  }
+  // Packing twice, or into the features' own folder, is refused.
+  out.clear();
+  EXPECT_EQ(run("dataset pack " + (dir / "packed").string() + " -o " + (dir / "twice").string(), &out), 3);
+  EXPECT_NE(out.find("already packed"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(run("dataset pack " + (dir / "feat").string() + " -o " + (dir / "feat").string(), &out), 3);
+  EXPECT_NE(out.find("another folder"), std::string::npos) << out;
+
+  // A time limit far below the steps: the run stops, the card and file say where.
+  const std::string tiny = " --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --threads 1";
+  const test::CliRun limited = shell(std::string(WAYMARK_TRAIN_BINARY) + " --stage trajectory --data " +
+                                     (dir / "packed").string() + " -o " + (dir / "t/trajectory.safetensors").string() +
+                                     " --steps 1000000 --time-limit 1 --json" + tiny);
+  ASSERT_EQ(limited.rc, 0) << limited.out;
+  EXPECT_NE(limited.out.find("\"time_limited\":true"), std::string::npos) << limited.out;
+  const SafetensorsFile lf = read_safetensors(dir / "t/trajectory.safetensors");
+  const long steps = std::stol(lf.metadata.at("waymark_train_steps"));
+  EXPECT_GT(steps, 0);
+  EXPECT_LT(steps, 1000000);
+  const std::string card = test::read_text(dir / "t/trajectory.md");
+  EXPECT_NE(card.find("of 1000000, stopped by --time-limit 1 s"), std::string::npos) << card;
+  EXPECT_NE(card.find(", CPU, LibTorch "), std::string::npos) << card;
+  // The packed normalization is the original's: a model trained on the pack warm-starts a
+  // run on the original features.
+  out.clear();
+  EXPECT_EQ(run("train --stage trajectory --data " + (dir / "feat").string() + " --steps 1 --init " +
+                    (dir / "t/trajectory.safetensors").string() + " -o " + (dir / "w/trajectory.safetensors").string() +
+                    tiny,
+                &out),
+            0)
+      << out;
+  // No CUDA in this LibTorch (or no GPU): a clear error, nothing written.
+  const test::CliRun cuda = shell(std::string(WAYMARK_TRAIN_BINARY) + " --stage trajectory --data " +
+                                  (dir / "packed").string() + " -o " + (dir / "c/trajectory.safetensors").string() +
+                                  " --steps 1 --device cuda" + tiny);
+  if (!torch::cuda::is_available()) {
+    EXPECT_EQ(cuda.rc, 3) << cuda.out;
+    EXPECT_NE(cuda.out.find("--device cuda: this LibTorch has no CUDA support or sees no GPU"), std::string::npos)
+        << cuda.out;
+    EXPECT_FALSE(fs::exists(dir / "c/trajectory.safetensors"));
+  }
+
+  // The device script: the tiny plan from a compressed pack, with the trainer built here.
+  ASSERT_EQ(shell("tar -C " + (dir / "packed").string() + " -cJf " + (dir / "pack.tar.xz").string() + " .").rc, 0);
+  const test::CliRun script = shell((test::source_dir() / "scripts/train-device.sh").string() + " --pack " +
+                                    (dir / "pack.tar.xz").string() + " --out " + (dir / "result").string() +
+                                    " --plan " + (test::source_dir() / "tests/training/device-plan-tiny.txt").string() +
+                                    " --trainer " + WAYMARK_TRAIN_BINARY);
+  ASSERT_EQ(script.rc, 0) << script.out;
+  for (const char* s : {"goal_pose_vq", "goal_pose_gpt", "trajectory"}) {
+    EXPECT_TRUE(fs::exists(dir / "result" / (std::string(s) + ".safetensors"))) << s;
+  }
+  const PartVqVae vq = PartVqVae::load(dir / "result/goal_pose_vq.safetensors");
+  const StageNetwork gpt = StageNetwork::load(dir / "result/goal_pose_gpt.safetensors");
+  EXPECT_EQ(gpt.architecture().d_model, 16);
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir / "result")) files += e.is_regular_file() ? 1 : 0;
+  EXPECT_LE(files, 8);  // what the device tool brings back
+  const test::CliRun listing = shell("tar -tf " + (dir / "result/report.tar").string());
+  for (const char* f : {"goal_pose_vq.md", "goal_pose_gpt.md", "trajectory.md", "summary.json", "train-device.log"})
+    EXPECT_NE(listing.out.find(f), std::string::npos) << f << "\n" << listing.out;
+  const test::CliRun summary = shell("tar -xOf " + (dir / "result/report.tar").string() + " ./summary.json");
+  EXPECT_NE(summary.out.find("\"stage\":\"trajectory\""), std::string::npos) << summary.out;
+  EXPECT_NE(summary.out.find("\"time_limited\":true"), std::string::npos) << summary.out;
+  // A plan line that fails (an unknown option) fails the script, and the others still come back.
+  {
+    std::ofstream bad(dir / "bad-plan.txt");
+    bad << "trajectory 5 --steps 2" << tiny << "\n"
+        << "infilling 5 --steps 2 --no-such-option" << tiny << "\n";
+  }
+  const test::CliRun failing = shell((test::source_dir() / "scripts/train-device.sh").string() + " --pack " +
+                                     (dir / "packed").string() + " --out " + (dir / "result2").string() + " --plan " +
+                                     (dir / "bad-plan.txt").string() + " --trainer " + WAYMARK_TRAIN_BINARY);
+  EXPECT_NE(failing.rc, 0) << failing.out;
+  EXPECT_NE(failing.out.find("stage infilling failed"), std::string::npos) << failing.out;
+  EXPECT_TRUE(fs::exists(dir / "result2/trajectory.safetensors"));
+  EXPECT_FALSE(fs::exists(dir / "result2/infilling.safetensors"));
 }
 
 }  // namespace

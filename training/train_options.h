@@ -1,0 +1,104 @@
+#pragma once
+// The options of `waymark train`, shared by the CLI and the stand-alone trainer
+// (`waymark-train`, the trainer-only build of scripts/train-device.sh), so both take the same
+// flags. Header-only: CLI11 and nlohmann-json, no LibTorch.
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "training/train_command.h"
+
+namespace waymark {
+
+struct TrainCliOptions {
+  TrainCommand command;
+  std::string holdout;  // comma-separated, split by train_command_of
+  bool json = false;
+};
+
+inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
+  TrainCommand* tc = &o.command;
+  train
+      ->add_option("--stage", tc->stage,
+                   "goal_pose_vq, goal_pose_gpt, milestone_points, trajectory, milestone_poses, infilling")
+      ->required()
+      ->check(CLI::IsMember(
+          {"goal_pose_vq", "goal_pose_gpt", "milestone_points", "trajectory", "milestone_poses", "infilling"}));
+  train->add_option("--data", tc->data, "Feature folder written by 'waymark dataset build'")->required();
+  train->add_option("-o,--out", tc->out, "Model file to write (a model card NAME.md is written beside it)")->required();
+  train->add_option("--steps", tc->steps, "Optimizer steps (default 3000 for the VQ-VAE, else 2000)")
+      ->check(CLI::PositiveNumber);
+  train->add_option("--batch", tc->batch, "Batch size")->capture_default_str()->check(CLI::PositiveNumber);
+  train->add_option("--d-model", tc->d_model, "Transformer width")->capture_default_str()->check(CLI::Range(8, 4096));
+  train->add_option("--layers", tc->layers, "Transformer layers")->capture_default_str()->check(CLI::Range(1, 64));
+  train->add_option("--heads", tc->heads, "Attention heads")->capture_default_str()->check(CLI::Range(1, 64));
+  train->add_option("--ff", tc->ff, "Feed-forward width (default 4 x d-model)")->check(CLI::PositiveNumber);
+  train->add_option("--lr", tc->lr, "Learning rate (default 1e-4 diffusion, 3e-4 VQ-VAE and GPT)")
+      ->check(CLI::PositiveNumber);
+  train
+      ->add_option("--lr-final", tc->lr_final,
+                   "Cosine learning-rate decay to lr x this at the last step (1 = constant)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  train->add_option("--warmup", tc->warmup, "Linear learning-rate warm-up steps")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  train->add_option("--seed", tc->seed, "Random seed")->capture_default_str();
+  train
+      ->add_option("--t-power", tc->t_power,
+                   "Diffusion steps drawn as T * u^p: 1 uniform, > 1 more low-noise steps (see docs/design-notes.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 10.0));
+  train
+      ->add_option("--skip-sigma", tc->skip_sigma,
+                   "Skip preconditioning of the denoiser with this data std (0 = off; 0.33 suits SAMP)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
+  train->add_option("--holdout", o.holdout, "Comma-separated take names kept out of training (validation)");
+  train->add_option("--vq", tc->vq, "The trained goal_pose_vq model (for --stage goal_pose_gpt)");
+  train->add_option("--checkpoint", tc->checkpoint, "Checkpoint folder (default OUT.ckpt)");
+  train
+      ->add_option("--init", tc->init,
+                   "Warm start from this model file (same stage, size and feature normalization), e.g. the shipped one")
+      ->check(CLI::ExistingFile);
+  train->add_option("--device", tc->device, "cpu, or cuda (a trainer built against a CUDA LibTorch)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"cpu", "cuda"}));
+  train
+      ->add_option("--time-limit", tc->time_limit,
+                   "Stop after this many seconds (the learning rate decays to the limit; the card says where it stopped)")
+      ->check(CLI::PositiveNumber);
+  train->add_flag("--resume", tc->resume, "Continue from the checkpoint folder");
+  train->add_flag("--f32", tc->f32, "Store the weights as F32 (default F16)");
+  train->add_flag("--json", o.json, "Print a summary of the run as JSON (progress stays on stderr)");
+}
+
+// The command with the --holdout list split; `argv` is recorded in the model card.
+inline TrainCommand train_command_of(const TrainCliOptions& o, int argc, char** argv, const std::string& program) {
+  TrainCommand c = o.command;
+  std::stringstream ss(o.holdout);
+  for (std::string h; std::getline(ss, h, ',');)
+    if (!h.empty()) c.holdout.push_back(h);
+  for (int i = 0; i < argc; ++i) c.command_line += (i ? " " : "") + std::string(i == 0 ? program : argv[i]);
+  return c;
+}
+
+// `--json`'s summary.
+inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSummary& s) {
+  auto round6 = [](double v) { return std::round(v * 1e6) / 1e6; };
+  return {{"model", s.model.string()},
+          {"card", s.card.string()},
+          {"stage", c.stage},
+          {"device", c.device},
+          {"steps", s.steps},
+          {"time_limited", s.time_limited},
+          {"resumed_at", s.first_step},
+          {"final_loss", round6(s.final_loss)},
+          {"validation_loss", s.validation_loss >= 0 ? nlohmann::json(round6(s.validation_loss)) : nlohmann::json()},
+          {"seconds", std::round(s.seconds * 10) / 10}};
+}
+
+}  // namespace waymark
