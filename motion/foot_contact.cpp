@@ -153,9 +153,26 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
   std::array<std::vector<Lock>, 2> plants;
   std::array<bool, 2> open = {false, false};
   std::array<int, 2> lifted = {-1000000, -1000000};
-  auto low = [&](int side, int t) {
+  auto strictly_low = [&](int side, int t) {
     return contacts[static_cast<std::size_t>(t)][static_cast<std::size_t>(kAnkleContact[side])] > 0.5 &&
            ankle_at(side, t).y() - floor <= o.max_height;
+  };
+  // The standing pelvis height (as the walking frames of motion/metrics find it).
+  std::vector<double> pelvis(static_cast<std::size_t>(n));
+  for (int t = 0; t < n; ++t) pelvis[static_cast<std::size_t>(t)] = poses[static_cast<std::size_t>(t)].position[kPelvis].y();
+  std::vector<double> sorted = pelvis;
+  const std::size_t k90 = (sorted.size() - 1) * 9 / 10;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k90), sorted.end());
+  const double standing = sorted[k90];
+  auto low = [&](int side, int t) {
+    if (strictly_low(side, t)) return true;
+    // A hop: both feet above max_height while the pelvis is at its standing height (whatever
+    // the labels say); a foot within hop_max_height may stand (the schedule picks the slower,
+    // and the other takes over when the first has been dragged far enough).
+    const double h = ankle_at(side, t).y() - floor, other = ankle_at(1 - side, t).y() - floor;
+    if (std::min(h, other) <= o.max_height || std::abs(pelvis[static_cast<std::size_t>(t)] - standing) > o.hop_pelvis_band)
+      return false;
+    return h <= o.hop_max_height;
   };
   auto travel = [&](int side, int t) {
     const Eigen::Vector3d d = ankle_at(side, t) - plants[static_cast<std::size_t>(side)].back().at;
@@ -174,6 +191,12 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     plants[static_cast<std::size_t>(side)].push_back(l);
     open[static_cast<std::size_t>(side)] = true;
   };
+  // The leg's length (hip to ankle, rest pose).
+  std::array<double, 2> leg_length{};
+  for (int side = 0; side < 2; ++side)
+    leg_length[static_cast<std::size_t>(side)] =
+        (rest.position[static_cast<std::size_t>(kKnee[side])] - rest.position[static_cast<std::size_t>(kHip[side])]).norm() +
+        (rest.position[static_cast<std::size_t>(kAnkle[side])] - rest.position[static_cast<std::size_t>(kKnee[side])]).norm();
   auto lift = [&](int side, int t) {
     open[static_cast<std::size_t>(side)] = false;
     lifted[static_cast<std::size_t>(side)] = t - 1;
@@ -287,12 +310,52 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
         }
     }
   }
+  // The pelvis lowers where a leg cannot reach its target (the generated body outruns a
+  // planted foot, or a swing's lift asks for more than the leg has): by the height that brings
+  // the target within 99 % of the leg's length, at most max_pelvis_drop, as a running maximum
+  // over ±3 frames averaged over ±3 frames (no pops). Without it the IK stops short and the
+  // planted foot hangs above its plant, dragged along.
+  const double max_drop = o.max_pelvis_drop;
+  std::vector<double> lowered(static_cast<std::size_t>(n), 0.0);
+  if (max_drop > 0) {
+    std::vector<double> drop(static_cast<std::size_t>(n), 0.0);
+    for (int t = 0; t < n; ++t) {
+      const auto tu = static_cast<std::size_t>(t);
+      for (int side = 0; side < 2; ++side) {
+        const Track& tr = track[static_cast<std::size_t>(side)];
+        const double w = tr.weight[tu];
+        if (w <= 0) continue;
+        const Eigen::Vector3d goal = (1.0 - w) * ankle_at(side, t) + w * tr.target[tu];
+        const Eigen::Vector3d& hip = poses[tu].position[static_cast<std::size_t>(kHip[side])];
+        const double R = 0.99 * leg_length[static_cast<std::size_t>(side)];
+        const double h2 = std::pow(hip.x() - goal.x(), 2) + std::pow(hip.z() - goal.z(), 2);
+        const double need = (hip.y() - goal.y()) - std::sqrt(std::max(0.0, R * R - h2));
+        drop[tu] = std::max(drop[tu], std::clamp(need, 0.0, max_drop));
+      }
+    }
+    // A running maximum over ±3 frames, then a ±3-frame average: no pops.
+    std::vector<double> mx(drop.size());
+    for (int t = 0; t < n; ++t) {
+      double m = 0;
+      for (int k = std::max(0, t - 3); k <= std::min(n - 1, t + 3); ++k) m = std::max(m, drop[static_cast<std::size_t>(k)]);
+      mx[static_cast<std::size_t>(t)] = m;
+    }
+    for (int t = 0; t < n; ++t) {
+      double a = 0;
+      int c = 0;
+      for (int k = std::max(0, t - 3); k <= std::min(n - 1, t + 3); ++k, ++c) a += mx[static_cast<std::size_t>(k)];
+      lowered[static_cast<std::size_t>(t)] = a / c;
+      clip.frames[static_cast<std::size_t>(t)].root.y() -= a / c;
+    }
+  }
   for (int t = 0; t < n; ++t) {
     const auto tu = static_cast<std::size_t>(t);
     for (int side = 0; side < 2; ++side) {
       const Track& tr = track[static_cast<std::size_t>(side)];
       const double w = tr.weight[tu];
-      if (w <= 0) continue;
+      // A free foot keeps its generated place where the pelvis was lowered (else it would
+      // sink with it, below the standing foot).
+      if (w <= 0 && lowered[tu] <= 0) continue;
       const Eigen::Vector3d& now = ankle_at(side, t);
       const Eigen::Vector3d goal = (1.0 - w) * now + w * tr.target[tu];
       const Eigen::Matrix3d rot =

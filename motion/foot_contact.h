@@ -6,8 +6,8 @@
 // ankle at its standing height, the foot turned only about the vertical); the swing between
 // two plants of a foot is made anew and clears the floor; each leg is solved by two-bone IK
 // (hip–knee–ankle, the knee keeping its side). Plants no step joins blend in and out over a
-// few frames. Only hip, knee and ankle rotations change; the root and the upper body stay as
-// generated. docs/design-notes.md ("Believable motion") has the measurements.
+// few frames. Only hip, knee and ankle rotations change, and the pelvis height where a leg
+// cannot reach its plant (max_pelvis_drop); the upper body stays as generated. docs/design-notes.md ("Believable motion") has the measurements.
 #include <array>
 #include <vector>
 
@@ -37,6 +37,17 @@ struct FootLockOptions {
   // mid-swing (a swinging foot clears the floor and stays above the standing one).
   double swing_lift = 0.06;
   int max_swing_frames = 30;
+  // Hops: generated gaits lift both feet 13–19 cm for half a second while the pelvis stays at
+  // its standing height (the 90th percentile of the clip's pelvis heights, within
+  // hop_pelvis_band), so no foot is low enough to stand. Then (both ankles above max_height,
+  // whatever the labels say) a foot may stand if its ankle is at most hop_max_height above
+  // the floor: people do not hop while they walk.
+  double hop_max_height = 0.30;
+  double hop_pelvis_band = 0.10;
+  // The pelvis may lower by up to this much (m) where a leg cannot reach its plant or swing
+  // target otherwise (the generated body outruns its planted foot); 0 keeps the root as
+  // generated. 6 cm stays well inside the walking band of the foot-sliding metric.
+  double max_pelvis_drop = 0.06;
 };
 
 struct FootLockReport {

@@ -60,9 +60,23 @@ void warm_start(torch::nn::Module& m, const fs::path& init, const std::string& a
   if (theirs != arch_json)
     throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
                 " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff/--skip-sigma");
-  if (!norm.empty() && meta("waymark_normalization") != normalization_json(norm))
-    throw Error(init.string() +
-                ": --init model was trained on features with another normalization (rebuilt or augmented data?)");
+  // The normalization must be this run's: the same statistics within 0.1 % (features rebuilt
+  // by a later version of the same code move a few of them in the fourth digit; a different
+  // data set or augmentation moves them far more).
+  if (!norm.empty() && meta("waymark_normalization") != normalization_json(norm)) {
+    const auto dim = static_cast<int>(norm.mean.size());
+    bool close = !meta("waymark_normalization").empty();
+    if (close) {
+      const Normalization stored = parse_normalization(meta("waymark_normalization"), dim, init.string());
+      for (auto [a, b] : {std::pair{&stored.mean, &norm.mean}, {&stored.std, &norm.std}, {&stored.min, &norm.min},
+                          {&stored.max, &norm.max}})
+        close = close && a->size() == b->size() &&
+                ((*a - *b).array().abs() <= 1e-3f * (1.0f + b->array().abs())).all();
+    }
+    if (!close)
+      throw Error(init.string() +
+                  ": --init model was trained on features with another normalization (rebuilt or augmented data?)");
+  }
   torch::NoGradGuard ng;
   std::size_t used = 0;
   auto copy = [&](const std::string& name, torch::Tensor dst) {

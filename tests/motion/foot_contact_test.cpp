@@ -68,7 +68,8 @@ TEST(FootContact, ALabelledLowFootIsPinnedWhereItsContactBeganAndBlendsOut) {
   }
   const MotionClip raw = clip;
   FootLockOptions o;
-  o.max_speed = 0.5;  // 0.3 m/s drift: slow enough to be a plant
+  o.max_speed = 0.5;     // 0.3 m/s drift: slow enough to be a plant
+  o.max_pelvis_drop = 0;  // the root as generated (the leg stretches 25 cm: it would lower)
   const FootLockReport rep = lock_foot_contacts(clip, contacts, 0.0, o);
   EXPECT_EQ(rep.contacts, 1u);
   EXPECT_EQ(rep.locked_frames, 25u);
@@ -150,6 +151,61 @@ TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
   }
   EXPECT_LE(nobody, n / 10);
   EXPECT_GE(switches, 5);  // left, right, left, ...
+}
+
+// A hop, as generated gaits have them: for a second both feet lift 15 cm (the knees bend up)
+// while the pelvis stays at its standing height and the body walks on, so no foot is low
+// enough to stand by the contact rule. The lower foot stands anyway (people do not hop
+// while they walk), reached by lowering the pelvis a little where the leg is too short.
+TEST(FootContact, AHopWhileWalkingStandsOnTheLowerFoot) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  const PoseFrame base = bent_pose(clip.skeleton);
+  std::vector<std::array<double, kContacts>> contacts;
+  const int n = 90;
+  for (int t = 0; t < n; ++t) {
+    PoseFrame p = base;
+    p.root.z() += 0.8 * t / 30.0;
+    if (t >= 30 && t < 60) {  // feet up, pelvis as before
+      p.local[kLeftHip] = p.local[kRightHip] = rot_x(-45);
+      p.local[kLeftKnee] = p.local[kRightKnee] = rot_x(80);
+      p.local[kLeftAnkle] = p.local[kRightAnkle] = rot_x(-35);
+      p.local[kRightHip] = rot_x(-50);  // the right foot a little higher
+    }
+    clip.frames.push_back(p);
+    std::array<double, kContacts> c{};
+    c[3] = c[4] = t >= 30 && t < 60 ? 0.0 : 1.0;  // the labels say: no contact
+    contacts.push_back(c);
+  }
+  const std::vector<GlobalPose> raw = forward_kinematics(clip);
+  const double up = raw[45].position[kLeftAnkle].y() - raw[10].position[kLeftAnkle].y();
+  ASSERT_GT(up, 0.12);
+  ASSERT_LT(up, 0.25);
+  FootLockOptions no_hops;
+  no_hops.hop_max_height = 0;
+  MotionClip without = clip;
+  lock_foot_contacts(without, contacts, 0.0, no_hops);
+  lock_foot_contacts(clip, contacts, 0.0);
+  const std::vector<GlobalPose> a = forward_kinematics(clip), b = forward_kinematics(without);
+  // Over the hop the lower foot's toes barely move with the hop rule, and glide without it.
+  auto slide = [](const std::vector<GlobalPose>& g) {
+    double s = 0;
+    for (std::size_t t = 35; t < 58; ++t) s += foot_slide_cm(g, t);
+    return s / 23.0;
+  };
+  EXPECT_LT(slide(a), 0.6);
+  EXPECT_GT(slide(b), 2.0);
+  // The standing foot is on the floor; the pelvis lowered by at most 6 cm, never raised.
+  const double stand = a[10].position[kLeftAnkle].y();
+  int on_floor = 0;
+  for (std::size_t t = 35; t < 58; ++t) {
+    const double low = std::min(a[t].position[kLeftAnkle].y(), a[t].position[kRightAnkle].y());
+    on_floor += std::abs(low - stand) < 0.02 ? 1 : 0;
+    const double drop = raw[t].position[kPelvis].y() - a[t].position[kPelvis].y();
+    EXPECT_GE(drop, -1e-9) << t;
+    EXPECT_LE(drop, 0.06 + 1e-9) << t;
+  }
+  EXPECT_GE(on_floor, 20);
 }
 
 // Seated: the pelvis goes onto the anchor and the feet onto the floor in front of the knees,
