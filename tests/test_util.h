@@ -24,8 +24,9 @@ struct CliRun {
   int rc = -1;
   std::string out;
 };
-inline CliRun run_waymark(const std::string& args) {
-  const std::string cmd = std::string(WAYMARK_BINARY) + " " + args + " 2>&1";
+// Any shell command line, stdout and stderr together.
+inline CliRun run_shell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -36,6 +37,7 @@ inline CliRun run_waymark(const std::string& args) {
   r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
+inline CliRun run_waymark(const std::string& args) { return run_shell(std::string(WAYMARK_BINARY) + " " + args); }
 inline fs::path shared_dir() { return WAYMARK_SHARED_DIR; }
 inline bool have_shared() { return fs::exists(shared_dir() / "data"); }
 

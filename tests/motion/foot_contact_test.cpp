@@ -107,17 +107,13 @@ TEST(FootContact, AHighOrFastFootIsNotLocked) {
   EXPECT_EQ(lock_foot_contacts(clip, contacts, 0.0).contacts, 0u);
 }
 
-// A generated gait at its worst: the body moves at 0.8 m/s and both feet glide along with it,
-// low, at the same speed (no foot is ever slow). The cleanup still makes the person walk: the
-// feet take turns standing (at most a few frames with no foot down), the standing foot does
-// not move, the swinging one travels to its next plant above the floor, and the foot sliding
-// of the metric (the lower foot on walking frames) drops from the glide's 2.7 cm/frame.
-TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
+// The bent pose carried forward (+z) at 0.8 m/s for n frames, both feet gliding along with
+// the body, the ankles' contact labels on.
+MotionClip gliding_clip(int n, std::vector<std::array<double, kContacts>>& contacts) {
   MotionClip clip;
   clip.skeleton = default_adult_skeleton();
   const PoseFrame base = bent_pose(clip.skeleton);
-  std::vector<std::array<double, kContacts>> contacts;
-  const int n = 90;
+  contacts.clear();
   for (int t = 0; t < n; ++t) {
     PoseFrame p = base;
     p.root.z() += 0.8 * t / 30.0;
@@ -126,6 +122,18 @@ TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
     c[3] = c[4] = 1.0;
     contacts.push_back(c);
   }
+  return clip;
+}
+
+// A generated gait at its worst: the body moves at 0.8 m/s and both feet glide along with it,
+// low, at the same speed (no foot is ever slow). The cleanup still makes the person walk: the
+// feet take turns standing (at most a few frames with no foot down), the standing foot does
+// not move, the swinging one travels to its next plant above the floor, and the foot sliding
+// of the metric (the lower foot on walking frames) drops from the glide's 2.7 cm/frame.
+TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
+  const int n = 90;
+  std::vector<std::array<double, kContacts>> contacts;
+  MotionClip clip = gliding_clip(n, contacts);
   const std::vector<GlobalPose> before = forward_kinematics(clip);
   EXPECT_GT(foot_sliding_cm(before, 30.0), 2.5);
   const FootLockReport rep = lock_foot_contacts(clip, contacts, 0.0);
@@ -155,27 +163,18 @@ TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
 
 // A hop, as generated gaits have them: for a second both feet lift 15 cm (the knees bend up)
 // while the pelvis stays at its standing height and the body walks on, so no foot is low
-// enough to stand by the contact rule. The lower foot stands anyway (people do not hop
-// while they walk), reached by lowering the pelvis a little where the leg is too short.
-TEST(FootContact, AHopWhileWalkingStandsOnTheLowerFoot) {
-  MotionClip clip;
-  clip.skeleton = default_adult_skeleton();
-  const PoseFrame base = bent_pose(clip.skeleton);
+// enough to stand by the contact rule. A foot stands anyway (people do not hop while they
+// walk), reached by lowering the pelvis a little where the leg is too short.
+TEST(FootContact, AHopWhileWalkingStandsOnAFoot) {
   std::vector<std::array<double, kContacts>> contacts;
-  const int n = 90;
-  for (int t = 0; t < n; ++t) {
-    PoseFrame p = base;
-    p.root.z() += 0.8 * t / 30.0;
-    if (t >= 30 && t < 60) {  // feet up, pelvis as before
-      p.local[kLeftHip] = p.local[kRightHip] = rot_x(-45);
-      p.local[kLeftKnee] = p.local[kRightKnee] = rot_x(80);
-      p.local[kLeftAnkle] = p.local[kRightAnkle] = rot_x(-35);
-      p.local[kRightHip] = rot_x(-50);  // the right foot a little higher
-    }
-    clip.frames.push_back(p);
-    std::array<double, kContacts> c{};
-    c[3] = c[4] = t >= 30 && t < 60 ? 0.0 : 1.0;  // the labels say: no contact
-    contacts.push_back(c);
+  MotionClip clip = gliding_clip(90, contacts);
+  for (std::size_t t = 30; t < 60; ++t) {  // feet up, the pelvis as before
+    PoseFrame& p = clip.frames[t];
+    p.local[kLeftHip] = rot_x(-45);
+    p.local[kRightHip] = rot_x(-50);  // the right foot a little higher
+    p.local[kLeftKnee] = p.local[kRightKnee] = rot_x(80);
+    p.local[kLeftAnkle] = p.local[kRightAnkle] = rot_x(-35);
+    contacts[t][3] = contacts[t][4] = 0.0;  // and the labels say: no contact
   }
   const std::vector<GlobalPose> raw = forward_kinematics(clip);
   const double up = raw[45].position[kLeftAnkle].y() - raw[10].position[kLeftAnkle].y();

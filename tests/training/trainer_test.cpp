@@ -180,7 +180,8 @@ int run(const std::string& args, std::string* output) {
 }
 
 // A three-take dataset of links to SAMP (nothing is copied) and its features in DIR/feat.
-void three_take_features(const fs::path& dir, const fs::path& samp) {
+void three_take_features(const fs::path& dir) {
+  const fs::path samp = fs::path(WAYMARK_SHARED_DIR) / "data/samp";
   fs::create_directories(dir / "data/motions");
   fs::create_directory_symlink(samp / "objects", dir / "data/objects");
   for (const char* t : {"armchair002", "sofa001", "table003"})
@@ -188,19 +189,6 @@ void three_take_features(const fs::path& dir, const fs::path& samp) {
       fs::create_symlink(samp / "motions" / (std::string(t) + ext), dir / "data/motions" / (std::string(t) + ext));
   std::string out;
   ASSERT_EQ(run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "feat").string(), &out), 0) << out;
-}
-
-// A shell command's exit status and output (stdout and stderr together).
-test::CliRun shell(const std::string& cmd) {
-  test::CliRun r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
 }
 
 double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
@@ -213,10 +201,9 @@ double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
 }
 
 TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
-  const fs::path samp = fs::path(WAYMARK_SHARED_DIR) / "data/samp";
-  if (!fs::exists(samp / "motions")) GTEST_SKIP() << "needs ../shared/data/samp";
+  if (!fs::exists(fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions")) GTEST_SKIP() << "needs ../shared/data/samp";
   test::TempDir dir;
-  three_take_features(dir.path(), samp);
+  three_take_features(dir.path());
   if (HasFatalFailure()) return;
   std::string out;
   const int rc = run("--threads 1 train --stage trajectory --data " + (dir / "feat").string() + " -o " +
@@ -282,10 +269,9 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
 // scripts/train-device.sh trains its tiny plan from a pack with the stand-alone trainer and
 // brings back every model plus a report with the cards.
 TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackModelsAndCards) {
-  const fs::path samp = fs::path(WAYMARK_SHARED_DIR) / "data/samp";
-  if (!fs::exists(samp / "motions")) GTEST_SKIP() << "needs ../shared/data/samp";
+  if (!fs::exists(fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions")) GTEST_SKIP() << "needs ../shared/data/samp";
   test::TempDir dir;
-  three_take_features(dir.path(), samp);
+  three_take_features(dir.path());
   if (HasFatalFailure()) return;
   std::string out;
   ASSERT_EQ(run("dataset pack " + (dir / "feat").string() + " -o " + (dir / "packed").string(), &out), 0) << out;
@@ -317,7 +303,7 @@ TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackMo
 
   // A time limit far below the steps: the run stops, the card and file say where.
   const std::string tiny = " --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --threads 1";
-  const test::CliRun limited = shell(std::string(WAYMARK_TRAIN_BINARY) + " --stage trajectory --data " +
+  const test::CliRun limited = test::run_shell(std::string(WAYMARK_TRAIN_BINARY) + " --stage trajectory --data " +
                                      (dir / "packed").string() + " -o " + (dir / "t/trajectory.safetensors").string() +
                                      " --steps 1000000 --time-limit 1 --json" + tiny);
   ASSERT_EQ(limited.rc, 0) << limited.out;
@@ -339,7 +325,7 @@ TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackMo
             0)
       << out;
   // No CUDA in this LibTorch (or no GPU): a clear error, nothing written.
-  const test::CliRun cuda = shell(std::string(WAYMARK_TRAIN_BINARY) + " --stage trajectory --data " +
+  const test::CliRun cuda = test::run_shell(std::string(WAYMARK_TRAIN_BINARY) + " --stage trajectory --data " +
                                   (dir / "packed").string() + " -o " + (dir / "c/trajectory.safetensors").string() +
                                   " --steps 1 --device cuda" + tiny);
   if (!torch::cuda::is_available()) {
@@ -350,8 +336,8 @@ TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackMo
   }
 
   // The device script: the tiny plan from a compressed pack, with the trainer built here.
-  ASSERT_EQ(shell("tar -C " + (dir / "packed").string() + " -cJf " + (dir / "pack.tar.xz").string() + " .").rc, 0);
-  const test::CliRun script = shell((test::source_dir() / "scripts/train-device.sh").string() + " --pack " +
+  ASSERT_EQ(test::run_shell("tar -C " + (dir / "packed").string() + " -cJf " + (dir / "pack.tar.xz").string() + " .").rc, 0);
+  const test::CliRun script = test::run_shell((test::source_dir() / "scripts/train-device.sh").string() + " --pack " +
                                     (dir / "pack.tar.xz").string() + " --out " + (dir / "result").string() +
                                     " --plan " + (test::source_dir() / "tests/training/device-plan-tiny.txt").string() +
                                     " --trainer " + WAYMARK_TRAIN_BINARY);
@@ -365,10 +351,10 @@ TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackMo
   int files = 0;
   for (const auto& e : fs::directory_iterator(dir / "result")) files += e.is_regular_file() ? 1 : 0;
   EXPECT_LE(files, 8);  // what the device tool brings back
-  const test::CliRun listing = shell("tar -tf " + (dir / "result/report.tar").string());
+  const test::CliRun listing = test::run_shell("tar -tf " + (dir / "result/report.tar").string());
   for (const char* f : {"goal_pose_vq.md", "goal_pose_gpt.md", "trajectory.md", "summary.json", "train-device.log"})
     EXPECT_NE(listing.out.find(f), std::string::npos) << f << "\n" << listing.out;
-  const test::CliRun summary = shell("tar -xOf " + (dir / "result/report.tar").string() + " ./summary.json");
+  const test::CliRun summary = test::run_shell("tar -xOf " + (dir / "result/report.tar").string() + " ./summary.json");
   EXPECT_NE(summary.out.find("\"stage\":\"trajectory\""), std::string::npos) << summary.out;
   EXPECT_NE(summary.out.find("\"time_limited\":true"), std::string::npos) << summary.out;
   // A plan line that fails (an unknown option) fails the script, and the others still come back.
@@ -377,7 +363,7 @@ TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackMo
     bad << "trajectory 5 --steps 2" << tiny << "\n"
         << "infilling 5 --steps 2 --no-such-option" << tiny << "\n";
   }
-  const test::CliRun failing = shell((test::source_dir() / "scripts/train-device.sh").string() + " --pack " +
+  const test::CliRun failing = test::run_shell((test::source_dir() / "scripts/train-device.sh").string() + " --pack " +
                                      (dir / "packed").string() + " --out " + (dir / "result2").string() + " --plan " +
                                      (dir / "bad-plan.txt").string() + " --trainer " + WAYMARK_TRAIN_BINARY);
   EXPECT_NE(failing.rc, 0) << failing.out;
