@@ -344,8 +344,10 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
       double a = 0;
       int c = 0;
       for (int k = std::max(0, t - 3); k <= std::min(n - 1, t + 3); ++k, ++c) a += mx[static_cast<std::size_t>(k)];
-      lowered[static_cast<std::size_t>(t)] = a / c;
-      clip.frames[static_cast<std::size_t>(t)].root.y() -= a / c;
+      // The first frame is the start pose as given: the drop ramps in over 4 frames.
+      const double v = a / c * std::min(1.0, t / 4.0);
+      lowered[static_cast<std::size_t>(t)] = v;
+      clip.frames[static_cast<std::size_t>(t)].root.y() -= v;
     }
   }
   for (int t = 0; t < n; ++t) {

@@ -155,7 +155,12 @@ for s in $LEVELS; do
   done
 done
 
-models=$(for m in models/*.safetensors; do printf '%s %s\n' "$(basename "$m")" "$(sha256sum "$m" | cut -c1-12)"; done |
+# The models measured: generate's --models folder when the extra flags name one.
+MODELS_DIR=models
+for ((i = 0; i < ${#EXTRA[@]}; i++)); do
+  [ "${EXTRA[$i]}" = "--models" ] && [ $((i + 1)) -lt ${#EXTRA[@]} ] && MODELS_DIR=${EXTRA[$((i + 1))]}
+done
+models=$(for m in "$MODELS_DIR"/*.safetensors; do printf '%s %s\n' "$(basename "$m")" "$(sha256sum "$m" | cut -c1-12)"; done |
   jq -R -s 'split("\n") | map(select(length > 0) | split(" ") | {(.[0]): .[1]}) | add')
 jq -n --argjson rows "$rows" --argjson models "$models" --arg date "$(date -u +%Y-%m-%d)" \
   --arg rev "$REV" --arg cpu "$(lscpu | sed -n 's/^Model name: *//p' | head -1)" \

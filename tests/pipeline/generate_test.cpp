@@ -145,8 +145,12 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
     EXPECT_LT((c.frames[t].local[kSpine3] - r.frames[t].local[kSpine3]).norm(), 1e-4);
     legs_differ += (c.frames[t].local[kLeftKnee] - r.frames[t].local[kLeftKnee]).norm() > 1e-3;
     if (w[kSit][t].get<double>() + w[kLie][t].get<double>() < 0.5) {
+      // Walking, the root stays where it was but for a lower pelvis where a leg is short.
       ++walking;
-      EXPECT_LT((c.frames[t].root - r.frames[t].root).norm(), 1e-4) << t;
+      const Eigen::Vector3d d = c.frames[t].root - r.frames[t].root;
+      EXPECT_LT(std::hypot(d.x(), d.z()), 1e-4) << t;
+      EXPECT_LE(d.y(), 1e-4) << t;
+      EXPECT_GE(d.y(), -0.06 - 1e-4) << t;
     }
   }
   EXPECT_GT(walking, static_cast<int>(c.frames.size() / 3));
