@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "motion/metrics.h"
+
 namespace waymark {
 
 namespace {
@@ -157,20 +159,14 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     return contacts[static_cast<std::size_t>(t)][static_cast<std::size_t>(kAnkleContact[side])] > 0.5 &&
            ankle_at(side, t).y() - floor <= o.max_height;
   };
-  // The standing pelvis height (as the walking frames of motion/metrics find it).
-  std::vector<double> pelvis(static_cast<std::size_t>(n));
-  for (int t = 0; t < n; ++t) pelvis[static_cast<std::size_t>(t)] = poses[static_cast<std::size_t>(t)].position[kPelvis].y();
-  std::vector<double> sorted = pelvis;
-  const std::size_t k90 = (sorted.size() - 1) * 9 / 10;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k90), sorted.end());
-  const double standing = sorted[k90];
+  const double standing = standing_pelvis_height(poses);  // as the walking frames find it
   auto low = [&](int side, int t) {
     if (strictly_low(side, t)) return true;
     // A hop: both feet above max_height while the pelvis is at its standing height (whatever
     // the labels say); a foot within hop_max_height may stand (the schedule picks the slower,
     // and the other takes over when the first has been dragged far enough).
     const double h = ankle_at(side, t).y() - floor, other = ankle_at(1 - side, t).y() - floor;
-    if (std::min(h, other) <= o.max_height || std::abs(pelvis[static_cast<std::size_t>(t)] - standing) > o.hop_pelvis_band)
+    if (std::min(h, other) <= o.max_height || std::abs(poses[static_cast<std::size_t>(t)].position[kPelvis].y() - standing) > o.hop_pelvis_band)
       return false;
     return h <= o.hop_max_height;
   };

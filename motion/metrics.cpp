@@ -8,15 +8,20 @@
 
 namespace waymark {
 
-std::vector<char> walking_frames(const std::vector<GlobalPose>& poses, double fps) {
-  std::vector<char> walk(poses.size(), 0);
-  if (poses.size() < 2) return walk;
+double standing_pelvis_height(const std::vector<GlobalPose>& poses) {
+  if (poses.empty()) return 0.0;
   std::vector<double> heights;
   heights.reserve(poses.size());
   for (const auto& p : poses) heights.push_back(p.position[kPelvis].y());
   const std::size_t k = (heights.size() - 1) * 9 / 10;
   std::nth_element(heights.begin(), heights.begin() + static_cast<std::ptrdiff_t>(k), heights.end());
-  const double standing = heights[k];
+  return heights[k];
+}
+
+std::vector<char> walking_frames(const std::vector<GlobalPose>& poses, double fps) {
+  std::vector<char> walk(poses.size(), 0);
+  if (poses.size() < 2) return walk;
+  const double standing = standing_pelvis_height(poses);
   for (std::size_t t = 1; t < poses.size(); ++t) {
     const Eigen::Vector3d& a = poses[t - 1].position[kPelvis];
     const Eigen::Vector3d& b = poses[t].position[kPelvis];

@@ -21,6 +21,8 @@ std::vector<char> walking_frames(const std::vector<GlobalPose>& poses, double fp
 double foot_slide_cm(const std::vector<GlobalPose>& poses, std::size_t t);
 // Mean of foot_slide_cm over the walking frames; 0 when none walks. `frames` (optional) gets
 // how many walked.
+// The pelvis height the motion stands at: the 90th percentile of its frames' pelvis heights.
+double standing_pelvis_height(const std::vector<GlobalPose>& poses);
 double foot_sliding_cm(const std::vector<GlobalPose>& poses, double fps, std::size_t* frames = nullptr);
 
 // The frame in the middle of those whose interaction weight (sit + lie) is at least 0.9 of
