@@ -7,6 +7,7 @@
 #include <sys/resource.h>
 
 #include "pipeline/generate.h"
+#include "scene/scene_file.h"
 
 namespace waymark {
 namespace {
@@ -49,6 +50,40 @@ BENCHMARK(BM_Generate)
     ->ArgNames({"steps", "samples"})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
+
+// A chain of 1, 2 or 4 interactions in the bundled chain room (a standing start, the end
+// point; its tasks in turn from: lie on the bed, sit on the sofa, sit on the chair, lie on
+// the bed again): generation time should grow with the number of tasks as the frames do
+// (linearly). One sample, 10 DDIM steps.
+void BM_GenerateChain(benchmark::State& state) {
+  static const ModelSet models = ModelSet::load(std::filesystem::path(WAYMARK_SOURCE_DIR) / "models");
+  SceneFile file = parse_scene_file(std::filesystem::path(WAYMARK_SOURCE_DIR) / "examples/chain_room/scene.json");
+  auto object = [&](const std::string& name) {
+    for (std::size_t i = 0; i < file.objects.size(); ++i)
+      if (file.objects[i].name == name) return static_cast<int>(i);
+    return -1;
+  };
+  const std::vector<TaskSpec> all = {{object("bed"), Action::Lie, 4.0, std::nullopt},
+                                     {object("sofa"), Action::Sit, 4.0, std::nullopt},
+                                     {object("chair"), Action::Sit, 4.0, std::nullopt},
+                                     {object("bed"), Action::Lie, 4.0, std::nullopt}};
+  file.start_on.reset();
+  file.start = FloorPose{Eigen::Vector2d(2.6, 2.6), std::nullopt};
+  file.tasks.assign(all.begin(), all.begin() + state.range(0));
+  const Scene scene = load_scene(file);
+  GenerateOptions o;
+  std::size_t frames = 0;
+  double total_ms = 0;
+  for (auto _ : state) {
+    TimingContext t;
+    const GenerateResult r = generate_motions(scene, models, o, &t);
+    frames = r.samples[0].clip.frames.size();
+    for (const auto& [stage, secs] : t.stages()) total_ms += secs * 1000;
+  }
+  state.counters["frames"] = static_cast<double>(frames);
+  state.counters["ms_per_720_frames"] = total_ms / static_cast<double>(state.iterations()) * 720.0 / static_cast<double>(frames);
+}
+BENCHMARK(BM_GenerateChain)->Arg(1)->Arg(2)->Arg(4)->ArgNames({"tasks"})->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 }  // namespace waymark

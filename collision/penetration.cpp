@@ -221,6 +221,9 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
                                     const std::vector<ActionWeights>& actions, const PenetrationOptions& opt) {
   const int threads = opt.threads;
   if (clip.frames.empty()) throw Error("the motion has no frames");
+  if (!opt.frame_target.empty() && opt.frame_target.size() != clip.frames.size())
+    throw Error("check_penetration: " + std::to_string(opt.frame_target.size()) + " frame targets for " +
+                std::to_string(clip.frames.size()) + " frames");
   std::vector<GlobalPose> poses(clip.frames.size());
   parallel_chunks(poses.size(), opt.threads, [&](std::size_t b, std::size_t e, int) {
     for (std::size_t t = b; t < e; ++t) poses[t] = forward_kinematics(clip.skeleton, clip.frames[t]);
@@ -348,17 +351,18 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
         }
         fp.max_depth_cm = deepest * 100.0;
       }
-      if (opt.target >= 0) {
+      const int target = opt.frame_target.empty() ? opt.target : opt.frame_target[t];
+      if (target >= 0) {
         // Depth into the target itself (the nearest surface above may be another object's).
         double deepest = 0.0;
         for (const auto& [i, o] : inside_points)
-          if (o == opt.target) deepest = std::max(deepest, index.cgal->distance(opt.target, pts[i]));
+          if (o == target) deepest = std::max(deepest, index.cgal->distance(target, pts[i]));
         fp.target_depth_cm = deepest * 100.0;
       }
       fp.ratio = static_cast<double>(inside) / static_cast<double>(body.points.size());
       for (std::size_t o = 0; o < nobj; ++o) {
         fp.object_ratio[o] /= static_cast<double>(body.points.size());
-        if (static_cast<int>(o) != opt.target) fp.obstacle_ratio += fp.object_ratio[o];
+        if (static_cast<int>(o) != target) fp.obstacle_ratio += fp.object_ratio[o];
       }
       // Volume: only capsules with a penetrating surface point can hold inside tetrahedra
       // (a capsule wholly inside an object has all its points inside too).

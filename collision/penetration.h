@@ -136,6 +136,9 @@ struct PenetrationOptions {
   int threads = 0;
   // The task's target (index into SceneIndex::objects), or -1: every object is an obstacle.
   int target = -1;
+  // Per frame instead (a chain of interactions: each frame's task's target); when not empty
+  // it has one entry per frame and `target` is not used.
+  std::vector<int> frame_target;
   // Called now and then (about every 1000 frames) with frames done and the total; may be
   // empty. Called from a worker thread, never concurrently.
   std::function<void(std::size_t, std::size_t)> progress;

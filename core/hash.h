@@ -12,4 +12,7 @@ inline std::string fnv1a_hex(const std::filesystem::path& file) {
   return fnv1a_hex(std::vector<std::filesystem::path>{file});
 }
 
+// The same hash of a string's bytes.
+std::string fnv1a_hex_of_text(const std::string& text);
+
 }  // namespace waymark

@@ -25,6 +25,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const waymark::SceneFile f = waymark::parse_scene_text(text, scene_path());
     (void)f.target_index();
+    for (const waymark::TaskSpec& t : f.tasks)
+      if (t.object < 0 || t.object >= static_cast<int>(f.objects.size())) __builtin_trap();  // tasks name real objects
+    if (f.start_on && (f.start_on->object < 0 || f.start_on->object >= static_cast<int>(f.objects.size())))
+      __builtin_trap();
   } catch (const waymark::Error&) {
   }
   return 0;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/smoothing.h"
 #include "motion/metrics.h"
 
 namespace waymark {
@@ -86,14 +87,26 @@ double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee
 }
 
 std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWeights>& actions,
-                                   const Eigen::Vector3d& anchor, double from, double full) {
-  const std::size_t n = std::min(clip.frames.size(), actions.size());
-  std::size_t changed = 0;
-  for (std::size_t t = 0; t < n; ++t) {
+                                   const Eigen::Vector3d& anchor, double from, double full, std::size_t first,
+                                   std::size_t last) {
+  const std::size_t n = std::min({clip.frames.size(), actions.size(), last == static_cast<std::size_t>(-1) ? last : last + 1});
+  if (first >= n) return 0;
+  // The move onto the anchor as a displacement per frame (the root is the pelvis), smoothed
+  // over time: the weight rises and falls within a few frames, and the move (15–50 cm)
+  // released that fast slid the whole body at up to 8 m/s as the character got up.
+  std::vector<Eigen::Vector3d> d(n - first, Eigen::Vector3d::Zero());
+  for (std::size_t t = first; t < n; ++t) {
     const double w = smoothstep((actions[t][kSit] + actions[t][kLie] - from) / (full - from));
-    if (w <= 0) continue;
+    if (w > 0) d[t - first] = w * (anchor - clip.frames[t].root);
+  }
+  gaussian_smooth<Eigen::Vector3d>(
+      d.size(), [&](std::size_t i) { return d[i]; }, [&](std::size_t i, const Eigen::Vector3d& v) { d[i] = v; },
+      kAnchorMoveSigma, static_cast<int>(3 * kAnchorMoveSigma));
+  std::size_t changed = 0;
+  for (std::size_t t = first; t < n; ++t) {
+    if (d[t - first].squaredNorm() < 1e-12) continue;
     ++changed;
-    clip.frames[t].root += w * (anchor - clip.frames[t].root);  // the root is the pelvis
+    clip.frames[t].root += d[t - first];
   }
   return changed;
 }

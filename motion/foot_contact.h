@@ -66,9 +66,14 @@ double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee
 // weight (sit + lie) is high the whole body moves so that the pelvis is at `anchor` (the
 // anchor's pelvis target: on the surface, kPelvisOffset above it), blended in by that weight
 // as place_seated_feet is. The network places its interaction pose relative to its own root,
-// and the written pelvis misses the anchor by 15–50 cm. Returns the frames changed.
+// and the written pelvis misses the anchor by 15–50 cm. The move is smoothed over time
+// (Gaussian, kAnchorMoveSigma frames), so getting on and off the seat stays a walk's speed.
+// Only frames first..last (inclusive) change: one interaction of a chain. Returns the frames
+// changed.
+constexpr double kAnchorMoveSigma = 15.0;
 std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWeights>& actions,
-                                   const Eigen::Vector3d& anchor, double from = 0.5, double full = 0.8);
+                                   const Eigen::Vector3d& anchor, double from = 0.5, double full = 0.8,
+                                   std::size_t first = 0, std::size_t last = static_cast<std::size_t>(-1));
 
 // Feet on the floor while seated (issue 14, "poses that fit the object"): while the sit
 // weight is high, each ankle goes to the floor where a seated person's foot is — ahead of

@@ -93,6 +93,29 @@ GlobalPose forward_kinematics(const Skeleton& skeleton, const PoseFrame& frame) 
   return g;
 }
 
+const std::array<int, kJoints> kMirrorJoint = {
+    kPelvis,      kRightHip,     kLeftHip,       kSpine1,      kRightKnee,   kLeftKnee,     kSpine2,      kRightAnkle,
+    kLeftAnkle,   kSpine3,       kRightFoot,     kLeftFoot,    kNeck,        kRightCollar,  kLeftCollar,  kHead,
+    kRightShoulder, kLeftShoulder, kRightElbow, kLeftElbow,   kRightWrist,  kLeftWrist};
+
+GlobalPose mirrored(const GlobalPose& pose) {
+  const Eigen::Matrix3d M = Eigen::Vector3d(-1, 1, 1).asDiagonal();
+  GlobalPose out;
+  for (int j = 0; j < kJoints; ++j) {
+    const auto src = static_cast<std::size_t>(kMirrorJoint[static_cast<std::size_t>(j)]);
+    out.position[static_cast<std::size_t>(j)] = M * pose.position[src];
+    out.rotation[static_cast<std::size_t>(j)] = M * pose.rotation[src] * M;
+  }
+  return out;
+}
+
+std::string unmirrored_take_name(const std::string& name) {
+  const std::string suffix = kMirroredTakeSuffix;
+  if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+    return name.substr(0, name.size() - suffix.size());
+  return name;
+}
+
 std::vector<GlobalPose> forward_kinematics(const MotionClip& clip) {
   std::vector<GlobalPose> out;
   out.reserve(clip.frames.size());

@@ -79,6 +79,17 @@ struct GlobalPose {
 };
 
 GlobalPose forward_kinematics(const Skeleton& skeleton, const PoseFrame& frame);
+
+// The left-right counterpart of each joint (pelvis, spine, neck and head: themselves).
+extern const std::array<int, kJoints> kMirrorJoint;
+// The pose reflected in the plane x = 0, for mirror augmentation: positions x -> -x, each
+// joint takes its counterpart's place, rotations R -> M R M with M = diag(-1, 1, 1) (still
+// proper rotations: the 6D axes R·z and R·y are reflected like positions).
+GlobalPose mirrored(const GlobalPose& pose);
+// Mirror augmentation (`dataset build --mirror`) names each reflected take NAME~mirrored;
+// the trainer holds a take's mirror out with the take.
+constexpr const char* kMirroredTakeSuffix = "~mirrored";
+std::string unmirrored_take_name(const std::string& name);
 std::vector<GlobalPose> forward_kinematics(const MotionClip& clip);
 
 // Resamples to `fps` by time: root positions linearly, rotations by quaternion slerp.

@@ -57,10 +57,12 @@ void append(std::vector<float>& out, const Eigen::VectorXd& v) {
   for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(static_cast<float>(v[i]));
 }
 
+// `mirror`: the take reflected in x = 0 (body, object and all), named with
+// kMirroredTakeSuffix; actions, valid ranges and the goal frame are the take's own.
 TakeFeatures compute_take(const Take& take, const std::map<fs::path, std::pair<TriangleMesh, bool>>& meshes,
-                          const DatasetBuildOptions& opt) {
+                          const DatasetBuildOptions& opt, bool mirror) {
   TakeFeatures tf;
-  tf.name = take.name;
+  tf.name = take.name + (mirror ? kMirroredTakeSuffix : "");
   if (!take.object || take.object->mesh.empty()) {
     tf.skip_reason = "no object mesh";
     return tf;
@@ -72,13 +74,16 @@ TakeFeatures compute_take(const Take& take, const std::map<fs::path, std::pair<T
   }
   const TakeObject& o = *take.object;
   const auto& [local, solid] = meshes.at(o.mesh);
-  const TriangleMesh object = transformed(local, o.rotation.toRotationMatrix(), o.scale, o.position);
+  TriangleMesh object = transformed(local, o.rotation.toRotationMatrix(), o.scale, o.position);
+  if (mirror) object = transformed(object, Eigen::Matrix3d::Identity(), Eigen::Vector3d(-1, 1, 1), Eigen::Vector3d::Zero());
   const Aabb3 box = bounds(object);
 
   // The object's distance field (contacts, I) as generation computes it; a 5 cm grid with
   // room for the 2 m sensor around every root for env.
   const DistanceField df = object_distance_field(object, solid, 0.0, 1);
   std::vector<GlobalPose> poses = forward_kinematics(take.clip);
+  if (mirror)
+    for (GlobalPose& p : poses) p = mirrored(p);
   std::vector<Root> roots = roots_of(poses);
 
   auto distance = [&](const Eigen::Vector3d& p) { return std::min(df.at(p), p.y()); };
@@ -272,22 +277,25 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
       const bool solid = check_mesh(m).solid();
       meshes.emplace(t.object->mesh, std::make_pair(std::move(m), solid));
     }
-  std::vector<TakeFeatures> feats(read.takes.size());
+  // With mirroring, each take is followed by its mirror image (unit u = 2 i + 1).
+  const std::size_t copies = opt.mirror ? 2 : 1, units = read.takes.size() * copies;
+  std::vector<TakeFeatures> feats(units);
   std::mutex progress_mutex;
   std::size_t done = 0;
-  parallel_chunks(read.takes.size(), opt.threads, [&](std::size_t b, std::size_t e, int) {
-    for (std::size_t i = b; i < e; ++i) {
+  parallel_chunks(units, opt.threads, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t u = b; u < e; ++u) {
+      const Take& take = read.takes[u / copies];
+      const bool mirror = u % copies == 1;
       try {
-        feats[i] = compute_take(read.takes[i], meshes, opt);
+        feats[u] = compute_take(take, meshes, opt, mirror);
       } catch (const Error& err) {
-        feats[i].name = read.takes[i].name;
-        feats[i].skip_reason = err.what();
+        feats[u].name = take.name + (mirror ? kMirroredTakeSuffix : "");
+        feats[u].skip_reason = err.what();
       }
       if (opt.progress) {
         std::lock_guard<std::mutex> lock(progress_mutex);
         ++done;
-        opt.progress("dataset: " + std::to_string(done) + "/" + std::to_string(read.takes.size()) + " " +
-                     read.takes[i].name);
+        opt.progress("dataset: " + std::to_string(done) + "/" + std::to_string(units) + " " + feats[u].name);
       }
     }
   });
@@ -302,10 +310,13 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
   std::vector<fs::path> inputs;
   json takes_json = json::array();
   std::int32_t grid_rows = 0;
-  for (std::size_t i = 0; i < feats.size(); ++i) {
-    TakeFeatures& tf = feats[i];
-    inputs.push_back(read.takes[i].bvh);
-    inputs.push_back(read.takes[i].sidecar);
+  for (std::size_t u = 0; u < feats.size(); ++u) {
+    TakeFeatures& tf = feats[u];
+    const std::size_t i = u / copies;
+    if (u % copies == 0) {
+      inputs.push_back(read.takes[i].bvh);
+      inputs.push_back(read.takes[i].sidecar);
+    }
     if (!tf.skip_reason.empty()) {
       summary.skipped.emplace_back(tf.name, tf.skip_reason);
       continue;
@@ -359,10 +370,12 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
   }
   if (summary.takes == 0) throw Error(data_dir.string() + ": no usable takes (every take was skipped)");
   summary.data_hash = fnv1a_hex(inputs);
+  // Mirrored features are other training data from the same files: another hash.
+  if (opt.mirror) summary.data_hash = fnv1a_hex_of_text(summary.data_hash + "+mirrored");
   const auto N = static_cast<std::int64_t>(root.size() / 4);
 
   std::map<std::string, std::string> meta = {
-      {"waymark_features", "1"}, {"data_hash", summary.data_hash}, {"fps", "30"}};
+      {"waymark_features", "1"}, {"data_hash", summary.data_hash}, {"fps", "30"}, {"mirrored", opt.mirror ? "1" : "0"}};
   std::vector<std::pair<std::string, SafetensorsFile>> files;
   {
     SafetensorsFile f;
@@ -477,6 +490,7 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
   sj["waymark_features"] = 1;
   sj["data_dir"] = data_dir.filename().string();
   sj["data_hash"] = summary.data_hash;
+  sj["mirrored"] = opt.mirror;
   sj["takes"] = summary.takes;
   sj["frames"] = summary.frames;
   json samples = json::object();

@@ -14,6 +14,7 @@ struct DatasetBuildOptions {
   std::string bvh_units = "auto";                    // auto | m | cm | mm | in
   int goal_pose_stride = 3;                          // frames between goal-pose samples
   int infill_stride = 30;                            // frames between infilling windows
+  bool mirror = false;  // also each take reflected in x = 0, left and right swapped (NAME~mirrored)
   std::function<void(const std::string&)> progress;  // one line per take; may be empty
 };
 

@@ -106,11 +106,11 @@ GlobalPose default_standing_pose() {
 
 GenerateResult generate_motions(const Scene& scene, const ModelSet& models, const GenerateOptions& o,
                                 TimingContext* timing) {
-  const SceneObject* target = scene.target();
-  if (!target) throw Error(scene.file.path.string() + ": no object has \"target\": true", ErrorKind::Input);
+  if (scene.file.tasks.empty() && !scene.file.start_on)
+    throw Error(scene.file.path.string() + ": no object has \"target\": true and there are no \"tasks\"",
+                ErrorKind::Input);
   if (o.samples < 1) throw Error("--samples must be at least 1");
   if (o.steps < 1) throw Error("--steps must be at least 1");
-  const int action = target->spec.action == Action::Lie ? kLie : kSit;
 
   SamplePlans plans = plan_samples(scene, o, timing);
   SceneFeatures features;
@@ -120,13 +120,10 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
     features.inflated = &plans.plans[0].map->inflated;
   }
   const StageContext ctx{o, features, timing};
-  std::vector<Root> goal_roots;
-  for (std::size_t plan : plans.sample_plan) goal_roots.push_back(goal_root(plans.plans[plan]));
-
-  const std::vector<Vec> goal_poses = sample_goal_poses(models.vq, models.gpt, goal_roots, action, ctx);
+  const std::vector<InteractionPoses> goal_poses = sample_goal_poses(models.vq, models.gpt, plans, ctx);
   const Vec standing = pose_theta(default_standing_pose());
-  const Vec start_pose = o.start_pose ? pose_theta(*o.start_pose) : standing;
-  std::vector<Leg> legs = make_legs(plans, goal_roots, goal_poses, start_pose, standing, action, o.plan.milestones);
+  const std::optional<Vec> start_pose = o.start_pose ? std::optional<Vec>(pose_theta(*o.start_pose)) : std::nullopt;
+  std::vector<Leg> legs = make_legs(plans, goal_poses, start_pose, standing, o.plan.milestones);
   sample_milestone_points(models.points, legs, ctx);
   complete_trajectories(models.trajectory, legs, ctx);
   sample_milestone_poses(models.poses, legs, ctx);
@@ -137,13 +134,17 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
     ScopedTimer timer(timing, "assemble");
     for (int s = 0; s < o.samples; ++s) {
       GeneratedSample out = assemble_sample(legs, s, scene.file.floor);
+      const ScenePlan& plan = plans.plans[plans.sample_plan[static_cast<std::size_t>(s)]];
       if (o.foot_lock) {
-        const ScenePlan& plan = plans.plans[plans.sample_plan[static_cast<std::size_t>(s)]];
-        place_pelvis_on_anchor(out.clip, out.actions, plan.anchor.position);
+        for (const GeneratedTask& t : out.tasks)
+          place_pelvis_on_anchor(out.clip, out.actions, plan.tasks[static_cast<std::size_t>(t.task)].anchor.position,
+                                 0.5, 0.8, static_cast<std::size_t>(t.first_frame),
+                                 static_cast<std::size_t>(t.last_frame));
         place_seated_feet(out.clip, out.actions, scene.file.floor);
         lock_foot_contacts(out.clip, out.contacts, scene.file.floor, o.foot);
       }
-      out.anchor = plans.sample_anchor[static_cast<std::size_t>(s)];
+      out.anchors = plans.sample_anchors[static_cast<std::size_t>(s)];
+      out.anchor = out.anchors.front();
       out.plan = static_cast<int>(plans.sample_plan[static_cast<std::size_t>(s)]);
       result.samples.push_back(std::move(out));
     }

@@ -62,21 +62,32 @@ struct GenerateOptions {
 
 struct GeneratedLeg {
   std::string name;
+  int task = 0;                  // the interaction it approaches or leaves (ScenePlan::tasks)
   std::vector<Root> milestones;  // generated (world)
   int first_frame = 0;           // of the sample's clip
   int frames = 0;                // 60 (K − 1) + 1
 };
 
+// One interaction of a sample (ScenePlan::tasks[task]) and its frames.
+struct GeneratedTask {
+  int task = 0;
+  int first_frame = 0, last_frame = 0;  // the frames of its legs (approach and leave), inclusive
+  int interaction_frame = 0;            // the interaction pose: the approach's last frame (0 when seated at the start)
+};
+
 struct GeneratedSample {
-  int anchor = 0;  // candidate index
-  int plan = 0;    // index into GenerateResult::plans (the plan of that anchor)
+  int anchor = 0;            // the first interaction's anchor candidate
+  std::vector<int> anchors;  // every interaction's candidate
+  int plan = 0;              // index into GenerateResult::plans (the plan of those anchors)
   MotionClip clip;
   std::vector<Root> roots;
   std::vector<ActionWeights> actions;
   std::vector<std::array<double, kContacts>> contacts;
   std::vector<GeneratedLeg> legs;
+  std::vector<GeneratedTask> tasks;
+  std::vector<int> frame_task;  // per frame: the interaction of its leg (a leg's shared boundary frame: the earlier leg's)
   std::vector<int> milestone_frames;
-  int interaction_frame = 0;  // the goal-pose frame
+  int interaction_frame = 0;  // the first interaction's pose frame
 };
 
 struct GenerateResult {

@@ -43,14 +43,33 @@ json plan_to_json(const Scene& scene, const ScenePlan& plan, const PlanOptions& 
                {"inflated_cells", plan.map->inflated.map.blocked_count()},
                {"walkable_band", {opt.min_height, opt.max_height}},
                {"body_radius", opt.body_radius}};
-  j["target"] = {{"name", scene.target()->spec.name}, {"action", action_name(scene.target()->spec.action)}};
-  json cands = json::array();
-  for (const auto& a : plan.map->anchors) cands.push_back(anchor_json(a));
-  j["anchor"] = anchor_json(plan.anchor);
-  j["anchor_index"] = opt.anchor_index;
-  j["anchor_candidates"] = cands;
-  j["approach"] = point2(plan.approach);
-  j["start"] = {{"position", point2(plan.start)}, {"facing_deg", round_to(plan.start_facing_deg, 2)}};
+  // Every interaction in order (a seated start first); "target", "anchor", "approach" and
+  // "anchor_candidates" repeat the first one's (the one-target form's task).
+  json tasks = json::array();
+  for (std::size_t i = 0; i < plan.tasks.size(); ++i) {
+    const PlannedTask& t = plan.tasks[i];
+    json cands = json::array();
+    for (const auto& a : plan.map->anchors[i]) cands.push_back(anchor_json(a));
+    tasks.push_back({{"task", t.task < 0 ? json("start") : json(t.task)},
+                     {"object", scene.objects[static_cast<std::size_t>(t.object)].spec.name},
+                     {"action", action_name(t.action)},
+                     {"hold_s", round_to(t.hold_s, 3)},
+                     {"anchor", anchor_json(t.anchor)},
+                     {"anchor_index", t.anchor_index},
+                     {"anchor_candidates", cands},
+                     {"approach", point2(t.approach)}});
+  }
+  const PlannedTask& first = plan.first_task();
+  j["target"] = {{"name", scene.objects[static_cast<std::size_t>(first.object)].spec.name},
+                 {"action", action_name(first.action)}};
+  j["anchor"] = tasks[0]["anchor"];
+  j["anchor_index"] = first.anchor_index;
+  j["anchor_candidates"] = tasks[0]["anchor_candidates"];
+  j["approach"] = point2(first.approach);
+  j["tasks"] = tasks;
+  j["start"] = {{"position", point2(plan.start)},
+                {"facing_deg", round_to(plan.start_facing_deg, 2)},
+                {"seated", plan.seated_start}};
   if (plan.has_end) j["end"] = {{"position", point2(plan.end)}};
   json legs = json::array();
   for (const auto& leg : plan.legs) {
@@ -58,6 +77,7 @@ json plan_to_json(const Scene& scene, const ScenePlan& plan, const PlanOptions& 
     for (const auto& m : leg.milestones)
       ms.push_back({{"position", point2(m.position)}, {"facing_deg", round_to(m.facing_deg, 2)}});
     legs.push_back({{"name", leg.name},
+                    {"task", leg.task},
                     {"length_m", round_to(leg.length, 4)},
                     {"expanded", leg.expanded},
                     {"path", points2(leg.path)},
@@ -155,10 +175,9 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
   };
   runs(plan.map->inflated.map, "#f3d9b1");
   runs(plan.map->walkable, "#6b6b6b");
-  const char* colours[] = {"#1f77b4", "#2ca02c"};
   for (std::size_t li = 0; li < plan.legs.size(); ++li) {
     const auto& leg = plan.legs[li];
-    const char* col = colours[li % 2];
+    const char* col = leg.name == "approach" ? "#1f77b4" : "#2ca02c";
     s << "<g><title>" << xml_escape(leg.name) << " path, " << fmt(leg.length) << " m</title>"
       << "<polyline fill=\"none\" stroke=\"" << col << "\" stroke-opacity=\"0.35\" stroke-width=\"2\" points=\"";
     for (const auto& p : leg.grid_path) s << X(p.x()) << "," << Z(p.y()) << " ";
@@ -201,9 +220,19 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
       << "\" font-size=\"12\" fill=\"#000\" stroke=\"#fff\" stroke-width=\"3\" paint-order=\"stroke\">" << label
       << "</text>\n";
   };
-  marker(plan.start, "#ffffff", "start", 4);
-  marker({plan.anchor.position.x(), plan.anchor.position.z()}, "#d62728", "target", -6);
-  marker(plan.approach, "#ff9896", "approach", 14);
+  // One interaction: "target". A chain: its interactions numbered in order (a seated start
+  // is "start").
+  const bool chain = plan.tasks.size() > 1 || plan.seated_start;
+  if (!plan.seated_start) marker(plan.start, "#ffffff", "start", 4);
+  int number = 0;
+  for (const PlannedTask& t : plan.tasks) {
+    const std::string name = xml_escape(scene.objects[static_cast<std::size_t>(t.object)].spec.name);
+    const std::string label = !chain ? std::string("target")
+                              : t.task < 0 ? "start: " + std::string(action_name(t.action)) + " on " + name
+                                           : std::to_string(++number) + ": " + action_name(t.action) + " on " + name;
+    marker({t.anchor.position.x(), t.anchor.position.z()}, "#d62728", label.c_str(), -6);
+    marker(t.approach, "#ff9896", "approach", 14);
+  }
   if (plan.has_end) marker(plan.end, "#9467bd", "end", 4);
   s << "</g>\n";
 
@@ -254,8 +283,8 @@ std::string plan_to_svg(const Scene& scene, const ScenePlan& plan, const SvgSamp
        << fmt(lx + 14) << "\" y=\"" << fmt(ly) << "\">" << label << "</text>\n";
     lx += 24 + text_px(label);
   }
-  dot("#ffffff", "start");
-  dot("#d62728", "target (anchor)");
+  if (!plan.seated_start) dot("#ffffff", "start");
+  dot("#d62728", chain ? "interaction (anchor), in order" : "target (anchor)");
   dot("#ff9896", "approach");
   if (plan.has_end) dot("#9467bd", "end");
   for (std::size_t i = 0; i < n_samples; ++i) {

@@ -10,7 +10,7 @@ using nlohmann::json;
 
 const char* const kFramesCsvHeader =
     "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts,"
-    "below_floor_cm,obstacle_ratio,target_depth_cm,walking\n";
+    "below_floor_cm,obstacle_ratio,target_depth_cm,walking,task\n";
 
 json objects_json(const SceneIndex& index, const std::vector<const PenetrationReport*>& reps) {
   json objects = json::array();
@@ -47,7 +47,7 @@ json penetration_summary_json(const PenetrationReport& rep) {
 }
 
 void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& rep, const SceneIndex& index,
-                       double fps) {
+                       double fps, const std::vector<std::string>* frame_task) {
   char buf[256];
   for (std::size_t t = 0; t < rep.frames.size(); ++t) {
     const auto& f = rep.frames[t];
@@ -61,9 +61,9 @@ void append_frames_csv(std::ostream& csv, int sample, const PenetrationReport& r
                   f.action >= 0 ? kActionNames[static_cast<std::size_t>(f.action)] : "", f.ratio, f.max_depth_cm,
                   f.volume_cm3);
     csv << buf << hit;
-    std::snprintf(buf, sizeof buf, ",%.4f,%s,%.2f,%.6f,%.3f,%d\n", f.foot_slide_cm, contacts.c_str(), f.below_floor_cm,
+    std::snprintf(buf, sizeof buf, ",%.4f,%s,%.2f,%.6f,%.3f,%d,", f.foot_slide_cm, contacts.c_str(), f.below_floor_cm,
                   f.obstacle_ratio, f.target_depth_cm, f.walking ? 1 : 0);
-    csv << buf;
+    csv << buf << (frame_task && t < frame_task->size() ? (*frame_task)[t] : std::string()) << "\n";
   }
 }
 
@@ -73,31 +73,94 @@ json timings_json(const TimingContext& timing, int digits, const std::string& su
   return t;
 }
 
-InteractionOutcome sample_outcome(const GeneratedSample& sample, const ScenePlan& plan) {
+std::string task_name(const PlannedTask& task) { return task.task < 0 ? "start" : std::to_string(task.task); }
+
+std::vector<int> frame_targets(const GeneratedSample& sample, const ScenePlan& plan) {
+  std::vector<int> out;
+  out.reserve(sample.frame_task.size());
+  for (int t : sample.frame_task) out.push_back(plan.tasks[static_cast<std::size_t>(t)].object);
+  return out;
+}
+
+std::vector<std::string> frame_task_names(const GeneratedSample& sample, const ScenePlan& plan) {
+  std::vector<std::string> out;
+  out.reserve(sample.frame_task.size());
+  for (int t : sample.frame_task) out.push_back(task_name(plan.tasks[static_cast<std::size_t>(t)]));
+  return out;
+}
+
+SampleOutcome sample_outcome(const GeneratedSample& sample, const ScenePlan& plan) {
   // The written motion's roots (hips and shoulders of the written pose), as eval reads them.
   const std::vector<Root> roots = roots_of(forward_kinematics(sample.clip));
-  const AnchorGoal anchor{Eigen::Vector2d(plan.anchor.position.x(), plan.anchor.position.z()), plan.anchor.facing_deg};
-  return interaction_outcome(roots, sample.actions, anchor, plan.has_end);
+  SampleOutcome out;
+  out.success = !sample.tasks.empty();
+  for (std::size_t i = 0; i < sample.tasks.size(); ++i) {
+    const GeneratedTask& gt = sample.tasks[i];
+    const PlannedTask& t = plan.tasks[static_cast<std::size_t>(gt.task)];
+    const auto b = static_cast<std::size_t>(gt.first_frame), e = static_cast<std::size_t>(gt.last_frame) + 1;
+    const std::vector<Root> r(roots.begin() + static_cast<long>(b), roots.begin() + static_cast<long>(e));
+    const std::vector<ActionWeights> a(sample.actions.begin() + static_cast<long>(b),
+                                       sample.actions.begin() + static_cast<long>(e));
+    const AnchorGoal anchor{Eigen::Vector2d(t.anchor.position.x(), t.anchor.position.z()), t.anchor.facing_deg};
+    // An interaction is left when a leg leaves it: every one but the last, unless there is an end.
+    const bool leaves = i + 1 < sample.tasks.size() || plan.has_end;
+    InteractionOutcome o = interaction_outcome(r, a, anchor, leaves);
+    if (o.goal) o.goal->frame += b;
+    out.success = out.success && o.success;
+    out.tasks.push_back(o);
+  }
+  return out;
 }
 
 json generated_sample_json(std::size_t index, const GeneratedSample& smp, const PenetrationReport& rep,
-                           const InteractionOutcome& outcome) {
+                           const SampleOutcome& outcome, const Scene& scene, const ScenePlan& plan) {
   json sj = penetration_summary_json(rep);
+  const InteractionOutcome& first = outcome.first();
   sj["sample"] = index;
   sj["anchor"] = smp.anchor;
-  sj["pe_cm"] = outcome.goal ? json(round_to(outcome.goal->pe_cm, 2)) : json(nullptr);
-  sj["re_deg"] = outcome.goal ? json(round_to(outcome.goal->re_deg, 2)) : json(nullptr);
-  sj["interaction_peak"] = round_to(outcome.peak, 3);
-  sj["interaction_last"] = round_to(outcome.last, 3);
+  sj["pe_cm"] = first.goal ? json(round_to(first.goal->pe_cm, 2)) : json(nullptr);
+  sj["re_deg"] = first.goal ? json(round_to(first.goal->re_deg, 2)) : json(nullptr);
+  sj["interaction_peak"] = round_to(first.peak, 3);
+  sj["interaction_last"] = round_to(first.last, 3);
   sj["success"] = outcome.success;
   json legs = json::array();
-  for (const auto& l : smp.legs) legs.push_back({{"name", l.name}, {"first_frame", l.first_frame}, {"frames", l.frames}});
+  for (const auto& l : smp.legs)
+    legs.push_back({{"name", l.name},
+                    {"task", task_name(plan.tasks[static_cast<std::size_t>(l.task)])},
+                    {"first_frame", l.first_frame},
+                    {"frames", l.frames}});
   sj["legs"] = legs;
+  sj["tasks"] = tasks_json(smp, outcome, scene, plan);
   return sj;
 }
 
+json tasks_json(const GeneratedSample& smp, const SampleOutcome& outcome, const Scene& scene, const ScenePlan& plan) {
+  json tasks = json::array();
+  for (std::size_t i = 0; i < smp.tasks.size(); ++i) {
+    const GeneratedTask& gt = smp.tasks[i];
+    const PlannedTask& t = plan.tasks[static_cast<std::size_t>(gt.task)];
+    const InteractionOutcome& o = outcome.tasks[i];
+    tasks.push_back({{"task", task_name(t)},
+                     {"object", scene.objects[static_cast<std::size_t>(t.object)].spec.name},
+                     {"action", action_name(t.action)},
+                     {"first_frame", gt.first_frame},
+                     {"last_frame", gt.last_frame},
+                     {"interaction_frame", gt.interaction_frame},
+                     {"anchor",
+                      {{"position",
+                        {round_to(t.anchor.position.x(), 4), round_to(t.anchor.position.y(), 4),
+                         round_to(t.anchor.position.z(), 4)}},
+                       {"facing_deg", round_to(t.anchor.facing_deg, 2)},
+                       {"candidate", t.anchor_index}}},
+                     {"success", o.success},
+                     {"pe_cm", o.goal ? json(round_to(o.goal->pe_cm, 2)) : json(nullptr)},
+                     {"re_deg", o.goal ? json(round_to(o.goal->re_deg, 2)) : json(nullptr)}});
+  }
+  return tasks;
+}
+
 json motion_sidecar_json(const Scene& scene, std::size_t si, const GeneratedSample& smp, const ScenePlan& plan,
-                         std::uint64_t seed) {
+                         const SampleOutcome& outcome, std::uint64_t seed) {
   json roots = json::array(), contacts = json::array(), names = json::array(), values = json::array();
   for (std::size_t f = 0; f < smp.roots.size(); ++f) {
     roots.push_back({round_to(smp.roots[f].position.x(), 4), round_to(smp.roots[f].position.y(), 4),
@@ -117,7 +180,11 @@ json motion_sidecar_json(const Scene& scene, std::size_t si, const GeneratedSamp
     json m = json::array();
     for (const auto& mr : l.milestones)
       m.push_back({round_to(mr.position.x(), 4), round_to(mr.position.y(), 4), round_to(mr.facing_deg(), 2)});
-    legs_out.push_back({{"name", l.name}, {"first_frame", l.first_frame}, {"frames", l.frames}, {"milestones", m}});
+    legs_out.push_back({{"name", l.name},
+                        {"task", task_name(plan.tasks[static_cast<std::size_t>(l.task)])},
+                        {"first_frame", l.first_frame},
+                        {"frames", l.frames},
+                        {"milestones", m}});
   }
   // The plan this sample followed: its A* path and guide milestones per leg.
   json plan_legs = json::array();
@@ -126,8 +193,12 @@ json motion_sidecar_json(const Scene& scene, std::size_t si, const GeneratedSamp
     for (const auto& p : pl.path) path.push_back({round_to(p.x(), 3), round_to(p.y(), 3)});
     for (const auto& gm : pl.milestones)
       guide.push_back({round_to(gm.position.x(), 3), round_to(gm.position.y(), 3), round_to(gm.facing_deg, 2)});
-    plan_legs.push_back({{"name", pl.name}, {"path", path}, {"guide_milestones", guide}});
+    plan_legs.push_back({{"name", pl.name},
+                         {"task", task_name(plan.tasks[static_cast<std::size_t>(pl.task)])},
+                         {"path", path},
+                         {"guide_milestones", guide}});
   }
+  const PlannedTask& first = plan.first_task();
   json plan_j = {{"start", {round_to(plan.start.x(), 4), round_to(plan.start.y(), 4)}},
                  {"end", plan.has_end ? json({round_to(plan.end.x(), 4), round_to(plan.end.y(), 4)}) : json()},
                  {"legs", plan_legs}};
@@ -136,12 +207,15 @@ json motion_sidecar_json(const Scene& scene, std::size_t si, const GeneratedSamp
           {"frames", smp.clip.frames.size()},
           {"valid_ranges", json::array({json::array({1, smp.clip.frames.size()})})},
           {"labels", {{"names", names}, {"values", values}}},
-          {"object", {{"name", scene.target()->spec.name}, {"mesh", nullptr}}},
+          // The first interaction's object and goal (the dataset sidecar's keys); "tasks" has them all.
+          {"object", {{"name", scene.objects[static_cast<std::size_t>(first.object)].spec.name}, {"mesh", nullptr}}},
           {"interaction_goal",
            {{"position",
-             {round_to(plan.anchor.position.x(), 4), round_to(plan.anchor.position.y(), 4),
-              round_to(plan.anchor.position.z(), 4)}},
-            {"facing_deg", round_to(plan.anchor.facing_deg, 2)}}},
+             {round_to(first.anchor.position.x(), 4), round_to(first.anchor.position.y(), 4),
+              round_to(first.anchor.position.z(), 4)}},
+            {"facing_deg", round_to(first.anchor.facing_deg, 2)}}},
+          {"tasks", tasks_json(smp, outcome, scene, plan)},
+          {"frame_task", frame_task_names(smp, plan)},
           {"seed", seed},
           {"sample", si},
           {"anchor", smp.anchor},

@@ -186,6 +186,19 @@ std::string build_view_html(const ViewOptions& o) {
                       {"path", leg.value("path", json::array())},
                       {"milestones", leg.value("guide_milestones", json::array())}});
     const json& goal = field<json>(side, "interaction_goal", side_path);
+    // The interactions (a chain has several): the timeline's task bands and the plan's anchors.
+    json tasks = json::array(), anchors = json::array();
+    for (const json& t : side.value("tasks", json::array())) {
+      if (!t.is_object()) continue;
+      tasks.push_back({{"task", t.value("task", json(""))},
+                       {"object", t.value("object", "")},
+                       {"action", t.value("action", "")},
+                       {"first", t.value("first_frame", 0)},
+                       {"last", t.value("last_frame", 0)}});
+      const json& a = t.value("anchor", json::object());
+      if (a.is_object() && a.contains("position")) anchors.push_back(a["position"]);
+    }
+    if (anchors.empty()) anchors.push_back(goal.value("position", json::array({0, 0, 0})));
     samples.push_back({{"name", name},
                        {"fps", clip.fps},
                        {"frames", clip.frames.size()},
@@ -198,11 +211,12 @@ std::string build_view_html(const ViewOptions& o) {
                        {"trajectory", trajectory},
                        {"pct_penetrating", rs.value("pct_frames_penetrating", 0.0)},
                        {"success", rs.value("success", false)},
+                       {"tasks", tasks},
                        {"plan",
                         {{"legs", legs},
                          {"start", plan.value("start", json::array({0, 0}))},
                          {"end", plan.value("end", json())},
-                         {"anchor", goal.value("position", json::array({0, 0, 0}))}}}});
+                         {"anchors", anchors}}}});
   }
   const json data = {{"title", "Waymark · " + scene_path.filename().string() + " · " + std::to_string(samples.size()) +
                                    (samples.size() == 1 ? " sample" : " samples")},

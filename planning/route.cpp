@@ -112,10 +112,99 @@ PlannedLeg make_leg(const char* name, const GridGeometry2& g, const GridView& in
 
 }  // namespace
 
-PlanningMap build_planning_map(const Scene& scene, const PlanOptions& opt, TimingContext* timing) {
+namespace {
+
+// Where an interaction's object stands (its box centre on the floor), for the finder's
+// facing hint of the next interaction.
+Eigen::Vector2d object_centre(const Scene& scene, int object) {
+  const Aabb3& b = scene.objects[static_cast<std::size_t>(object)].box;
+  return {0.5 * (b.min.x() + b.max.x()), 0.5 * (b.min.z() + b.max.z())};
+}
+
+// Cuts a path at `at` metres along it: the part before (ending at the cut point) and after.
+std::pair<std::vector<Eigen::Vector2d>, std::vector<Eigen::Vector2d>> cut_path(const std::vector<Eigen::Vector2d>& p,
+                                                                                double at) {
+  std::vector<Eigen::Vector2d> a{p.front()}, b;
+  double run = 0;
+  std::size_t i = 1;
+  for (; i < p.size(); ++i) {
+    const double seg = (p[i] - p[i - 1]).norm();
+    if (run + seg >= at && seg > 0) {
+      const Eigen::Vector2d m = p[i - 1] + (at - run) / seg * (p[i] - p[i - 1]);
+      push_unique(a, m);
+      b.push_back(m);
+      break;
+    }
+    run += seg;
+    push_unique(a, p[i]);
+  }
+  if (b.empty()) b.push_back(p.back());
+  for (; i < p.size(); ++i) push_unique(b, p[i]);
+  return {a, b};
+}
+
+double direction_deg(const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
+  const Eigen::Vector2d d = to - from;
+  return facing_deg_of(d.norm() > 1e-9 ? d.normalized() : Eigen::Vector2d(0, 1));
+}
+
+}  // namespace
+
+std::vector<PlannedTask> plan_interactions(const SceneFile& file) {
+  std::vector<PlannedTask> out;
+  if (file.start_on) {
+    PlannedTask t;
+    t.task = -1;
+    t.object = file.start_on->object;
+    t.action = file.start_on->action;
+    t.hold_s = file.start_on->hold_s;
+    t.label = "start.on";
+    out.push_back(t);
+  }
+  for (std::size_t i = 0; i < file.tasks.size(); ++i) {
+    PlannedTask t;
+    t.task = static_cast<int>(i);
+    t.object = file.tasks[i].object;
+    t.action = file.tasks[i].action;
+    t.hold_s = file.tasks[i].hold_s;
+    t.label = file.task_list ? "tasks[" + std::to_string(i) + "]" : "target";
+    out.push_back(t);
+  }
+  return out;
+}
+
+std::vector<Anchor> interaction_anchors(const Scene& scene, const std::vector<PlannedTask>& tasks, std::size_t i) {
+  std::optional<Eigen::Vector2d> hint;
+  if (i > 0)
+    hint = object_centre(scene, tasks[i - 1].object);
+  else if (scene.file.start)
+    hint = scene.file.start->position;
+  else if (tasks.size() > 1)
+    hint = object_centre(scene, tasks[1].object);
+  else if (scene.file.end)
+    hint = scene.file.end->position;
+  const TaskSpec spec =
+      tasks[i].task < 0 ? *scene.file.start_on : scene.file.tasks[static_cast<std::size_t>(tasks[i].task)];
+  const std::string what = tasks[i].label == "target" ? "target " : tasks[i].label + ": ";
+  return task_anchors(scene, spec, what, hint);
+}
+
+namespace {
+
+void check_plannable(const Scene& scene) {
   const std::string file = scene.file.path.string() + ": ";
-  if (!scene.file.start) throw Error(file + "\"start\" is required for planning");
-  if (!scene.target()) throw Error(file + "no object has \"target\": true (planning needs one)", ErrorKind::Input);
+  if (!scene.file.start && !scene.file.start_on) throw Error(file + "\"start\" is required for planning");
+  if (scene.file.tasks.empty() && !scene.file.start_on)
+    throw Error(file + "no object has \"target\": true and there are no \"tasks\" (planning needs one)",
+                ErrorKind::Input);
+  if (scene.file.tasks.empty() && !scene.file.end)
+    throw Error(file + "a seated start with no \"tasks\" needs an \"end\" to walk to", ErrorKind::Input);
+}
+
+}  // namespace
+
+PlanningMap build_planning_map(const Scene& scene, const PlanOptions& opt, TimingContext* timing) {
+  check_plannable(scene);
   if (!(opt.body_radius >= 0)) throw Error("body radius must not be negative");
   PlanningMap map;
   std::vector<VoxelizeInput> inputs;
@@ -135,7 +224,10 @@ PlanningMap build_planning_map(const Scene& scene, const PlanOptions& opt, Timin
   }
   {
     ScopedTimer t(timing, "anchors");
-    map.anchors = target_anchors(scene);
+    // Each interaction's finder faces objects without a back towards where the character
+    // comes from: the start, or the previous interaction's object.
+    const std::vector<PlannedTask> tasks = plan_interactions(scene.file);
+    for (std::size_t i = 0; i < tasks.size(); ++i) map.anchors.push_back(interaction_anchors(scene, tasks, i));
   }
   return map;
 }
@@ -147,24 +239,46 @@ ScenePlan plan_scene(const Scene& scene, const PlanOptions& opt, TimingContext* 
 ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map, const PlanOptions& opt,
                       TimingContext* timing) {
   const std::string file = scene.file.path.string() + ": ";
-  if (!scene.file.start) throw Error(file + "\"start\" is required for planning");
-  if (!scene.target()) throw Error(file + "no object has \"target\": true (planning needs one)", ErrorKind::Input);
+  check_plannable(scene);
   ScenePlan plan;
   plan.map = std::move(map);
   const PlanningMap& m = *plan.map;
-  if (opt.anchor_index < 0 || opt.anchor_index >= static_cast<int>(m.anchors.size()))
-    throw Error("anchor index " + std::to_string(opt.anchor_index) + " is out of range: the target has " +
-                    std::to_string(m.anchors.size()) + " anchor candidates",
-                ErrorKind::Plan);
-  plan.anchor = m.anchors[static_cast<std::size_t>(opt.anchor_index)];
+  plan.tasks = plan_interactions(scene.file);
+  plan.seated_start = scene.file.start_on.has_value();
+  if (m.anchors.size() != plan.tasks.size()) throw Error(file + "the planning map was built for another scene");
+  for (std::size_t i = 0; i < plan.tasks.size(); ++i) {
+    PlannedTask& t = plan.tasks[i];
+    const int a = i < opt.task_anchors.size() ? opt.task_anchors[i] : opt.anchor_index;
+    const auto& cands = m.anchors[i];
+    if (a < 0 || a >= static_cast<int>(cands.size()))
+      throw Error("anchor index " + std::to_string(a) + " is out of range: " +
+                      (t.label == "target" ? std::string("the target") : t.label) + " has " +
+                      std::to_string(cands.size()) + " anchor candidates",
+                  ErrorKind::Plan);
+    t.anchor = cands[static_cast<std::size_t>(a)];
+    t.anchor_index = a;
+  }
 
-  ScopedTimer t(timing, "plan");
+  ScopedTimer timer(timing, "plan");
   const GridGeometry2& g = m.walkable.geom;
   const GridView inflated = view_of(m.inflated.map);
-  Eigen::Vector2d start_pt;
-  Eigen::Vector2i start_c =
-      place_endpoint(scene, plan, opt, scene.file.start->position, "start", &start_pt, &plan.warnings);
-  plan.start = scene.file.start->position;
+  auto anchor2 = [](const PlannedTask& t) { return Eigen::Vector2d(t.anchor.position.x(), t.anchor.position.z()); };
+  auto name_of = [&](const PlannedTask& t) {
+    return scene.objects[static_cast<std::size_t>(t.object)].spec.name;
+  };
+  // "target object "sofa"" (one-target form) or "tasks[1] ("sofa")".
+  auto describe = [&](const PlannedTask& t) {
+    return t.label == "target" ? "target object \"" + name_of(t) + "\"" : t.label + " (\"" + name_of(t) + "\")";
+  };
+
+  Eigen::Vector2d start_pt = Eigen::Vector2d::Zero();
+  Eigen::Vector2i start_c(0, 0);
+  if (scene.file.start) {
+    start_c = place_endpoint(scene, plan, opt, scene.file.start->position, "start", &start_pt, &plan.warnings);
+    plan.start = scene.file.start->position;
+  } else {
+    plan.start = anchor2(plan.tasks.front());
+  }
   Eigen::Vector2i end_c(0, 0);
   Eigen::Vector2d end_pt = Eigen::Vector2d::Zero();
   if (scene.file.end) {
@@ -173,70 +287,123 @@ ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map
     plan.has_end = true;
   }
 
-  // The approach: the first free cell in front of the anchor (straight ahead first, then
-  // fanning out to ±90°).
-  const Eigen::Vector2d anchor2(plan.anchor.position.x(), plan.anchor.position.z());
-  const std::string target_name = scene.target()->spec.name;
-  bool found = false;
-  Eigen::Vector2i approach_c(0, 0);
-  // Sitting: straight ahead of the seat. Lying: the anchor faces along the bed, so the
-  // approach is beside it, on the side towards the start.
-  double base_deg = plan.anchor.facing_deg;
-  if (scene.target()->spec.action == Action::Lie) {
-    const Eigen::Vector2d to_start = scene.file.start->position - anchor2;
-    const Eigen::Vector2d left = facing_vector(base_deg - 90), right = facing_vector(base_deg + 90);
-    base_deg += left.dot(to_start) > right.dot(to_start) ? -90 : 90;
-  }
-  for (int k = 0; k <= 12 && !found; ++k) {
-    const double ang = (k % 2 ? 1 : -1) * 15.0 * ((k + 1) / 2);
-    const Eigen::Vector2d dir = facing_vector(base_deg + ang);
-    for (double d = g.cell; d <= 2.0 + 1e-9 && !found; d += g.cell) {
-      const Eigen::Vector2d p = anchor2 + d * dir;
-      if (!g.contains(p)) break;
-      Eigen::Vector2i c = g.cell_of(p);
-      if (!m.inflated.map.is_blocked(c.x(), c.y())) {
-        approach_c = c;
-        found = true;
+  // Each interaction's approach: the first free cell in front of the anchor (straight ahead
+  // first, then fanning out to ±90°). Sitting: straight ahead of the seat. Lying: the anchor
+  // faces along the bed, so the approach is beside it, on the side towards where the
+  // character comes from (the start or the previous interaction; the next one for a seated
+  // start).
+  std::vector<Eigen::Vector2i> approach_c(plan.tasks.size());
+  for (std::size_t i = 0; i < plan.tasks.size(); ++i) {
+    PlannedTask& t = plan.tasks[i];
+    const Eigen::Vector2d a2 = anchor2(t);
+    double base_deg = t.anchor.facing_deg;
+    if (t.action == Action::Lie) {
+      Eigen::Vector2d from = plan.start;
+      if (i > 0)
+        from = anchor2(plan.tasks[i - 1]);
+      else if (plan.seated_start)
+        from = i + 1 < plan.tasks.size() ? anchor2(plan.tasks[i + 1]) : plan.end;
+      const Eigen::Vector2d to_from = from - a2;
+      const Eigen::Vector2d left = facing_vector(base_deg - 90), right = facing_vector(base_deg + 90);
+      base_deg += left.dot(to_from) > right.dot(to_from) ? -90 : 90;
+    }
+    // A ray ends at the first obstacle beyond the object's own footprint: the approach is
+    // never found behind a wall (the final steps from it onto the object are not searched).
+    bool found = false;
+    for (int k = 0; k <= 12 && !found; ++k) {
+      const double ang = (k % 2 ? 1 : -1) * 15.0 * ((k + 1) / 2);
+      const Eigen::Vector2d dir = facing_vector(base_deg + ang);
+      bool left_object = false;
+      for (double d = g.cell; d <= 2.0 + 1e-9 && !found; d += g.cell) {
+        const Eigen::Vector2d p = a2 + d * dir;
+        if (!g.contains(p)) break;
+        Eigen::Vector2i c = g.cell_of(p);
+        if (m.walkable.is_blocked(c.x(), c.y())) {
+          if (left_object) break;
+          continue;
+        }
+        left_object = true;
+        if (!m.inflated.map.is_blocked(c.x(), c.y())) {
+          approach_c[i] = c;
+          found = true;
+        }
       }
     }
+    if (!found)
+      throw Error(file + describe(t) + ": no free floor within 2 m in front of its anchor " + fmt_point(a2) +
+                      " (is it against a wall or boxed in?)",
+                  ErrorKind::Plan);
+    t.approach = g.centre(approach_c[i].x(), approach_c[i].y());
   }
-  if (!found)
-    throw Error(file + "target object \"" + target_name + "\": no free floor within 2 m in front of its anchor " +
-                    fmt_point(anchor2) + " (is it against a wall or boxed in?)",
-                ErrorKind::Plan);
-  plan.approach = g.centre(approach_c.x(), approach_c.y());
 
-  const double start_facing = scene.file.start->facing_deg.value_or(facing_deg_of(
-      (plan.approach - start_pt).norm() > 1e-9 ? (plan.approach - start_pt).normalized() : Eigen::Vector2d(0, 1)));
-  plan.start_facing_deg = start_facing;
+  const std::string radius = std::to_string(opt.body_radius).substr(0, 4);
   AStar astar;
-
-  // Leg 1: start -> approach -> anchor.
-  {
-    AStarResult r = astar.search(inflated, start_c, approach_c);
+  // Leg 1: start -> approach -> anchor of the first interaction.
+  if (!plan.seated_start) {
+    const PlannedTask& t = plan.tasks.front();
+    plan.start_facing_deg = scene.file.start->facing_deg.value_or(direction_deg(start_pt, t.approach));
+    AStarResult r = astar.search(inflated, start_c, approach_c.front());
     if (!r.found)
-      throw Error(file + "no path from the start " + fmt_point(start_pt) + " to the approach of \"" + target_name +
-                      "\" " + fmt_point(plan.approach) + " for a body of radius " +
-                      std::to_string(opt.body_radius).substr(0, 4) + " m (" + std::to_string(r.expanded) +
-                      " cells searched)",
+      throw Error(file + "no path from the start " + fmt_point(start_pt) + " to the approach of " + describe(t) + " " +
+                      fmt_point(t.approach) + " for a body of radius " + radius + " m (" +
+                      std::to_string(r.expanded) + " cells searched)",
                   ErrorKind::Plan);
-    PlannedLeg leg = make_leg("approach", g, inflated, r, plan.start, anchor2);
-    leg.milestones = resample_milestones(leg.path, start_facing, plan.anchor.facing_deg, opt.milestones);
+    PlannedLeg leg = make_leg("approach", g, inflated, r, plan.start, anchor2(t));
+    leg.task = 0;
+    leg.milestones = resample_milestones(leg.path, plan.start_facing_deg, t.anchor.facing_deg, opt.milestones);
     plan.legs.push_back(std::move(leg));
+  } else {
+    plan.start_facing_deg = plan.tasks.front().anchor.facing_deg;
   }
-  // Leg 2: anchor -> approach -> end.
-  if (plan.has_end) {
-    AStarResult r = astar.search(inflated, approach_c, end_c);
+  // Transitions: one A* from approach to approach, cut at half its length.
+  for (std::size_t i = 0; i + 1 < plan.tasks.size(); ++i) {
+    const PlannedTask &a = plan.tasks[i], &b = plan.tasks[i + 1];
+    AStarResult r = astar.search(inflated, approach_c[i], approach_c[i + 1]);
     if (!r.found)
-      throw Error(file + "no path from the approach of \"" + target_name + "\" " + fmt_point(plan.approach) +
-                      " to the end " + fmt_point(end_pt) + " for a body of radius " +
-                      std::to_string(opt.body_radius).substr(0, 4) + " m",
+      throw Error(file + "no path from the approach of " + describe(a) + " " + fmt_point(a.approach) +
+                      " to the approach of " + describe(b) + " " + fmt_point(b.approach) + " for a body of radius " +
+                      radius + " m (" + std::to_string(r.expanded) + " cells searched)",
                   ErrorKind::Plan);
-    PlannedLeg leg = make_leg("leave", g, inflated, r, anchor2, plan.end);
+    const PlannedLeg whole = make_leg("transition", g, inflated, r, anchor2(a), anchor2(b));
+    auto [first, second] = cut_path(whole.path, 0.5 * whole.length);
+    const Eigen::Vector2d mid = first.back();
+    // The facing at the cut: the direction of travel through it.
+    const Eigen::Vector2d before = first.size() >= 2 ? first[first.size() - 2] : first.front();
+    const Eigen::Vector2d after = second.size() >= 2 ? second[1] : second.back();
+    const double mid_facing = direction_deg(before, after);
+    PlannedLeg leave, approach;
+    leave.name = "leave";
+    leave.task = static_cast<int>(i);
+    approach.name = "approach";
+    approach.task = static_cast<int>(i + 1);
+    // The A* cells go with the half of the path they are nearest to.
+    for (const auto& c : whole.grid_path)
+      ((c - mid).dot(after - before) <= 0 ? leave.grid_path : approach.grid_path).push_back(c);
+    leave.path = first;
+    approach.path = second;
+    leave.length = path_length(first);
+    approach.length = path_length(second);
+    leave.expanded = r.expanded;
+    leave.milestones = resample_milestones(leave.path, a.anchor.facing_deg, mid_facing, opt.milestones);
+    approach.milestones = resample_milestones(approach.path, mid_facing, b.anchor.facing_deg, opt.milestones);
+    plan.legs.push_back(std::move(leave));
+    plan.legs.push_back(std::move(approach));
+  }
+  // Last: the last interaction -> its approach -> end.
+  if (plan.has_end) {
+    const std::size_t last = plan.tasks.size() - 1;
+    const PlannedTask& t = plan.tasks[last];
+    AStarResult r = astar.search(inflated, approach_c[last], end_c);
+    if (!r.found)
+      throw Error(file + "no path from the approach of " + describe(t) + " " + fmt_point(t.approach) + " to the end " +
+                      fmt_point(end_pt) + " for a body of radius " + radius + " m",
+                  ErrorKind::Plan);
+    PlannedLeg leg = make_leg("leave", g, inflated, r, anchor2(t), plan.end);
+    leg.task = static_cast<int>(last);
     const Eigen::Vector2d last_dir = leg.path.back() - leg.path[leg.path.size() - 2];
     const double end_facing = scene.file.end->facing_deg.value_or(
         facing_deg_of(last_dir.norm() > 1e-9 ? last_dir.normalized() : Eigen::Vector2d(0, 1)));
-    leg.milestones = resample_milestones(leg.path, plan.anchor.facing_deg, end_facing, opt.milestones);
+    leg.milestones = resample_milestones(leg.path, t.anchor.facing_deg, end_facing, opt.milestones);
     plan.legs.push_back(std::move(leg));
   }
   for (const auto& leg : plan.legs)

@@ -1,10 +1,17 @@
 #pragma once
-// The scene planner: voxelize, build and inflate the walkable map, pick the target's anchor
-// and its approach (the first free cell in front of the anchor), then A* start → approach
-// and approach → end, string-pull both on the inflated map and resample them into guide
-// milestones. Leg 1 ends at the anchor (the final steps from the approach to the seat);
-// leg 2 starts there. Impossible tasks (start/end outside the bounds or inside an obstacle,
-// no approach, no path, no anchor) throw Error(Plan) with a message naming what failed.
+// The scene planner: voxelize, build and inflate the walkable map, pick each interaction's
+// anchor and its approach (the first free cell in front of the anchor), then A* between
+// them, string-pull on the inflated map and resample into guide milestones. The legs of a
+// plan, in order (formats.md, "Chains of interactions"):
+//   start → task 1          "approach" (none when the motion starts seated: `start.on`)
+//   task i → task i+1       one A* from approach to approach, cut at half its length into a
+//                           "leave" leg (task i → the midpoint) and an "approach" leg (the
+//                           midpoint → task i+1), so a transition never walks back and forth
+//   last task → end         "leave" (none without an end: the motion ends in the last task)
+// A seated start is the plan's first interaction (tasks[0] of the plan, scene task −1).
+// Approach legs end at their anchor (the final steps from the approach point onto the
+// object); leave legs start there. Impossible tasks (start/end outside the bounds or inside
+// an obstacle, no approach, no path, no anchor) throw Error(Plan) naming what failed.
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,7 +30,8 @@ struct PlanOptions {
   double body_radius = 0.25;  // inflation (m)
   double min_height = 0.2;    // walkable band above the floor (m)
   double max_height = 1.9;
-  int anchor_index = 0;   // which anchor candidate to approach
+  int anchor_index = 0;           // which anchor candidate of every interaction to take
+  std::vector<int> task_anchors;  // per interaction of the plan (seated start first): overrides anchor_index
   double max_snap = 0.5;  // a start/end within the inflation is moved to free space up to this far
   MilestoneOptions milestones;
   int threads = 0;
@@ -31,6 +39,7 @@ struct PlanOptions {
 
 struct PlannedLeg {
   std::string name;                        // "approach" or "leave"
+  int task = 0;                            // the interaction it approaches or leaves (ScenePlan::tasks)
   std::vector<Eigen::Vector2d> grid_path;  // A* cell centres (world x, z)
   std::vector<Eigen::Vector2d> path;       // smoothed, with the anchor end attached (world x, z)
   std::vector<GuideMilestone> milestones;
@@ -45,22 +54,47 @@ struct PlanningMap {
   OccupancyGrid occupancy;
   WalkableMap walkable;
   InflatedMap inflated;
-  std::vector<Anchor> anchors;  // every candidate, best first
+  // Per interaction of the plan (the seated start first, then the scene's tasks): every
+  // anchor candidate, best first.
+  std::vector<std::vector<Anchor>> anchors;
 };
+
+// One interaction of a plan: a task of the scene, or the seated start.
+struct PlannedTask {
+  int task = 0;  // index into SceneFile::tasks; −1 for the seated start (`start.on`)
+  int object = -1;
+  Action action = Action::Sit;
+  double hold_s = 0;
+  std::string label;  // "tasks[1]", "start.on" or "target", for messages
+  Anchor anchor;      // the chosen candidate
+  int anchor_index = 0;
+  Eigen::Vector2d approach = Eigen::Vector2d::Zero();  // the first free cell in front of the anchor
+};
+
+// The interactions of a scene in plan order (the seated start first), without anchors.
+std::vector<PlannedTask> plan_interactions(const SceneFile& file);
+// The anchor candidates of interaction i of `tasks` (plan_interactions), best first; where
+// the object has no back the finder faces where the character comes from (the start or
+// the previous interaction's object). Throws Error(Plan) naming the task when there is none.
+std::vector<Anchor> interaction_anchors(const Scene& scene, const std::vector<PlannedTask>& tasks, std::size_t i);
 PlanningMap build_planning_map(const Scene& scene, const PlanOptions& options = {}, TimingContext* timing = nullptr);
 
 struct ScenePlan {
   std::shared_ptr<const PlanningMap> map;  // shared by the plans of one scene
-  Anchor anchor;                           // the chosen candidate
-  Eigen::Vector2d approach = Eigen::Vector2d::Zero();
+  std::vector<PlannedTask> tasks;          // in order; tasks[0] is the seated start if there is one
+  bool seated_start = false;
+  // The start: the floor position (or, seated, the start anchor's floor point) and facing.
   Eigen::Vector2d start = Eigen::Vector2d::Zero(), end = Eigen::Vector2d::Zero();
   bool has_end = false;
   double start_facing_deg = 0;
   std::vector<PlannedLeg> legs;
   std::vector<std::string> warnings;
+
+  const PlannedTask& first_task() const { return tasks.front(); }
 };
 
-// The route toward options.anchor_index over a built map (A*, string pulling, milestones).
+// The route through the anchor candidates of options (anchor_index, task_anchors) over a
+// built map (A*, string pulling, milestones).
 ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map, const PlanOptions& options = {},
                       TimingContext* timing = nullptr);
 // build_planning_map, then plan_on_map.

@@ -336,27 +336,37 @@ std::vector<Anchor> find_anchors(const TriangleMesh& mesh, Action action, double
   return out;
 }
 
-std::vector<Anchor> target_anchors(const Scene& scene, const AnchorFinderOptions& options) {
-  const SceneObject* t = scene.target();
-  if (!t) throw Error(scene.file.path.string() + ": no object has \"target\": true", ErrorKind::Plan);
-  if (t->spec.anchor) {
+std::vector<Anchor> task_anchors(const Scene& scene, const TaskSpec& task, const std::string& what,
+                                 const std::optional<Eigen::Vector2d>& approach_hint,
+                                 const AnchorFinderOptions& options) {
+  if (task.object < 0 || task.object >= static_cast<int>(scene.objects.size()))
+    throw Error(scene.file.path.string() + ": " + what + ": no such object", ErrorKind::Plan);
+  const SceneObject& t = scene.objects[static_cast<std::size_t>(task.object)];
+  if (task.anchor) {
     Anchor a;
-    a.position = t->spec.anchor->position;
-    a.facing_deg = t->spec.anchor->facing_deg;
+    a.position = task.anchor->position;
+    a.facing_deg = task.anchor->facing_deg;
     a.surface_height = a.position.y() - scene.file.floor;
     a.score = 1;
     a.source = "scene file";
     return {a};
   }
-  std::optional<Eigen::Vector2d> hint;
-  if (scene.file.start) hint = scene.file.start->position;
   std::string why;
-  std::vector<Anchor> found = find_anchors(t->world, t->spec.action, scene.file.floor, hint, options, &why);
+  std::vector<Anchor> found = find_anchors(t.world, task.action, scene.file.floor, approach_hint, options, &why);
   if (found.empty())
-    throw Error(scene.file.path.string() + ": target object \"" + t->spec.name + "\" has no usable anchor to " +
-                    action_name(t->spec.action) + " on: " + why + " (give one with \"anchor\" in the scene file)",
+    throw Error(scene.file.path.string() + ": " + what + "object \"" + t.spec.name + "\" has no usable anchor to " +
+                    action_name(task.action) + " on: " + why + " (give one with \"anchor\" in the scene file)",
                 ErrorKind::Plan);
   return found;
+}
+
+std::vector<Anchor> target_anchors(const Scene& scene, const AnchorFinderOptions& options) {
+  if (scene.file.tasks.empty())
+    throw Error(scene.file.path.string() + ": no object has \"target\": true", ErrorKind::Plan);
+  std::optional<Eigen::Vector2d> hint;
+  if (scene.file.start) hint = scene.file.start->position;
+  return task_anchors(scene, scene.file.tasks.front(), scene.file.task_list ? "tasks[0]: " : "target ", hint,
+                      options);
 }
 
 }  // namespace waymark

@@ -44,8 +44,16 @@ std::vector<Anchor> find_anchors(const TriangleMesh& world_mesh, Action action, 
                                  const std::optional<Eigen::Vector2d>& approach_hint,
                                  const AnchorFinderOptions& options = {}, std::string* why = nullptr);
 
-// The target object's anchors: the scene file's anchor if it has one, else the finder's.
-// Throws Error(Plan) naming the object when there is no target or no usable anchor.
+// A task's anchors (its object, its action): the task's `anchor` if it has one, else the
+// finder's, facing towards `approach_hint` where the object has no back. Throws Error(Plan)
+// naming the object, after the prefix `what` (e.g. "tasks[1]: "), when there is no usable
+// anchor.
+std::vector<Anchor> task_anchors(const Scene& scene, const TaskSpec& task, const std::string& what,
+                                 const std::optional<Eigen::Vector2d>& approach_hint,
+                                 const AnchorFinderOptions& options = {});
+
+// The first task's anchors (the one-target form: the target object's), facing towards the
+// start. Throws Error(Plan) when there is no task or no usable anchor.
 std::vector<Anchor> target_anchors(const Scene& scene, const AnchorFinderOptions& options = {});
 
 }  // namespace waymark

@@ -154,6 +154,32 @@ class Reader {
   std::set<std::string> seen_;
 };
 
+Action read_action(Reader& r, const std::string& k) {
+  const std::string a = r.string(k);
+  if (a == "sit") return Action::Sit;
+  if (a == "lie") return Action::Lie;
+  r.fail_msg(r.key(k), "expected \"sit\" or \"lie\", got \"" + a + "\"");
+}
+
+AnchorSpec read_anchor(Reader a) {
+  a.allow({"position", "facing_deg"});
+  AnchorSpec an;
+  an.position = a.vec<3>("position");
+  an.facing_deg = a.number("facing_deg");
+  a.finish();
+  return an;
+}
+
+// An object named by a task or a seated start: its index, or an error naming the key.
+int object_named(Reader& r, const std::string& k, const std::vector<SceneObjectSpec>& objects) {
+  const std::string name = r.string(k);
+  for (std::size_t i = 0; i < objects.size(); ++i)
+    if (objects[i].name == name) return static_cast<int>(i);
+  std::string list;
+  for (const auto& o : objects) list += (list.empty() ? "\"" : ", \"") + o.name + "\"";
+  r.fail_msg(r.key(k), "no object is named \"" + name + "\"" + (list.empty() ? "" : " (objects: " + list + ")"));
+}
+
 FloorPose read_floor_pose(Reader r, bool facing_allowed) {
   r.allow({"position", "facing_deg"});
   FloorPose p;
@@ -179,7 +205,7 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
   scene.path = path;
   const fs::path base = path.parent_path();
   Reader r(path, doc, "");
-  r.allow({"waymark_scene", "units", "up", "floor", "objects", "start", "end", "bounds"});
+  r.allow({"waymark_scene", "units", "up", "floor", "objects", "tasks", "start", "end", "bounds"});
 
   const json& version = r.at("waymark_scene");
   if (!version.is_number_integer() || version.get<long long>() != 1)
@@ -264,33 +290,60 @@ SceneFile parse_scene_text(const std::string& text, const fs::path& path) {
     }
     obj.target = o.boolean_or("target", false);
     if (o.has("action")) {
-      std::string a = o.string("action");
-      if (a == "sit")
-        obj.action = Action::Sit;
-      else if (a == "lie")
-        obj.action = Action::Lie;
-      else
-        o.fail_msg(o.key("action"), "expected \"sit\" or \"lie\", got \"" + a + "\"");
+      obj.action = read_action(o, "action");
       if (!obj.target) o.fail_msg(o.key("action"), "only the target object takes an action");
     }
     if (o.has("anchor")) {
       if (!obj.target) o.fail_msg(o.key("anchor"), "only the target object takes an anchor");
-      Reader a = o.child("anchor");
-      a.allow({"position", "facing_deg"});
-      AnchorSpec an;
-      an.position = a.vec<3>("position");
-      an.facing_deg = a.number("facing_deg");
-      a.finish();
-      obj.anchor = an;
+      obj.anchor = read_anchor(o.child("anchor"));
     }
     o.finish();
     scene.objects.push_back(std::move(obj));
   }
   int targets = 0;
   for (const auto& o : scene.objects) targets += o.target ? 1 : 0;
-  if (targets > 1) r.fail_msg("objects", "more than one object has \"target\": true");
+  if (targets > 1)
+    r.fail_msg("objects", "more than one object has \"target\": true (a sequence of interactions is \"tasks\")");
 
-  if (r.has("start")) scene.start = read_floor_pose(r.child("start"), true);
+  if (r.has("tasks")) {
+    if (targets > 0)
+      r.fail_msg("tasks", "give either \"tasks\" or an object with \"target\": true, not both (object \"" +
+                              scene.objects[static_cast<std::size_t>(scene.target_index())].name + "\")");
+    const json& tasks = r.at("tasks");
+    if (!tasks.is_array()) r.fail("tasks", "an array of tasks", tasks);
+    if (tasks.empty()) r.fail_msg("tasks", "must list at least one task");
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      Reader t(path, tasks[i], "tasks[" + std::to_string(i) + "]");
+      t.allow({"target", "action", "hold_s", "anchor"});
+      TaskSpec task;
+      task.object = object_named(t, "target", scene.objects);
+      task.action = read_action(t, "action");
+      task.hold_s = t.number_or("hold_s", kDefaultHoldSeconds);
+      if (!(task.hold_s > 0)) t.fail_msg(t.key("hold_s"), "must be more than 0 seconds");
+      if (t.has("anchor")) task.anchor = read_anchor(t.child("anchor"));
+      t.finish();
+      scene.tasks.push_back(task);
+    }
+    scene.task_list = true;
+  } else if (targets == 1) {
+    const SceneObjectSpec& o = scene.objects[static_cast<std::size_t>(scene.target_index())];
+    scene.tasks.push_back({scene.target_index(), o.action, kDefaultHoldSeconds, o.anchor});
+  }
+
+  if (r.has("start")) {
+    Reader st = r.child("start");
+    if (st.raw().contains("on")) {
+      st.allow({"on", "action"});
+      TaskSpec on;
+      on.object = object_named(st, "on", scene.objects);
+      on.action = read_action(st, "action");
+      on.hold_s = kSeatedStartHoldSeconds;
+      st.finish();
+      scene.start_on = on;
+    } else {
+      scene.start = read_floor_pose(st, true);
+    }
+  }
   if (r.has("end")) scene.end = read_floor_pose(r.child("end"), true);
   if (r.has("bounds")) {
     Reader b = r.child("bounds");

@@ -44,18 +44,42 @@ struct Bounds2 {
   Eigen::Vector2d min, max;  // x, z
 };
 
+// Seconds an interaction is held before leaving it (`hold_s`, formats.md).
+constexpr double kDefaultHoldSeconds = 4.0;
+
+// One interaction of the motion: sit or lie on an object (formats.md, "Chains of
+// interactions"). The one-target form is one task.
+struct TaskSpec {
+  int object = -1;  // index into SceneFile::objects
+  Action action = Action::Sit;
+  double hold_s = kDefaultHoldSeconds;
+  std::optional<AnchorSpec> anchor;
+};
+
 struct SceneFile {
   std::filesystem::path path;
   double unit_scale = 1.0;  // mesh units -> metres
   UpAxis up = UpAxis::Y;
   double floor = 0.0;
   std::vector<SceneObjectSpec> objects;
+  // `start` as a floor position; or `start_on`: the motion begins in that interaction
+  // ("start": {"on": NAME, "action": ...}; its hold_s is kSeatedStartHoldSeconds).
   std::optional<FloorPose> start, end;
+  std::optional<TaskSpec> start_on;
+  // The interactions in order: `tasks`, or the object with "target": true as one task, or
+  // none (a scene to check or plan without a task).
+  std::vector<TaskSpec> tasks;
+  bool task_list = false;  // true when the file has `tasks` (false: the one-target form)
   std::optional<Bounds2> bounds;
 
-  // Index of the object with "target": true, or -1.
+  // Index of the object with "target": true (the one-target form), or -1.
   int target_index() const;
+  // The object of the first task, or -1 when there is none.
+  int first_task_object() const { return tasks.empty() ? -1 : tasks.front().object; }
 };
+
+// A seated or lying start is held this long before the character gets up.
+constexpr double kSeatedStartHoldSeconds = 2.0;
 
 SceneFile parse_scene_file(const std::filesystem::path& path);
 // Parses text as if read from `path` (used by tests and fuzzers).

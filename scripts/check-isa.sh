@@ -5,13 +5,23 @@
 # -Wmaybe-uninitialized positives inside Eigen's packet code that depend on -march) fails
 # here, not on a user's machine. Nothing is run: the binaries need that CPU.
 #   scripts/check-isa.sh [ARCH ...]   default: haswell (AVX2 + FMA) skylake-avx512
-# Builds in build-isa-ARCH (Release, no tests, benchmarks, viewer or trainer).
+# Builds in build-isa-ARCH (Release, no tests, benchmarks, viewer or trainer). An ARCH whose
+# vector extensions (the SSE/AVX/FMA/F16C macros Eigen chooses its packet code by) are this
+# machine's own is skipped: the main -Werror build (-march=native) compiled those code paths
+# (WAYMARK_ISA_ALL=1 builds it anyway).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 archs=("$@")
 if [ ${#archs[@]} -eq 0 ]; then archs=(haswell skylake-avx512); fi
+cxx=${CXX:-c++}
+vector_isa() { "$cxx" -march="$1" -dM -E -x c++ /dev/null | grep -oE '__(SSE[0-9_]*|SSSE3|AVX[0-9A-Z_]*|FMA|F16C)__' | sort | tr '\n' ' '; }
+native=$(vector_isa native)
 for arch in "${archs[@]}"; do
   dir="build-isa-$arch"
+  if [ "${WAYMARK_ISA_ALL:-0}" != 1 ] && [ "$(vector_isa "$arch")" = "$native" ]; then
+    echo "check-isa: -march=$arch: skipped, the vector extensions of this machine (-march=native: $native) — the main build compiled these code paths"
+    continue
+  fi
   start=$(date +%s)
   cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_ARCH="$arch" -DWAYMARK_WERROR=ON \
     -DWAYMARK_BUILD_TESTS=OFF -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_VIEWER=OFF -DWAYMARK_TRAINING=OFF > "$dir.configure.log" 2>&1 ||

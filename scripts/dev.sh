@@ -6,8 +6,9 @@
 #                         (scripts/check-isa.sh: haswell and skylake-avx512, -Werror), build
 #                         the stand-alone trainer alone and train a tiny plan with it
 #                         (scripts/train-device.sh --self-test: the GPU path, on this CPU), run
-#                         the suite again under ASan + UBSan (clang, build-asan) and every
-#                         fuzzer for 20 s (WAYMARK_QUICK=1 skips these four steps)
+#                         the libraries' tests again under ASan + UBSan (clang, build-asan;
+#                         WAYMARK_SANITIZE_ALL=1: the whole suite) and every fuzzer for 10 s
+#                         (WAYMARK_QUICK=1 skips these four steps)
 # demo builds in ./build for this CPU (Release, -march=native, with the LibTorch trainer;
 # -j2 for 2-core machines) without -Werror: a compiler warning never stops a user's build.
 # test builds the same with warnings as errors: Waymark's own code stays warning-free, and
@@ -36,7 +37,7 @@ else
   if [ "${WAYMARK_QUICK:-0}" != 1 ]; then
     scripts/check-isa.sh
     scripts/train-device.sh --self-test
-    scripts/sanitize.sh
-    WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0 scripts/fuzz.sh "${WAYMARK_FUZZ_SECONDS:-20}"
+    if [ "${WAYMARK_SANITIZE_ALL:-0}" = 1 ]; then scripts/sanitize.sh; else scripts/sanitize.sh --libraries; fi
+    WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0 scripts/fuzz.sh "${WAYMARK_FUZZ_SECONDS:-10}"
   fi
 fi

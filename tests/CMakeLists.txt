@@ -14,7 +14,8 @@ function(waymark_test name)
     WAYMARK_BINARY="$<TARGET_FILE:waymark>"
     WAYMARK_FURNITURE_BINARY="$<TARGET_FILE:waymark-make-furniture>")
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Each test carries its binary as label (ctest -L test_scene), for scripts/sanitize.sh --libraries.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${name})
 endfunction()
 
 waymark_test(test_scene

@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "core/packed_columns.h"
 #include "core/safetensors.h"
+#include "motion/skeleton.h"
 #include "motion/stage_layout.h"
 
 namespace waymark {
@@ -106,7 +107,7 @@ StageData StageData::to(const torch::Device& device) const {
 std::pair<StageData, StageData> split_holdout(const StageData& d, const std::vector<std::string>& holdout) {
   std::vector<std::int64_t> a, b;
   for (std::size_t i = 0; i < d.take.size(); ++i)
-    (std::find(holdout.begin(), holdout.end(), d.take[i]) != holdout.end() ? b : a)
+    (std::find(holdout.begin(), holdout.end(), unmirrored_take_name(d.take[i])) != holdout.end() ? b : a)
         .push_back(static_cast<std::int64_t>(i));
   if (a.empty()) throw Error("--holdout leaves no training samples");
   return {d.select(torch::tensor(a, torch::kInt64)),

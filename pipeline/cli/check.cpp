@@ -1,4 +1,6 @@
 // waymark check SCENE MOTION.bvh [-o DIR]: per-frame penetration of any motion into a scene.
+#include <cstdlib>
+#include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -29,6 +31,47 @@ struct CheckCliOptions {
   bool json = false;
 };
 
+// A chain of interactions (tasks, a seated start): each frame's target is its task's object —
+// from the sidecar of a generated motion (frame_task: "start" or the task's index), else the
+// interaction object nearest to the frame's root. Empty for one-target scenes (one target).
+std::vector<int> chain_frame_targets(const Scene& scene, const MotionClip& clip, const std::vector<std::string>& frame_task) {
+  const SceneFile& f = scene.file;
+  if (!f.task_list && !f.start_on) return {};
+  std::vector<int> out;
+  if (frame_task.size() == clip.frames.size()) {
+    for (const std::string& t : frame_task) {
+      if (t == "start" && f.start_on) {
+        out.push_back(f.start_on->object);
+        continue;
+      }
+      char* end = nullptr;
+      const long k = std::strtol(t.c_str(), &end, 10);
+      out.push_back(!t.empty() && *end == 0 && k >= 0 && k < static_cast<long>(f.tasks.size())
+                        ? f.tasks[static_cast<std::size_t>(k)].object
+                        : -1);
+    }
+    return out;
+  }
+  std::vector<int> objects;
+  if (f.start_on) objects.push_back(f.start_on->object);
+  for (const TaskSpec& t : f.tasks) objects.push_back(t.object);
+  for (const Root& r : roots_of(forward_kinematics(clip))) {
+    int best = -1;
+    double best_d = 1e300;
+    for (int o : objects) {
+      const Aabb3& b = scene.objects[static_cast<std::size_t>(o)].box;
+      const Eigen::Vector2d lo(b.min.x(), b.min.z()), hi(b.max.x(), b.max.z());
+      const double d = (r.position.cwiseMax(lo).cwiseMin(hi) - r.position).norm();
+      if (d < best_d) {
+        best_d = d;
+        best = o;
+      }
+    }
+    out.push_back(best);
+  }
+  return out;
+}
+
 int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& out, std::ostream& err) {
   TimingContext timing;
   SceneLoadOptions lo;
@@ -37,6 +80,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   if (scene.objects.empty()) throw Error(o.scene + ": the scene has no objects to check against");
   MotionClip clip;
   std::vector<ActionWeights> actions;
+  std::vector<std::string> frame_task;  // a generated motion's sidecar: each frame's task
   {
     ScopedTimer t(&timing, "motion_load");
     const fs::path sidecar = fs::path(o.motion).replace_extension(".json");
@@ -44,6 +88,10 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
       Take take = read_take(o.motion, parse_length_unit(o.bvh_units));
       clip = take.clip;
       actions = take.actions;
+      std::ifstream in(sidecar);
+      const json sj = json::parse(in, nullptr, false);
+      if (sj.is_object() && sj.contains("frame_task") && sj["frame_task"].is_array())
+        for (const auto& v : sj["frame_task"]) frame_task.push_back(v.is_string() ? v.get<std::string>() : "");
     } else {
       BvhImportOptions bo;
       bo.units = parse_length_unit(o.bvh_units);
@@ -69,6 +117,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
     PenetrationOptions po;
     po.threads = g.threads;
     po.target = scene.target_index();
+    po.frame_target = chain_frame_targets(scene, clip, frame_task);
     // Long motions report their progress (one updating line on a terminal).
     const auto progress = progress_printer(g, err);
     if (progress && clip.frames.size() >= 2000)
@@ -85,7 +134,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
   // by the one rule (motion/metrics.h) against the target's anchor — the scene file's, else
   // the finder's candidate nearest to where the motion interacts.
   std::optional<InteractionOutcome> outcome;
-  if (!actions.empty() && scene.target()) {
+  if (!actions.empty() && scene.target() && !scene.file.task_list && !scene.file.start_on) {
     std::vector<Anchor> anchors;
     try {
       anchors = target_anchors(scene);
@@ -127,7 +176,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
                  {"samples", json::array({summary})}};
   std::ostringstream csv;
   csv << kFramesCsvHeader;
-  append_frames_csv(csv, 0, rep, index, clip.fps);
+  append_frames_csv(csv, 0, rep, index, clip.fps, frame_task.size() == clip.frames.size() ? &frame_task : nullptr);
   if (!o.out_dir.empty()) {
     ensure_output_dir(o.out_dir);
     AtomicOutputSet files;
@@ -149,8 +198,10 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
       << "  mean ratio " << std::setprecision(4) << s.mean_ratio << ", max " << s.max_ratio << std::setprecision(2)
       << ", max depth " << s.max_depth_cm << " cm, max volume " << s.max_volume_cm3 << " cm³\n"
       << "  obstacle frames " << s.pct_frames_obstacle << " %"
-      << (scene.target() ? " (every object but the target \"" + scene.target()->spec.name + "\")"
-                         : " (every object: the scene names no target)");
+      << (scene.file.task_list || scene.file.start_on
+              ? std::string(" (every object but the target of each frame's task)")
+          : scene.target() ? " (every object but the target \"" + scene.target()->spec.name + "\")"
+                           : " (every object: the scene names no target)");
   if (scene.target())
     out << ", in the target deeper than 3 cm " << s.pct_frames_target_beyond_contact << " % (max "
         << s.max_target_depth_cm << " cm)";

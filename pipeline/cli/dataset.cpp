@@ -20,7 +20,7 @@ namespace {
 
 struct DatasetCliOptions {
   std::string data_dir, out_dir, bvh_units = "auto";
-  bool json = false;
+  bool json = false, mirror = false;
 };
 
 // `dataset scene`: the situation of a mocap take as a scene file — its object (the target,
@@ -84,6 +84,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
   opt.threads = g.threads;
   opt.progress = progress_printer(g, err);
   opt.bvh_units = o.bvh_units;
+  opt.mirror = o.mirror;
   const auto t0 = std::chrono::steady_clock::now();
   DatasetBuildSummary s = build_dataset(o.data_dir, o.out_dir, opt);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -92,6 +93,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
     json j = {{"takes", s.takes},
               {"frames", s.frames},
               {"data_hash", s.data_hash},
+              {"mirrored", o.mirror},
               {"files", s.files},
               {"seconds", round_to(secs, 2)}};
     for (const auto& [k, v] : s.samples) j["samples"][k] = v;
@@ -101,7 +103,8 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
     return 0;
   }
   if (g.quiet) return 0;
-  out << "built " << o.out_dir << " from " << s.takes << " takes (" << s.frames << " frames) in " << std::fixed
+  out << "built " << o.out_dir << " from " << s.takes << (o.mirror ? " takes (half of them mirror images)" : " takes")
+      << " (" << s.frames << " frames) in " << std::fixed
       << std::setprecision(1) << secs << " s, data hash " << s.data_hash << "\n";
   for (const auto& [k, v] : s.samples) out << "  " << std::left << std::setw(18) << k << v << " samples\n";
   for (const auto& [k, v] : s.skipped) out << "  skipped " << k << ": " << v << "\n";
@@ -136,6 +139,8 @@ void add_dataset(CLI::App& app, const GlobalOptions& g, const Io& io, std::vecto
   CLI::App* dbuild = dataset->add_subcommand("build", "Write the training arrays of every model stage");
   dbuild->add_option("DATA_DIR", dso->data_dir, "Dataset folder (BVH + JSON takes, as formats.md)")->required();
   dbuild->add_option("-o,--out", dso->out_dir, "Output folder for the feature files")->required();
+  dbuild->add_flag("--mirror", dso->mirror,
+                   "Mirror augmentation: also every take reflected left to right (NAME~mirrored, held out with NAME)");
   dbuild->add_flag("--json", dso->json, "Machine-readable summary");
   CLI::App* dscene = dataset->add_subcommand("scene", "Write the scene of a take (its object, start and end)");
   dscene->add_option("TAKE", dsc->take, "The take's BVH (its .json sidecar beside it)")->required();

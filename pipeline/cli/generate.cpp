@@ -114,7 +114,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   std::vector<PenetrationReport> reps;
   BodyProxy body;
   SvgSamples svg;
-  std::vector<InteractionOutcome> outcomes;
+  std::vector<SampleOutcome> outcomes;
   for (std::size_t si = 0; si < res.samples.size(); ++si) {
     const GeneratedSample& smp = res.samples[si];
     if (res.samples.size() > 1)
@@ -127,7 +127,11 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     }
     {
       ScopedTimer t(&timing, "collision");
-      reps.push_back(check_penetration(index, smp.clip, body, smp.actions, g.threads, scene.target_index()));
+      // Each frame's target is its task's object (the seat of that interaction only).
+      PenetrationOptions po;
+      po.threads = g.threads;
+      po.frame_target = frame_targets(smp, res.plans[static_cast<std::size_t>(smp.plan)]);
+      reps.push_back(check_penetration(index, smp.clip, body, smp.actions, po));
     }
     outcomes.push_back(sample_outcome(smp, res.plans[static_cast<std::size_t>(smp.plan)]));
   }
@@ -152,8 +156,9 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     const std::size_t si = order[k];
     const GeneratedSample& smp = res.samples[si];
     const ScenePlan& plan = res.plans[static_cast<std::size_t>(smp.plan)];
-    append_frames_csv(csv, static_cast<int>(k), reps[si], index, smp.clip.fps);
-    json sj = generated_sample_json(k, smp, reps[si], outcomes[si]);
+    const std::vector<std::string> frame_task = frame_task_names(smp, plan);
+    append_frames_csv(csv, static_cast<int>(k), reps[si], index, smp.clip.fps, &frame_task);
+    json sj = generated_sample_json(k, smp, reps[si], outcomes[si], scene, plan);
     if (ranked) {
       sj["drawn"] = si;  // its index in the batch of --samples (the seed's stream)
       sj["keep_score"] = round_to(score(si), 3);
@@ -170,7 +175,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     if (o.format != "gltf") files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
     if (o.format != "bvh") files.add(fs::path(o.out_dir) / (std::string(name) + ".glb"), write_glb(smp.clip, name));
     files.add(fs::path(o.out_dir) / (std::string(name) + ".json"),
-              motion_sidecar_json(scene, si, smp, plan, go.seed).dump(1) + "\n");
+              motion_sidecar_json(scene, si, smp, plan, outcomes[si], go.seed).dump(1) + "\n");
     kept_reps.push_back(reps[si]);
   }
   reps = std::move(kept_reps);

@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "pipeline/cli/cli.h"
 #include "pipeline/plan_output.h"
+#include "planning/route.h"
 #include "scene/anchors.h"
 #include "scene/scene.h"
 
@@ -25,15 +26,26 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
   SceneLoadOptions lo;
   lo.threads = g.threads;
   Scene scene = load_scene(o.scene, lo, &timing);
-  std::vector<Anchor> anchors;
-  std::string anchor_error;
-  if (scene.target()) {
+  // Every interaction's anchors (the seated start first), as the planner finds them.
+  const std::vector<PlannedTask> tasks = plan_interactions(scene.file);
+  std::vector<std::vector<Anchor>> anchors(tasks.size());
+  std::vector<std::string> anchor_error(tasks.size());
+  for (std::size_t i = 0; i < tasks.size(); ++i) {
     try {
-      anchors = target_anchors(scene);
+      anchors[i] = interaction_anchors(scene, tasks, i);
     } catch (const Error& e) {
-      anchor_error = e.what();
+      anchor_error[i] = e.what();
     }
   }
+  auto anchors_json = [&](std::size_t i) {
+    json an = json::array();
+    for (const auto& a : anchors[i])
+      an.push_back(
+          {{"position", {round_to(a.position.x(), 4), round_to(a.position.y(), 4), round_to(a.position.z(), 4)}},
+           {"facing_deg", round_to(a.facing_deg, 2)},
+           {"source", a.source}});
+    return an;
+  };
   if (o.json) {
     json j;
     j["scene"] = o.scene;
@@ -62,14 +74,19 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
            {"target", obj.spec.target},
            {"action", obj.spec.target ? json(action_name(obj.spec.action)) : json(nullptr)}});
     }
-    json an = json::array();
-    for (const auto& a : anchors)
-      an.push_back(
-          {{"position", {round_to(a.position.x(), 4), round_to(a.position.y(), 4), round_to(a.position.z(), 4)}},
-           {"facing_deg", round_to(a.facing_deg, 2)},
-           {"source", a.source}});
-    j["anchors"] = an;
-    if (!anchor_error.empty()) j["anchor_error"] = anchor_error;
+    // "anchors" and "anchor_error": the first interaction's (the one-target form's target).
+    j["anchors"] = tasks.empty() ? json::array() : anchors_json(0);
+    if (!tasks.empty() && !anchor_error[0].empty()) j["anchor_error"] = anchor_error[0];
+    j["tasks"] = json::array();
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      json t = {{"task", tasks[i].task < 0 ? json("start") : json(tasks[i].task)},
+                {"object", scene.objects[static_cast<std::size_t>(tasks[i].object)].spec.name},
+                {"action", action_name(tasks[i].action)},
+                {"hold_s", tasks[i].hold_s},
+                {"anchors", anchors_json(i)}};
+      if (!anchor_error[i].empty()) t["anchor_error"] = anchor_error[i];
+      j["tasks"].push_back(t);
+    }
     j["triangles"] = scene.triangle_count();
     out << j.dump(2) << "\n";
     return 0;
@@ -77,9 +94,15 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
   out << "scene " << o.scene << ": " << scene.objects.size() << " objects, " << scene.triangle_count()
       << " triangles\n";
   out << std::fixed << std::setprecision(3);
-  for (const auto& obj : scene.objects) {
-    out << "\n  " << obj.spec.name
-        << (obj.spec.target ? std::string("  [target: ") + action_name(obj.spec.action) + "]" : "")
+  // Each object's roles: "target: sit" (one-target form), or the tasks it is the target of.
+  std::vector<std::string> roles(scene.objects.size());
+  for (const PlannedTask& t : tasks) {
+    std::string& r = roles[static_cast<std::size_t>(t.object)];
+    r += (r.empty() ? "" : ", ") + (t.label == "target" ? std::string("target") : t.label) + ": " + action_name(t.action);
+  }
+  for (std::size_t oi = 0; oi < scene.objects.size(); ++oi) {
+    const SceneObject& obj = scene.objects[oi];
+    out << "\n  " << obj.spec.name << (roles[oi].empty() ? std::string() : "  [" + roles[oi] + "]")
         << "\n    mesh        " << obj.spec.mesh.string() << "\n    triangles   " << obj.checks.triangles << " ("
         << obj.checks.vertices << " vertices, " << obj.checks.components << " components)"
         << "\n    bounds      [" << obj.box.min.x() << ", " << obj.box.min.y() << ", " << obj.box.min.z() << "] – ["
@@ -88,11 +111,16 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
     if (obj.checks.volume_m3 > 0) out << ", volume " << obj.checks.volume_m3 << " m³";
     out << "\n    inside test " << inside_method_words(inside_method(obj.checks)) << "\n";
   }
-  if (scene.target()) {
-    out << "\n  anchors of \"" << scene.target()->spec.name << "\":\n";
-    if (!anchor_error.empty()) out << "    none: " << anchor_error << "\n";
-    for (std::size_t i = 0; i < anchors.size(); ++i) {
-      const auto& a = anchors[i];
+  for (std::size_t t = 0; t < tasks.size(); ++t) {
+    const std::string& name = scene.objects[static_cast<std::size_t>(tasks[t].object)].spec.name;
+    if (tasks[t].label == "target")
+      out << "\n  anchors of \"" << name << "\":\n";
+    else
+      out << "\n  anchors of " << tasks[t].label << " (" << action_name(tasks[t].action) << " on \"" << name
+          << "\"):\n";
+    if (!anchor_error[t].empty()) out << "    none: " << anchor_error[t] << "\n";
+    for (std::size_t i = 0; i < anchors[t].size(); ++i) {
+      const auto& a = anchors[t][i];
       out << "    [" << i << "] pelvis (" << a.position.x() << ", " << a.position.y() << ", " << a.position.z()
           << ") facing " << std::setprecision(1) << a.facing_deg << "°" << std::setprecision(3) << "  (" << a.source
           << ", surface " << a.surface_height << " m)\n";

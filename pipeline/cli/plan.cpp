@@ -86,12 +86,16 @@ int run_plan(const PlanCliOptions& o, const GlobalOptions& g, std::ostream& out,
   } else if (!g.quiet) {
     out << std::fixed << std::setprecision(2);
     out << "planned " << o.scene << " -> " << o.out_dir << "/plan.json, plan.svg\n";
-    out << "  target \"" << scene.target()->spec.name << "\" (" << action_name(scene.target()->spec.action)
-        << "), anchor (" << plan.anchor.position.x() << ", " << plan.anchor.position.z() << ") facing "
-        << plan.anchor.facing_deg << "°, " << plan.map->anchors.size() << " candidate(s)\n";
+    for (std::size_t i = 0; i < plan.tasks.size(); ++i) {
+      const PlannedTask& t = plan.tasks[i];
+      out << "  " << (t.label == "target" ? std::string("target") : t.label) << " \""
+          << scene.objects[static_cast<std::size_t>(t.object)].spec.name << "\" (" << action_name(t.action)
+          << "), anchor (" << t.anchor.position.x() << ", " << t.anchor.position.z() << ") facing "
+          << t.anchor.facing_deg << "°, " << plan.map->anchors[i].size() << " candidate(s)\n";
+    }
     for (const auto& leg : plan.legs)
-      out << "  leg " << leg.name << ": " << leg.length << " m, " << leg.milestones.size() << " guide milestones, "
-          << leg.expanded << " cells expanded\n";
+      out << "  leg " << leg.name << " (" << plan.tasks[static_cast<std::size_t>(leg.task)].label << "): " << leg.length
+          << " m, " << leg.milestones.size() << " guide milestones, " << leg.expanded << " cells expanded\n";
     double total = 0;
     for (const auto& [name, secs] : timing.stages()) total += secs;
     out << "  time " << std::setprecision(1) << total * 1000 << " ms (";

@@ -43,6 +43,7 @@ GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double
     if (L.sample != sample) continue;
     GeneratedLeg gl;
     gl.name = L.name;
+    gl.task = L.task;
     gl.milestones = L.milestones;
     const std::size_t skip = poses.empty() ? 0 : 1;  // legs share their boundary frame
     gl.first_frame = static_cast<int>(poses.size()) - static_cast<int>(skip);
@@ -51,15 +52,26 @@ GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double
       const int f = gl.first_frame + k * kSegment;
       if (out.milestone_frames.empty() || out.milestone_frames.back() != f) out.milestone_frames.push_back(f);
     }
-    if (L.phase == 0) out.interaction_frame = gl.first_frame + gl.frames - 1;
+    const int last = gl.first_frame + gl.frames - 1;
+    if (out.tasks.empty() || out.tasks.back().task != L.task) {
+      GeneratedTask t;
+      t.task = L.task;
+      t.first_frame = gl.first_frame;
+      t.interaction_frame = L.phase == 0 ? last : gl.first_frame;
+      out.tasks.push_back(t);
+    }
+    out.tasks.back().last_frame = last;
+    if (L.phase == 0) out.tasks.back().interaction_frame = last;
     for (std::size_t f = skip; f < L.roots.size(); ++f) {
       poses.push_back(world_pose(L.roots[f], L.poses[f], floor));
       out.roots.push_back(L.roots[f]);
       out.actions.push_back(L.actions[f]);
       out.contacts.push_back(L.contacts[f]);
+      out.frame_task.push_back(L.task);
     }
     out.legs.push_back(std::move(gl));
   }
+  if (!out.tasks.empty()) out.interaction_frame = out.tasks.front().interaction_frame;
   out.clip.skeleton = skeleton_of(poses);
   out.clip.fps = kFps;
   for (const auto& g : poses) {

@@ -47,8 +47,8 @@ void sample_milestone_points(const StageNetwork& net, std::vector<Leg>& legs, co
   for (Leg& L : legs) {
     start_pose.push_back(L.start_pose);
     goal_pose.push_back(L.goal_pose);
-    grid_start.push_back(feats.grid(L.start));
-    grid_goal.push_back(feats.grid(L.goal));
+    grid_start.push_back(feats.grid(L.start, L.object));
+    grid_goal.push_back(feats.grid(L.goal, L.object));
     env_start.push_back(feats.env(L.start));
     env_goal.push_back(feats.env(L.goal));
     style_start.push_back(transform_style(L.start, L.goal, L.action, L.phase));

@@ -15,28 +15,90 @@ constexpr int kWindowOverlap = kInfillWindow - kSegment;
 // this many frames (the windows' context there is clamped, not real motion).
 constexpr int kEndPoseBlendFrames = 11;
 
+// At a join between two legs (Leg::prev) the motion runs on: the legs' frames there are
+// smoothed together over the seam, roots and poses, with the same Gaussian as the stages'
+// other seams (the shared boundary frame stays one frame).
+void smooth_joins(std::vector<Leg>& legs) {
+  for (Leg& b : legs) {
+    if (b.prev < 0) continue;
+    Leg& a = legs[static_cast<std::size_t>(b.prev)];
+    const int r = kSmoothingRadius, na = static_cast<int>(a.roots.size()), nb = static_cast<int>(b.roots.size());
+    const int before = std::min(2 * r, na - 1), after = std::min(2 * r, nb - 1);
+    // The combined run: a's last `before` frames, the boundary (a's last = b's first), b's next `after`.
+    const int n = before + 1 + after;
+    auto at = [&](int i) -> std::pair<Leg*, std::size_t> {
+      return i <= before ? std::make_pair(&a, static_cast<std::size_t>(na - 1 - before + i))
+                         : std::make_pair(&b, static_cast<std::size_t>(i - before));
+    };
+    std::vector<Vec> pose(static_cast<std::size_t>(n));
+    std::vector<Eigen::Vector4d> root(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      const auto [L, f] = at(i);
+      pose[static_cast<std::size_t>(i)] = L->poses[f];
+      root[static_cast<std::size_t>(i)] << L->roots[f].position, L->roots[f].facing;
+    }
+    gaussian_smooth<Vec>(
+        pose.size(), [&](std::size_t i) { return pose[i]; }, [&](std::size_t i, const Vec& v) { pose[i] = v; });
+    gaussian_smooth<Eigen::Vector4d>(
+        root.size(), [&](std::size_t i) { return root[i]; },
+        [&](std::size_t i, const Eigen::Vector4d& v) { root[i] = v; });
+    // Written back within the radius of the seam (the run's own ends are clamped, not real).
+    for (int i = std::max(0, before - r); i <= std::min(n - 1, before + r); ++i) {
+      const auto ui = static_cast<std::size_t>(i);
+      Root q;
+      q.position = root[ui].head<2>();
+      const Eigen::Vector2d fv = root[ui].tail<2>();
+      q.facing = fv.norm() > 1e-9 ? Eigen::Vector2d(fv.normalized()) : Eigen::Vector2d(0, 1);
+      const auto [L, f] = at(i);
+      L->poses[f] = pose[ui];
+      L->roots[f] = q;
+      if (i == before) {  // the boundary frame is b's first too
+        b.poses[0] = pose[ui];
+        b.roots[0] = q;
+      }
+    }
+  }
+}
+
 }  // namespace
 
 void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx) {
   ScopedTimer timer(ctx.timing, "infilling");
   const SceneFeatures& feats = ctx.features;
+  // The leg after each leg at a join (its window context runs on into it), or -1.
+  std::vector<int> next(legs.size(), -1);
+  for (std::size_t b = 0; b < legs.size(); ++b)
+    if (legs[b].prev >= 0) next[static_cast<std::size_t>(legs[b].prev)] = static_cast<int>(b);
+  // A window's frame conditions: the leg's own frames; beyond its ends the neighbour's at a
+  // join, else the end frame's (clamped).
+  auto frame_cond = [&](std::size_t b, long f) {
+    const Leg& L = legs[b];
+    const long n = static_cast<long>(L.roots.size());
+    if (f < 0 && L.prev >= 0) {
+      const Leg& P = legs[static_cast<std::size_t>(L.prev)];
+      const long g = std::max(0L, static_cast<long>(P.roots.size()) - 1 + f);
+      return concat(P.states[static_cast<std::size_t>(g)], P.env[static_cast<std::size_t>(g)]);
+    }
+    if (f >= n && next[b] >= 0) {
+      const Leg& N = legs[static_cast<std::size_t>(next[b])];
+      const long g = std::min(static_cast<long>(N.roots.size()) - 1, f - n + 1);
+      return concat(N.states[static_cast<std::size_t>(g)], N.env[static_cast<std::size_t>(g)]);
+    }
+    const auto c = static_cast<std::size_t>(std::clamp(f, 0L, n - 1));
+    return concat(L.states[c], L.env[c]);
+  };
   std::vector<Vec> pose_first, pose_last, grid, frame;
   std::vector<std::pair<std::size_t, int>> wins;  // (leg, k)
   std::vector<std::uint64_t> ids;
   for (std::size_t b = 0; b < legs.size(); ++b) {
     const Leg& L = legs[b];
-    const long n = static_cast<long>(L.roots.size());
     for (int k = 0; k + 1 < L.K; ++k) {
       wins.emplace_back(b, k);
       ids.push_back(stream_id(L.sample, kInfillingStream, L.index * kItemsPerLeg + k));
       pose_first.push_back(L.milestone_poses[static_cast<std::size_t>(k)]);
       pose_last.push_back(L.milestone_poses[static_cast<std::size_t>(k + 1)]);
-      grid.push_back(feats.grid(L.roots[static_cast<std::size_t>(k * kSegment)]));
-      for (int i = 0; i < kInfillWindow; ++i) {
-        const auto f =
-            static_cast<std::size_t>(std::clamp(static_cast<long>(k * kSegment - kInfillContext + i), 0L, n - 1));
-        frame.push_back(concat(L.states[f], L.env[f]));
-      }
+      grid.push_back(feats.grid(L.roots[static_cast<std::size_t>(k * kSegment)], L.object));
+      for (int i = 0; i < kInfillWindow; ++i) frame.push_back(frame_cond(b, static_cast<long>(k * kSegment - kInfillContext + i)));
     }
   }
   const int W = static_cast<int>(wins.size());
@@ -88,6 +150,7 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
       L.poses[n - 1 - f] = (1 - w) * L.goal_pose + w * L.poses[n - 1 - f];
     }
   }
+  smooth_joins(legs);
 }
 
 }  // namespace waymark

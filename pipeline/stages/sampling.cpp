@@ -7,17 +7,20 @@
 namespace waymark {
 
 Vec SceneFeatures::env(const Root& r) const { return cylinder_sensor(*occupancy, {r.position, r.facing, floor}); }
-Vec SceneFeatures::grid(const Root& r) const {
-  return object_grid_feature(*target, target_field, {r.position, r.facing, floor});
+Vec SceneFeatures::grid(const Root& r, int object) const {
+  const Target& t = targets.at(object);
+  return object_grid_feature(*t.mesh, t.field, {r.position, r.facing, floor});
 }
 
 SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy, int threads) {
   SceneFeatures f;
   f.occupancy = &occupancy;
-  const SceneObject* t = scene.target();
-  f.target = &t->world;
   f.floor = scene.file.floor;
-  f.target_field = object_distance_field(t->world, t->checks.solid(), f.floor, threads);
+  for (const PlannedTask& t : plan_interactions(scene.file)) {
+    if (f.targets.count(t.object)) continue;
+    const SceneObject& o = scene.objects[static_cast<std::size_t>(t.object)];
+    f.targets[t.object] = {&o.world, object_distance_field(o.world, o.checks.solid(), f.floor, threads)};
+  }
   return f;
 }
 

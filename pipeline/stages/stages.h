@@ -18,9 +18,12 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "core/smoothing.h"
 #include "diffusion/model.h"
 #include "diffusion/schedule.h"
 #include "diffusion/vq.h"
@@ -35,17 +38,21 @@ namespace waymark {
 // ---- what the stages share -----------------------------------------------------------------
 
 // The scene as the networks see it: the cylinder sensor env over the scene's occupancy and
-// the object grid I over the target's distance field, both in a root's floor frame (heights
-// above the scene's floor, so a raised scene looks the same to the models).
+// the object grid I over an interaction object's distance field (each leg's own: the object
+// it approaches or leaves), both in a root's floor frame (heights above the scene's floor,
+// so a raised scene looks the same to the models).
 struct SceneFeatures {
   const OccupancyGrid* occupancy = nullptr;
   const InflatedMap* inflated = nullptr;  // the planner's map (push out of obstacles)
-  const TriangleMesh* target = nullptr;
-  DistanceField target_field;
+  struct Target {
+    const TriangleMesh* mesh = nullptr;
+    DistanceField field;
+  };
+  std::map<int, Target> targets;  // by object index: every object of an interaction
   double floor = 0.0;
 
   Vec env(const Root& r) const;
-  Vec grid(const Root& r) const;
+  Vec grid(const Root& r, int object) const;
 };
 SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy, int threads);
 
@@ -64,6 +71,14 @@ struct Leg {
   int sample = 0, index = 0;  // index of the leg within its sample
   int phase = 0;              // 0 approach, 1 leave (transform_style)
   int action = kSit;          // kSit or kLie
+  int task = 0;               // the interaction it approaches or leaves (ScenePlan::tasks)
+  int object = -1;            // that interaction's object (its I grid)
+  // A join between interactions (formats.md, "Chains"): a leave leg that ends at the
+  // transition's midpoint, where the next approach leg (`prev` = this leg's index in the
+  // legs vector) begins. The join's pose is generated (not a fixed standing pose): the leave
+  // leg's last milestone pose, which the next leg's first one takes.
+  bool ends_in_join = false;
+  int prev = -1;
   std::string name;
   Root start, goal;
   Vec start_pose, goal_pose;
@@ -125,26 +140,10 @@ ActionWeights normalized_actions(const Vec& w);
 // σ = 2.6 frames, cut at ±7 frames (2.7 σ), which keeps motion above ~2 Hz (steps) intact.
 constexpr double kSmoothingSigma = 2.6;
 constexpr int kSmoothingRadius = 7;
-// Gaussian smoothing along a sequence (kernel 2·radius + 1, edges clamped).
+// Gaussian smoothing along a sequence at the stages' seam width (core/smoothing.h).
 template <class T, class Get, class Set>
-void gaussian_smooth(std::size_t n, const Get& get, const Set& set, double sigma = kSmoothingSigma,
-                     int radius = kSmoothingRadius) {
-  if (n < 3) return;
-  std::vector<double> k(static_cast<std::size_t>(2 * radius + 1));
-  double sum = 0;
-  for (int i = -radius; i <= radius; ++i)
-    sum += k[static_cast<std::size_t>(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
-  for (double& v : k) v /= sum;
-  std::vector<T> src(n);
-  for (std::size_t i = 0; i < n; ++i) src[i] = get(i);
-  for (std::size_t i = 0; i < n; ++i) {
-    T acc = src[i] * 0.0;
-    for (int d = -radius; d <= radius; ++d) {
-      const long j = std::clamp(static_cast<long>(i) + d, 0L, static_cast<long>(n) - 1);
-      acc = acc + src[static_cast<std::size_t>(j)] * k[static_cast<std::size_t>(d + radius)];
-    }
-    set(i, acc);
-  }
+void gaussian_smooth(std::size_t n, const Get& get, const Set& set) {
+  gaussian_smooth<T>(n, get, set, kSmoothingSigma, kSmoothingRadius);
 }
 
 // ---- the stages --------------------------------------------------------------------------
@@ -153,27 +152,34 @@ void gaussian_smooth(std::size_t n, const Get& get, const Set& set, double sigma
 // best anchor, the others draw among the best kAnchorCandidates (a candidate that cannot
 // be reached falls back to the best).
 constexpr int kAnchorCandidates = 4;
+// With several interactions each draws its candidate (stream item = its index in the plan).
 struct SamplePlans {
-  std::vector<ScenePlan> plans;     // plans[0] is the best anchor's
-  std::vector<int> sample_anchor;   // per sample: its anchor candidate
-  std::vector<std::size_t> sample_plan;  // per sample: index into plans
+  std::vector<ScenePlan> plans;                  // plans[0] is the best anchors'
+  std::vector<std::vector<int>> sample_anchors;  // per sample: the candidate of each interaction
+  std::vector<std::size_t> sample_plan;          // per sample: index into plans
 };
 SamplePlans plan_samples(const Scene& scene, const GenerateOptions& o, TimingContext* timing);
 
-// The legs of every sample (approach, then leave), with their guides (at most
-// kMaxMilestones; the leave leg starts with kInteractionHold milestones at the anchor),
-// roots and end poses.
-constexpr std::size_t kInteractionHold = 2;
-std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Root>& goal_roots,
-                           const std::vector<Vec>& goal_poses, const Vec& start_pose, const Vec& standing_pose,
-                           int action, const MilestoneOptions& milestones);
+// The interaction poses of one sample: θ at each interaction of its plan (ScenePlan::tasks).
+using InteractionPoses = std::vector<Vec>;
 
-// The root of the interaction: the anchor on the floor, facing the anchor's way.
-Root goal_root(const ScenePlan& plan);
-// 1. The goal pose θ of each sample at its goal root (feet lifted to at least kMinFootHeight).
+// The legs of every sample in order, with their guides (at most kMaxMilestones; a leave leg
+// starts with its interaction's hold: hold_s / 2 s milestones at the anchor), roots and end
+// poses. A seated start's pose is `poses[s][0]` unless `start_pose` is given.
+std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<InteractionPoses>& poses,
+                           const std::optional<Vec>& start_pose, const Vec& standing_pose,
+                           const MilestoneOptions& milestones);
+// Milestones held at the anchor for hold_s seconds (2 s per milestone, rounded).
+int hold_milestones(double hold_s);
+
+// The root of an interaction: the anchor on the floor, facing the anchor's way.
+Root goal_root(const PlannedTask& task);
+// 1. The interaction pose θ of every interaction of every sample at its anchor (feet lifted
+// to at least kMinFootHeight). Noise: item i of the sample's goal-pose stream for the plan's
+// interaction i.
 constexpr double kMinFootHeight = 0.02;
-std::vector<Vec> sample_goal_poses(const PartVqVae& vq, const StageNetwork& gpt, const std::vector<Root>& goal_roots,
-                                   int action, const StageContext& ctx);
+std::vector<InteractionPoses> sample_goal_poses(const PartVqVae& vq, const StageNetwork& gpt,
+                                                const SamplePlans& plans, const StageContext& ctx);
 
 // 2. Milestone points of every leg: fills milestones and milestone_states (K of each; the
 // ends are the leg's start and goal). Guided: K from the guide and eq. 3 injection of the

@@ -106,7 +106,7 @@ double clearance_at(const InflatedMap& m, const Eigen::Vector2d& q) {
 constexpr int kPushPasses = 6;
 constexpr int kPushIterations = 8;
 constexpr double kPushMargin = 0.15;  // beyond the radius (the swinging arms reach past it)
-constexpr double kPushSigma = 6.0;  // frames
+constexpr double kPushSigma = 12.0;  // frames
 int push_out_of_obstacles(const InflatedMap& m, const Leg& L, std::vector<Eigen::Vector4d>& v) {
   const GridGeometry2& g = m.map.geom;
   if (g.width < 2 || g.height < 2 || m.clearance.size() != g.size()) return 0;
@@ -163,7 +163,7 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       const Root &a = L.milestones[static_cast<std::size_t>(k)], &e = L.milestones[static_cast<std::size_t>(k + 1)];
       first.push_back(concat(L.milestone_states[static_cast<std::size_t>(k)], relative_root(a, e)));
       last.push_back(concat(L.milestone_states[static_cast<std::size_t>(k + 1)], relative_root(e, a)));
-      grid.push_back(feats.grid(a));
+      grid.push_back(feats.grid(a, L.object));
       env_first.push_back(feats.env(a));
       env_last.push_back(feats.env(e));
       segs.emplace_back(b, k);
@@ -258,13 +258,26 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
     const auto [b, k] = segs[static_cast<std::size_t>(si)];
     const Leg& L = legs[b];
     const Root &a = L.milestones[static_cast<std::size_t>(k)], &e = L.milestones[static_cast<std::size_t>(k + 1)];
+    std::vector<Eigen::Vector4d> seg(static_cast<std::size_t>(T));
     for (int f = 0; f < T; ++f) {
       const auto row = x.row(si * T + f).cast<double>();
       const double w = static_cast<double>(f) / kSegment;
-      const Root r = blend_roots(compose_root(a, row.segment<4>(kMilestoneFromStart).transpose()),
-                                 compose_root(e, row.segment<4>(kMilestoneFromGoal).transpose()), w);
+      seg[static_cast<std::size_t>(f)] = packed(blend_roots(compose_root(a, row.segment<4>(kMilestoneFromStart).transpose()),
+                                                            compose_root(e, row.segment<4>(kMilestoneFromGoal).transpose()), w));
+    }
+    // The segment's own ends onto its milestones by a ramp over the whole segment: where the
+    // network's segment misses a milestone, neighbouring segments would otherwise meet with
+    // a jump there, which the smoothing turns into a burst of speed (3 m/s peaks at seams
+    // measured; SAMP's roots never exceed 1.2 m/s).
+    const Eigen::Vector4d d0 = packed(a) - seg.front(), d1 = packed(e) - seg.back();
+    for (int f = 0; f < T; ++f) {
+      const double w = static_cast<double>(f) / kSegment;
+      seg[static_cast<std::size_t>(f)] += (1 - w) * d0 + w * d1;
+    }
+    for (int f = 0; f < T; ++f) {
+      const auto row = x.row(si * T + f).cast<double>();
       const std::size_t idx = static_cast<std::size_t>(k * kSegment + f);
-      acc[b][idx] += packed(r);
+      acc[b][idx] += seg[static_cast<std::size_t>(f)];
       Vec st(kActions + kContacts);
       st << row.segment<kActions>(kMilestoneActions).transpose(), row.tail<kContacts>().transpose();
       acc_state[b][idx] += st;

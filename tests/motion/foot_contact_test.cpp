@@ -208,12 +208,19 @@ TEST(FootContact, AHopWhileWalkingStandsOnAFoot) {
 }
 
 // Seated: the pelvis goes onto the anchor and the feet onto the floor in front of the knees,
-// blended by the sit weight; standing frames are left alone.
+// blended by the sit weight; the pelvis's move is smoothed over time (kAnchorMoveSigma), so
+// standing frames beyond its reach are left alone and getting on and off the seat stays slow.
 TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
   MotionClip clip;
   clip.skeleton = default_adult_skeleton();
   std::vector<ActionWeights> actions;
-  const double sit[5] = {0.0, 0.4, 0.65, 0.9, 1.0};
+  // 60 standing frames, the sit weight up over 10, 150 seated, down over 10, 60 standing.
+  std::vector<double> sit;
+  for (int f = 0; f < 60; ++f) sit.push_back(0.0);
+  for (int f = 0; f < 10; ++f) sit.push_back(0.1 * (f + 1));
+  for (int f = 0; f < 150; ++f) sit.push_back(1.0);
+  for (int f = 0; f < 10; ++f) sit.push_back(1.0 - 0.1 * (f + 1));
+  for (int f = 0; f < 60; ++f) sit.push_back(0.0);
   for (double w : sit) {
     PoseFrame p = bent_pose(clip.skeleton);
     p.local[kLeftKnee] = p.local[kRightKnee] = rot_x(10);  // legs stretched far forward
@@ -227,27 +234,43 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
   }
   const MotionClip raw = clip;
   const Eigen::Vector3d anchor(0.0, 0.55, 0.0);
-  EXPECT_EQ(place_pelvis_on_anchor(clip, actions, anchor), 3u);
-  EXPECT_EQ(clip.frames[0].root, raw.frames[0].root);
-  EXPECT_EQ(clip.frames[1].root, raw.frames[1].root);
-  EXPECT_LT((clip.frames[3].root - anchor).norm(), 1e-12);
-  EXPECT_LT((clip.frames[4].root - anchor).norm(), 1e-12);
-  const double d2 = (clip.frames[2].root - anchor).norm(), d0 = (raw.frames[2].root - anchor).norm();
-  EXPECT_GT(d2, 0.1 * d0);  // half way in: blended
-  EXPECT_LT(d2, 0.9 * d0);
-  EXPECT_EQ(place_seated_feet(clip, actions, 0.0), 3u);
+  const std::size_t changed = place_pelvis_on_anchor(clip, actions, anchor);
+  const int reach = static_cast<int>(3 * kAnchorMoveSigma);
+  // The weight passes 0.5 at frame 65 and falls below it at 225: the move reaches 3 σ beyond.
+  EXPECT_GT(changed, 160u);
+  EXPECT_LT(changed, 160u + 2 * static_cast<std::size_t>(reach) + 12);
+  for (int f = 0; f < 65 - reach - 1; ++f) EXPECT_EQ(clip.frames[static_cast<std::size_t>(f)].root, raw.frames[0].root) << f;
+  for (int f = 225 + reach + 1; f < 290; ++f) EXPECT_EQ(clip.frames[static_cast<std::size_t>(f)].root, raw.frames[0].root) << f;
+  // Seated frames whose window holds only seated frames: on the anchor.
+  for (int f = 80 + reach; f <= 220 - reach; ++f) EXPECT_LT((clip.frames[static_cast<std::size_t>(f)].root - anchor).norm(), 1e-9) << f;
+  // Getting on and off: the 0.38 m move takes more than a second, under 0.5 m/s.
+  double fastest = 0;
+  for (std::size_t f = 1; f < clip.frames.size(); ++f)
+    fastest = std::max(fastest, (clip.frames[f].root - clip.frames[f - 1].root).norm() * clip.fps);
+  EXPECT_LT(fastest, 0.5);
+  EXPECT_GT(fastest, 0.1);
+  // One interaction of a chain: only frames first..last move.
+  MotionClip part = raw;
+  place_pelvis_on_anchor(part, actions, anchor, 0.5, 0.8, 100, 150);
+  EXPECT_EQ(part.frames[99].root, raw.frames[99].root);
+  EXPECT_EQ(part.frames[151].root, raw.frames[151].root);
+  EXPECT_LT((part.frames[125].root - anchor).norm(), 1e-9);
+
+  const std::size_t seated_frames = static_cast<std::size_t>(std::count_if(sit.begin(), sit.end(), [](double w) { return w > 0.5; }));
+  EXPECT_EQ(place_seated_feet(clip, actions, 0.0), seated_frames);
   const std::vector<GlobalPose> g = forward_kinematics(clip);
+  const std::size_t at = 150;
   for (int side : {kLeftAnkle, kRightAnkle}) {
     const auto s_ = static_cast<std::size_t>(side);
-    EXPECT_LT(g[4].position[s_].y(), 0.12) << side;  // on the floor
-    EXPECT_GT(g[4].position[s_].y(), 0.03) << side;
+    EXPECT_LT(g[at].position[s_].y(), 0.12) << side;  // on the floor
+    EXPECT_GT(g[at].position[s_].y(), 0.03) << side;
     const auto hip = static_cast<std::size_t>(side == kLeftAnkle ? kLeftHip : kRightHip);
-    const double ahead = g[4].position[s_].z() - g[4].position[hip].z();  // the body faces +z
+    const double ahead = g[at].position[s_].z() - g[at].position[hip].z();  // the body faces +z
     EXPECT_GT(ahead, 0.3) << side;
     EXPECT_LT(ahead, 0.6) << side;
   }
   const std::vector<GlobalPose> g0 = forward_kinematics(raw);
-  EXPECT_GT(g0[4].position[kLeftAnkle].z() - g0[4].position[kLeftHip].z(), 0.7);  // it was stretched
+  EXPECT_GT(g0[at].position[kLeftAnkle].z() - g0[at].position[kLeftHip].z(), 0.7);  // it was stretched
 }
 
 }  // namespace

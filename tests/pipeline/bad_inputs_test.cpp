@@ -31,6 +31,12 @@ std::string scene(const std::string& extra_objects = "", const std::string& extr
   return R"({"waymark_scene": 1, "objects": [{"name": "armchair", "mesh": "chair.obj", "target": true})" +
          extra_objects + "], " + start + extra + "}";
 }
+// A chain scene: the armchair (no target flag) and `tasks`.
+std::string chain(const std::string& tasks, const std::string& start = R"("start": {"position": [2, 2]})",
+                  const std::string& extra_objects = "") {
+  return R"({"waymark_scene": 1, "objects": [{"name": "armchair", "mesh": "chair.obj"})" + extra_objects + "], " + start +
+         R"(, "tasks": )" + tasks + "}";
+}
 std::string obstacle(const std::string& mesh, const std::string& more = "") {
   return R"(, {"name": "x", "mesh": ")" + mesh + R"(", "position": [0, 0, 3])" + more + "}";
 }
@@ -214,6 +220,49 @@ std::vector<BadInput> catalogue() {
        plan,
        4,
        {"scene.json", "no path"}},
+      // ---- chains of interactions (formats.md, "Chains of interactions") ----
+      {"tasks and a target",
+       with_chair({{"scene.json", scene("", R"(, "tasks": [{"target": "armchair", "action": "sit"}])")}}),
+       plan,
+       3,
+       {"scene.json", "tasks: give either \"tasks\" or an object with \"target\": true, not both"}},
+      {"a task on an unknown object",
+       with_chair({{"scene.json", chain(R"([{"target": "armchair", "action": "sit"}, {"target": "bed", "action": "lie"}])")}}),
+       plan,
+       3,
+       {"scene.json", "tasks[1].target", "no object is named \"bed\""}},
+      {"a hold of zero seconds",
+       with_chair({{"scene.json", chain(R"([{"target": "armchair", "action": "sit", "hold_s": 0}])")}}),
+       plan,
+       3,
+       {"scene.json", "tasks[0].hold_s", "more than 0"}},
+      {"a start on an unknown object",
+       with_chair({{"scene.json", chain(R"([{"target": "armchair", "action": "sit"}])",
+                                        R"("start": {"on": "stool", "action": "sit"})")}}),
+       plan,
+       3,
+       {"scene.json", "start.on", "no object is named \"stool\""}},
+      {"a start on an object with no anchor",
+       with_chair({{"scene.json", chain(R"([{"target": "armchair", "action": "sit"}])",
+                                        R"("start": {"on": "pole", "action": "sit"})",
+                                        R"(, {"name": "pole", "mesh": "pole.obj", "position": [2, 0, 2]})")},
+                   {"pole.obj", test::box_obj(-0.05, 0, -0.05, 0.05, 2, 0.05)}}),
+       plan,
+       4,
+       {"scene.json", "start.on: object \"pole\" has no usable anchor"}},
+      {"a task that cannot be reached (walled in)",
+       with_chair({{"scene.json", R"({"waymark_scene": 1, "objects": [
+          {"name": "armchair", "mesh": "chair.obj"},
+          {"name": "north", "mesh": "ns.obj", "position": [0, 0, -1.5]},
+          {"name": "south", "mesh": "ns.obj", "position": [0, 0, 1.5]},
+          {"name": "west", "mesh": "ew.obj", "position": [-1.5, 0, 0]},
+          {"name": "east", "mesh": "ew.obj", "position": [1.5, 0, 0]}], "start": {"position": [4, 4]},
+          "tasks": [{"target": "armchair", "action": "sit"}]})"},
+                   {"ns.obj", test::box_obj(-1.7, 0, -0.1, 1.7, 2, 0.1)},
+                   {"ew.obj", test::box_obj(-0.1, 0, -1.7, 0.1, 2, 1.7)}}),
+       plan,
+       4,
+       {"scene.json", "no path", "tasks[0] (\"armchair\")"}},
       {"no target object",
        with_chair({{"scene.json", replace_all(scene(), "\"target\": true", "\"target\": false")}}),
        gen + models,

@@ -5,7 +5,10 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "core/safetensors.h"
 #include "motion/bvh.h"
+#include "motion/representation.h"
+#include "motion/skeleton.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -256,6 +259,70 @@ TEST(Cli, DatasetBuildWritesEveryStageIdenticallyOnAnyThreadCount) {
     EXPECT_GT(s["samples"][st].get<int>(), 0) << st;
 }
 
+TEST(Cli, DatasetBuildMirrorAddsEveryTakeReflectedLeftToRight) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  test::TempDir dir;
+  copy_samp_subset(dir / "data");
+  CliRun a = run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "plain").string() + " --json");
+  ASSERT_EQ(a.rc, 0) << a.out;
+  CliRun b = run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "mirror").string() + " --mirror --json");
+  ASSERT_EQ(b.rc, 0) << b.out;
+  const nlohmann::json ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  EXPECT_EQ(jb["takes"], 6);
+  EXPECT_EQ(jb["frames"].get<int>(), 2 * ja["frames"].get<int>());
+  EXPECT_EQ(jb["mirrored"], true);
+  EXPECT_NE(jb["data_hash"], ja["data_hash"]);  // other training data: another hash
+  for (const char* st : {"goal_pose", "milestone_points", "trajectory", "milestone_poses", "infilling"})
+    EXPECT_EQ(jb["samples"][st].get<int>(), 2 * ja["samples"][st].get<int>()) << st;
+
+  const SafetensorsFile f = read_safetensors(dir / "mirror/frames.safetensors");
+  const nlohmann::json takes = nlohmann::json::parse(f.metadata.at("takes"));
+  ASSERT_EQ(takes.size(), 6u);
+  const std::vector<float> pose = f.at("pose", "").to_float(), state = f.at("state", "").to_float(),
+                           root = f.at("root", "").to_float();
+  for (std::size_t k = 0; k < 6; k += 2) {
+    const std::string name = takes[k]["name"];
+    EXPECT_EQ(takes[k + 1]["name"], name + kMirroredTakeSuffix);
+    EXPECT_EQ(takes[k + 1]["frames"], takes[k]["frames"]);
+    const std::size_t o = takes[k]["first_row"], m = takes[k + 1]["first_row"], n = takes[k]["frames"];
+    double worst = 0;
+    int contacts = 0, differ = 0;
+    for (std::size_t t = 0; t < n; t += 7) {
+      // World root: x and the facing's x change sign.
+      const float* ro = &root[4 * (o + t)];
+      const float* rm = &root[4 * (m + t)];
+      worst = std::max({worst, static_cast<double>(std::abs(rm[0] + ro[0])), static_cast<double>(std::abs(rm[1] - ro[1])),
+                        static_cast<double>(std::abs(rm[2] + ro[2])),
+                        static_cast<double>(std::abs(rm[3] - ro[3]))});
+      // Pose in the root frame: each joint is its counterpart with x negated (positions, both
+      // rotation axes, velocities).
+      for (int j = 0; j < kJoints; ++j)
+        for (int q = 0; q < 12; ++q) {
+          const float vo = pose[(o + t) * kPoseDim + static_cast<std::size_t>(12 * kMirrorJoint[static_cast<std::size_t>(j)] + q)];
+          const float vm = pose[(m + t) * kPoseDim + static_cast<std::size_t>(12 * j + q)];
+          worst = std::max(worst, static_cast<double>(std::abs(q % 3 == 0 ? vm + vo : vm - vo)));
+        }
+      // State: the window's x and facing x negate, actions stay; contacts swap sides.
+      for (int w = 0; w < kWindowDim; ++w) {
+        const float vo = state[(o + t) * kStateDim + static_cast<std::size_t>(w)];
+        const float vm = state[(m + t) * kStateDim + static_cast<std::size_t>(w)];
+        const int q = w % kWindowSampleDim;
+        worst = std::max(worst, static_cast<double>(std::abs(q == 0 || q == 2 ? vm + vo : vm - vo)));
+      }
+      // (The mirrored object's distance grid is not cell for cell the mirror of the original's,
+      // so a contact at its threshold may flip: allow 2 % of them.)
+      const int swap[kContacts] = {0, 2, 1, 4, 3};  // pelvis, wrists, ankles
+      for (int c = 0; c < kContacts; ++c) {
+        ++contacts;
+        differ += state[(m + t) * kStateDim + static_cast<std::size_t>(kWindowDim + c)] !=
+                  state[(o + t) * kStateDim + static_cast<std::size_t>(kWindowDim + swap[c])];
+      }
+    }
+    EXPECT_LT(worst, 1e-4) << name;
+    EXPECT_LE(differ, contacts / 50) << name << ": " << differ << " of " << contacts << " contacts differ";
+  }
+}
+
 TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
   test::TempDir dir;
@@ -313,7 +380,7 @@ TEST(Cli, CheckWritesReportAndFramesAndRejectsBadMotions) {
   EXPECT_EQ(
       csv.rfind(
           "sample,frame,time_s,action,penetration_ratio,max_depth_cm,volume_cm3,objects_hit,foot_slide_cm,contacts,"
-          "below_floor_cm,obstacle_ratio,target_depth_cm,walking\n",
+          "below_floor_cm,obstacle_ratio,target_depth_cm,walking,task\n",
           0),
       0u);
   // The crate is no task's target: every penetrating frame is an obstacle frame.

@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "motion/bvh.h"
+#include "motion/foot_contact.h"
 #include "motion/metrics.h"
 #include "motion/representation.h"
 #include "motion/rotation.h"
@@ -141,10 +142,21 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   const auto& w = side["labels"]["values"];
   ASSERT_EQ(c.frames.size(), r.frames.size());
   int legs_differ = 0, walking = 0;
+  // The pelvis's move onto the anchor is smoothed over time (kAnchorMoveSigma, cut at 3 σ):
+  // frames that far from any seated frame are walking frames the move does not reach.
+  const long reach = static_cast<long>(3 * kAnchorMoveSigma);
+  std::vector<long> seated;
+  for (std::size_t t = 0; t < c.frames.size(); ++t)
+    if (w[kSit][t].get<double>() + w[kLie][t].get<double>() >= 0.5) seated.push_back(static_cast<long>(t));
+  auto near_seat = [&](std::size_t t) {
+    for (long f : seated)
+      if (std::abs(f - static_cast<long>(t)) <= reach) return true;
+    return false;
+  };
   for (std::size_t t = 0; t < c.frames.size(); ++t) {
     EXPECT_LT((c.frames[t].local[kSpine3] - r.frames[t].local[kSpine3]).norm(), 1e-4);
     legs_differ += (c.frames[t].local[kLeftKnee] - r.frames[t].local[kLeftKnee]).norm() > 1e-3;
-    if (w[kSit][t].get<double>() + w[kLie][t].get<double>() < 0.5) {
+    if (!near_seat(t)) {
       // Walking, the root stays where it was but for a lower pelvis where a leg is short.
       ++walking;
       const Eigen::Vector3d d = c.frames[t].root - r.frames[t].root;
@@ -290,9 +302,10 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
   EXPECT_NE(svg.find("<title>sample 1</title>"), std::string::npos);
   EXPECT_NE(svg.find(">sample 1</text>"), std::string::npos);  // the legend names every sample
 
-  // --start-pose: the first frame is that pose (here frame 40 of sample 1), placed at the start.
-  const CliRun r2 =
-      run(gen_args(example("armchair"), dir / "out2", "--start-pose " + (dir / "out/sample_001.bvh").string() + ":40"));
+  // --start-pose: the first frame is that pose (here frame 40 of sample 1), placed at the start
+  // (--raw: the contact cleanup may plant a foot of it that was mid-step).
+  const CliRun r2 = run(gen_args(example("armchair"), dir / "out2",
+                                 "--raw --start-pose " + (dir / "out/sample_001.bvh").string() + ":40"));
   ASSERT_EQ(r2.rc, 0) << r2.out;
   const MotionClip src = read_bvh(dir / "out/sample_001.bvh").clip, got = read_bvh(dir / "out2/sample_000.bvh").clip;
   const GlobalPose a = forward_kinematics(src.skeleton, src.frames[40]),
@@ -309,6 +322,107 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
                          "--start-pose " + (dir / "out/sample_001.bvh").string() + ":99999"))
                 .rc,
             0);
+}
+
+// A chain (issue 15): the bundled chain room starts seated on the chair, lies on the bed,
+// sits on the sofa and walks to the end. Every task is reached in every sample; the joins
+// between tasks move like the rest of the motion (no root faster than people walk: SAMP's
+// roots never exceed 1.2 m/s; these 3 samples: ≤ 1.8 m/s, a brisk walk) and hit obstacles no more than
+// the walking frames do; each task's object is the target only during its own frames.
+TEST(Generate, AChainStartsSeatedReachesEveryTaskAndJoinsItsLegsSmoothly) {
+  test::TempDir dir;
+  const CliRun r = run(gen_args(example("chain_room"), dir / "out", "--samples 3 --seed 1"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const nlohmann::json report = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
+  const std::string csv = test::read_text(dir / "out/frames.csv");
+  std::vector<std::vector<std::string>> rows;
+  {
+    std::istringstream in(csv);
+    std::string line;
+    std::getline(in, line);
+    EXPECT_NE(line.find(",walking,task"), std::string::npos) << line;
+    while (std::getline(in, line)) {
+      std::vector<std::string> cells;
+      std::stringstream ls(line);
+      std::string c;
+      while (std::getline(ls, c, ',')) cells.push_back(c);
+      if (line.back() == ',') cells.push_back("");
+      rows.push_back(cells);
+    }
+  }
+  double join_hits = 0, join_frames = 0, walk_hits = 0, walk_frames = 0;
+  for (int s = 0; s < 3; ++s) {
+    SCOPED_TRACE(s);
+    const nlohmann::json& sj = report["samples"][static_cast<std::size_t>(s)];
+    const std::string name = "sample_00" + std::to_string(s);
+    const nlohmann::json motion = nlohmann::json::parse(test::read_text(dir / "out" / (name + ".json")));
+    EXPECT_TRUE(sj["success"].get<bool>()) << sj["tasks"].dump();
+    ASSERT_EQ(sj["tasks"].size(), 3u);
+    const std::vector<std::pair<std::string, std::string>> want = {{"start", "chair"}, {"0", "bed"}, {"1", "sofa"}};
+    for (std::size_t t = 0; t < 3; ++t) {
+      const nlohmann::json& task = sj["tasks"][t];
+      EXPECT_EQ(task["task"], want[t].first);
+      EXPECT_EQ(task["object"], want[t].second);
+      EXPECT_TRUE(task["success"].get<bool>()) << task.dump();
+      EXPECT_LT(task["pe_cm"].get<double>(), kSuccessRadiusCm) << task.dump();
+    }
+    EXPECT_EQ(sj["tasks"][1]["action"], "lie");
+    // The legs: leave the chair, approach the bed, leave it, approach the sofa, leave it.
+    ASSERT_EQ(sj["legs"].size(), 5u);
+    const BvhImport b = read_bvh(dir / "out" / (name + ".bvh"));
+    const std::vector<GlobalPose> poses = forward_kinematics(b.clip);
+    const std::vector<Root> roots = roots_of(poses);
+    ASSERT_EQ(roots.size(), motion["frame_task"].size());
+    // Seated at the start: the first frame sits, its pelvis on the chair's anchor.
+    const auto& labels = motion["labels"];
+    const std::size_t sit = static_cast<std::size_t>(
+        std::find(labels["names"].begin(), labels["names"].end(), "sit") - labels["names"].begin());
+    EXPECT_GT(labels["values"][sit][0].get<double>(), 0.7);
+    const auto& a0 = sj["tasks"][0]["anchor"]["position"];
+    EXPECT_LT((poses[0].position[kPelvis] - Eigen::Vector3d(a0[0], a0[1], a0[2])).norm(), 0.1);
+    // No root faster than a brisk walk, joins included.
+    double fastest = 0;
+    for (std::size_t f = 1; f < roots.size(); ++f)
+      fastest = std::max(fastest, (roots[f].position - roots[f - 1].position).norm() * b.clip.fps);
+    EXPECT_LT(fastest, 2.0);
+    // Joins: the frames around the start of each approach after a task (the transitions'
+    // midpoints) against the walking frames elsewhere.
+    std::vector<int> joins;
+    for (const auto& leg : sj["legs"])
+      if (leg["name"] == "approach" && leg["first_frame"].get<int>() > 0) joins.push_back(leg["first_frame"]);
+    EXPECT_EQ(joins.size(), 2u);
+    std::size_t first_row = 0;
+    while (first_row < rows.size() && rows[first_row][0] != std::to_string(s)) ++first_row;
+    for (std::size_t f = 0; f < roots.size(); ++f) {
+      const std::vector<std::string>& row = rows[first_row + f];
+      ASSERT_EQ(row.size(), 15u);
+      EXPECT_EQ(row[14], motion["frame_task"][f].get<std::string>());
+      const bool hit = std::stod(row[11]) > 0;  // obstacle_ratio: every object but this frame's target
+      bool near_join = false;
+      for (int j : joins) near_join = near_join || std::abs(static_cast<int>(f) - j) <= 15;
+      if (near_join) {
+        join_hits += hit;
+        ++join_frames;
+      } else if (row[13] == "1") {
+        walk_hits += hit;
+        ++walk_frames;
+      }
+      // Lying on the bed, the bed is the target: inside it counts as target depth, not as an obstacle.
+      if (motion["frame_task"][f] == "0" && row[7] == "bed") {
+        EXPECT_EQ(std::stod(row[11]), 0.0) << f;
+      }
+    }
+  }
+  ASSERT_GT(walk_frames, 0);
+  EXPECT_LE(join_hits / join_frames, walk_hits / walk_frames + 0.01)
+      << join_hits << "/" << join_frames << " join frames, " << walk_hits << "/" << walk_frames << " walking frames";
+  // The view shows the task timeline; check reads the tasks back from the sidecar.
+  ASSERT_EQ(run("view " + (dir / "out").string()).rc, 0);
+  EXPECT_NE(test::read_text(dir / "out/view.html").find("\"object\":\"sofa\""), std::string::npos);
+  const CliRun c = run("check " + example("chain_room") + " " + (dir / "out/sample_000.bvh").string() + " --json");
+  ASSERT_EQ(c.rc, 0) << c.out;
+  EXPECT_NEAR(nlohmann::json::parse(c.out)["pct_frames_obstacle"].get<double>(),
+              report["samples"][0]["pct_frames_obstacle"].get<double>(), 0.5);
 }
 
 TEST(Generate, SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads) {
@@ -467,7 +581,7 @@ TEST(Generate, SamplesShareOnePlanningMapAndEveryPlanningStageIsTimed) {
   // Each plan equals planning that candidate on its own.
   for (std::size_t s = 0; s < sp.sample_plan.size(); ++s) {
     PlanOptions po = o.plan;
-    po.anchor_index = sp.sample_anchor[s];
+    po.task_anchors = sp.sample_anchors[s];
     const ScenePlan alone = plan_scene(scene, po);
     const ScenePlan& shared = sp.plans[sp.sample_plan[s]];
     ASSERT_EQ(alone.legs.size(), shared.legs.size());

@@ -41,19 +41,19 @@ TEST(Route, ExamplePlansStayInFreeSpaceAndEndAtTheAnchor) {
       for (std::size_t i = 1; i < leg.milestones.size(); ++i)
         EXPECT_LE((leg.milestones[i].position - leg.milestones[i - 1].position).norm(), 1.5 + 1e-9);
     }
-    const Eigen::Vector2d anchor(plan.anchor.position.x(), plan.anchor.position.z());
+    const Eigen::Vector2d anchor(plan.first_task().anchor.position.x(), plan.first_task().anchor.position.z());
     EXPECT_NEAR((plan.legs[0].path.back() - anchor).norm(), 0, 1e-9);
     EXPECT_NEAR((plan.legs[1].path.front() - anchor).norm(), 0, 1e-9);
     EXPECT_NEAR((plan.legs[0].milestones.front().position - scene.file.start->position).norm(), 0, 1e-9);
     EXPECT_NEAR((plan.legs[1].milestones.back().position - scene.file.end->position).norm(), 0, 1e-9);
-    EXPECT_EQ(plan.legs[0].milestones.back().facing_deg, plan.anchor.facing_deg);
+    EXPECT_EQ(plan.legs[0].milestones.back().facing_deg, plan.first_task().anchor.facing_deg);
   }
 }
 
 TEST(Route, ClutteredRoomPathGoesAroundTheTable) {
   Scene scene = load_scene(test::source_dir() / "examples/cluttered_room/scene.json");
   ScenePlan plan = plan_scene(scene);
-  const double straight = (scene.file.start->position - plan.approach).norm();
+  const double straight = (scene.file.start->position - plan.first_task().approach).norm();
   EXPECT_GT(plan.legs[0].length, straight + 0.3);
 }
 
@@ -105,6 +105,77 @@ TEST_F(RouteErrors, NearAnObstacleTheStartMovesToFreeSpaceWithAWarning) {
   ScenePlan plan = plan_scene(s);
   ASSERT_FALSE(plan.warnings.empty());
   EXPECT_NE(plan.warnings[0].find("within the body radius of \"crate\""), std::string::npos) << plan.warnings[0];
+}
+
+TEST(Route, AChainPlansOneLegPerTransitionCutAtItsMiddle) {
+  Scene scene = load_scene(test::source_dir() / "examples/chain_room/scene.json");
+  const ScenePlan plan = plan_scene(scene);
+  // The seated start (chair), then the bed and the sofa, then the end.
+  ASSERT_EQ(plan.tasks.size(), 3u);
+  EXPECT_TRUE(plan.seated_start);
+  EXPECT_EQ(plan.tasks[0].task, -1);
+  EXPECT_EQ(scene.objects[static_cast<std::size_t>(plan.tasks[1].object)].spec.name, "bed");
+  EXPECT_EQ(plan.tasks[1].action, Action::Lie);
+  EXPECT_DOUBLE_EQ(plan.tasks[1].hold_s, 6);
+  EXPECT_EQ(scene.objects[static_cast<std::size_t>(plan.tasks[2].object)].spec.name, "sofa");
+  // The start is the chair's anchor; no approach leg before it.
+  EXPECT_LT((plan.start - Eigen::Vector2d(plan.tasks[0].anchor.position.x(), plan.tasks[0].anchor.position.z())).norm(),
+            1e-9);
+  const std::vector<std::pair<std::string, int>> want = {
+      {"leave", 0}, {"approach", 1}, {"leave", 1}, {"approach", 2}, {"leave", 2}};
+  ASSERT_EQ(plan.legs.size(), want.size());
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(plan.legs[i].name, want[i].first) << i;
+    EXPECT_EQ(plan.legs[i].task, want[i].second) << i;
+    EXPECT_GE(plan.legs[i].milestones.size(), 3u) << i;
+  }
+  for (std::size_t i = 0; i + 1 < plan.legs.size(); i += 2) {
+    const PlannedLeg &out = plan.legs[i], &in = plan.legs[i + 1];
+    const PlannedTask &a = plan.tasks[static_cast<std::size_t>(out.task)], &b = plan.tasks[static_cast<std::size_t>(in.task)];
+    // Legs meet where the transition is cut, at half its length, facing the same way.
+    EXPECT_LT((out.path.back() - in.path.front()).norm(), 1e-9) << i;
+    EXPECT_NEAR(out.length, in.length, 1e-6) << i;
+    EXPECT_DOUBLE_EQ(out.milestones.back().facing_deg, in.milestones.front().facing_deg) << i;
+    // One walk from one object to the next, not out to a point and back: the two halves
+    // together are no longer than anchor -> approach -> approach -> anchor by more than the
+    // detours around obstacles (30 %).
+    const Eigen::Vector2d aa(a.anchor.position.x(), a.anchor.position.z()), ba(b.anchor.position.x(), b.anchor.position.z());
+    const double direct = (a.approach - aa).norm() + (b.approach - a.approach).norm() + (ba - b.approach).norm();
+    EXPECT_LT(out.length + in.length, 1.3 * direct) << i;
+    EXPECT_LT((out.path.front() - aa).norm(), 1e-9);
+    EXPECT_LT((in.path.back() - ba).norm(), 1e-9);
+  }
+  EXPECT_LT((plan.legs.back().path.back() - scene.file.end->position).norm(), 1e-9);
+}
+
+TEST_F(RouteErrors, ChainsThatCannotBePlannedNameTheTask) {
+  // The sofa boxed in by four walls: its task cannot be reached.
+  test::write_text(dir / "c.json", R"({"waymark_scene": 1, "objects": [
+      {"name": "armchair", "mesh": "chair.obj"},
+      {"name": "sofa", "mesh": "box.obj", "position": [0, 0, -2]},
+      {"name": "w1", "mesh": "wall.obj", "position": [0, 0, -1.2]},
+      {"name": "w2", "mesh": "wall.obj", "position": [0, 0, -2.8]},
+      {"name": "w3", "mesh": "wall.obj", "position": [-1.2, 0, -2], "rotation_deg": [0, 90, 0]},
+      {"name": "w4", "mesh": "wall.obj", "position": [1.2, 0, -2], "rotation_deg": [0, 90, 0]}],
+    "start": {"on": "armchair", "action": "sit"},
+    "tasks": [{"target": "sofa", "action": "sit", "anchor": {"position": [0, 0.5, -2], "facing_deg": 0}}],
+    "bounds": {"min": [-3, -3.5], "max": [3, 3]}})");
+  ErrorKind kind{};
+  std::string e = plan_error(dir / "c.json", &kind);
+  EXPECT_EQ(kind, ErrorKind::Plan);
+  EXPECT_NE(e.find("tasks[0] (\"sofa\")"), std::string::npos) << e;
+  // A seated start with nowhere to go.
+  test::write_text(dir / "d.json", R"({"waymark_scene": 1, "objects": [{"name": "armchair", "mesh": "chair.obj"}],
+    "start": {"on": "armchair", "action": "sit"}})");
+  e = plan_error(dir / "d.json", &kind);
+  EXPECT_NE(e.find("a seated start with no \"tasks\" needs an \"end\""), std::string::npos) << e;
+  // A start on an object with nothing to sit on.
+  test::write_text(dir / "e.json", R"({"waymark_scene": 1, "objects": [{"name": "wall", "mesh": "wall.obj"},
+      {"name": "armchair", "mesh": "chair.obj", "position": [0, 0, 2]}],
+    "start": {"on": "wall", "action": "lie"}, "tasks": [{"target": "armchair", "action": "sit"}]})");
+  e = plan_error(dir / "e.json", &kind);
+  EXPECT_EQ(kind, ErrorKind::Plan);
+  EXPECT_NE(e.find("start.on: object \"wall\" has no usable anchor to lie on"), std::string::npos) << e;
 }
 
 }  // namespace

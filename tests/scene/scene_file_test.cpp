@@ -170,5 +170,78 @@ TEST_F(SceneFileTest, BrokenMeshErrorNamesObjectAndFile) {
   }
 }
 
+TEST_F(SceneFileTest, TasksAndASeatedStartAreParsedAndTheOneTargetFormIsOneTask) {
+  const SceneFile s = parse_scene_text(R"({"waymark_scene": 1,
+    "objects": [{"name": "stool", "mesh": "box.obj"}, {"name": "sofa", "mesh": "box.obj"},
+                {"name": "bed", "mesh": "box.obj"}],
+    "start": {"on": "stool", "action": "sit"},
+    "tasks": [{"target": "sofa", "action": "sit", "hold_s": 3},
+              {"target": "bed", "action": "lie", "anchor": {"position": [3, 0.5, 1], "facing_deg": 90}},
+              {"target": "sofa", "action": "lie", "hold_s": 0.5}]})",
+                                       dir / "scene.json");
+  EXPECT_TRUE(s.task_list);
+  EXPECT_FALSE(s.start.has_value());
+  ASSERT_TRUE(s.start_on.has_value());
+  EXPECT_EQ(s.start_on->object, 0);
+  EXPECT_EQ(s.start_on->action, Action::Sit);
+  EXPECT_DOUBLE_EQ(s.start_on->hold_s, kSeatedStartHoldSeconds);
+  ASSERT_EQ(s.tasks.size(), 3u);
+  EXPECT_EQ(s.tasks[0].object, 1);
+  EXPECT_DOUBLE_EQ(s.tasks[0].hold_s, 3);
+  EXPECT_EQ(s.tasks[1].object, 2);
+  EXPECT_EQ(s.tasks[1].action, Action::Lie);
+  EXPECT_DOUBLE_EQ(s.tasks[1].hold_s, kDefaultHoldSeconds);
+  ASSERT_TRUE(s.tasks[1].anchor.has_value());
+  EXPECT_DOUBLE_EQ(s.tasks[1].anchor->facing_deg, 90);
+  EXPECT_EQ(s.tasks[2].object, 1);  // the same object twice: sit, then lie
+  EXPECT_FALSE(s.end.has_value());  // optional with tasks
+  EXPECT_EQ(s.target_index(), -1);
+
+  const SceneFile one = parse_scene_text(R"({"waymark_scene": 1, "objects": [
+      {"name": "a", "mesh": "box.obj"},
+      {"name": "b", "mesh": "box.obj", "target": true, "action": "lie",
+       "anchor": {"position": [0, 0.5, 0], "facing_deg": 0}}],
+    "start": {"position": [0, 3]}})",
+                                         dir / "scene.json");
+  EXPECT_FALSE(one.task_list);
+  ASSERT_EQ(one.tasks.size(), 1u);
+  EXPECT_EQ(one.tasks[0].object, 1);
+  EXPECT_EQ(one.tasks[0].action, Action::Lie);
+  EXPECT_DOUBLE_EQ(one.tasks[0].hold_s, kDefaultHoldSeconds);
+  EXPECT_TRUE(one.tasks[0].anchor.has_value());
+  EXPECT_TRUE(parse_scene_text(R"({"waymark_scene": 1, "objects": []})", dir / "scene.json").tasks.empty());
+}
+
+TEST_F(SceneFileTest, ChainErrorsNameTheKeyPath) {
+  const std::string objects = R"("objects": [{"name": "sofa", "mesh": "box.obj"}, {"name": "bed", "mesh": "box.obj"}])";
+  auto err = [&](const std::string& rest) { return error_of("{\"waymark_scene\": 1, " + objects + ", " + rest + "}", dir); };
+  std::string e = err(R"("tasks": [{"target": "sofa", "action": "sit"}, {"target": "chair", "action": "sit"}])");
+  EXPECT_NE(e.find("tasks[1].target: no object is named \"chair\" (objects: \"sofa\", \"bed\")"), std::string::npos) << e;
+  e = err(R"("tasks": [{"target": "sofa", "action": "sit", "hold_s": 0}])");
+  EXPECT_NE(e.find("tasks[0].hold_s: must be more than 0 seconds"), std::string::npos) << e;
+  e = err(R"("tasks": [{"target": "sofa", "action": "sit", "hold_s": -2}])");
+  EXPECT_NE(e.find("tasks[0].hold_s"), std::string::npos) << e;
+  e = err(R"("tasks": [{"target": "sofa", "action": "stand"}])");
+  EXPECT_NE(e.find("tasks[0].action: expected \"sit\" or \"lie\", got \"stand\""), std::string::npos) << e;
+  e = err(R"("tasks": [{"target": "sofa", "action": "sit", "hold": 2}])");
+  EXPECT_NE(e.find("tasks[0].hold: unknown key"), std::string::npos) << e;
+  e = err(R"("tasks": [])");
+  EXPECT_NE(e.find("tasks: must list at least one task"), std::string::npos) << e;
+  e = err(R"("tasks": {"target": "sofa"})");
+  EXPECT_NE(e.find("tasks: expected an array of tasks"), std::string::npos) << e;
+  e = err(R"("start": {"on": "stool", "action": "sit"}, "tasks": [{"target": "sofa", "action": "sit"}])");
+  EXPECT_NE(e.find("start.on: no object is named \"stool\""), std::string::npos) << e;
+  e = err(R"("start": {"on": "bed"}, "tasks": [{"target": "sofa", "action": "sit"}])");
+  EXPECT_NE(e.find("start.action: required key is missing"), std::string::npos) << e;
+  e = err(R"("start": {"on": "bed", "action": "lie", "position": [0, 0]})");
+  EXPECT_NE(e.find("start.position: unknown key"), std::string::npos) << e;
+  // Both forms at once.
+  e = error_of(R"({"waymark_scene": 1, "objects": [{"name": "sofa", "mesh": "box.obj", "target": true}],
+                   "tasks": [{"target": "sofa", "action": "sit"}]})",
+               dir);
+  EXPECT_NE(e.find("tasks: give either \"tasks\" or an object with \"target\": true, not both"), std::string::npos) << e;
+  EXPECT_NE(e.find("scene.json"), std::string::npos) << e;
+}
+
 }  // namespace
 }  // namespace waymark

@@ -1,6 +1,7 @@
 // The training loops on small synthetic data: the conditioned diffusion loop with a length
 // head, the VQ-VAE and the GPT each cut their loss; checkpoints resume where they stopped;
 // and `waymark train` end to end on a few SAMP takes (skipped without ../shared/data).
+#include "motion/skeleton.h"
 #include "training/trainer.h"
 
 #include <gtest/gtest.h>
@@ -66,6 +67,16 @@ TEST(Trainer, ConditionedDiffusionWithLengthHeadLearnsAndResumes) {
   auto [train, val] = split_holdout(d, {"t3"});
   EXPECT_EQ(train.size(), 72);
   EXPECT_EQ(val.size(), 24);
+  {
+    // A held-out take's mirror image (dataset build --mirror) is held out with it.
+    StageData m = d;
+    for (std::size_t i = 0; i < m.take.size(); i += 2) m.take[i] += kMirroredTakeSuffix;
+    auto [mt, mv] = split_holdout(m, {"t3"});
+    EXPECT_EQ(mt.size(), 72);
+    EXPECT_EQ(mv.size(), 24);
+    auto [nt, nv] = split_holdout(m, {"t3~mirrored"});  // a name, not a pattern
+    EXPECT_EQ(nv.size(), 0);
+  }
   test::TempDir dir;
   TorchStageNetwork net(small_arch(true), 0.0);
   TrainOptions o;

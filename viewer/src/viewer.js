@@ -171,8 +171,27 @@ function drawTimeline(canvas, sample, frame) {
       ctx.fillRect(x0, h * 0.5 * (1 - k), x1 - x0, h * 0.5 * k + 1);
     }
   }
+  // A chain of interactions: each task's frames as a band along the top, labelled.
+  const tasks = sample.tasks || [];
+  if (tasks.length > 1) {
+    const taskColours = ['#e0c060', '#60c0e0', '#c080e0', '#80e080', '#e08060'];
+    ctx.font = `${Math.round(h * 0.38)}px sans-serif`;
+    ctx.textBaseline = 'top';
+    tasks.forEach((t, i) => {
+      const x0 = Math.floor((t.first / n) * w), x1 = Math.floor(((t.last + 1) / n) * w);
+      ctx.fillStyle = taskColours[i % taskColours.length];
+      ctx.fillRect(x0, 0, Math.max(1, x1 - x0 - 1), h * 0.12);
+      ctx.fillText(`${t.task === 'start' ? 'start' : Number(t.task) + 1}: ${t.action} ${t.object}`, x0 + 3, h * 0.14);
+    });
+  }
   ctx.fillStyle = '#ffffff';
   ctx.fillRect(Math.floor((frame / Math.max(1, n - 1)) * (w - 2)), 0, 2, h);
+}
+
+// The task a frame belongs to (a chain's timeline), or null.
+function taskAt(sample, frame) {
+  for (const t of sample.tasks || []) if (frame >= t.first && frame <= t.last) return t;
+  return null;
 }
 
 function main() {
@@ -209,12 +228,13 @@ function main() {
   const legColours = [0x4c9be8, 0x63c78a];
   const planGroups = data.samples.map((smp) => {
     const g = new THREE.Group();
-    smp.plan.legs.forEach((leg, i) => {
-      g.add(polyline(leg.path, y, legColours[i % 2]));
-      for (const m of leg.milestones) g.add(marker([m[0], y, m[1]], legColours[i % 2], 0.04));
+    smp.plan.legs.forEach((leg) => {
+      const colour = legColours[leg.name === 'approach' ? 0 : 1];
+      g.add(polyline(leg.path, y, colour));
+      for (const m of leg.milestones) g.add(marker([m[0], y, m[1]], colour, 0.04));
     });
     g.add(marker([smp.plan.start[0], y, smp.plan.start[1]], 0x2ca02c, 0.08));
-    g.add(marker(smp.plan.anchor, 0xd62728, 0.08));
+    for (const a of smp.plan.anchors) g.add(marker(a, 0xd62728, 0.08));
     if (smp.plan.end) g.add(marker([smp.plan.end[0], y, smp.plan.end[1]], 0x9467bd, 0.08));
     scene.add(g);
     return g;
@@ -280,6 +300,9 @@ function main() {
     const names = [...hit].map((i) => data.scene.objects[i].name).join(', ');
     info.textContent =
       `frame ${frame} / ${s.frames - 1}  ·  ${(frame / s.fps).toFixed(2)} s  ·  ${s.actions[frame]}  ·  ` +
+      ((s.tasks || []).length > 1 && taskAt(s, frame)
+        ? `task ${taskAt(s, frame).task === 'start' ? 'start' : Number(taskAt(s, frame).task) + 1} (${taskAt(s, frame).action} on ${taskAt(s, frame).object})  ·  `
+        : '') +
       (pen > 0 ? `penetrating ${(100 * pen).toFixed(2)} % of the body, ${s.depth_cm[frame].toFixed(1)} cm deep (${names})` : 'no penetration');
     drawTimeline(timeline, s, frame);
   }
