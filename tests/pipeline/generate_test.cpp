@@ -391,6 +391,24 @@ TEST(Generate, AChainStartsSeatedReachesEveryTaskAndJoinsItsLegsSmoothly) {
     for (const auto& leg : sj["legs"])
       if (leg["name"] == "approach" && leg["first_frame"].get<int>() > 0) joins.push_back(leg["first_frame"]);
     EXPECT_EQ(joins.size(), 2u);
+    // No jump in the pose at a join: the largest joint move from one frame to the next there
+    // is no larger than on the other walking frames.
+    double join_move = 0, walk_move = 0;
+    for (std::size_t f = 1; f < poses.size(); ++f) {
+      double m = 0;
+      for (int j = 0; j < kJoints; ++j)
+        m = std::max(m, (poses[f].position[static_cast<std::size_t>(j)] - poses[f - 1].position[static_cast<std::size_t>(j)]).norm());
+      bool at_join = false;
+      for (int j : joins) at_join = at_join || std::abs(static_cast<int>(f) - j) <= 5;
+      const double w = labels["values"][sit][f].get<double>() + labels["values"][sit + 1][f].get<double>();  // sit + lie
+      if (at_join)
+        join_move = std::max(join_move, m);
+      else if (w < 0.1)
+        walk_move = std::max(walk_move, m);
+    }
+    std::printf("  sample %d: largest joint move per frame %.3f m at the joins, %.3f m on other frames neither seated nor lying\n", s,
+                join_move, walk_move);
+    EXPECT_LE(join_move, walk_move);
     std::size_t first_row = 0;
     while (first_row < rows.size() && rows[first_row][0] != std::to_string(s)) ++first_row;
     for (std::size_t f = 0; f < roots.size(); ++f) {
