@@ -9,6 +9,11 @@ namespace waymark {
 namespace {
 constexpr std::uint64_t kOffset = 1469598103934665603ull, kPrime = 1099511628211ull;
 
+void mix(std::uint64_t& h, std::uint8_t byte) {
+  h ^= byte;
+  h *= kPrime;
+}
+
 std::string hex(std::uint64_t h) {
   char out[17];
   std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
@@ -23,10 +28,7 @@ std::string fnv1a_hex(const std::vector<std::filesystem::path>& files) {
     char buf[65536];
     while (in) {
       in.read(buf, sizeof buf);
-      for (std::streamsize i = 0; i < in.gcount(); ++i) {
-        h ^= static_cast<std::uint8_t>(buf[i]);
-        h *= kPrime;
-      }
+      for (std::streamsize i = 0; i < in.gcount(); ++i) mix(h, static_cast<std::uint8_t>(buf[i]));
     }
   }
   return hex(h);
@@ -34,10 +36,7 @@ std::string fnv1a_hex(const std::vector<std::filesystem::path>& files) {
 
 std::string fnv1a_hex_of_text(const std::string& text) {
   std::uint64_t h = kOffset;
-  for (char c : text) {
-    h ^= static_cast<std::uint8_t>(c);
-    h *= kPrime;
-  }
+  for (char c : text) mix(h, static_cast<std::uint8_t>(c));
   return hex(h);
 }
 

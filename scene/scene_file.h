@@ -74,8 +74,6 @@ struct SceneFile {
 
   // Index of the object with "target": true (the one-target form), or -1.
   int target_index() const;
-  // The object of the first task, or -1 when there is none.
-  int first_task_object() const { return tasks.empty() ? -1 : tasks.front().object; }
 };
 
 // A seated or lying start is held this long before the character gets up.

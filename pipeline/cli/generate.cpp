@@ -350,7 +350,7 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   auto o = std::make_shared<GenerateCliOptions>();
   GenerateOptions& go = o->generate;
   CLI::App* gen = app.add_subcommand("generate", "Generate motions for a scene with the trained models");
-  gen->add_option("SCENE", o->scene, "Scene file (JSON) with one target object");
+  gen->add_option("SCENE", o->scene, "Scene file (JSON) with a target object or a list of tasks");
   gen->add_option("--manifest", o->manifest, "Batch mode: a file of scenes, one per line ('SCENE [NAME]')");
   gen->add_option("--shard", o->shard, "Batch mode: run only shard I of N of the manifest (I/N, I from 0)");
   gen->add_option("-o,--out", o->out_dir, "Output folder (BVH, JSON, report.json, frames.csv, plan.svg)")->required();

@@ -271,13 +271,10 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
     // measured; SAMP's roots never exceed 1.2 m/s).
     const Eigen::Vector4d d0 = packed(a) - seg.front(), d1 = packed(e) - seg.back();
     for (int f = 0; f < T; ++f) {
-      const double w = static_cast<double>(f) / kSegment;
-      seg[static_cast<std::size_t>(f)] += (1 - w) * d0 + w * d1;
-    }
-    for (int f = 0; f < T; ++f) {
       const auto row = x.row(si * T + f).cast<double>();
+      const double w = static_cast<double>(f) / kSegment;
       const std::size_t idx = static_cast<std::size_t>(k * kSegment + f);
-      acc[b][idx] += seg[static_cast<std::size_t>(f)];
+      acc[b][idx] += seg[static_cast<std::size_t>(f)] + ((1 - w) * d0 + w * d1);
       Vec st(kActions + kContacts);
       st << row.segment<kActions>(kMilestoneActions).transpose(), row.tail<kContacts>().transpose();
       acc_state[b][idx] += st;
