@@ -27,7 +27,7 @@ for arch in "${archs[@]}"; do
     -DWAYMARK_BUILD_TESTS=OFF -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_VIEWER=OFF -DWAYMARK_TRAINING=OFF > "$dir.configure.log" 2>&1 ||
     { cat "$dir.configure.log"; exit 1; }
   if ! cmake --build "$dir" -j "${WAYMARK_JOBS:-2}" --target waymark_pipeline > "$dir.log" 2>&1; then
-    grep -E "error|warning" "$dir.log" | head -40
+    grep -E "error|warning" "$dir.log" | head -40 || true
     echo "check-isa: -march=$arch: the build fails with -Werror (full log: $dir.log)" >&2
     exit 1
   fi

@@ -68,7 +68,10 @@ if [ "$self_test" = 1 ]; then
   for s in goal_pose_vq goal_pose_gpt trajectory; do
     [ -s "$work/result/$s.safetensors" ] || { echo "train-device --self-test: no $s model came back" >&2; exit 1; }
   done
-  tar -tf "$work/result/report.tar" | grep -q "trajectory.md" || { echo "train-device --self-test: no card" >&2; exit 1; }
+  # The listing first, then the search: under pipefail, `tar -t | grep -q` fails at random when
+  # grep stops reading before tar has written its last name (SIGPIPE).
+  listing=$(tar -tf "$work/result/report.tar")
+  grep -q "trajectory.md" <<< "$listing" || { echo "train-device --self-test: no card in report.tar (it holds: $(tr '\n' ' ' <<< "$listing"))" >&2; exit 1; }
   echo "train-device --self-test: trainer-only build and the tiny plan passed"
   exit 0
 fi
