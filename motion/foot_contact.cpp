@@ -86,6 +86,10 @@ double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee
   return (ankle_new - target).norm();
 }
 
+double interaction_reach(double floor_distance) {
+  return 1.0 - smoothstep((floor_distance - kInteractionReach) / (kInteractionFade - kInteractionReach));
+}
+
 std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWeights>& actions,
                                    const Eigen::Vector3d& anchor, double from, double full, std::size_t first,
                                    std::size_t last) {
@@ -96,8 +100,9 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
   // released that fast slid the whole body at up to 8 m/s as the character got up.
   std::vector<Eigen::Vector3d> d(n - first, Eigen::Vector3d::Zero());
   for (std::size_t t = first; t < n; ++t) {
-    const double w = smoothstep((actions[t][kSit] + actions[t][kLie] - from) / (full - from));
-    if (w > 0) d[t - first] = w * (anchor - clip.frames[t].root);
+    const Eigen::Vector3d move = anchor - clip.frames[t].root;
+    const double w = interaction_reach(std::hypot(move.x(), move.z())) * smoothstep((actions[t][kSit] + actions[t][kLie] - from) / (full - from));
+    if (w > 0) d[t - first] = w * move;
   }
   gaussian_smooth<Eigen::Vector3d>(
       d.size(), [&](std::size_t i) { return d[i]; }, [&](std::size_t i, const Eigen::Vector3d& v) { d[i] = v; },

@@ -62,14 +62,22 @@ struct FootLockReport {
 double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee, int ankle,
                     const Eigen::Vector3d& target, const Eigen::Matrix3d* foot_rotation = nullptr);
 
+// How much a root at `floor_distance` metres from an interaction's anchor can be in that
+// interaction: 1 up to kInteractionReach, 0 beyond kInteractionFade, smooth between. Nobody
+// sits or lies on an object with the pelvis 1.5 m from its anchor.
+constexpr double kInteractionReach = 1.0, kInteractionFade = 1.5;
+double interaction_reach(double floor_distance);
+
 // The pelvis on the seat (issue 14, "poses that fit the object"): while the interaction
 // weight (sit + lie) is high the whole body moves so that the pelvis is at `anchor` (the
 // anchor's pelvis target: on the surface, kPelvisOffset above it), blended in by that weight
 // as place_seated_feet is. The network places its interaction pose relative to its own root,
 // and the written pelvis misses the anchor by 15–50 cm. The move is smoothed over time
 // (Gaussian, kAnchorMoveSigma frames), so getting on and off the seat stays a walk's speed.
-// Only frames first..last (inclusive) change: one interaction of a chain. Returns the frames
-// changed.
+// Only frames first..last (inclusive) change: one interaction of a chain. The move fades out
+// with interaction_reach: a frame labelled seated far from the seat is the network's mistake,
+// and moving it there teleported whole walks onto the seat (3 m, held-out reebokstep022).
+// Returns the frames changed.
 constexpr double kAnchorMoveSigma = 15.0;
 std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWeights>& actions,
                                    const Eigen::Vector3d& anchor, double from = 0.5, double full = 0.8,

@@ -129,6 +129,7 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
         const std::size_t hold = std::min<std::size_t>(static_cast<std::size_t>(hold_milestones(t.hold_s)),
                                                        kMaxMilestones - L.guide.size());
         L.guide.insert(L.guide.begin(), hold, L.guide.front());
+        L.hold = static_cast<int>(hold);
       }
       L.K = static_cast<int>(L.guide.size());
       legs.push_back(std::move(L));

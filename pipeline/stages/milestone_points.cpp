@@ -105,9 +105,32 @@ void sample_milestone_points(const StageNetwork& net, std::vector<Leg>& legs, co
       }
     }
   }
-  const RowMatrix guide_n = net.normalization().normalize(guide);
+  // What the plan knows of each milestone's action, inpainted at every step, guided or not:
+  // at the interaction (an approach's goal, a leave's start and hold) the task's action alone;
+  // at a standing end (the start, the end point, a join) no sitting or lying. The rest is the
+  // network's. Without it, a take's low step (held-out reebokstep022) came out seated from the
+  // standing start to the end in 10 of 10 samples.
+  RowMatrix known = RowMatrix::Zero(B * kMaxMilestones, kMilestoneDim), known_mask = known;
+  for (int b = 0; b < B; ++b) {
+    const Leg& L = legs[static_cast<std::size_t>(b)];
+    for (int k = 0; k < L.K; ++k) {
+      const bool at_interaction = L.phase == 0 ? k == L.K - 1 : k <= L.hold;
+      const bool standing = L.phase == 0 ? k == 0 : k == L.K - 1;
+      const Eigen::Index r = b * kMaxMilestones + k;
+      if (at_interaction) {
+        for (int a = 0; a < kActions; ++a) {
+          known(r, kMilestoneActions + a) = a == L.action ? 1.0f : 0.0f;
+          known_mask(r, kMilestoneActions + a) = 1.0f;
+        }
+      } else if (standing) {
+        known_mask(r, kMilestoneActions + kSit) = known_mask(r, kMilestoneActions + kLie) = 1.0f;
+      }
+    }
+  }
+  const RowMatrix guide_n = net.normalization().normalize(guide), known_n = net.normalization().normalize(known);
   X0Hook inject = [&](RowMatrix& x0, int t) {
     if (o.guided && t >= o.t_stop) blend_towards(x0, guide_n, mask, o.guidance);
+    blend_towards(x0, known_n, known_mask, 0.0);
   };
   const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, B, kMaxMilestones, &pad, ids, o, inject));
 

@@ -87,6 +87,7 @@ struct Leg {
   Eigen::Vector2d anchor = Eigen::Vector2d::Zero();  // the interaction's anchor (x, z)
   double near_anchor = 0;  // roots this close to the anchor take the final steps onto the object
   int K = 0;                          // milestones, ends included
+  int hold = 0;                       // leave legs: milestones after the first still at the anchor
   Vec grid_start;                     // I in the start frame
   // 2. milestone points
   std::vector<Root> milestones;

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "motion/foot_contact.h"
 #include "motion/stage_layout.h"
 #include "pipeline/stages/stages.h"
 
@@ -309,6 +310,15 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       r.position = v[i].head<2>();
       r.facing = v[i].tail<2>().norm() > 1e-6 ? Eigen::Vector2d(v[i].tail<2>().normalized()) : L.start.facing;
       L.roots[i] = r;
+    }
+    // No sitting or lying far from the leg's object: what the network labels so there becomes
+    // walking (motion/foot_contact.h, interaction_reach), before the pose stages read it.
+    for (std::size_t i = 0; i < n; ++i) {
+      ActionWeights& w = L.actions[i];
+      const double keep = interaction_reach((L.roots[i].position - L.anchor).norm());
+      w[kWalk] += (1.0 - keep) * (w[kSit] + w[kLie]);
+      w[kSit] *= keep;
+      w[kLie] *= keep;
     }
     gaussian_smooth<Vec>(
         n, [&](std::size_t i) { return Vec(Eigen::Map<const Vec>(L.actions[i].data(), kActions)); },

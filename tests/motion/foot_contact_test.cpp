@@ -256,6 +256,30 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
   EXPECT_EQ(part.frames[151].root, raw.frames[151].root);
   EXPECT_LT((part.frames[125].root - anchor).norm(), 1e-9);
 
+  // Labelled seated but far from the seat (the network's mistake): the move fades with the
+  // distance and stops at kInteractionFade; the body is not carried onto the seat.
+  EXPECT_DOUBLE_EQ(interaction_reach(0.5), 1.0);
+  EXPECT_DOUBLE_EQ(interaction_reach(kInteractionReach), 1.0);
+  EXPECT_DOUBLE_EQ(interaction_reach(kInteractionFade), 0.0);
+  EXPECT_GT(interaction_reach(1.2), 0.5);
+  EXPECT_LT(interaction_reach(1.3), 0.5);
+  for (double away : {0.9, 1.6, 3.0}) {
+    MotionClip far = raw;
+    for (auto& fr : far.frames) fr.root.x() += away;
+    const MotionClip before = far;
+    place_pelvis_on_anchor(far, actions, anchor);
+    const Eigen::Vector3d wanted = anchor - before.frames[150].root;
+    const double share = interaction_reach(std::hypot(wanted.x(), wanted.z()));
+    const double moved = (far.frames[150].root - before.frames[150].root).norm();
+    EXPECT_NEAR(moved, share * wanted.norm(), 1e-9) << away;  // mid-seat: every frame ±3 σ the same
+    if (away > 1.5) {
+      EXPECT_EQ(moved, 0.0) << away;
+    }
+    if (away < 1.0) {
+      EXPECT_GT(moved, 0.3 * wanted.norm()) << away;
+    }
+  }
+
   const std::size_t seated_frames = static_cast<std::size_t>(std::count_if(sit.begin(), sit.end(), [](double w) { return w > 0.5; }));
   EXPECT_EQ(place_seated_feet(clip, actions, 0.0), seated_frames);
   const std::vector<GlobalPose> g = forward_kinematics(clip);

@@ -655,6 +655,46 @@ TEST(Generate, BadModelsAndScenesAreClearErrorsThatLeaveNoOutput) {
     }
 }
 
+// Labels the plan knows (issue 14, success): nobody sits far from the seat. The held-out take
+// reebokstep022 (a low step, 3 m from the start) came out labelled seated from the standing
+// start to the end in every sample, and the pelvis move onto the anchor then carried the
+// whole walk onto the step (success 0 of 10 in the benchmark). The milestone actions are
+// inpainted at the leg ends, and frames far from the object are relabelled walking.
+TEST(Generate, NoFrameFarFromItsObjectIsSeatedAndTheWalkStaysOnTheTrajectory) {
+  const fs::path take = fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions/reebokstep022.bvh";
+  if (!fs::exists(take)) GTEST_SKIP() << "needs ../shared/data/samp";
+  test::TempDir dir;
+  ASSERT_EQ(run("dataset scene " + take.string() + " -o " + (dir / "s/scene.json").string()).rc, 0);
+  const CliRun r = run("-q " + gen_args((dir / "s/scene.json").string(), dir / "out",
+                                        "--samples 3 --seed 1 --start-pose " + take.string() + ":0"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const nlohmann::json report = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
+  for (int s = 0; s < 3; ++s) {
+    const std::string name = "sample_00" + std::to_string(s);
+    EXPECT_TRUE(report["samples"][static_cast<std::size_t>(s)]["success"].get<bool>()) << name;
+    const nlohmann::json m = nlohmann::json::parse(test::read_text(dir / "out" / (name + ".json")));
+    const auto& names = m["labels"]["names"];
+    const auto& values = m["labels"]["values"];
+    const std::size_t sit = static_cast<std::size_t>(std::find(names.begin(), names.end(), "sit") - names.begin());
+    const std::size_t lie = static_cast<std::size_t>(std::find(names.begin(), names.end(), "lie") - names.begin());
+    const auto& anchor = m["tasks"][0]["anchor"]["position"];
+    const Eigen::Vector2d a(anchor[0].get<double>(), anchor[2].get<double>());
+    const MotionClip clip = read_bvh(dir / "out" / (name + ".bvh")).clip;
+    const std::vector<GlobalPose> g = forward_kinematics(clip);
+    int far = 0;
+    for (std::size_t f = 0; f < m["root"].size(); ++f) {
+      const Eigen::Vector2d root(m["root"][f][0].get<double>(), m["root"][f][1].get<double>());
+      if ((root - a).norm() < kInteractionFade + 0.25) continue;  // + the labels' smoothing
+      ++far;
+      EXPECT_LT(values[sit][f].get<double>() + values[lie][f].get<double>(), 0.05) << name << " frame " << f;
+      // The written pelvis follows the trajectory there (no move onto the anchor).
+      const Eigen::Vector3d& p = g[f].position[kPelvis];
+      EXPECT_LT((Eigen::Vector2d(p.x(), p.z()) - root).norm(), 0.5) << name << " frame " << f;
+    }
+    EXPECT_GT(far, 100) << name;  // the walks to and from the step
+  }
+}
+
 TEST(Generate, DatasetSceneRebuildsATakesSituation) {
   const fs::path take = fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions/sofa020.bvh";
   if (!fs::exists(take)) GTEST_SKIP() << "needs ../shared/data/samp";
