@@ -7,5 +7,6 @@ add_library(waymark_motion STATIC
   representation.cpp
   stage_layout.cpp
   rotation.cpp
-  skeleton.cpp)
+  skeleton.cpp
+  skeleton_mapping.cpp)
 target_link_libraries(waymark_motion PUBLIC waymark_core waymark_flags PRIVATE nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)

@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "motion/rotation.h"
+#include "motion/skeleton_mapping.h"
 
 namespace waymark {
 namespace fs = std::filesystem;
@@ -138,9 +139,13 @@ BvhFile parse_bvh_text(const std::string& text, const std::string& source) {
   Tokens t(text, source);
   BvhFile f;
   t.expect("HIERARCHY");
-  t.expect("ROOT");
+  std::string word = t.expect_any("ROOT");
+  if (word == "MOTION") t.fail("the hierarchy is empty (no ROOT joint)");
+  if (word != "ROOT") t.fail("expected 'ROOT', got '" + word + "'");
   parse_joint(t, f, -1, 0);
-  t.expect("MOTION");
+  word = t.expect_any("MOTION");
+  if (word == "ROOT") t.fail("a second ROOT: a BVH file holds one hierarchy with one root");
+  if (word != "MOTION") t.fail("expected 'MOTION', got '" + word + "'");
   t.expect("Frames:");
   const int frames = t.integer("frame count");
   t.expect("Frame");
@@ -189,47 +194,6 @@ LengthUnit parse_length_unit(const std::string& s) {
 
 namespace {
 
-std::string normalized_name(std::string n) {
-  // Strip namespaces and prefixes: "mixamorig:LeftArm", "Character1_LeftArm".
-  auto colon = n.rfind(':');
-  if (colon != std::string::npos) n = n.substr(colon + 1);
-  std::string l;
-  for (char c : n)
-    if (std::isalnum(static_cast<unsigned char>(c))) l += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return l;
-}
-
-struct Naming {
-  const char* name;
-  std::array<std::vector<const char*>, kJoints> candidates;  // normalized names per joint
-};
-
-// Name tables: for each of the 22 joints, the names it goes by (lower case, no separators).
-const std::vector<Naming>& namings() {
-  static const std::vector<Naming> tables = {
-      {"smplx",
-       {{{"pelvis"}, {"lefthip"}, {"righthip"}, {"spine1"}, {"leftknee"}, {"rightknee"}, {"spine2"},
-         {"leftankle"}, {"rightankle"}, {"spine3"}, {"leftfoot"}, {"rightfoot"}, {"neck"}, {"leftcollar"},
-         {"rightcollar"}, {"head"}, {"leftshoulder"}, {"rightshoulder"}, {"leftelbow"}, {"rightelbow"},
-         {"leftwrist"}, {"rightwrist"}}}},
-      // CMU (the cgspeed BVH conversion): Hips, LowerBack, Spine, Spine1, Neck, Neck1, Head,
-      // LeftShoulder, LeftArm, LeftForeArm, LeftHand, LeftUpLeg, LeftLeg, LeftFoot, LeftToeBase.
-      {"cmu",
-       {{{"hips"}, {"leftupleg"}, {"rightupleg"}, {"lowerback"}, {"leftleg"}, {"rightleg"}, {"spine"},
-         {"leftfoot"}, {"rightfoot"}, {"spine1"}, {"lefttoebase"}, {"righttoebase"}, {"neck"},
-         {"leftshoulder"}, {"rightshoulder"}, {"head"}, {"leftarm"}, {"rightarm"}, {"leftforearm"},
-         {"rightforearm"}, {"lefthand"}, {"righthand"}}}},
-      // LaFAN1 / Bandai-Namco / Mixamo: Hips, Spine, Spine1, Spine2, Neck, Head, LeftShoulder,
-      // LeftArm, LeftForeArm, LeftHand, LeftUpLeg, LeftLeg, LeftFoot, LeftToe(Base).
-      {"lafan",
-       {{{"hips"}, {"leftupleg"}, {"rightupleg"}, {"spine"}, {"leftleg"}, {"rightleg"}, {"spine1"},
-         {"leftfoot"}, {"rightfoot"}, {"spine2"}, {"lefttoe", "lefttoebase"}, {"righttoe", "righttoebase"},
-         {"neck"}, {"leftshoulder"}, {"rightshoulder"}, {"head"}, {"leftarm"}, {"rightarm"},
-         {"leftforearm"}, {"rightforearm"}, {"lefthand"}, {"righthand"}}}},
-  };
-  return tables;
-}
-
 double unit_scale(LengthUnit u) {
   switch (u) {
     case LengthUnit::Metres: return 1.0;
@@ -245,68 +209,24 @@ double unit_scale(LengthUnit u) {
 
 BvhImport bvh_to_clip(const BvhFile& file, const std::string& source, const BvhImportOptions& options) {
   BvhImport out;
-  // 1. Pick the naming table that maps the most joints.
-  std::vector<std::string> norm;
-  for (const auto& j : file.joints) norm.push_back(normalized_name(j.name));
-  const Naming* best = nullptr;
-  std::array<int, kJoints> best_map{};
-  int best_count = -1;
-  for (const Naming& nm : namings()) {
-    std::array<int, kJoints> map{};
-    int count = 0;
-    for (int k = 0; k < kJoints; ++k) {
-      map[static_cast<std::size_t>(k)] = -1;
-      for (const char* cand : nm.candidates[static_cast<std::size_t>(k)]) {
-        for (std::size_t b = 0; b < norm.size() && map[static_cast<std::size_t>(k)] < 0; ++b)
-          if (norm[b] == cand) map[static_cast<std::size_t>(k)] = static_cast<int>(b);
-        if (map[static_cast<std::size_t>(k)] >= 0) break;
-      }
-      count += map[static_cast<std::size_t>(k)] >= 0;
-    }
-    if (count > best_count) {
-      best_count = count;
-      best = &nm;
-      best_map = map;
-    }
-  }
-  if (best_count < kJoints) {
-    std::string missing;
-    for (int k = 0; k < kJoints; ++k)
-      if (best_map[static_cast<std::size_t>(k)] < 0)
-        missing += (missing.empty() ? "" : ", ") + std::string(kJointNames[static_cast<std::size_t>(k)]);
-    throw Error(source + ": skeleton cannot be mapped to the 22 joints (closest naming \"" + best->name +
-                "\"); missing: " + missing);
-  }
-  out.naming = best->name;
+  // 1. Which file joints are the 22 (motion/skeleton_mapping.h).
+  const SkeletonMapping map =
+      map_skeleton(file, source, options.joint_map.joints.empty() ? nullptr : &options.joint_map);
+  out.naming = map.method;
+  out.mapping = map;
   for (std::size_t b = 0; b < file.joints.size(); ++b)
-    if (std::find(best_map.begin(), best_map.end(), static_cast<int>(b)) == best_map.end())
+    if (std::find(map.joint.begin(), map.joint.end(), static_cast<int>(b)) == map.joint.end())
       out.dropped.push_back(file.joints[b].name);
-  // Mapped joints must keep the hierarchy: each mapped joint's nearest mapped ancestor is
-  // its SMPL-X parent.
-  for (int k = 1; k < kJoints; ++k) {
-    int a = file.joints[static_cast<std::size_t>(best_map[static_cast<std::size_t>(k)])].parent;
-    while (a >= 0 && std::find(best_map.begin(), best_map.end(), a) == best_map.end())
-      a = file.joints[static_cast<std::size_t>(a)].parent;
-    const int want = best_map[static_cast<std::size_t>(kJointParents[static_cast<std::size_t>(k)])];
-    if (a != want)
-      throw Error(source + ": joint \"" + file.joints[static_cast<std::size_t>(best_map[static_cast<std::size_t>(k)])].name +
-                  "\" (" + kJointNames[static_cast<std::size_t>(k)] + ") is not below \"" +
-                  file.joints[static_cast<std::size_t>(want)].name + "\" in the hierarchy");
-  }
   if (file.frames.empty()) throw Error(source + ": the motion has no frames");
+  auto parent = [&](int b) { return file.joints[static_cast<std::size_t>(b)].parent; };
 
   // 2. Units.
   double scale = unit_scale(options.units);
   if (options.units == LengthUnit::Auto) {
     // Rest leg length hip -> knee -> ankle (through any dropped joints): ~0.8 m for adults.
-    auto chain = [&](int from, int to) {
-      double len = 0;
-      for (int b = best_map[static_cast<std::size_t>(to)]; b >= 0 && b != best_map[static_cast<std::size_t>(from)];
-           b = file.joints[static_cast<std::size_t>(b)].parent)
-        len += file.joints[static_cast<std::size_t>(b)].offset.norm();
-      return len;
-    };
-    const double leg = chain(kLeftHip, kLeftAnkle);
+    double leg = 0;
+    for (int b = map.joint[kLeftAnkle]; b >= 0 && b != map.joint[kLeftHip]; b = parent(b))
+      leg += file.joints[static_cast<std::size_t>(b)].offset.norm();
     if (leg > 0.25 && leg < 2.0) scale = 1.0;
     else if (leg > 25 && leg < 200) scale = 0.01;
     else if (leg > 250 && leg < 2000) scale = 0.001;
@@ -317,24 +237,49 @@ BvhImport bvh_to_clip(const BvhFile& file, const std::string& source, const BvhI
   }
   out.unit_scale = scale;
 
-  // 3. Global transforms of every file joint per frame, then local rotations between
-  //    mapped joints. Rest offsets between mapped joints are the rest-pose vectors
-  //    through any dropped joints, expressed in the mapped parent's rest frame.
+  // 3. Rest positions of the 22 (a virtual joint on its bone), their offsets in Waymark's
+  //    axes, then per frame every file joint's global transform and the 22's rotations: a
+  //    mapped joint's global rotation is its file joint's (any dropped joints' rotations
+  //    folded in), a virtual joint's is its bone's start's.
   const std::size_t nj = file.joints.size();
+  std::vector<Eigen::Vector3d> rest(nj);
+  for (std::size_t b = 0; b < nj; ++b)
+    rest[b] = (file.joints[b].parent < 0 ? Eigen::Vector3d::Zero() : rest[static_cast<std::size_t>(file.joints[b].parent)]) +
+              (file.joints[b].parent < 0 ? Eigen::Vector3d::Zero() : file.joints[b].offset);
+  const Eigen::Matrix3d& C = map.to_waymark;
+  const bool turned = !C.isIdentity();
+  std::array<Eigen::Vector3d, kJoints> at{};
+  std::array<int, kJoints> source_joint{};  // whose global rotation each of the 22 takes
+  for (int k = 0; k < kJoints; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    if (map.joint[ku] >= 0) {
+      at[ku] = rest[static_cast<std::size_t>(map.joint[ku])];
+      source_joint[ku] = map.joint[ku];
+    } else {
+      const int e = map.bone_end[ku];
+      at[ku] = rest[static_cast<std::size_t>(parent(e))] + map.fraction[ku] * file.joints[static_cast<std::size_t>(e)].offset;
+      source_joint[ku] = parent(e);
+    }
+  }
   MotionClip& clip = out.clip;
   clip.fps = 1.0 / file.frame_time;
   // "Frame Time: 0.03333333" means 30 fps, not 30.0000003.
   if (std::abs(clip.fps - std::round(clip.fps)) < 1e-3 * clip.fps) clip.fps = std::round(clip.fps);
   for (int k = 1; k < kJoints; ++k) {
-    Eigen::Vector3d off = Eigen::Vector3d::Zero();
-    const int target = best_map[static_cast<std::size_t>(kJointParents[static_cast<std::size_t>(k)])];
-    for (int b = best_map[static_cast<std::size_t>(k)]; b >= 0 && b != target; b = file.joints[static_cast<std::size_t>(b)].parent)
-      off += file.joints[static_cast<std::size_t>(b)].offset;
-    clip.skeleton.offsets[static_cast<std::size_t>(k)] = off * scale;
+    const auto ku = static_cast<std::size_t>(k);
+    const auto pu = static_cast<std::size_t>(kJointParents[ku]);
+    Eigen::Vector3d off = at[ku] - at[pu];
+    if (map.joint[ku] >= 0 && map.joint[pu] >= 0) {
+      // Summed along the file's chain (bit for bit what the offsets add up to).
+      off.setZero();
+      for (int b = map.joint[ku]; b >= 0 && b != map.joint[pu]; b = parent(b)) off += file.joints[static_cast<std::size_t>(b)].offset;
+    }
+    clip.skeleton.offsets[ku] = (turned ? Eigen::Vector3d(C * off) : off) * scale;
   }
   clip.frames.resize(file.frames.size());
   std::vector<Eigen::Matrix3d> grot(nj);
   std::vector<Eigen::Vector3d> gpos(nj);
+  std::array<Eigen::Matrix3d, kJoints> g{};
   for (std::size_t fi = 0; fi < file.frames.size(); ++fi) {
     const std::vector<double>& row = file.frames[fi];
     for (std::size_t b = 0; b < nj; ++b) {
@@ -365,12 +310,17 @@ BvhImport bvh_to_clip(const BvhFile& file, const std::string& source, const BvhI
       }
     }
     PoseFrame& pf = clip.frames[fi];
-    pf.root = gpos[static_cast<std::size_t>(best_map[0])];
+    const Eigen::Vector3d& root = gpos[static_cast<std::size_t>(map.joint[kPelvis])];
+    pf.root = turned ? Eigen::Vector3d(C * root) : root;
     for (int k = 0; k < kJoints; ++k) {
-      const Eigen::Matrix3d& g = grot[static_cast<std::size_t>(best_map[static_cast<std::size_t>(k)])];
+      const Eigen::Matrix3d& fr = grot[static_cast<std::size_t>(source_joint[static_cast<std::size_t>(k)])];
+      g[static_cast<std::size_t>(k)] = turned ? Eigen::Matrix3d(C * fr * C.transpose()) : fr;
+    }
+    for (int k = 0; k < kJoints; ++k) {
       const int p = kJointParents[static_cast<std::size_t>(k)];
       pf.local[static_cast<std::size_t>(k)] =
-          p < 0 ? g : Eigen::Matrix3d(grot[static_cast<std::size_t>(best_map[static_cast<std::size_t>(p)])].transpose() * g);
+          p < 0 ? g[static_cast<std::size_t>(k)]
+                : Eigen::Matrix3d(g[static_cast<std::size_t>(p)].transpose() * g[static_cast<std::size_t>(k)]);
     }
   }
   return out;

@@ -1,15 +1,16 @@
 #pragma once
 // BVH files. `parse_bvh` reads any hierarchy (any channel order and count per joint, End
 // Sites, frame time) and reports syntax errors with the line number. `bvh_to_clip` maps the
-// joints to the 22 of `representation.md` through name tables (SMPL-X, CMU, LaFAN1 /
-// Bandai-style, Mixamo prefixes stripped); extra joints are dropped, missing ones are an
-// error naming them. `write_bvh` writes what Blender's and MotionBuilder's importers
+// joints to the 22 of `representation.md` by motion/skeleton_mapping.h (known namings, else
+// the skeleton's structure, a --joint-map on top), turned into Waymark's axes; extra joints
+// are dropped. `write_bvh` writes what Blender's and MotionBuilder's importers
 // expect: Y up, ZXY rotation channels, 6 root channels, End Sites.
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "motion/skeleton.h"
+#include "motion/skeleton_mapping.h"
 
 namespace waymark {
 
@@ -41,12 +42,14 @@ LengthUnit parse_length_unit(const std::string& s);
 
 struct BvhImportOptions {
   LengthUnit units = LengthUnit::Auto;  // Auto: from the skeleton's leg length
+  JointMapOverrides joint_map;          // --joint-map (empty: none)
 };
 
 struct BvhImport {
   MotionClip clip;
   double unit_scale = 1.0;      // file units -> metres
-  std::string naming;           // "smplx", "cmu", "lafan", ...
+  std::string naming;           // how the joints were found: "names (smplx)", "structure", ...
+  SkeletonMapping mapping;      // which file joint is which of the 22, and why
   std::vector<std::string> dropped;  // joints of the file not among the 22
 };
 

@@ -48,7 +48,8 @@ waymark_test(test_motion
   motion/foot_contact_test.cpp
   motion/gltf_test.cpp
   motion/metrics_test.cpp
-  motion/representation_test.cpp)
+  motion/representation_test.cpp
+  motion/skeleton_mapping_test.cpp)
 target_link_libraries(test_motion PRIVATE TinyGLTF::TinyGLTF)
 waymark_test(test_collision
   collision/penetration_test.cpp)

@@ -96,7 +96,7 @@ TEST(Bvh, CmuNamesMapAndExtraJointsAreDroppedAndUnitsDetected) {
   EXPECT_EQ(f.joints.size(), 23u);
   EXPECT_EQ(f.frames.size(), 5u);
   BvhImport im = bvh_to_clip(f, "cmu.bvh");
-  EXPECT_EQ(im.naming, "cmu");
+  EXPECT_EQ(im.naming, "names (cmu)");
   EXPECT_DOUBLE_EQ(im.unit_scale, 0.01);
   ASSERT_EQ(im.dropped.size(), 1u);
   EXPECT_EQ(im.dropped[0], "Neck1");
@@ -181,7 +181,7 @@ TEST(Bvh, SyntaxErrorsAndTruncationGiveTheLine) {
 void expect_round_trip(const MotionClip& clip, LengthUnit units, double tol) {
   std::string text = write_bvh(clip, units);
   BvhImport back = bvh_to_clip(parse_bvh_text(text, "roundtrip.bvh"), "roundtrip.bvh");
-  EXPECT_EQ(back.naming, "smplx");
+  EXPECT_EQ(back.naming, "names (smplx)");
   EXPECT_TRUE(back.dropped.empty());
   ASSERT_EQ(back.clip.frames.size(), clip.frames.size());
   EXPECT_EQ(back.clip.fps, clip.fps);
@@ -212,7 +212,7 @@ TEST(Bvh, SampTakesRoundTripWithin10Micrometres) {
   for (const auto& p : files) {
     SCOPED_TRACE(p.filename().string());
     BvhImport im = read_bvh(p);
-    EXPECT_EQ(im.naming, "smplx");
+    EXPECT_EQ(im.naming, "names (smplx)");
     EXPECT_EQ(im.unit_scale, 1.0);
     EXPECT_EQ(im.clip.fps, 30.0);
     expect_round_trip(im.clip, LengthUnit::Centimetres, 1e-5);
