@@ -326,6 +326,13 @@ BvhImport bvh_to_clip(const BvhFile& file, const std::string& source, const BvhI
   return out;
 }
 
+BvhImportOptions bvh_import_options(const std::string& units, const std::string& joint_map_path) {
+  BvhImportOptions o;
+  o.units = parse_length_unit(units);
+  if (!joint_map_path.empty()) o.joint_map = read_joint_map(joint_map_path);
+  return o;
+}
+
 BvhImport read_bvh(const fs::path& path, const BvhImportOptions& options) {
   return bvh_to_clip(read_bvh_file(path), path.string(), options);
 }

@@ -56,6 +56,9 @@ struct BvhImport {
 // Maps a parsed file to the 22-joint clip (metres). Errors name `source_name`.
 BvhImport bvh_to_clip(const BvhFile& file, const std::string& source_name, const BvhImportOptions& options = {});
 BvhImport read_bvh(const std::filesystem::path& path, const BvhImportOptions& options = {});
+// The readers' options from the command line: --bvh-units ("auto", "m", ...) and --joint-map
+// (a file path, or empty for none).
+BvhImportOptions bvh_import_options(const std::string& units, const std::string& joint_map_path);
 
 // BVH text of a clip (22 joints, depth-first, 6 decimals), positions in `units`
 // (Metres or Centimetres).

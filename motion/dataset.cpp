@@ -27,7 +27,7 @@ Eigen::Vector3d vec3(const fs::path& f, const json& j, const std::string& key) {
 
 }  // namespace
 
-Take read_take(const fs::path& bvh, LengthUnit units) {
+Take read_take(const fs::path& bvh, const BvhImportOptions& options) {
   Take take;
   take.name = bvh.stem().string();
   take.bvh = bvh;
@@ -41,9 +41,7 @@ Take read_take(const fs::path& bvh, LengthUnit units) {
     throw Error(take.sidecar.string() + ": malformed JSON: " + e.what());
   }
   if (!j.is_object()) throw Error(take.sidecar.string() + ": expected a JSON object");
-  BvhImportOptions bo;
-  bo.units = units;
-  BvhImport im = read_bvh(bvh, bo);
+  BvhImport im = read_bvh(bvh, options);
   const MotionClip& raw = im.clip;
   const std::size_t raw_n = raw.frames.size();
   const double raw_fps = raw.fps;
@@ -174,7 +172,7 @@ Take read_take(const fs::path& bvh, LengthUnit units) {
   return take;
 }
 
-DatasetRead read_dataset(const fs::path& dir, LengthUnit units) {
+DatasetRead read_dataset(const fs::path& dir, const BvhImportOptions& options) {
   DatasetRead out;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw Error(dir.string() + ": not a dataset folder");
@@ -186,7 +184,7 @@ DatasetRead read_dataset(const fs::path& dir, LengthUnit units) {
   if (files.empty()) throw Error(dir.string() + ": no .bvh files found");
   for (const auto& f : files) {
     try {
-      out.takes.push_back(read_take(f, units));
+      out.takes.push_back(read_take(f, options));
     } catch (const Error& e) {
       out.skipped.emplace_back(f.filename().string(), e.what());
     }

@@ -45,13 +45,23 @@ constexpr double kDatasetFps = 30.0;
 
 // Reads one take from its BVH path (the sidecar is the same name with .json); `units` is
 // the BVH's length unit (Auto: detected from the skeleton).
-Take read_take(const std::filesystem::path& bvh, LengthUnit units = LengthUnit::Auto);
+Take read_take(const std::filesystem::path& bvh, const BvhImportOptions& options);
+inline Take read_take(const std::filesystem::path& bvh, LengthUnit units = LengthUnit::Auto) {
+  BvhImportOptions o;
+  o.units = units;
+  return read_take(bvh, o);
+}
 
 struct DatasetRead {
   std::vector<Take> takes;
   std::vector<std::pair<std::string, std::string>> skipped;  // (file, reason)
 };
 // Every *.bvh under `dir` (sorted by name); takes that fail are skipped with the reason.
-DatasetRead read_dataset(const std::filesystem::path& dir, LengthUnit units = LengthUnit::Auto);
+DatasetRead read_dataset(const std::filesystem::path& dir, const BvhImportOptions& options);
+inline DatasetRead read_dataset(const std::filesystem::path& dir, LengthUnit units = LengthUnit::Auto) {
+  BvhImportOptions o;
+  o.units = units;
+  return read_dataset(dir, o);
+}
 
 }  // namespace waymark

@@ -716,6 +716,18 @@ SkeletonMapping map_skeleton(const BvhFile& file, const std::string& source, con
         }
       } catch (const Error& e) {
         auto_error = e.what();
+        // Nearly a known naming: say which of its joints are missing (the structure's reason
+        // after it).
+        if (closest_count >= kJoints - 4) {
+          std::string missing;
+          for (int k = 0; k < kJoints; ++k)
+            if (closest.joint[static_cast<std::size_t>(k)] < 0)
+              missing += (missing.empty() ? "" : ", ") + std::string(kJointNames[static_cast<std::size_t>(k)]);
+          std::string why = auto_error;
+          if (why.rfind(source + ": ", 0) == 0) why = why.substr(source.size() + 2);
+          auto_error = source + ": skeleton cannot be mapped to the 22 joints (closest naming \"" + closest_name +
+                       "\"); missing: " + missing + " (by its structure: " + why + ")";
+        }
       }
     }
     if (m.method.empty() && !overrides)

@@ -267,7 +267,7 @@ void put_stats(SafetensorsFile& f, const std::string& prefix, const Stats& s) {
 
 DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_dir, const DatasetBuildOptions& opt) {
   DatasetBuildSummary summary;
-  DatasetRead read = read_dataset(data_dir, parse_length_unit(opt.bvh_units));
+  DatasetRead read = read_dataset(data_dir, bvh_import_options(opt.bvh_units, opt.joint_map));
   summary.skipped = read.skipped;
   // Each object mesh once: loaded, and checked so that only solid meshes get interiors.
   std::map<fs::path, std::pair<TriangleMesh, bool>> meshes;

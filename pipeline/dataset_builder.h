@@ -12,6 +12,7 @@ namespace waymark {
 struct DatasetBuildOptions {
   int threads = 0;
   std::string bvh_units = "auto";                    // auto | m | cm | mm | in
+  std::string joint_map;                             // --joint-map FILE.json (empty: none)
   int goal_pose_stride = 3;                          // frames between goal-pose samples
   int infill_stride = 30;                            // frames between infilling windows
   bool mirror = false;  // also each take reflected in x = 0, left and right swapped (NAME~mirrored)

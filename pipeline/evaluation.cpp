@@ -30,7 +30,7 @@ struct SetData {
 
 SetData load_set(const fs::path& dir, const EvalOptions& opt,
                  std::vector<std::pair<std::string, std::string>>* skipped) {
-  DatasetRead r = read_dataset(dir, parse_length_unit(opt.bvh_units));
+  DatasetRead r = read_dataset(dir, bvh_import_options(opt.bvh_units, opt.joint_map));
   for (auto& s : r.skipped) skipped->push_back(s);
   SetData set;
   set.takes.resize(r.takes.size());

@@ -30,6 +30,7 @@ struct EvalOptions {
   int fd_stride = 5;  // frames between FD feature samples
   int threads = 0;
   std::string bvh_units = "auto";
+  std::string joint_map;  // --joint-map FILE.json (empty: none)
   std::function<void(const std::string&)> progress;  // stage lines; may be empty
 };
 

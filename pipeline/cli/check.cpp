@@ -25,7 +25,7 @@ using nlohmann::json;
 namespace {
 
 struct CheckCliOptions {
-  std::string scene, motion, out_dir, bvh_units = "auto";
+  std::string scene, motion, out_dir, bvh_units = "auto", joint_map;
   int points = 2048;
   double height = 1.75, voxel = 0.05;
   bool json = false;
@@ -85,7 +85,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
     ScopedTimer t(&timing, "motion_load");
     const fs::path sidecar = fs::path(o.motion).replace_extension(".json");
     if (fs::exists(sidecar)) {
-      Take take = read_take(o.motion, parse_length_unit(o.bvh_units));
+      Take take = read_take(o.motion, bvh_import_options(o.bvh_units, o.joint_map));
       clip = take.clip;
       actions = take.actions;
       std::ifstream in(sidecar);
@@ -93,9 +93,7 @@ int run_check(const CheckCliOptions& o, const GlobalOptions& g, std::ostream& ou
       if (sj.is_object() && sj.contains("frame_task") && sj["frame_task"].is_array())
         for (const auto& v : sj["frame_task"]) frame_task.push_back(v.is_string() ? v.get<std::string>() : "");
     } else {
-      BvhImportOptions bo;
-      bo.units = parse_length_unit(o.bvh_units);
-      clip = read_bvh(o.motion, bo).clip;
+      clip = read_bvh(o.motion, bvh_import_options(o.bvh_units, o.joint_map)).clip;
     }
   }
   if (clip.frames.empty()) throw Error(o.motion + ": the motion has no frames");
@@ -239,6 +237,7 @@ void add_check(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   add_bvh_units_option(check, co->bvh_units, "the BVH");
+  add_joint_map_option(check, co->joint_map, "the BVH");
   check->add_flag("--json", co->json, "Print the summary as JSON");
   commands.push_back({check, [co, &g, io] { return run_check(*co, g, io.out, io.err); }});
 }

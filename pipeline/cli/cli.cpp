@@ -32,6 +32,12 @@ CLI::Option* add_bvh_units_option(CLI::App* app, std::string& units, const std::
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "in"}));
 }
 
+CLI::Option* add_joint_map_option(CLI::App* app, std::string& path, const std::string& what) {
+  return app->add_option("--joint-map", path,
+                         "JSON object naming the file's joint for any of the 22 (e.g. {\"left_wrist\": \"hand_l\"}) "
+                         "where the automatic mapping of " + what + " is wrong or fails");
+}
+
 }  // namespace cli
 
 using namespace cli;

@@ -39,6 +39,8 @@ bool stderr_is_terminal();
 
 // "auto, m, cm, mm, in" for --bvh-units of the readers.
 CLI::Option* add_bvh_units_option(CLI::App* app, std::string& units, const std::string& what);
+// --joint-map FILE.json for the readers of `what` (motion/skeleton_mapping.h).
+CLI::Option* add_joint_map_option(CLI::App* app, std::string& path, const std::string& what);
 
 void add_inspect(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<Command>& commands);
 void add_plan(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<Command>& commands);

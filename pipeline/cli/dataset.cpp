@@ -19,7 +19,7 @@ using nlohmann::json;
 namespace {
 
 struct DatasetCliOptions {
-  std::string data_dir, out_dir, bvh_units = "auto";
+  std::string data_dir, out_dir, bvh_units = "auto", joint_map;
   bool json = false, mirror = false;
 };
 
@@ -27,12 +27,12 @@ struct DatasetCliOptions {
 // placed as in the take, the take's interaction goal as the anchor), the start at the first
 // valid frame's root and the end at the last one's. Paths are written relative to the scene.
 struct DatasetSceneOptions {
-  std::string take, out, bvh_units = "auto";
+  std::string take, out, bvh_units = "auto", joint_map;
   bool json = false;
 };
 
 int run_dataset_scene(const DatasetSceneOptions& o, const GlobalOptions& g, std::ostream& out) {
-  const Take take = read_take(o.take, parse_length_unit(o.bvh_units));
+  const Take take = read_take(o.take, bvh_import_options(o.bvh_units, o.joint_map));
   if (!take.object || take.object->mesh.empty())
     throw Error(take.sidecar.string() + ": the take has no object mesh to build a scene from");
   const auto [first, last] = take.valid.empty() ? std::make_pair(0, static_cast<int>(take.clip.frames.size()))
@@ -84,6 +84,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
   opt.threads = g.threads;
   opt.progress = progress_printer(g, err);
   opt.bvh_units = o.bvh_units;
+  opt.joint_map = o.joint_map;
   opt.mirror = o.mirror;
   const auto t0 = std::chrono::steady_clock::now();
   DatasetBuildSummary s = build_dataset(o.data_dir, o.out_dir, opt);
@@ -153,7 +154,9 @@ void add_dataset(CLI::App& app, const GlobalOptions& g, const Io& io, std::vecto
   dpack->add_option("-o,--out", dpk->out, "Output folder for the packed copy")->required();
   dpack->add_flag("--json", dpk->json, "Machine-readable summary");
   add_bvh_units_option(dscene, dsc->bvh_units, "the BVH");
+  add_joint_map_option(dscene, dsc->joint_map, "the BVH");
   add_bvh_units_option(dbuild, dso->bvh_units, "the BVH files");
+  add_joint_map_option(dbuild, dso->joint_map, "the BVH files");
   commands.push_back({dbuild, [dso, &g, io] { return run_dataset_build(*dso, g, io.out, io.err); }});
   commands.push_back({dscene, [dsc, &g, io] { return run_dataset_scene(*dsc, g, io.out); }});
   commands.push_back({dpack, [dpk, &g, io] { return run_dataset_pack(*dpk, g, io.out); }});

@@ -14,7 +14,7 @@ using nlohmann::json;
 namespace {
 
 struct EvalCliOptions {
-  std::string reference, generated, bvh_units = "auto";
+  std::string reference, generated, bvh_units = "auto", joint_map;
   int fd_stride = 5;
   bool json = false;
 };
@@ -39,6 +39,7 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   EvalOptions opt;
   opt.fd_stride = o.fd_stride;
   opt.bvh_units = o.bvh_units;
+  opt.joint_map = o.joint_map;
   opt.threads = g.threads;
   opt.progress = progress_printer(g, err);
   EvalReport r = evaluate(o.reference, o.generated, opt);
@@ -86,6 +87,7 @@ void add_eval(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<C
       ->check(CLI::PositiveNumber);
   eval->add_flag("--json", eo->json, "Machine-readable output");
   add_bvh_units_option(eval, eo->bvh_units, "the BVH files");
+  add_joint_map_option(eval, eo->joint_map, "the BVH files");
   commands.push_back({eval, [eo, &g, io] { return run_eval(*eo, g, io.out, io.err); }});
 }
 

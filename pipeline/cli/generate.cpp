@@ -32,7 +32,7 @@ namespace {
 constexpr double kKeepSlidingWeight = 5.0;
 
 struct GenerateCliOptions {
-  std::string scene, out_dir, models, start_pose, bvh_units = "cm", format = "bvh";
+  std::string scene, out_dir, models, start_pose, bvh_units = "cm", format = "bvh", joint_map;
   int points = 2048;
   bool no_guidance = false, json = false, raw = false, milestones_only = false;
   int keep = 0;  // best of N: write the K best samples (0: all, as drawn)
@@ -54,7 +54,7 @@ std::filesystem::path default_models_dir() {
   return fs::path(WAYMARK_DEFAULT_MODELS);
 }
 
-GlobalPose start_pose_from(const std::string& spec) {
+GlobalPose start_pose_from(const std::string& spec, const std::string& joint_map) {
   std::string file = spec;
   int frame = 0;
   const auto colon = spec.rfind(':');
@@ -63,7 +63,7 @@ GlobalPose start_pose_from(const std::string& spec) {
     file = spec.substr(0, colon);
     frame = std::stoi(spec.substr(colon + 1));
   }
-  const MotionClip clip = read_bvh(file).clip;
+  const MotionClip clip = read_bvh(file, bvh_import_options("auto", joint_map)).clip;
   if (frame < 0 || static_cast<std::size_t>(frame) >= clip.frames.size())
     throw Error(file + ": --start-pose frame " + std::to_string(frame) + " is outside the motion (0.." +
                 std::to_string(static_cast<long>(clip.frames.size()) - 1) + ")");
@@ -95,7 +95,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   go.threads = g.threads;
   go.plan.threads = g.threads;
   go.progress = progress;
-  if (!o.start_pose.empty()) go.start_pose = start_pose_from(o.start_pose);
+  if (!o.start_pose.empty()) go.start_pose = start_pose_from(o.start_pose, o.joint_map);
   GenerateResult res = generate_motions(scene, models, go, &timing);
 
   progress("generate: collision check of " + std::to_string(res.samples.size()) + " samples");
@@ -386,6 +386,7 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_option("--seed", go.seed, "Random seed (same seed and inputs give identical outputs)")
       ->capture_default_str();
   gen->add_option("--start-pose", o->start_pose, "Start pose from a BVH frame: FILE[:FRAME] (default: standing)");
+  add_joint_map_option(gen, o->joint_map, "the --start-pose BVH");
   gen->add_option("--bvh-units", o->bvh_units, "Length unit of the written BVH: m or cm")
       ->capture_default_str()
       ->check(CLI::IsMember({"m", "cm"}));

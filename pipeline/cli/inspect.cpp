@@ -1,8 +1,10 @@
 // waymark inspect SCENE [--json]: objects, mesh checks, the inside test each gets, anchors.
+// waymark inspect MOTION.bvh [--json]: which of the file's joints are the 22, and why.
 #include <iomanip>
 #include <nlohmann/json.hpp>
 
 #include "collision/penetration.h"
+#include "motion/bvh.h"
 #include "core/error.h"
 #include "pipeline/cli/cli.h"
 #include "pipeline/plan_output.h"
@@ -19,9 +21,79 @@ namespace {
 struct InspectOptions {
   std::string scene;
   bool json = false;
+  std::string bvh_units = "auto", joint_map;
 };
 
+bool is_bvh(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".bvh";
+}
+
+// The mapping of a motion file's skeleton (motion/skeleton_mapping.h).
+int run_inspect_motion(const InspectOptions& o, std::ostream& out) {
+  const BvhFile file = read_bvh_file(o.scene);
+  const BvhImport im = bvh_to_clip(file, o.scene, bvh_import_options(o.bvh_units, o.joint_map));
+  const SkeletonMapping& m = im.mapping;
+  auto joint_name = [&](int b) { return file.joints[static_cast<std::size_t>(b)].name; };
+  auto axis = [&](int row) {
+    const Eigen::Vector3d r = m.to_waymark.row(row).transpose();  // the file axis that becomes X, Y or Z
+    const char* names[3] = {"X", "Y", "Z"};
+    for (int i = 0; i < 3; ++i)
+      if (r[i] != 0) return std::string(r[i] < 0 ? "-" : "+") + names[i];
+    return std::string("?");
+  };
+  if (o.json) {
+    json j;
+    j["file"] = o.scene;
+    j["joints"] = file.joints.size();
+    j["frames"] = file.frames.size();
+    j["fps"] = im.clip.fps;
+    j["unit_scale"] = im.unit_scale;
+    j["method"] = m.method;
+    j["reasons"] = m.reasons;
+    j["axes"] = {{"left", axis(0)}, {"up", axis(1)}, {"forward", axis(2)}};
+    json map = json::object();
+    for (int k = 0; k < kJoints; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      if (m.is_virtual(k))
+        map[kJointNames[ku]] = {{"virtual_on", {joint_name(file.joints[static_cast<std::size_t>(m.bone_end[ku])].parent),
+                                                joint_name(m.bone_end[ku])}},
+                                {"fraction", round_to(m.fraction[ku], 4)}};
+      else
+        map[kJointNames[ku]] = joint_name(m.joint[ku]);
+    }
+    j["mapping"] = map;
+    j["dropped"] = im.dropped;
+    out << j.dump(2) << "\n";
+    return 0;
+  }
+  out << o.scene << ": " << file.joints.size() << " joints, " << file.frames.size() << " frames at " << im.clip.fps
+      << " fps, 1 file unit = " << im.unit_scale << " m\n";
+  out << "mapped by " << m.method << "; the file's " << axis(1) << " is up, " << axis(2) << " forward, " << axis(0)
+      << " left\n";
+  for (const auto& r : m.reasons) out << "  " << r << "\n";
+  out << "the 22 joints:\n";
+  for (int k = 0; k < kJoints; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    out << "  " << std::left << std::setw(15) << kJointNames[ku] << std::right;
+    if (m.is_virtual(k)) {
+      out << "(virtual, " << static_cast<int>(std::lround(100 * m.fraction[ku])) << " % of the way from \""
+          << joint_name(file.joints[static_cast<std::size_t>(m.bone_end[ku])].parent) << "\" to \""
+          << joint_name(m.bone_end[ku]) << "\")\n";
+    } else {
+      out << joint_name(m.joint[ku]) << "\n";
+    }
+  }
+  out << "dropped: " << im.dropped.size() << " joint(s)";
+  for (std::size_t i = 0; i < im.dropped.size() && i < 12; ++i) out << (i ? ", " : " (") << im.dropped[i];
+  if (!im.dropped.empty()) out << (im.dropped.size() > 12 ? ", ...)" : ")");
+  out << "\n";
+  return 0;
+}
+
 int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& out) {
+  if (is_bvh(o.scene)) return run_inspect_motion(o, out);
   TimingContext timing;
   SceneLoadOptions lo;
   lo.threads = g.threads;
@@ -133,9 +205,12 @@ int run_inspect(const InspectOptions& o, const GlobalOptions& g, std::ostream& o
 
 void add_inspect(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<Command>& commands) {
   auto o = std::make_shared<InspectOptions>();
-  CLI::App* inspect = app.add_subcommand("inspect", "Show a scene's objects, mesh checks and anchors");
-  inspect->add_option("SCENE", o->scene, "Scene file (JSON)")->required();
+  CLI::App* inspect = app.add_subcommand(
+      "inspect", "Show a scene's objects, mesh checks and anchors, or which joints of a BVH are the 22 and why");
+  inspect->add_option("SCENE", o->scene, "Scene file (JSON), or a motion (.bvh)")->required();
   inspect->add_flag("--json", o->json, "Machine-readable output");
+  add_bvh_units_option(inspect, o->bvh_units, "a BVH");
+  add_joint_map_option(inspect, o->joint_map, "a BVH");
   commands.push_back({inspect, [o, &g, io] { return run_inspect(*o, g, io.out); }});
 }
 

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <sstream>
 
 #include "motion/bvh.h"
 #include "test_util.h"
@@ -53,6 +54,35 @@ std::string standing_bvh(int frames) {
   return write_bvh(clip);
 }
 
+// A BVH of write_bvh's 22 joints with `joint` (a leaf: a foot or the head) replaced by an End
+// Site, its three channels taken out of every frame.
+std::string without_leaf_joint(const std::string& bvh, int joint) {
+  const std::string name = kJointNames[static_cast<std::size_t>(joint)];
+  std::size_t at = bvh.find("JOINT " + name + "\n");
+  const std::size_t line_start = bvh.rfind('\n', at) + 1;
+  const std::string indent = bvh.substr(line_start, at - line_start);
+  const std::size_t close = bvh.find("\n" + indent + "}\n", at);
+  std::string out = bvh.substr(0, line_start) + indent + "End Site\n" + indent + "{\n" + indent + "  OFFSET 0 -5 10\n" +
+                    indent + "}\n" + bvh.substr(close + indent.size() + 3);
+  // Channels: the root's 6, then 3 per joint in kBvhOrder.
+  int column = 6;
+  for (int j : kBvhOrder) {
+    if (j == joint) break;
+    if (j != kPelvis) column += 3;
+  }
+  const std::size_t motion = out.find("Frame Time:");
+  std::istringstream lines(out.substr(out.find('\n', motion) + 1));
+  std::string head = out.substr(0, out.find('\n', motion) + 1), line, body;
+  while (std::getline(lines, line)) {
+    std::istringstream values(line);
+    std::string v, kept;
+    for (int c = 0; values >> v; ++c)
+      if (c < column || c >= column + 3) kept += (kept.empty() ? "" : " ") + v;
+    body += kept + "\n";
+  }
+  return head + body;
+}
+
 std::vector<BadInput> catalogue() {
   const std::string chair = test::read_text(test::source_dir() / "examples/meshes/armchair.obj");
   const std::string models = (test::source_dir() / "models").string();
@@ -75,7 +105,14 @@ std::vector<BadInput> catalogue() {
     return f;
   };
   std::string truncated_bvh = bvh.substr(0, bvh.size() - 200);
-  std::string renamed_bvh = replace_all(bvh, "left_knee", "knee_of_the_left_leg");
+  // The left foot gone: the names know 21 joints, the structure finds no pelvis with two legs.
+  std::string footless_bvh = without_leaf_joint(bvh, kLeftFoot);
+  const std::string legless_bvh =
+      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      " JOINT Spine\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 10 0\n"
+      "  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 90 0 0 0 0 0 0 0\n";
+  const std::string hierarchy = bvh.substr(0, bvh.find("MOTION"));
+  const std::string two_roots_bvh = hierarchy + hierarchy.substr(hierarchy.find("ROOT")) + bvh.substr(bvh.find("MOTION"));
   std::string short_bvh = replace_all(bvh, "Frames: 40", "Frames: 41");
   std::string word_bvh = bvh;
   word_bvh.replace(word_bvh.rfind("0.000000"), 8, "zero");
@@ -280,10 +317,40 @@ std::vector<BadInput> catalogue() {
        3,
        {"walk.bvh"}},
       {"BVH missing joints",
-       with_chair({{"scene.json", scene()}, {"walk.bvh", renamed_bvh}}),
+       with_chair({{"scene.json", scene()}, {"walk.bvh", footless_bvh}}),
        check,
        3,
-       {"walk.bvh", "left_knee"}},
+       {"walk.bvh", "missing: left_foot", "no pelvis found"}},
+      {"BVH skeleton without legs",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", legless_bvh}}),
+       check,
+       3,
+       {"walk.bvh", "no pelvis found", "--joint-map"}},
+      {"BVH with two roots",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", two_roots_bvh}}),
+       check,
+       3,
+       {"walk.bvh:", "a second ROOT"}},
+      {"BVH with an empty hierarchy",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", "HIERARCHY\nMOTION\nFrames: 0\nFrame Time: 0.0333\n"}}),
+       check,
+       3,
+       {"walk.bvh:2", "the hierarchy is empty"}},
+      {"joint map naming an unknown joint",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", bvh}, {"map.json", "{\"left_hand\": \"left_wrist\"}"}}),
+       check + " --joint-map {dir}/map.json",
+       3,
+       {"map.json", "\"left_hand\" is not one of the 22 joints"}},
+      {"joint map naming a joint the file lacks",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", bvh}, {"map.json", "{\"left_wrist\": \"hand_l\"}"}}),
+       check + " --joint-map {dir}/map.json",
+       3,
+       {"map.json", "left_wrist: \"hand_l\" is not a joint of"}},
+      {"malformed joint map",
+       with_chair({{"scene.json", scene()}, {"walk.bvh", bvh}, {"map.json", "{\"left_wrist\": "}}),
+       check + " --joint-map {dir}/map.json",
+       3,
+       {"map.json", "not valid JSON"}},
       {"BVH word for a number",
        with_chair({{"scene.json", scene()}, {"walk.bvh", word_bvh}}),
        check,

@@ -2,6 +2,8 @@
 // failed run leaves nothing behind.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -353,6 +355,78 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
 
 namespace waymark {
 namespace {
+
+// Any humanoid BVH in (issue 16): the same walk under another tool's joint names is mapped by
+// its structure, `inspect` says which joint is which and why, and `check` gives the same
+// report as for the original; --joint-map overrides a joint.
+TEST(Cli, InspectShowsAMotionsMappingAndAnotherNamingChecksTheSame) {
+  test::TempDir dir;
+  test::write_text(dir / "box.obj", test::box_obj(-0.5, 0, 1.5, 0.5, 1.0, 2.5));
+  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [{"name": "crate", "mesh": "box.obj"}]})");
+  MotionClip clip;
+  clip.fps = 30;
+  clip.skeleton = default_adult_skeleton();
+  for (int f = 0; f < 60; ++f) {
+    PoseFrame p;
+    for (auto& r : p.local) r.setIdentity();
+    const double a = 0.5 * std::sin(0.2 * f);
+    p.local[kLeftHip] = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    p.local[kRightHip] = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    p.local[kLeftElbow] = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    p.root = Eigen::Vector3d(0, 0.93, 0.04 * f);
+    clip.frames.push_back(p);
+  }
+  const std::string ours = write_bvh(clip, LengthUnit::Centimetres);
+  // Bandai-Namco-style names (its spine has one joint fewer; here every joint is kept).
+  const std::vector<std::pair<std::string, std::string>> names = {
+      {"pelvis", "Hips"}, {"spine1", "Spine"}, {"spine2", "Spine1"}, {"spine3", "Chest"}, {"neck", "Neck"},
+      {"head", "Head"}, {"left_hip", "UpperLeg_L"}, {"left_knee", "LowerLeg_L"}, {"left_ankle", "Foot_L"},
+      {"left_foot", "Toes_L"}, {"right_hip", "UpperLeg_R"}, {"right_knee", "LowerLeg_R"}, {"right_ankle", "Foot_R"},
+      {"right_foot", "Toes_R"}, {"left_collar", "Shoulder_L"}, {"left_shoulder", "UpperArm_L"},
+      {"left_elbow", "LowerArm_L"}, {"left_wrist", "Hand_L"}, {"right_collar", "Shoulder_R"},
+      {"right_shoulder", "UpperArm_R"}, {"right_elbow", "LowerArm_R"}, {"right_wrist", "Hand_R"}};
+  std::string theirs = ours;
+  for (const auto& [a, b] : names) {
+    int renamed = 0;
+    for (const std::string kw : {"ROOT ", "JOINT "}) {
+      const std::string from = kw + a + "\n", to = kw + b + "\n";
+      const auto at = theirs.find(from);
+      if (at == std::string::npos) continue;
+      theirs.replace(at, from.size(), to);
+      ++renamed;
+    }
+    ASSERT_EQ(renamed, 1) << a;
+  }
+  test::write_text(dir / "ours.bvh", ours);
+  test::write_text(dir / "theirs.bvh", theirs);
+  CliRun r = run("inspect " + (dir / "theirs.bvh").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  for (const char* s : {"22 joints, 60 frames at 30 fps", "mapped by structure", "+Y is up, +Z forward, +X left",
+                        "the arms branch there", "left_wrist     Hand_L", "left_collar    Shoulder_L", "dropped: 0"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
+  const CliRun j = run("inspect --json " + (dir / "theirs.bvh").string());
+  ASSERT_EQ(j.rc, 0) << j.out;
+  const nlohmann::json doc = nlohmann::json::parse(j.out);
+  EXPECT_EQ(doc["method"], "structure");
+  for (const auto& [a, b] : names) EXPECT_EQ(doc["mapping"][a], b) << a;
+  EXPECT_EQ(nlohmann::json::parse(run("inspect --json " + (dir / "ours.bvh").string()).out)["method"], "names (smplx)");
+  // The same report, byte for byte, whichever names the file uses.
+  ASSERT_EQ(run("-q check " + (dir / "s.json").string() + " " + (dir / "ours.bvh").string() + " -o " + (dir / "a").string()).rc, 0);
+  ASSERT_EQ(run("-q check " + (dir / "s.json").string() + " " + (dir / "theirs.bvh").string() + " -o " + (dir / "b").string()).rc, 0);
+  EXPECT_EQ(test::read_text(dir / "a/frames.csv"), test::read_text(dir / "b/frames.csv"));
+  // --joint-map: a joint named by the map (here as the structure has it) is reported so; a map
+  // that breaks the hierarchy is an error naming the joint.
+  test::write_text(dir / "map.json", R"({"head": "Head"})");
+  const CliRun m = run("inspect --json --joint-map " + (dir / "map.json").string() + " " + (dir / "theirs.bvh").string());
+  ASSERT_EQ(m.rc, 0) << m.out;
+  EXPECT_EQ(nlohmann::json::parse(m.out)["method"], "structure + joint map");
+  test::write_text(dir / "bad.json", R"({"left_wrist": "LowerArm_L", "left_elbow": "Hand_L"})");
+  const CliRun bad = run("check --joint-map " + (dir / "bad.json").string() + " " + (dir / "s.json").string() + " " +
+                         (dir / "theirs.bvh").string() + " -o " + (dir / "c").string());
+  EXPECT_EQ(bad.rc, 3) << bad.out;
+  EXPECT_NE(bad.out.find("is not below"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "c"));
+}
 
 TEST(Cli, CheckWritesReportAndFramesAndRejectsBadMotions) {
   test::TempDir dir;
