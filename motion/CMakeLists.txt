@@ -1,5 +1,6 @@
 add_library(waymark_motion STATIC
   bvh.cpp
+  fbx.cpp
   gltf.cpp
   dataset.cpp
   foot_contact.cpp

@@ -45,6 +45,7 @@ endif()
 add_dependencies(test_pipeline waymark waymark-make-furniture)
 waymark_test(test_motion
   motion/bvh_test.cpp
+  motion/fbx_test.cpp
   motion/foot_contact_test.cpp
   motion/gltf_test.cpp
   motion/metrics_test.cpp

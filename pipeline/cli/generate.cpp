@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "motion/bvh.h"
+#include "motion/fbx.h"
 #include "motion/gltf.h"
 #include "pipeline/cli/cli.h"
 #include "pipeline/generate.h"
@@ -32,7 +33,7 @@ namespace {
 constexpr double kKeepSlidingWeight = 5.0;
 
 struct GenerateCliOptions {
-  std::string scene, out_dir, models, start_pose, bvh_units = "cm", format = "bvh", joint_map;
+  std::string scene, out_dir, models, start_pose, bvh_units = "cm", fbx_units = "cm", format = "bvh", joint_map;
   int points = 2048;
   bool no_guidance = false, json = false, raw = false, milestones_only = false;
   int keep = 0;  // best of N: write the K best samples (0: all, as drawn)
@@ -52,6 +53,21 @@ std::filesystem::path default_models_dir() {
     if (fs::is_directory(installed, ec)) return installed;
   }
   return fs::path(WAYMARK_DEFAULT_MODELS);
+}
+
+// --format: "bvh", "gltf", "fbx", "both" (bvh and gltf), "all", or a comma list ("bvh,fbx").
+std::set<std::string> motion_formats(const std::string& spec) {
+  std::set<std::string> out;
+  std::stringstream ss(spec);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item == "both") out.insert({"bvh", "gltf"});
+    else if (item == "all") out.insert({"bvh", "gltf", "fbx"});
+    else if (item == "bvh" || item == "gltf" || item == "fbx") out.insert(item);
+    else throw Error("unknown motion format \"" + item + "\" (bvh, gltf, fbx, both, all or a list: bvh,fbx)");
+  }
+  if (out.empty()) throw Error("no motion format given");
+  return out;
 }
 
 GlobalPose start_pose_from(const std::string& spec, const std::string& joint_map) {
@@ -106,7 +122,8 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     const OccupancyGrid* voxels = res.plans.empty() || !res.plans.front().map ? nullptr : &res.plans.front().map->occupancy;
     index = build_scene_index(scene, go.plan.voxel, g.threads, voxels);
   }
-  const LengthUnit units = parse_length_unit(o.bvh_units);
+  const LengthUnit units = parse_length_unit(o.bvh_units), fbx_units = parse_length_unit(o.fbx_units);
+  const std::set<std::string> formats = motion_formats(o.format);
   AtomicOutputSet files;
   std::ostringstream csv;
   csv << kFramesCsvHeader;
@@ -172,8 +189,10 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     svg.milestones.push_back(ms);
     char name[32];
     std::snprintf(name, sizeof name, "sample_%03zu", k);
-    if (o.format != "gltf") files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
-    if (o.format != "bvh") files.add(fs::path(o.out_dir) / (std::string(name) + ".glb"), write_glb(smp.clip, name));
+    if (formats.count("bvh")) files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
+    if (formats.count("gltf")) files.add(fs::path(o.out_dir) / (std::string(name) + ".glb"), write_glb(smp.clip, name));
+    if (formats.count("fbx"))
+      files.add(fs::path(o.out_dir) / (std::string(name) + ".fbx"), write_fbx(smp.clip, name, fbx_units));
     files.add(fs::path(o.out_dir) / (std::string(name) + ".json"),
               motion_sidecar_json(scene, si, smp, plan, outcomes[si], go.seed).dump(1) + "\n");
     kept_reps.push_back(reps[si]);
@@ -390,9 +409,21 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_option("--bvh-units", o->bvh_units, "Length unit of the written BVH: m or cm")
       ->capture_default_str()
       ->check(CLI::IsMember({"m", "cm"}));
-  gen->add_option("--format", o->format, "Motion files: bvh, gltf (binary .glb, metres) or both")
+  gen->add_option("--format", o->format,
+                  "Motion files: bvh, gltf (binary .glb, metres), fbx (binary FBX 7.4), both (bvh and gltf), all, "
+                  "or a list (bvh,fbx)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"bvh", "gltf", "both"}));
+      ->check([](const std::string& v) {
+        try {
+          motion_formats(v);
+        } catch (const Error& e) {
+          return std::string(e.what());
+        }
+        return std::string();
+      });
+  gen->add_option("--fbx-units", o->fbx_units, "Length unit of the written FBX: m or cm")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"m", "cm"}));
   gen->add_option("--points", o->points, "Body surface points for the collision check")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));

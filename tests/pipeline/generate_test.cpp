@@ -695,6 +695,47 @@ TEST(Generate, NoFrameFarFromItsObjectIsSeatedAndTheWalkStaysOnTheTrajectory) {
   }
 }
 
+// FBX out (issue 16) and the files as a user's tool reads them: `--format all` writes BVH, glTF
+// and FBX of each sample; where Blender is installed (Debian's `blender`), its own importers
+// (headless, scripts/blender-import.py) put every bone head where Waymark's forward kinematics
+// puts the joint, at the first, a middle and the last frame.
+TEST(Generate, FormatAllWritesBvhGltfAndFbxThatBlenderImportsAsWaymarkWroteThem) {
+  test::TempDir dir;
+  const CliRun r = run("-q " + gen_args(example("armchair"), dir / "out", "--samples 1 --format all --fbx-units m"));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  for (const char* f : {"sample_000.bvh", "sample_000.glb", "sample_000.fbx"}) EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
+  const CliRun lists = run("-q " + gen_args(example("armchair"), dir / "out2", "--samples 1 --format bvh,fbx"));
+  ASSERT_EQ(lists.rc, 0) << lists.out;
+  EXPECT_TRUE(fs::exists(dir / "out2/sample_000.fbx"));
+  EXPECT_FALSE(fs::exists(dir / "out2/sample_000.glb"));
+  const CliRun bad = run(gen_args(example("armchair"), dir / "out3", "--format bvh,obj"));
+  EXPECT_EQ(bad.rc, 2) << bad.out;
+  EXPECT_NE(bad.out.find("unknown motion format \"obj\""), std::string::npos) << bad.out;
+  if (test::run_shell("command -v blender").rc != 0) GTEST_SKIP() << "Blender is not installed (Debian: apt install blender)";
+  const MotionClip clip = read_bvh(dir / "out/sample_000.bvh").clip;
+  const std::vector<GlobalPose> g = forward_kinematics(clip);
+  const std::size_t last = clip.frames.size() - 1, mid = last / 2;
+  const std::string frames = "0," + std::to_string(mid) + "," + std::to_string(last);
+  for (const char* f : {"sample_000.bvh", "sample_000.glb", "sample_000.fbx"}) {
+    SCOPED_TRACE(f);
+    const fs::path json_out = dir / (std::string(f) + ".blender.json");
+    const CliRun b = test::run_shell("blender -b --factory-startup --python " +
+                                     (test::source_dir() / "scripts/blender-import.py").string() + " -- " +
+                                     (dir / "out" / f).string() + " " + json_out.string() + " " + frames);
+    ASSERT_EQ(b.rc, 0) << b.out;
+    const nlohmann::json j = nlohmann::json::parse(test::read_text(json_out));
+    EXPECT_EQ(j["bones"].size(), static_cast<std::size_t>(kJoints));
+    for (std::size_t fr : {std::size_t{0}, mid, last})
+      for (int k = 0; k < kJoints; ++k) {
+        const auto& h = j["frames"][std::to_string(fr)][kJointNames[static_cast<std::size_t>(k)]];
+        ASSERT_TRUE(h.is_array()) << kJointNames[static_cast<std::size_t>(k)];
+        const Eigen::Vector3d got(h[0].get<double>(), h[1].get<double>(), h[2].get<double>());
+        EXPECT_LT((got - g[fr].position[static_cast<std::size_t>(k)]).norm(), 1e-4)
+            << kJointNames[static_cast<std::size_t>(k)] << " frame " << fr;
+      }
+  }
+}
+
 TEST(Generate, DatasetSceneRebuildsATakesSituation) {
   const fs::path take = fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions/sofa020.bvh";
   if (!fs::exists(take)) GTEST_SKIP() << "needs ../shared/data/samp";
