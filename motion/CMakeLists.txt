@@ -1,5 +1,6 @@
 add_library(waymark_motion STATIC
   bvh.cpp
+  character.cpp
   fbx.cpp
   gltf.cpp
   dataset.cpp
@@ -7,6 +8,7 @@ add_library(waymark_motion STATIC
   metrics.cpp
   representation.cpp
   stage_layout.cpp
+  tree_motion.cpp
   rotation.cpp
   skeleton.cpp
   skeleton_mapping.cpp)

@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "motion/rotation.h"
 #include "motion/skeleton_mapping.h"
+#include "motion/tree_motion.h"
 
 namespace waymark {
 namespace fs = std::filesystem;
@@ -337,56 +338,60 @@ BvhImport read_bvh(const fs::path& path, const BvhImportOptions& options) {
   return bvh_to_clip(read_bvh_file(path), path.string(), options);
 }
 
-std::string write_bvh(const MotionClip& clip, LengthUnit units) {
-  if (units != LengthUnit::Metres && units != LengthUnit::Centimetres)
-    throw Error("BVH output units must be m or cm");
-  const double k = units == LengthUnit::Metres ? 1.0 : 100.0;
+std::string write_bvh(const TreeMotion& m, double per_metre, const Eigen::Matrix3d& to_file) {
+  const bool turned = !to_file.isIdentity();
   std::ostringstream s;
   char buf[128];
   auto v3 = [&](const Eigen::Vector3d& v) {
-    std::snprintf(buf, sizeof buf, "%.6f %.6f %.6f", v.x(), v.y(), v.z());
+    const Eigen::Vector3d w = (turned ? Eigen::Vector3d(to_file * v) : v) * per_metre;
+    std::snprintf(buf, sizeof buf, "%.6f %.6f %.6f", w.x(), w.y(), w.z());
     return std::string(buf);
   };
-  // Children of each joint in depth-first (kBvhOrder) order.
-  std::array<std::vector<int>, kJoints> children;
-  for (int j : kBvhOrder)
-    if (kJointParents[static_cast<std::size_t>(j)] >= 0)
-      children[static_cast<std::size_t>(kJointParents[static_cast<std::size_t>(j)])].push_back(j);
-  // Nominal End Sites: 10 cm along the bone from the parent (head: straight up).
-  auto end_site = [&](int j) -> Eigen::Vector3d {
-    if (j == kHead) return Eigen::Vector3d(0, 0.1, 0);
-    Eigen::Vector3d d = clip.skeleton.offsets[static_cast<std::size_t>(j)];
-    return d.norm() > 1e-9 ? Eigen::Vector3d(0.1 * d.normalized()) : Eigen::Vector3d(0, 0.1, 0);
-  };
+  std::vector<std::vector<int>> children(m.joints());
+  int root = -1;
+  for (std::size_t j = 0; j < m.joints(); ++j) {
+    if (m.parents[j] < 0) root = static_cast<int>(j);
+    else children[static_cast<std::size_t>(m.parents[j])].push_back(static_cast<int>(j));
+  }
+  if (root < 0) throw Error("BVH writer: the hierarchy has no root");
+  std::vector<int> order;  // depth first: the channel order of every frame line
   std::function<void(int, int)> emit = [&](int j, int depth) {
     const std::string ind(static_cast<std::size_t>(depth) * 2, ' ');
     const auto ju = static_cast<std::size_t>(j);
-    s << ind << (depth == 0 ? "ROOT " : "JOINT ") << kJointNames[ju] << "\n" << ind << "{\n";
-    s << ind << "  OFFSET " << v3(depth == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(clip.skeleton.offsets[ju] * k)) << "\n";
+    order.push_back(j);
+    s << ind << (depth == 0 ? "ROOT " : "JOINT ") << m.names[ju] << "\n" << ind << "{\n";
+    s << ind << "  OFFSET " << v3(depth == 0 ? Eigen::Vector3d::Zero() : m.offsets[ju]) << "\n";
     if (depth == 0)
       s << ind << "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
     else
       s << ind << "  CHANNELS 3 Zrotation Xrotation Yrotation\n";
     for (int c : children[ju]) emit(c, depth + 1);
     if (children[ju].empty())
-      s << ind << "  End Site\n" << ind << "  {\n" << ind << "    OFFSET " << v3(end_site(j) * k) << "\n" << ind << "  }\n";
+      s << ind << "  End Site\n" << ind << "  {\n" << ind << "    OFFSET " << v3(m.end_sites[ju]) << "\n" << ind << "  }\n";
     s << ind << "}\n";
   };
   s << "HIERARCHY\n";
-  emit(kPelvis, 0);
-  s << "MOTION\nFrames: " << clip.frames.size() << "\n";
-  std::snprintf(buf, sizeof buf, "Frame Time: %.8f\n", 1.0 / clip.fps);
+  emit(root, 0);
+  s << "MOTION\nFrames: " << m.frames() << "\n";
+  std::snprintf(buf, sizeof buf, "Frame Time: %.8f\n", 1.0 / m.fps);
   s << buf;
-  for (const PoseFrame& f : clip.frames) {
-    s << v3(f.root * k);
-    for (int j : kBvhOrder) {
-      Eigen::Vector3d e = matrix_to_euler_zxy(f.local[static_cast<std::size_t>(j)]);
+  for (std::size_t f = 0; f < m.frames(); ++f) {
+    s << v3(m.root[f]);
+    for (int j : order) {
+      const Eigen::Matrix3d& r = m.local[f][static_cast<std::size_t>(j)];
+      const Eigen::Vector3d e = matrix_to_euler_zxy(turned ? Eigen::Matrix3d(to_file * r * to_file.transpose()) : r);
       std::snprintf(buf, sizeof buf, " %.6f %.6f %.6f", e.x() + 0.0, e.y() + 0.0, e.z() + 0.0);
       s << buf;
     }
     s << "\n";
   }
   return s.str();
+}
+
+std::string write_bvh(const MotionClip& clip, LengthUnit units) {
+  if (units != LengthUnit::Metres && units != LengthUnit::Centimetres)
+    throw Error("BVH output units must be m or cm");
+  return write_bvh(tree_motion(clip, kBvhOrder), units == LengthUnit::Metres ? 1.0 : 100.0);
 }
 
 }  // namespace waymark

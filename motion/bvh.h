@@ -63,5 +63,10 @@ BvhImportOptions bvh_import_options(const std::string& units, const std::string&
 // BVH text of a clip (22 joints, depth-first, 6 decimals), positions in `units`
 // (Metres or Centimetres).
 std::string write_bvh(const MotionClip& clip, LengthUnit units = LengthUnit::Centimetres);
+// Any hierarchy (motion/tree_motion.h), lengths × per_metre, in the axes `to_file` turns
+// Waymark's into (a character's own: its offsets, rotations and root positions).
+struct TreeMotion;
+std::string write_bvh(const TreeMotion& motion, double per_metre,
+                      const Eigen::Matrix3d& to_file = Eigen::Matrix3d::Identity());
 
 }  // namespace waymark

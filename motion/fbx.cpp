@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "motion/tree_motion.h"
 
 namespace waymark {
 
@@ -168,10 +169,15 @@ double unwrap(double a, double prev) {
 }  // namespace
 
 std::string write_fbx(const MotionClip& clip, const std::string& name, LengthUnit units) {
+  return write_fbx(tree_motion(clip, kBvhOrder), name, units);
+}
+
+std::string write_fbx(const TreeMotion& clip, const std::string& name, LengthUnit units) {
   if (units != LengthUnit::Metres && units != LengthUnit::Centimetres) throw Error("FBX output units must be m or cm");
-  if (clip.frames.empty()) throw Error("FBX export: the motion has no frames");
+  if (clip.frames() == 0) throw Error("FBX export: the motion has no frames");
   const double k = units == LengthUnit::Metres ? 1.0 : 100.0;
-  const std::size_t n = clip.frames.size();
+  const std::size_t n = clip.frames();
+  const std::size_t joints = clip.joints();
   std::int64_t next_id = 1000000;
   auto new_id = [&] { return next_id++; };
   auto tick = [&](std::size_t f) {
@@ -185,22 +191,17 @@ std::string write_fbx(const MotionClip& clip, const std::string& name, LengthUni
     connections.push_back(node("C", {S("OP"), L(child), L(parent), S(prop)}));
   };
 
-  // Joints: a LimbNode model with its node attribute, in the BVH writer's depth-first order.
-  std::array<std::int64_t, kJoints> model{};
-  const GlobalPose rest = [&] {
-    PoseFrame f;
-    f.root = clip.frames.front().root;
-    for (auto& r : f.local) r.setIdentity();
-    return forward_kinematics(clip.skeleton, f);
-  }();
-  for (int j : kBvhOrder) {
-    const auto ju = static_cast<std::size_t>(j);
-    const std::string joint = kJointNames[ju];
+  // Joints: a LimbNode model with its node attribute, in the tree's order.
+  std::vector<std::int64_t> model(joints);
+  std::vector<Eigen::Vector3d> rest = rest_positions(clip);
+  for (auto& p : rest) p += clip.root.front();
+  for (std::size_t ju = 0; ju < joints; ++ju) {
+    const std::string& joint = clip.names[ju];
     const std::int64_t attr = new_id(), m = new_id();
     model[ju] = m;
     objects.push_back(node("NodeAttribute", {L(attr), S(object_name(joint, "NodeAttribute")), S("LimbNode")},
                            {node("Properties70", {}, {P_double("Size", 10.0)}), node("TypeFlags", {S("Skeleton")})}));
-    const Eigen::Vector3d t = (j == kPelvis ? clip.frames.front().root : clip.skeleton.offsets[ju]) * k;
+    const Eigen::Vector3d t = (clip.parents[ju] < 0 ? clip.root.front() : clip.offsets[ju]) * k;
     objects.push_back(node("Model", {L(m), S(object_name(joint, "Model")), S("LimbNode")},
                            {node("Version", {I(232)}),
                             node("Properties70", {},
@@ -209,17 +210,16 @@ std::string write_fbx(const MotionClip& clip, const std::string& name, LengthUni
                                   P_vec("Lcl Scaling", Eigen::Vector3d::Ones())}),
                             node("Shading", {C(true)}), node("Culling", {S("CullingOff")})}));
     connect(attr, m);
-    const int parent = kJointParents[ju];
+    const int parent = clip.parents[ju];
     connect(m, parent < 0 ? 0 : model[static_cast<std::size_t>(parent)]);
   }
   // The bind pose: every joint's rest matrix in the world (column-major, as FBX stores it).
   {
-    std::vector<Node> pose = {node("Type", {S("BindPose")}), node("Version", {I(100)}), node("NbPoseNodes", {I(kJoints)})};
-    for (int j : kBvhOrder) {
-      const auto ju = static_cast<std::size_t>(j);
-      Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-      m.block<3, 3>(0, 0) = rest.rotation[ju];
-      m.block<3, 1>(0, 3) = rest.position[ju] * k;
+    std::vector<Node> pose = {node("Type", {S("BindPose")}), node("Version", {I(100)}),
+                              node("NbPoseNodes", {I(static_cast<int>(joints))})};
+    for (std::size_t ju = 0; ju < joints; ++ju) {
+      Eigen::Matrix4d m = Eigen::Matrix4d::Identity();  // the rest pose turns no joint
+      m.block<3, 1>(0, 3) = rest[ju] * k;
       std::vector<double> cm(m.data(), m.data() + 16);  // Eigen is column-major
       pose.push_back(node("PoseNode", {}, {node("Node", {L(model[ju])}), node("Matrix", {Ad(cm)})}));
     }
@@ -261,12 +261,11 @@ std::string write_fbx(const MotionClip& clip, const std::string& name, LengthUni
       connect_prop(c, cn, axes[a]);
     }
   };
-  for (int j : kBvhOrder) {
-    const auto ju = static_cast<std::size_t>(j);
+  for (std::size_t ju = 0; ju < joints; ++ju) {
     std::array<std::vector<float>, 3> rot;
     Eigen::Vector3d prev = Eigen::Vector3d::Zero();
     for (std::size_t f = 0; f < n; ++f) {
-      Eigen::Vector3d e = euler_xyz(clip.frames[f].local[ju]);
+      Eigen::Vector3d e = euler_xyz(clip.local[f][ju]);
       if (f > 0)
         for (int a = 0; a < 3; ++a) e[a] = unwrap(e[a], prev[a]);
       prev = e;
@@ -277,8 +276,9 @@ std::string write_fbx(const MotionClip& clip, const std::string& name, LengthUni
   {
     std::array<std::vector<float>, 3> tr;
     for (std::size_t f = 0; f < n; ++f)
-      for (int a = 0; a < 3; ++a) tr[static_cast<std::size_t>(a)].push_back(static_cast<float>(clip.frames[f].root[a] * k));
-    curves(model[kPelvis], "T", "Lcl Translation", tr);
+      for (int a = 0; a < 3; ++a) tr[static_cast<std::size_t>(a)].push_back(static_cast<float>(clip.root[f][a] * k));
+    const auto root = static_cast<std::size_t>(std::find(clip.parents.begin(), clip.parents.end(), -1) - clip.parents.begin());
+    curves(model[root], "T", "Lcl Translation", tr);
   }
 
   // Counts per object type for Definitions.

@@ -18,5 +18,8 @@ namespace waymark {
 
 // The .fbx bytes; `name` names the take. `units`: Metres or Centimetres.
 std::string write_fbx(const MotionClip& clip, const std::string& name, LengthUnit units = LengthUnit::Centimetres);
+// Any hierarchy (a character's: motion/character.h), Waymark's axes.
+struct TreeMotion;
+std::string write_fbx(const TreeMotion& motion, const std::string& name, LengthUnit units = LengthUnit::Centimetres);
 
 }  // namespace waymark

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "motion/tree_motion.h"
 
 namespace waymark {
 namespace {
@@ -43,52 +44,57 @@ int add_accessor(tinygltf::Model& m, const std::vector<float>& values, int compo
 }  // namespace
 
 std::string write_glb(const MotionClip& clip, const std::string& name) {
-  if (clip.frames.empty()) throw Error(name + ": a motion without frames cannot be written as glTF");
+  std::array<int, kJoints> order{};
+  for (int j = 0; j < kJoints; ++j) order[static_cast<std::size_t>(j)] = j;  // the representation's
+  return write_glb(tree_motion(clip, order), name);
+}
+
+std::string write_glb(const TreeMotion& clip, const std::string& name) {
+  if (clip.frames() == 0) throw Error(name + ": a motion without frames cannot be written as glTF");
   tinygltf::Model m;
   m.asset.version = "2.0";
   m.asset.generator = "waymark";
   m.buffers.resize(1);
+  const int joints = static_cast<int>(clip.joints());
+  int root_joint = 0;
 
-  // Nodes: one per joint, in the representation's order; children from the parent table.
-  const Skeleton& sk = clip.skeleton;
-  for (int j = 0; j < kJoints; ++j) {
+  // Nodes: one per joint, in the tree's order; children from the parent table.
+  for (int j = 0; j < joints; ++j) {
     tinygltf::Node n;
-    n.name = kJointNames[static_cast<std::size_t>(j)];
-    const Eigen::Vector3d t = j == kPelvis ? clip.frames[0].root : sk.offsets[static_cast<std::size_t>(j)];
+    n.name = clip.names[static_cast<std::size_t>(j)];
+    const bool root = clip.parents[static_cast<std::size_t>(j)] < 0;
+    if (root) root_joint = j;
+    const Eigen::Vector3d t = root ? clip.root.front() : clip.offsets[static_cast<std::size_t>(j)];
     n.translation = {t.x(), t.y(), t.z()};
     m.nodes.push_back(n);
   }
-  for (int j = 0; j < kJoints; ++j)
-    if (kJointParents[static_cast<std::size_t>(j)] >= 0)
-      m.nodes[static_cast<std::size_t>(kJointParents[static_cast<std::size_t>(j)])].children.push_back(j);
+  for (int j = 0; j < joints; ++j)
+    if (clip.parents[static_cast<std::size_t>(j)] >= 0)
+      m.nodes[static_cast<std::size_t>(clip.parents[static_cast<std::size_t>(j)])].children.push_back(j);
 
   // Skin: inverse bind matrices of the rest pose (identity rotations: a translation by
   // minus the joint's rest position, column-major).
-  std::array<Eigen::Vector3d, kJoints> rest{};
+  const std::vector<Eigen::Vector3d> rest = rest_positions(clip);
   std::vector<float> ibm;
-  for (int j = 0; j < kJoints; ++j) {
-    const int p = kJointParents[static_cast<std::size_t>(j)];
-    rest[static_cast<std::size_t>(j)] =
-        p < 0 ? Eigen::Vector3d::Zero()
-              : Eigen::Vector3d(rest[static_cast<std::size_t>(p)] + sk.offsets[static_cast<std::size_t>(j)]);
+  for (int j = 0; j < joints; ++j) {
     Eigen::Matrix4f inv = Eigen::Matrix4f::Identity();
     inv.block<3, 1>(0, 3) = -rest[static_cast<std::size_t>(j)].cast<float>();
     ibm.insert(ibm.end(), inv.data(), inv.data() + 16);
   }
   tinygltf::Skin skin;
   skin.name = "waymark_skeleton";
-  skin.skeleton = kPelvis;
+  skin.skeleton = root_joint;
   skin.inverseBindMatrices = add_accessor(m, ibm, 16, TINYGLTF_TYPE_MAT4, false);
-  for (int j = 0; j < kJoints; ++j) skin.joints.push_back(j);
+  for (int j = 0; j < joints; ++j) skin.joints.push_back(j);
   m.skins.push_back(skin);
 
   // Animation: times, the root translation, every joint's local rotation (xyzw, sign kept
   // continuous so linear interpolation takes the short way).
-  const std::size_t n = clip.frames.size();
+  const std::size_t n = clip.frames();
   std::vector<float> times(n), root(3 * n);
   for (std::size_t f = 0; f < n; ++f) {
     times[f] = static_cast<float>(static_cast<double>(f) / clip.fps);
-    for (int k = 0; k < 3; ++k) root[3 * f + static_cast<std::size_t>(k)] = static_cast<float>(clip.frames[f].root[k]);
+    for (int k = 0; k < 3; ++k) root[3 * f + static_cast<std::size_t>(k)] = static_cast<float>(clip.root[f][k]);
   }
   tinygltf::Animation anim;
   anim.name = name;
@@ -105,12 +111,12 @@ std::string write_glb(const MotionClip& clip, const std::string& name) {
     c.target_path = path;
     anim.channels.push_back(c);
   };
-  channel(kPelvis, "translation", root, 3, TINYGLTF_TYPE_VEC3);
-  for (int j = 0; j < kJoints; ++j) {
+  channel(root_joint, "translation", root, 3, TINYGLTF_TYPE_VEC3);
+  for (int j = 0; j < joints; ++j) {
     std::vector<float> q(4 * n);
     Eigen::Quaterniond prev = Eigen::Quaterniond::Identity();
     for (std::size_t f = 0; f < n; ++f) {
-      Eigen::Quaterniond r(clip.frames[f].local[static_cast<std::size_t>(j)]);
+      Eigen::Quaterniond r(clip.local[f][static_cast<std::size_t>(j)]);
       r.normalize();
       if (f > 0 && r.dot(prev) < 0) r.coeffs() *= -1;
       prev = r;
@@ -125,7 +131,7 @@ std::string write_glb(const MotionClip& clip, const std::string& name) {
 
   tinygltf::Scene scene;
   scene.name = name;
-  scene.nodes = {kPelvis};
+  scene.nodes = {root_joint};
   m.scenes.push_back(scene);
   m.defaultScene = 0;
 

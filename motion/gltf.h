@@ -13,5 +13,8 @@ namespace waymark {
 
 // The .glb bytes; `name` names the scene and the animation.
 std::string write_glb(const MotionClip& clip, const std::string& name);
+// Any hierarchy (a character's: motion/character.h), Waymark's axes, metres.
+struct TreeMotion;
+std::string write_glb(const TreeMotion& motion, const std::string& name);
 
 }  // namespace waymark

@@ -14,10 +14,12 @@
 
 #include "core/error.h"
 #include "motion/bvh.h"
+#include "motion/character.h"
 #include "test_util.h"
 
 namespace waymark {
 namespace {
+namespace fs = std::filesystem;
 
 // A rig: joints with rest positions (metres, Waymark axes: Y up, facing +Z, left at +X), the
 // part of the 22 each one is (or ""), and whether it turns in the motion (joints inside a
@@ -560,6 +562,107 @@ TEST(SkeletonMapping, SkeletonsThatAreNotHumanoidsNameTheChainNotFound) {
   EXPECT_NE(e.find("second ROOT"), std::string::npos) << e;
   e = error_of([&] { parse_bvh_text("HIERARCHY\nMOTION\nFrames: 0\nFrame Time: 0.1\n", "empty.bvh"); });
   EXPECT_NE(e.find("empty.bvh:2: the hierarchy is empty"), std::string::npos) << e;
+}
+
+// ---- The user's character (issue 16, part 3) ----------------------------------------------
+
+// A 22-joint walk on the default skeleton: the root moving, every joint turning smoothly.
+MotionClip source_motion(int frames) {
+  MotionClip c;
+  c.fps = 30;
+  c.skeleton = default_adult_skeleton();
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::array<Eigen::Vector3d, kJoints> axis{};
+  for (auto& a : axis) a = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+  for (int f = 0; f < frames; ++f) {
+    PoseFrame p;
+    p.root = Eigen::Vector3d(0.5 + 0.03 * f, 0.93 + 0.02 * std::sin(0.4 * f), 1.0 - 0.02 * f);
+    for (int j = 0; j < kJoints; ++j)
+      p.local[static_cast<std::size_t>(j)] =
+          Eigen::AngleAxisd(0.6 * std::sin(0.15 * f + j), axis[static_cast<std::size_t>(j)]).toRotationMatrix();
+    c.frames.push_back(p);
+  }
+  return c;
+}
+
+Character character_of(const Rig& rig, test::TempDir& dir) {
+  const fs::path p = dir / (rig.tool + ".bvh");
+  test::write_text(p, bvh_of(rig, 1, 2));
+  return read_character(p);
+}
+
+TEST(Retarget, OntoTheMotionsOwnSkeletonGivesTheMotionBack) {
+  test::TempDir dir;
+  const MotionClip clip = source_motion(20);
+  test::write_text(dir / "own.bvh", write_bvh(clip, LengthUnit::Centimetres));
+  const Character ch = read_character(dir / "own.bvh");
+  const std::string text = write_character_bvh(retarget(clip, ch), ch);
+  const BvhImport back = bvh_to_clip(parse_bvh_text(text, "back.bvh"), "back.bvh");
+  const std::vector<GlobalPose> a = forward_kinematics(clip), b = forward_kinematics(back.clip);
+  for (std::size_t f = 0; f < a.size(); ++f)
+    for (int k = 0; k < kJoints; ++k) {
+      EXPECT_LT((a[f].position[static_cast<std::size_t>(k)] - b[f].position[static_cast<std::size_t>(k)]).norm(), 1e-6);
+      EXPECT_LT((a[f].rotation[static_cast<std::size_t>(k)] - b[f].rotation[static_cast<std::size_t>(k)]).norm(), 1e-5);
+    }
+}
+
+TEST(Retarget, OntoOtherToolsCharactersBonesPointAsTheSourceAndFeetStayOnTheFloor) {
+  test::TempDir dir;
+  const MotionClip clip = source_motion(30);
+  const std::vector<GlobalPose> src = forward_kinematics(clip);
+  const double src_leg = clip.skeleton.offsets[kLeftKnee].norm() + clip.skeleton.offsets[kLeftAnkle].norm();
+  for (const Rig& rig : {unreal(), bandai(), rigify(), biped(), mixamo(), xsens()}) {
+    SCOPED_TRACE(rig.tool);
+    const Character ch = character_of(rig, dir);
+    const TreeMotion tm = retarget(clip, ch);
+    const std::string text = write_character_bvh(tm, ch);
+    // Written on the character: its names and hierarchy, in its own units and axes; the file
+    // reads back through the mapping with the character's own mapping.
+    const BvhFile file = parse_bvh_text(text, "out.bvh");
+    ASSERT_EQ(file.joints.size(), rig.bones.size());
+    for (std::size_t j = 0; j < file.joints.size(); ++j) EXPECT_EQ(file.joints[j].name, ch.file.joints[j].name);
+    const BvhImport back = bvh_to_clip(file, "out.bvh");
+    EXPECT_EQ(back.mapping.joint, ch.mapping.joint);
+    EXPECT_TRUE(back.mapping.to_waymark.isApprox(ch.mapping.to_waymark));
+    EXPECT_DOUBLE_EQ(back.unit_scale, 0.01);
+    // Joints outside the 22 are held at rest.
+    std::vector<bool> mapped(file.joints.size(), false);
+    for (int j : ch.mapping.joint)
+      if (j >= 0) mapped[static_cast<std::size_t>(j)] = true;
+    for (std::size_t j = 1; j < file.joints.size(); ++j) {
+      if (mapped[j]) continue;
+      for (const auto& row : file.frames)
+        for (int c = 0; c < 3; ++c) {
+          EXPECT_EQ(row[static_cast<std::size_t>(file.joints[j].first_channel + c)], 0.0) << file.joints[j].name;
+        }
+    }
+    // Every bone of the 22 that the character has points where the source's does (the neck's
+    // and the collar's only where the character has them: Biped's neck and Xsens's collars are
+    // virtual, they turn with the chest).
+    const std::vector<GlobalPose> got = forward_kinematics(back.clip);
+    std::vector<std::pair<int, int>> bones = {
+        {kLeftHip, kLeftKnee},       {kLeftKnee, kLeftAnkle},   {kRightHip, kRightKnee},       {kRightKnee, kRightAnkle},
+        {kLeftShoulder, kLeftElbow}, {kLeftElbow, kLeftWrist},  {kRightShoulder, kRightElbow}, {kRightElbow, kRightWrist},
+        {kLeftAnkle, kLeftFoot},     {kRightAnkle, kRightFoot}};
+    if (!ch.mapping.is_virtual(kNeck)) bones.push_back({kNeck, kHead});
+    if (!ch.mapping.is_virtual(kLeftCollar)) bones.push_back({kSpine3, kLeftCollar});
+    for (std::size_t f = 0; f < src.size(); ++f)
+      for (const auto& [a, b] : bones) {
+        const auto au = static_cast<std::size_t>(a), bu = static_cast<std::size_t>(b);
+        const Eigen::Vector3d ds = (src[f].position[bu] - src[f].position[au]).normalized();
+        const Eigen::Vector3d dg = (got[f].position[bu] - got[f].position[au]).normalized();
+        EXPECT_GT(ds.dot(dg), std::cos(0.2 * M_PI / 180)) << kJointNames[au] << " frame " << f;
+      }
+    // The pelvis over the source's floor position, its height scaled by the legs.
+    const double leg = (back.clip.skeleton.offsets[kLeftKnee].norm() + back.clip.skeleton.offsets[kLeftAnkle].norm());
+    for (std::size_t f = 0; f < src.size(); ++f) {
+      const Eigen::Vector3d &a = src[f].position[kPelvis], &b = got[f].position[kPelvis];
+      EXPECT_NEAR(b.x(), a.x(), 1e-5);
+      EXPECT_NEAR(b.z(), a.z(), 1e-5);
+      EXPECT_NEAR(b.y(), a.y() * leg / src_leg, 1e-5);
+    }
+  }
 }
 
 }  // namespace
