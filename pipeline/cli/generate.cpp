@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -14,6 +15,8 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "motion/bvh.h"
+#include "motion/character.h"
+#include "motion/foot_contact.h"
 #include "motion/fbx.h"
 #include "motion/gltf.h"
 #include "pipeline/cli/cli.h"
@@ -34,6 +37,7 @@ constexpr double kKeepSlidingWeight = 5.0;
 
 struct GenerateCliOptions {
   std::string scene, out_dir, models, start_pose, bvh_units = "cm", fbx_units = "cm", format = "bvh", joint_map;
+  std::string skeleton, skeleton_joint_map;  // --skeleton CHARACTER.bvh: the motion written on it
   int points = 2048;
   bool no_guidance = false, json = false, raw = false, milestones_only = false;
   int keep = 0;  // best of N: write the K best samples (0: all, as drawn)
@@ -112,7 +116,36 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   go.plan.threads = g.threads;
   go.progress = progress;
   if (!o.start_pose.empty()) go.start_pose = start_pose_from(o.start_pose, o.joint_map);
+  std::optional<Character> character;
+  if (!o.skeleton.empty()) character = read_character(o.skeleton, bvh_import_options("auto", o.skeleton_joint_map));
   GenerateResult res = generate_motions(scene, models, go, &timing);
+
+  // On the user's character: every report below is of the motion as written on it (its
+  // 22 joints read back from the written BVH through the character's mapping).
+  std::vector<TreeMotion> on_character;
+  std::vector<std::string> character_bvh;
+  if (character) {
+    ScopedTimer t(&timing, "retarget");
+    progress("generate: retargeting " + std::to_string(res.samples.size()) + " samples onto " + o.skeleton);
+    const BvhImportOptions read_back = bvh_import_options("auto", o.skeleton_joint_map);
+    auto read_written = [&](const TreeMotion& tm) {
+      return bvh_to_clip(parse_bvh_text(write_character_bvh(tm, *character), o.skeleton), o.skeleton, read_back).clip;
+    };
+    for (GeneratedSample& smp : res.samples) {
+      TreeMotion tm = retarget(smp.clip, *character, scene.file.floor);
+      if (go.foot_lock) {
+        // Other legs take other strides: the feet are planted again on the character (its
+        // 22 joints, then back onto it; their rest is the character's, so nothing is turned).
+        MotionClip view = read_written(tm);
+        place_seated_feet(view, smp.actions, scene.file.floor);
+        lock_foot_contacts(view, smp.contacts, scene.file.floor, go.foot);
+        tm = retarget(view, *character, scene.file.floor);
+      }
+      character_bvh.push_back(write_character_bvh(tm, *character));
+      on_character.push_back(std::move(tm));
+      smp.clip = bvh_to_clip(parse_bvh_text(character_bvh.back(), o.skeleton), o.skeleton, read_back).clip;
+    }
+  }
 
   progress("generate: collision check of " + std::to_string(res.samples.size()) + " samples");
   SceneIndex index;
@@ -189,10 +222,17 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     svg.milestones.push_back(ms);
     char name[32];
     std::snprintf(name, sizeof name, "sample_%03zu", k);
-    if (formats.count("bvh")) files.add(fs::path(o.out_dir) / (std::string(name) + ".bvh"), write_bvh(smp.clip, units));
-    if (formats.count("gltf")) files.add(fs::path(o.out_dir) / (std::string(name) + ".glb"), write_glb(smp.clip, name));
-    if (formats.count("fbx"))
-      files.add(fs::path(o.out_dir) / (std::string(name) + ".fbx"), write_fbx(smp.clip, name, fbx_units));
+    const fs::path stem = fs::path(o.out_dir) / name;
+    if (character) {
+      // BVH in the character's own units and axes; glTF and FBX in Waymark's (they say so).
+      if (formats.count("bvh")) files.add(stem.string() + ".bvh", character_bvh[si]);
+      if (formats.count("gltf")) files.add(stem.string() + ".glb", write_glb(on_character[si], name));
+      if (formats.count("fbx")) files.add(stem.string() + ".fbx", write_fbx(on_character[si], name, fbx_units));
+    } else {
+      if (formats.count("bvh")) files.add(stem.string() + ".bvh", write_bvh(smp.clip, units));
+      if (formats.count("gltf")) files.add(stem.string() + ".glb", write_glb(smp.clip, name));
+      if (formats.count("fbx")) files.add(stem.string() + ".fbx", write_fbx(smp.clip, name, fbx_units));
+    }
     files.add(fs::path(o.out_dir) / (std::string(name) + ".json"),
               motion_sidecar_json(scene, si, smp, plan, outcomes[si], go.seed).dump(1) + "\n");
     kept_reps.push_back(reps[si]);
@@ -213,7 +253,11 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
                    {"scene_path", fs::relative(fs::absolute(o.scene), fs::absolute(o.out_dir)).generic_string()},
                    {"scene_hash", fnv1a_hex(o.scene)},
                    {"models", model_hashes}}},
-                 {"options", generate_options_json(go, o.points, o.bvh_units, o.format, o.keep)},
+                 {"options", [&] {
+                    json opts = generate_options_json(go, o.points, o.bvh_units, o.format, o.keep);
+                    if (character) opts["skeleton"] = o.skeleton;
+                    return opts;
+                  }()},
                  {"objects", objects_json(index, rp)},
                  {"samples", samples},
                  {"timings_ms", timings}};
@@ -406,6 +450,11 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->capture_default_str();
   gen->add_option("--start-pose", o->start_pose, "Start pose from a BVH frame: FILE[:FRAME] (default: standing)");
   add_joint_map_option(gen, o->joint_map, "the --start-pose BVH");
+  gen->add_option("--skeleton", o->skeleton,
+                  "Write the motion on this character (a BVH: its joint names, hierarchy, rest offsets and units; "
+                  "extra joints held at rest; the pelvis height scaled by its legs); reports are of that motion");
+  gen->add_option("--skeleton-joint-map", o->skeleton_joint_map,
+                  "JSON object naming the --skeleton file's joint for any of the 22 (as --joint-map)");
   gen->add_option("--bvh-units", o->bvh_units, "Length unit of the written BVH: m or cm")
       ->capture_default_str()
       ->check(CLI::IsMember({"m", "cm"}));

@@ -736,6 +736,52 @@ TEST(Generate, FormatAllWritesBvhGltfAndFbxThatBlenderImportsAsWaymarkWroteThem)
   }
 }
 
+// The user's character (issue 16): --skeleton writes each sample on the bundled Unreal-style
+// mannequin (64 joints: an extra root with IK chains, twist and finger bones, arms in an A-pose,
+// Z up, centimetres) — its names, hierarchy and units — and every figure of the report is of
+// that written motion: `check` of the written BVH gives the same collision figures.
+TEST(Generate, SkeletonWritesTheMotionOnTheCharacterAndReportsThatMotion) {
+  test::TempDir dir;
+  const std::string character = (test::source_dir() / "examples/characters/mannequin.bvh").string();
+  const CliRun r = run("-q " + gen_args(example("armchair"), dir / "out", "--samples 2 --format all --skeleton " + character));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const BvhFile written = read_bvh_file(dir / "out/sample_000.bvh");
+  const BvhFile original = read_bvh_file(character);
+  ASSERT_EQ(written.joints.size(), original.joints.size());
+  for (std::size_t j = 0; j < written.joints.size(); ++j) {
+    EXPECT_EQ(written.joints[j].name, original.joints[j].name);
+    EXPECT_EQ(written.joints[j].parent, original.joints[j].parent);
+    if (j > 0) {
+      EXPECT_LT((written.joints[j].offset - original.joints[j].offset).norm(), 1e-3) << written.joints[j].name;
+    }
+  }
+  const BvhImport im = bvh_to_clip(written, "sample_000.bvh");
+  EXPECT_EQ(im.naming, "structure");
+  EXPECT_DOUBLE_EQ(im.unit_scale, 0.01);
+  const nlohmann::json rep = nlohmann::json::parse(test::read_text(dir / "out/report.json"));
+  EXPECT_EQ(rep["options"]["skeleton"], character);
+  for (int s = 0; s < 2; ++s) {
+    const nlohmann::json& sj = rep["samples"][static_cast<std::size_t>(s)];
+    EXPECT_TRUE(sj["success"].get<bool>()) << sj.dump();
+    EXPECT_LT(sj["max_below_floor_cm"].get<double>(), 5.0) << sj.dump();  // the feet stay on the floor
+    EXPECT_LT(sj["foot_sliding_cm"].get<double>(), 1.0) << sj.dump();     // planted again on the character
+  }
+  const CliRun c = run("-q check " + example("armchair") + " " + (dir / "out/sample_001.bvh").string() + " -o " +
+                       (dir / "check").string());
+  ASSERT_EQ(c.rc, 0) << c.out;
+  const nlohmann::json cr = nlohmann::json::parse(test::read_text(dir / "check/report.json"));
+  for (const char* k : {"pct_frames_penetrating", "pct_frames_obstacle", "max_depth_cm", "max_below_floor_cm"})
+    EXPECT_NEAR(cr["samples"][0][k].get<double>(), rep["samples"][1][k].get<double>(), 0.05) << k;
+  // A character that is not a humanoid: a clear error before anything is written.
+  test::write_text(dir / "pole.bvh",
+                   "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
+                   "Yrotation\n End Site\n {\n  OFFSET 0 100 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333\n0 0 0 0 0 0\n");
+  const CliRun bad = run(gen_args(example("armchair"), dir / "bad", "--skeleton " + (dir / "pole.bvh").string()));
+  EXPECT_EQ(bad.rc, 3) << bad.out;
+  EXPECT_NE(bad.out.find("pole.bvh: no pelvis found"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "bad/sample_000.bvh"));
+}
+
 TEST(Generate, DatasetSceneRebuildsATakesSituation) {
   const fs::path take = fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions/sofa020.bvh";
   if (!fs::exists(take)) GTEST_SKIP() << "needs ../shared/data/samp";
