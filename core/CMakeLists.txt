@@ -1,5 +1,6 @@
 add_library(waymark_core STATIC
   atomic_file.cpp
+  contained.cpp
   hash.cpp
   packed_columns.cpp
   parallel.cpp

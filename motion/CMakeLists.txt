@@ -12,4 +12,4 @@ add_library(waymark_motion STATIC
   rotation.cpp
   skeleton.cpp
   skeleton_mapping.cpp)
-target_link_libraries(waymark_motion PUBLIC waymark_core waymark_flags PRIVATE nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
+target_link_libraries(waymark_motion PUBLIC waymark_core waymark_flags PRIVATE nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF assimp::assimp)

@@ -1,5 +1,6 @@
 #pragma once
-// The user's character (issue 16, part 3): a skeleton from a BVH file — its joint names,
+// The user's character (issue 16, part 3): a skeleton from a BVH file (or a glTF, GLB or FBX
+// file's skeleton, read through assimp in a child process) — its joint names,
 // hierarchy, rest offsets, extra joints, units and axes — mapped to the 22 joints by
 // motion/skeleton_mapping.h, and a motion retargeted onto it:
 //   - every mapped joint takes the source joint's world rotation, corrected by the rotation
@@ -28,7 +29,7 @@ struct Character {
 };
 
 // Reads a character from a BVH file (its first frame need not be a rest pose: the hierarchy's
-// offsets are); errors name the file.
+// offsets are) or a .glb / .gltf / .fbx (its nodes' rest positions); errors name the file.
 Character read_character(const std::filesystem::path& path, const BvhImportOptions& options = {});
 
 // `clip` on the character, in Waymark's axes and metres (write_bvh with 1 / unit_scale and

@@ -7,7 +7,10 @@
 #include <assimp/Importer.hpp>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
+#include "core/contained.h"
 #include "core/error.h"
 #include "scene/mesh_layer.h"
 #include "scene/mesh_readers.h"
@@ -44,16 +47,53 @@ void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& pa
   for (unsigned c = 0; c < node->mNumChildren; ++c) append_node(scene, node->mChildren[c], m, mesh);
 }
 
+// assimp parses in a child process (core/contained.h): a crash or a hang of its parsers on a
+// hostile file is an error naming the file, not the end of Waymark. The triangles come back
+// as raw arrays.
+constexpr std::uintmax_t kMaxAssimpFileBytes = std::uintmax_t{512} << 20;
+
 TriangleMesh load_with_assimp(const fs::path& path) {
-  Assimp::Importer importer;
-  // Drop points and lines; keep triangles. Textures are not needed and may be absent.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene =
-      importer.ReadFile(path.string(), aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
-  if (!scene || !scene->mRootNode)
-    throw Error(path.string() + ": cannot parse mesh file (" + importer.GetErrorString() + ")");
+  std::error_code ec;
+  if (fs::file_size(path, ec) > kMaxAssimpFileBytes)
+    throw Error(path.string() + ": mesh file larger than 512 MB (refused)");
+  const std::string bytes = run_contained(
+      [&] {
+        Assimp::Importer importer;
+        // Drop points and lines; keep triangles. Textures are not needed and may be absent.
+        importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+        const aiScene* scene =
+            importer.ReadFile(path.string(), aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+        if (!scene || !scene->mRootNode)
+          throw Error(path.string() + ": cannot parse mesh file (" + importer.GetErrorString() + ")");
+        TriangleMesh mesh;
+        append_node(scene, scene->mRootNode, aiMatrix4x4(), mesh);
+        std::string out;
+        const std::uint64_t nv = mesh.vertices.size(), nf = mesh.faces.size();
+        out.append(reinterpret_cast<const char*>(&nv), 8);
+        out.append(reinterpret_cast<const char*>(&nf), 8);
+        for (const auto& v : mesh.vertices) out.append(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
+        for (const auto& f : mesh.faces) out.append(reinterpret_cast<const char*>(f.data()), 3 * sizeof(int));
+        return out;
+      },
+      path.string());
   TriangleMesh mesh;
-  append_node(scene, scene->mRootNode, aiMatrix4x4(), mesh);
+  std::uint64_t nv = 0, nf = 0;
+  if (bytes.size() < 16) throw Error(path.string() + ": the mesh parser returned nothing");
+  std::memcpy(&nv, bytes.data(), 8);
+  std::memcpy(&nf, bytes.data() + 8, 8);
+  if (bytes.size() != 16 + nv * 3 * sizeof(double) + nf * 3 * sizeof(int))
+    throw Error(path.string() + ": the mesh parser returned a malformed result");
+  mesh.vertices.resize(nv);
+  mesh.faces.resize(nf);
+  const char* p = bytes.data() + 16;
+  for (auto& v : mesh.vertices) {
+    std::memcpy(v.data(), p, 3 * sizeof(double));
+    p += 3 * sizeof(double);
+  }
+  for (auto& f : mesh.faces) {
+    std::memcpy(f.data(), p, 3 * sizeof(int));
+    p += 3 * sizeof(int);
+  }
   return mesh;
 }
 

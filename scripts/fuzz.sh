@@ -11,10 +11,10 @@ cd "$(dirname "$0")/.."
 seconds="${1:-30}"
 runs="${2:--1}"
 build="${WAYMARK_FUZZ_BUILD:-build-fuzz}"
-targets=(${FUZZ_TARGETS:-scene_file bvh mesh safetensors})
+targets=(${FUZZ_TARGETS:-scene_file bvh mesh safetensors assimp})
 
 mkdir -p "$build"
-if [ ! -x "$build/fuzz/fuzz_bvh" ] || [ "${FUZZ_REBUILD:-1}" = 1 ]; then
+if [ ! -x "$build/fuzz/fuzz_assimp" ] || [ "${FUZZ_REBUILD:-1}" = 1 ]; then
   # No NDEBUG: CGAL's and Eigen's own assertions stay on (findings in the mesh checks).
   CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only" -DWAYMARK_FUZZ=ON \

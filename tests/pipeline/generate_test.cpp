@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <sstream>
 #include <nlohmann/json.hpp>
 
@@ -772,6 +773,17 @@ TEST(Generate, SkeletonWritesTheMotionOnTheCharacterAndReportsThatMotion) {
   const nlohmann::json cr = nlohmann::json::parse(test::read_text(dir / "check/report.json"));
   for (const char* k : {"pct_frames_penetrating", "pct_frames_obstacle", "max_depth_cm", "max_below_floor_cm"})
     EXPECT_NEAR(cr["samples"][0][k].get<double>(), rep["samples"][1][k].get<double>(), 0.05) << k;
+  // A character from FBX or glTF (through assimp): the FBX and GLB just written on the
+  // mannequin are characters too, with the same joints (and the file's root node above).
+  for (const char* f : {"sample_000.fbx", "sample_000.glb"}) {
+    const CliRun again = run("-q " + gen_args(example("armchair"), dir / ("again_" + std::string(f)),
+                                              "--samples 1 --skeleton " + (dir / "out" / f).string()));
+    ASSERT_EQ(again.rc, 0) << f << "\n" << again.out;
+    const BvhFile w = read_bvh_file(dir / ("again_" + std::string(f)) / "sample_000.bvh");
+    std::set<std::string> names;
+    for (const auto& j : w.joints) names.insert(j.name);
+    for (const auto& j : original.joints) EXPECT_TRUE(names.count(j.name)) << f << ": " << j.name;
+  }
   // A character that is not a humanoid: a clear error before anything is written.
   test::write_text(dir / "pole.bvh",
                    "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
