@@ -13,30 +13,11 @@
 #include <map>
 #include <random>
 
+#include "clips.h"
 #include "core/error.h"
 
 namespace waymark {
 namespace {
-
-MotionClip test_clip(int frames) {
-  MotionClip c;
-  c.fps = 30;
-  c.skeleton = default_adult_skeleton();
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> a(-0.8, 0.8);
-  std::array<Eigen::Vector3d, kJoints> axis{};
-  for (auto& v : axis) v = Eigen::Vector3d(a(rng), a(rng), a(rng)).normalized();
-  for (int f = 0; f < frames; ++f) {
-    PoseFrame p;
-    p.root = Eigen::Vector3d(0.3 + 0.02 * f, 0.9 + 0.01 * std::sin(0.3 * f), -1.0 + 0.04 * f);
-    for (int j = 0; j < kJoints; ++j)
-      p.local[static_cast<std::size_t>(j)] =
-          Eigen::AngleAxisd((j == kPelvis ? 2.5 : 0.9) * std::sin(0.11 * f + j), axis[static_cast<std::size_t>(j)])
-              .toRotationMatrix();
-    c.frames.push_back(p);
-  }
-  return c;
-}
 
 // A channel's value at key k (one key per frame).
 aiMatrix4x4 local_at(const aiNode* n, const std::map<std::string, const aiNodeAnim*>& channels, unsigned k) {
@@ -98,13 +79,13 @@ void expect_reads_back(const MotionClip& clip, LengthUnit units) {
 }
 
 TEST(Fbx, AssimpReadsBackTheJointsWhereForwardKinematicsPutsThem) {
-  const MotionClip clip = test_clip(45);
+  const MotionClip clip = test::turning_walk(45, 5, 0.9);
   expect_reads_back(clip, LengthUnit::Centimetres);
   expect_reads_back(clip, LengthUnit::Metres);
 }
 
 TEST(Fbx, TheSameClipGivesTheSameBytesAndBadRequestsAreErrors) {
-  const MotionClip clip = test_clip(10);
+  const MotionClip clip = test::turning_walk(10, 5, 0.9);
   EXPECT_EQ(write_fbx(clip, "a"), write_fbx(clip, "a"));
   EXPECT_NE(write_fbx(clip, "a"), write_fbx(clip, "a", LengthUnit::Metres));
   EXPECT_EQ(write_fbx(clip, "a").rfind("Kaydara FBX Binary  ", 0), 0u);

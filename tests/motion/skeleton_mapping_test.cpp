@@ -12,6 +12,7 @@
 #include <random>
 #include <sstream>
 
+#include "clips.h"
 #include "core/error.h"
 #include "motion/bvh.h"
 #include "motion/character.h"
@@ -566,26 +567,6 @@ TEST(SkeletonMapping, SkeletonsThatAreNotHumanoidsNameTheChainNotFound) {
 
 // ---- The user's character (issue 16, part 3) ----------------------------------------------
 
-// A 22-joint walk on the default skeleton: the root moving, every joint turning smoothly.
-MotionClip source_motion(int frames) {
-  MotionClip c;
-  c.fps = 30;
-  c.skeleton = default_adult_skeleton();
-  std::mt19937 rng(9);
-  std::uniform_real_distribution<double> u(-1, 1);
-  std::array<Eigen::Vector3d, kJoints> axis{};
-  for (auto& a : axis) a = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
-  for (int f = 0; f < frames; ++f) {
-    PoseFrame p;
-    p.root = Eigen::Vector3d(0.5 + 0.03 * f, 0.93 + 0.02 * std::sin(0.4 * f), 1.0 - 0.02 * f);
-    for (int j = 0; j < kJoints; ++j)
-      p.local[static_cast<std::size_t>(j)] =
-          Eigen::AngleAxisd(0.6 * std::sin(0.15 * f + j), axis[static_cast<std::size_t>(j)]).toRotationMatrix();
-    c.frames.push_back(p);
-  }
-  return c;
-}
-
 Character character_of(const Rig& rig, test::TempDir& dir) {
   const fs::path p = dir / (rig.tool + ".bvh");
   test::write_text(p, bvh_of(rig, 1, 2));
@@ -594,7 +575,7 @@ Character character_of(const Rig& rig, test::TempDir& dir) {
 
 TEST(Retarget, OntoTheMotionsOwnSkeletonGivesTheMotionBack) {
   test::TempDir dir;
-  const MotionClip clip = source_motion(20);
+  const MotionClip clip = test::turning_walk(20, 9, 0.6);
   test::write_text(dir / "own.bvh", write_bvh(clip, LengthUnit::Centimetres));
   const Character ch = read_character(dir / "own.bvh");
   const std::string text = write_character_bvh(retarget(clip, ch), ch);
@@ -609,7 +590,7 @@ TEST(Retarget, OntoTheMotionsOwnSkeletonGivesTheMotionBack) {
 
 TEST(Retarget, OntoOtherToolsCharactersBonesPointAsTheSourceAndFeetStayOnTheFloor) {
   test::TempDir dir;
-  const MotionClip clip = source_motion(30);
+  const MotionClip clip = test::turning_walk(30, 9, 0.6);
   const std::vector<GlobalPose> src = forward_kinematics(clip);
   const double src_leg = clip.skeleton.offsets[kLeftKnee].norm() + clip.skeleton.offsets[kLeftAnkle].norm();
   for (const Rig& rig : {unreal(), bandai(), rigify(), biped(), mixamo(), xsens()}) {

@@ -359,22 +359,35 @@ namespace {
 // Any humanoid BVH in (issue 16): the same walk under another tool's joint names is mapped by
 // its structure, `inspect` says which joint is which and why, and `check` gives the same
 // report as for the original; --joint-map overrides a joint.
-TEST(Cli, InspectShowsAMotionsMappingAndAnotherNamingChecksTheSame) {
-  test::TempDir dir;
+// A scene with one crate (1 m tall, z 1.5–2.5) in `dir`, and a standing 22-joint walk along +z
+// through it (4 cm per frame), written by our own BVH writer.
+void crate_scene(const test::TempDir& dir) {
   test::write_text(dir / "box.obj", test::box_obj(-0.5, 0, 1.5, 0.5, 1.0, 2.5));
   test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [{"name": "crate", "mesh": "box.obj"}]})");
+}
+MotionClip walk_through_crate(int frames) {
   MotionClip clip;
   clip.fps = 30;
   clip.skeleton = default_adult_skeleton();
-  for (int f = 0; f < 60; ++f) {
+  for (int f = 0; f < frames; ++f) {
     PoseFrame p;
     for (auto& r : p.local) r.setIdentity();
+    p.root = Eigen::Vector3d(0, 0.93, 0.04 * f);
+    clip.frames.push_back(p);
+  }
+  return clip;
+}
+
+TEST(Cli, InspectShowsAMotionsMappingAndAnotherNamingChecksTheSame) {
+  test::TempDir dir;
+  crate_scene(dir);
+  MotionClip clip = walk_through_crate(60);
+  for (int f = 0; f < 60; ++f) {
+    PoseFrame& p = clip.frames[static_cast<std::size_t>(f)];
     const double a = 0.5 * std::sin(0.2 * f);
     p.local[kLeftHip] = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix();
     p.local[kRightHip] = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitX()).toRotationMatrix();
     p.local[kLeftElbow] = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
-    p.root = Eigen::Vector3d(0, 0.93, 0.04 * f);
-    clip.frames.push_back(p);
   }
   const std::string ours = write_bvh(clip, LengthUnit::Centimetres);
   // Bandai-Namco-style names (its spine has one joint fewer; here every joint is kept).
@@ -430,18 +443,8 @@ TEST(Cli, InspectShowsAMotionsMappingAndAnotherNamingChecksTheSame) {
 
 TEST(Cli, CheckWritesReportAndFramesAndRejectsBadMotions) {
   test::TempDir dir;
-  test::write_text(dir / "box.obj", test::box_obj(-0.5, 0, 1.5, 0.5, 1.0, 2.5));
-  test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [{"name": "crate", "mesh": "box.obj"}]})");
-  // A 22-joint walk straight through the crate, written by our own BVH writer.
-  MotionClip clip;
-  clip.fps = 30;
-  clip.skeleton = default_adult_skeleton();
-  for (int f = 0; f < 90; ++f) {
-    PoseFrame p;
-    for (auto& r : p.local) r.setIdentity();
-    p.root = Eigen::Vector3d(0, 0.93, 0.04 * f);
-    clip.frames.push_back(p);
-  }
+  crate_scene(dir);
+  const MotionClip clip = walk_through_crate(90);
   test::write_text(dir / "walk.bvh", write_bvh(clip, LengthUnit::Centimetres));
   CliRun r =
       run("check " + (dir / "s.json").string() + " " + (dir / "walk.bvh").string() + " -o " + (dir / "out").string());
@@ -473,16 +476,25 @@ TEST(Cli, CheckWritesReportAndFramesAndRejectsBadMotions) {
   ASSERT_EQ(j.rc, 0) << j.out;
   EXPECT_GT(nlohmann::json::parse(j.out)["max_depth_cm"].get<double>(), 10.0);
 
-  // A skeleton that cannot be mapped, an empty motion, a scene without objects.
+  // A joint the naming does not know is found by the skeleton's structure: the same report.
   std::string text = test::read_text(dir / "walk.bvh");
   std::string renamed = text;
   renamed.replace(renamed.find("left_wrist"), 10, "left_thing");
-  test::write_text(dir / "bad.bvh", renamed);
+  test::write_text(dir / "renamed.bvh", renamed);
+  ASSERT_EQ(run("-q check " + (dir / "s.json").string() + " " + (dir / "renamed.bvh").string() + " -o " +
+                (dir / "o2").string())
+                .rc,
+            0);
+  EXPECT_EQ(test::read_text(dir / "o2/frames.csv"), csv);
+  // A skeleton that cannot be mapped (no legs), an empty motion, a scene without objects.
+  test::write_text(dir / "bad.bvh",
+                   "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation "
+                   "Xrotation Yrotation\n End Site\n {\n  OFFSET 0 10 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: "
+                   "0.0333\n0 90 0 0 0 0\n");
   CliRun bad =
       run("check " + (dir / "s.json").string() + " " + (dir / "bad.bvh").string() + " -o " + (dir / "x").string());
   EXPECT_EQ(bad.rc, 3) << bad.out;
-  EXPECT_NE(bad.out.find("bad.bvh: skeleton cannot be mapped"), std::string::npos) << bad.out;
-  EXPECT_NE(bad.out.find("left_wrist"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.out.find("bad.bvh: no pelvis found"), std::string::npos) << bad.out;
   std::string empty = text.substr(0, text.find("Frames:")) + "Frames: 0\nFrame Time: 0.0333333\n";
   test::write_text(dir / "empty.bvh", empty);
   CliRun e =
