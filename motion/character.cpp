@@ -34,8 +34,6 @@ double leg_length(const std::array<Eigen::Vector3d, kJoints>& p) {
 
 namespace {
 
-constexpr std::uintmax_t kMaxAssimpFileBytes = std::uintmax_t{512} << 20;
-
 // A glTF / GLB / FBX character's skeleton as BVH text (one frame at rest), read by assimp in a
 // child process (core/contained.h). The skeleton is the lowest common ancestor of the skin's
 // bones and everything below it (without skins: the whole node tree); assimp's pivot
@@ -43,7 +41,7 @@ constexpr std::uintmax_t kMaxAssimpFileBytes = std::uintmax_t{512} << 20;
 // difference of the rest positions, so the rest pose turns no joint, as in a BVH file.
 std::string skeleton_bvh_with_assimp(const std::filesystem::path& path) {
   std::error_code ec;
-  if (std::filesystem::file_size(path, ec) > kMaxAssimpFileBytes)
+  if (std::filesystem::file_size(path, ec) > kMaxContainedFileBytes)
     throw Error(path.string() + ": character file larger than 512 MB (refused)");
   return run_contained(
       [&] {

@@ -227,6 +227,24 @@ struct Leg {
   int hip = -1, knee = -1, ankle = -1, foot = -1, branch = -1;
 };
 
+// The middle joint of a limb (knee, elbow): among the candidates after index `from` on the
+// path, the one farthest from both path[from] and `end` (split joints near either end lose);
+// 0 when there is none.
+std::size_t middle_joint(const Tree& t, const std::vector<int>& path, const std::vector<std::size_t>& cand,
+                         std::size_t from, int end) {
+  double best = -1;
+  std::size_t m = 0;
+  for (std::size_t i : cand) {
+    if (i <= from) continue;
+    const double d = std::min((t.at(path[i]) - t.at(path[from])).norm(), (t.at(path[i]) - t.at(end)).norm());
+    if (d > best) {
+      best = d;
+      m = i;
+    }
+  }
+  return m;
+}
+
 Leg find_leg(const Tree& t, int pelvis, int branch, const Eigen::Vector3d& up, const std::string& source) {
   Leg leg;
   leg.branch = branch;
@@ -262,27 +280,11 @@ Leg find_leg(const Tree& t, int pelvis, int branch, const Eigen::Vector3d& up, c
       break;
     }
   // The knee: the joint between hip and ankle farthest from both.
-  double best = -1;
-  std::size_t ki = 0;
-  for (std::size_t i : cand) {
-    if (i <= hi) continue;
-    const double d = std::min((t.at(path[i]) - t.at(path[hi])).norm(), (t.at(path[i]) - t.at(leg.ankle)).norm());
-    if (d > best) {
-      best = d;
-      ki = i;
-    }
-  }
-  if (ki == 0 && hi > 0 && cand.front() < hi) {
+  std::size_t ki = middle_joint(t, path, cand, hi, leg.ankle);
+  if (ki == 0 && hi > cand.front()) {
     // The widest joint came too late to leave room for a knee: the hip is the chain's first.
     hi = cand.front();
-    for (std::size_t i : cand)
-      if (i > hi) {
-        const double d = std::min((t.at(path[i]) - t.at(path[hi])).norm(), (t.at(path[i]) - t.at(leg.ankle)).norm());
-        if (d > best) {
-          best = d;
-          ki = i;
-        }
-      }
+    ki = middle_joint(t, path, cand, hi, leg.ankle);
   }
   if (ki == 0)
     throw Error(source + ": a leg" + from + " has no knee between its hip \"" + t.name(path[hi]) +
@@ -323,16 +325,7 @@ Arm find_arm(const Tree& t, int branch, const std::string& source, const std::st
   for (std::size_t i = 0; i < w; ++i)
     if (i == 0 || !continues_parent(t.f, path[i])) cand.push_back(i);
   // The elbow: between the arm's start and the wrist, farthest from both.
-  double best = -1;
-  std::size_t e = 0;
-  for (std::size_t i : cand) {
-    if (i == 0) continue;
-    const double d = std::min((t.at(path[i]) - t.at(path[0])).norm(), (t.at(path[i]) - t.at(arm.wrist)).norm());
-    if (d > best) {
-      best = d;
-      e = i;
-    }
-  }
+  const std::size_t e = middle_joint(t, path, cand, 0, arm.wrist);
   if (e == 0) throw Error(source + ": no elbow" + from + " between \"" + t.name(path[0]) + "\" and the wrist");
   arm.elbow = path[e];
   // The shoulder: the upper arm is about 1.1 forearms long; the collar is the joint before.

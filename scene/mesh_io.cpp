@@ -50,11 +50,10 @@ void append_node(const aiScene* scene, const aiNode* node, const aiMatrix4x4& pa
 // assimp parses in a child process (core/contained.h): a crash or a hang of its parsers on a
 // hostile file is an error naming the file, not the end of Waymark. The triangles come back
 // as raw arrays.
-constexpr std::uintmax_t kMaxAssimpFileBytes = std::uintmax_t{512} << 20;
 
 TriangleMesh load_with_assimp(const fs::path& path) {
   std::error_code ec;
-  if (fs::file_size(path, ec) > kMaxAssimpFileBytes)
+  if (fs::file_size(path, ec) > kMaxContainedFileBytes)
     throw Error(path.string() + ": mesh file larger than 512 MB (refused)");
   const std::string bytes = run_contained(
       [&] {

@@ -128,22 +128,23 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
     ScopedTimer t(&timing, "retarget");
     progress("generate: retargeting " + std::to_string(res.samples.size()) + " samples onto " + o.skeleton);
     const BvhImportOptions read_back = bvh_import_options("auto", o.skeleton_joint_map);
-    auto read_written = [&](const TreeMotion& tm) {
-      return bvh_to_clip(parse_bvh_text(write_character_bvh(tm, *character), o.skeleton), o.skeleton, read_back).clip;
+    // The 22 joints of a motion as written on the character (its BVH text read back).
+    auto view_of = [&](const std::string& bvh) {
+      return bvh_to_clip(parse_bvh_text(bvh, o.skeleton), o.skeleton, read_back).clip;
     };
     for (GeneratedSample& smp : res.samples) {
       TreeMotion tm = retarget(smp.clip, *character, scene.file.floor);
       if (go.foot_lock) {
         // Other legs take other strides: the feet are planted again on the character (its
         // 22 joints, then back onto it; their rest is the character's, so nothing is turned).
-        MotionClip view = read_written(tm);
+        MotionClip view = view_of(write_character_bvh(tm, *character));
         place_seated_feet(view, smp.actions, scene.file.floor);
         lock_foot_contacts(view, smp.contacts, scene.file.floor, go.foot);
         tm = retarget(view, *character, scene.file.floor);
       }
       character_bvh.push_back(write_character_bvh(tm, *character));
       on_character.push_back(std::move(tm));
-      smp.clip = bvh_to_clip(parse_bvh_text(character_bvh.back(), o.skeleton), o.skeleton, read_back).clip;
+      smp.clip = view_of(character_bvh.back());
     }
   }
 
