@@ -36,7 +36,7 @@ struct FootLockOptions {
   // ankle goes from one plant to the next by a smoothstep, lifted by at least this much (m) at
   // mid-swing (a swinging foot clears the floor and stays above the standing one).
   double swing_lift = 0.06;
-  int max_swing_frames = 30;
+  int max_swing_frames = 45;
   // Hops: generated gaits lift both feet 13–19 cm for half a second while the pelvis stays at
   // its standing height (the 90th percentile of the clip's pelvis heights, within
   // hop_pelvis_band), so no foot is low enough to stand. Then (both ankles above max_height,
@@ -86,9 +86,12 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
 // Feet on the floor while seated (issue 14, "poses that fit the object"): while the sit
 // weight is high, each ankle goes to the floor where a seated person's foot is — ahead of
 // its hip by the thigh's length plus `knee_ahead` along the body's facing, at the ankle's
-// standing height — blended in by the sit weight (none below 0.5, full from 0.8). Generated
-// seated legs often stretch a metre forward into whatever stands in front of the seat.
-// Returns the frames changed.
+// standing height, taken where the body is fully seated and kept for the whole sitting —
+// blended in by the sit weight (none below 0.5, full from 0.8). Generated seated legs often
+// stretch a metre forward into whatever stands in front of the seat, and a body getting up
+// moves its pelvis forward over feet that stay; beyond kSeatedFeetStay (m) of where the pelvis
+// sat the place follows the hips again, fully at kSeatedFeetFollow. Returns the frames changed.
+constexpr double kSeatedFeetStay = 0.3, kSeatedFeetFollow = 0.6;
 struct SeatedFeetOptions {
   double knee_ahead = 0.05;  // m beyond the thigh: shins slope a little forward
   double from = 0.5, full = 0.8;

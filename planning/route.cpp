@@ -143,6 +143,25 @@ std::pair<std::vector<Eigen::Vector2d>, std::vector<Eigen::Vector2d>> cut_path(c
   return {a, b};
 }
 
+// Metres from each cell's centre to the nearest blocked cell that is not inside `own` (an
+// interaction's object, its box grown by a cell); +inf where there is none.
+std::vector<float> clearance_from_others(const WalkableMap& walkable, const Aabb3& own) {
+  const GridGeometry2& g = walkable.geom;
+  std::vector<std::uint8_t> seed(g.size(), 0);
+  for (int row = 0; row < g.height; ++row)
+    for (int col = 0; col < g.width; ++col) {
+      if (!walkable.is_blocked(col, row)) continue;
+      const Eigen::Vector2d c = g.centre(col, row);
+      const bool mine = c.x() >= own.min.x() - g.cell && c.x() <= own.max.x() + g.cell &&
+                        c.y() >= own.min.z() - g.cell && c.y() <= own.max.z() + g.cell;
+      seed[g.index(col, row)] = !mine;
+    }
+  const std::vector<double> d2 = squared_distance_transform(seed, g.width, g.height, 1);
+  std::vector<float> out(d2.size());
+  for (std::size_t i = 0; i < d2.size(); ++i) out[i] = static_cast<float>(std::sqrt(d2[i]) * g.cell);
+  return out;
+}
+
 double direction_deg(const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
   const Eigen::Vector2d d = to - from;
   return facing_deg_of(d.norm() > 1e-9 ? d.normalized() : Eigen::Vector2d(0, 1));
@@ -309,12 +328,19 @@ ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map
     }
     // A ray ends at the first obstacle beyond the object's own footprint: the approach is
     // never found behind a wall (the final steps from it onto the object are not searched).
-    bool found = false;
-    for (int k = 0; k <= 12 && !found; ++k) {
+    // Of the rays (straight ahead first, then fanning out), the first whose final steps keep
+    // kApproachClearance from every other object is taken, else the one that keeps the most:
+    // the first free cell straight ahead of a chair with a crate 0.5 m in front of it lay
+    // beyond the crate, and every sample sat down across it (office bench scene).
+    const std::vector<float> others = clearance_from_others(m.walkable, scene.objects[static_cast<std::size_t>(t.object)].box);
+    const double wanted = opt.body_radius + kApproachClearance;
+    double best_clear = -1;
+    for (int k = 0; k <= 12 && best_clear < wanted; ++k) {
       const double ang = (k % 2 ? 1 : -1) * 15.0 * ((k + 1) / 2);
       const Eigen::Vector2d dir = facing_vector(base_deg + ang);
       bool left_object = false;
-      for (double d = g.cell; d <= 2.0 + 1e-9 && !found; d += g.cell) {
+      double clear = 1e30;
+      for (double d = g.cell; d <= 2.0 + 1e-9; d += g.cell) {
         const Eigen::Vector2d p = a2 + d * dir;
         if (!g.contains(p)) break;
         Eigen::Vector2i c = g.cell_of(p);
@@ -323,13 +349,17 @@ ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map
           continue;
         }
         left_object = true;
+        clear = std::min(clear, static_cast<double>(others[g.index(c.x(), c.y())]));
         if (!m.inflated.map.is_blocked(c.x(), c.y())) {
-          approach_c[i] = c;
-          found = true;
+          if (clear > best_clear) {
+            best_clear = clear;
+            approach_c[i] = c;
+          }
+          break;
         }
       }
     }
-    if (!found)
+    if (best_clear < 0)
       throw Error(file + describe(t) + ": no free floor within 2 m in front of its anchor " + fmt_point(a2) +
                       " (is it against a wall or boxed in?)",
                   ErrorKind::Plan);

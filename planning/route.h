@@ -1,6 +1,6 @@
 #pragma once
 // The scene planner: voxelize, build and inflate the walkable map, pick each interaction's
-// anchor and its approach (the first free cell in front of the anchor), then A* between
+// anchor and its approach (a free cell in front of the anchor, clear of other objects), then A* between
 // them, string-pull on the inflated map and resample into guide milestones. The legs of a
 // plan, in order (formats.md, "Chains of interactions"):
 //   start → task 1          "approach" (none when the motion starts seated: `start.on`)
@@ -24,6 +24,12 @@
 #include "scene/walkable_map.h"
 
 namespace waymark {
+
+// Each interaction's approach is the first free cell along one of the rays fanning out from
+// its anchor (straight ahead first, then ±15°, ±30° … ±90°): the first ray whose final steps
+// (from the object's edge to that cell) stay body_radius + kApproachClearance metres from
+// every other object, else the ray that stays farthest from them.
+constexpr double kApproachClearance = 0.15;
 
 struct PlanOptions {
   double voxel = 0.05;        // 3D voxel and 2D cell size (m)
@@ -68,7 +74,7 @@ struct PlannedTask {
   std::string label;  // "tasks[1]", "start.on" or "target", for messages
   Anchor anchor;      // the chosen candidate
   int anchor_index = 0;
-  Eigen::Vector2d approach = Eigen::Vector2d::Zero();  // the first free cell in front of the anchor
+  Eigen::Vector2d approach = Eigen::Vector2d::Zero();  // a free cell in front of the anchor (kApproachClearance)
 };
 
 // The interactions of a scene in plan order (the seated start first), without anchors.

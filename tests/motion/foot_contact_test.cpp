@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 
 #include "motion/metrics.h"
 
@@ -161,6 +162,49 @@ TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
   EXPECT_GE(switches, 5);  // left, right, left, ...
 }
 
+// A slow step, as generated gaits have them: the left foot stands while the body moves on
+// at 0.15 m/s, and the right foot takes 40 frames (1.3 s) to go 0.8 m forward, gliding
+// along the floor a centimetre below the standing foot — so the moving foot is the lower
+// one. The swing is made anew (up to max_swing_frames): the right foot clears the standing
+// one and the foot sliding of the lower foot goes (lie_down_9 held out: 0.52 -> 0.37).
+TEST(FootContact, ASlowStepSwingsAboveTheStandingFoot) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  const PoseFrame base = bent_pose(clip.skeleton);
+  const GlobalPose g0 = forward_kinematics(clip.skeleton, base);
+  const Eigen::Vector3d left0 = g0.position[kLeftAnkle], right0 = g0.position[kRightAnkle];
+  std::vector<std::array<double, kContacts>> contacts;
+  const int n = 70, a = 10, b = 50;
+  for (int t = 0; t < n; ++t) {
+    const double u = std::clamp(static_cast<double>(t - a) / (b - a), 0.0, 1.0);
+    PoseFrame p = base;
+    p.root.z() += 0.2 * u;
+    solve_leg_ik(clip.skeleton, p, kLeftHip, kLeftKnee, kLeftAnkle, left0);
+    Eigen::Vector3d r = right0 + Eigen::Vector3d(0, 0, -0.3 + 0.8 * u);
+    if (t > a && t < b) r.y() -= 0.01;  // gliding, lower than the standing foot
+    solve_leg_ik(clip.skeleton, p, kRightHip, kRightKnee, kRightAnkle, r);
+    clip.frames.push_back(p);
+    std::array<double, kContacts> c{};
+    c[3] = c[4] = 1.0;
+    contacts.push_back(c);
+  }
+  const std::vector<GlobalPose> before = forward_kinematics(clip);
+  const auto lower_is_left = [](const GlobalPose& g) { return g.position[kLeftFoot].y() < g.position[kRightFoot].y(); };
+  for (int t = a + 5; t < b - 5; ++t) ASSERT_FALSE(lower_is_left(before[static_cast<std::size_t>(t)])) << t;
+  lock_foot_contacts(clip, contacts, 0.0);
+  const std::vector<GlobalPose> after = forward_kinematics(clip);
+  for (int t = a + 5; t < b - 5; ++t) {
+    const auto tu = static_cast<std::size_t>(t);
+    EXPECT_TRUE(lower_is_left(after[tu])) << t;
+    // The standing foot stands.
+    EXPECT_LT((after[tu].position[kLeftAnkle] - after[tu - 1].position[kLeftAnkle]).norm(), 1e-3) << t;
+  }
+  // At mid-swing the right foot's toes are well above the floor.
+  EXPECT_GT(after[30].position[kRightFoot].y(), after[30].position[kLeftFoot].y() + 0.02);
+  // It lands where the generated step ended.
+  EXPECT_LT((after[n - 1].position[kRightAnkle] - before[n - 1].position[kRightAnkle]).norm(), 0.05);
+}
+
 // A hop, as generated gaits have them: for a second both feet lift 15 cm (the knees bend up)
 // while the pelvis stays at its standing height and the body walks on, so no foot is low
 // enough to stand by the contact rule. A foot stands anyway (people do not hop while they
@@ -295,6 +339,29 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
   }
   const std::vector<GlobalPose> g0 = forward_kinematics(raw);
   EXPECT_GT(g0[at].position[kLeftAnkle].z() - g0[at].position[kLeftHip].z(), 0.7);  // it was stretched
+
+  // Getting up: the pelvis moves forward while the sit weight is still full. The feet stay
+  // where they were seated while the pelvis is within kSeatedFeetStay of where it sat, and
+  // follow the hips once it has gone kSeatedFeetFollow (a lingering sit weight while walking
+  // away must not drag the feet back to the seat).
+  MotionClip up = raw;
+  for (std::size_t f = 0; f < up.frames.size(); ++f) up.frames[f].root = anchor;
+  for (int f = 160; f < 220; ++f) up.frames[static_cast<std::size_t>(f)].root.z() += 0.9 * (f - 159) / 60.0;  // 1.5 cm/frame
+  for (int f = 220; f < 290; ++f) up.frames[static_cast<std::size_t>(f)].root.z() += 0.9;
+  const std::vector<GlobalPose> moving = forward_kinematics(up);
+  place_seated_feet(up, actions, 0.0);
+  const std::vector<GlobalPose> gu = forward_kinematics(up);
+  for (int side : {kLeftAnkle, kRightAnkle}) {
+    const auto s_ = static_cast<std::size_t>(side);
+    const Eigen::Vector3d seated = gu[100].position[s_];
+    // Pelvis 0.24 m forward at frame 175: the feet have not moved.
+    for (int f = 100; f <= 175; ++f) EXPECT_LT((gu[static_cast<std::size_t>(f)].position[s_] - seated).norm(), 1e-6) << f;
+    // 0.9 m forward (frame 219, weight still full): ahead of the hips again, as seated.
+    const auto hip = static_cast<std::size_t>(side == kLeftAnkle ? kLeftHip : kRightHip);
+    const double ahead = gu[219].position[s_].z() - moving[219].position[hip].z();
+    EXPECT_GT(ahead, 0.3) << side;
+    EXPECT_LT(ahead, 0.6) << side;
+  }
 }
 
 }  // namespace

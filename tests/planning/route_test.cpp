@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.h"
 #include "planning/smoothing.h"
 #include "test_util.h"
@@ -105,6 +108,46 @@ TEST_F(RouteErrors, NearAnObstacleTheStartMovesToFreeSpaceWithAWarning) {
   ScenePlan plan = plan_scene(s);
   ASSERT_FALSE(plan.warnings.empty());
   EXPECT_NE(plan.warnings[0].find("within the body radius of \"crate\""), std::string::npos) << plan.warnings[0];
+}
+
+// A crate 0.5 m in front of a chair, a little to one side (the office bench scene): the first
+// free cell straight ahead lies beyond the crate, and the final steps from there onto the seat
+// brushed it (every sample sat down across it). The approach is on a ray whose final steps
+// keep body radius + kApproachClearance from the crate; with no crate it is straight ahead.
+TEST(Route, TheApproachKeepsItsFinalStepsClearOfOtherObjects) {
+  test::TempDir dir;
+  test::write_text(dir / "chair.obj", test::read_text(test::source_dir() / "examples/meshes/chair.obj"));
+  test::write_text(dir / "crate.obj", test::box_obj(-0.25, 0, -0.25, 0.25, 0.5, 0.25));
+  const auto plan_with = [&](const std::string& crate) {
+    test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [
+        {"name": "chair", "mesh": "chair.obj", "target": true, "action": "sit"})" + crate + R"(],
+        "start": {"position": [-0.8, 3.2]}, "end": {"position": [1.8, 2.4]}})");
+    const Scene scene = load_scene(dir / "s.json");
+    return std::make_pair(scene, plan_scene(scene));
+  };
+  const auto [open_scene, open] = plan_with("");
+  const Eigen::Vector2d a(open.first_task().anchor.position.x(), open.first_task().anchor.position.z());
+  ASSERT_NEAR(open.first_task().anchor.facing_deg, 0.0, 1e-9);  // the chair faces +z
+  EXPECT_NEAR(open.first_task().approach.x(), a.x(), 0.05);     // straight ahead
+  const auto [crate_scene, cluttered] = plan_with(R"(, {"name": "crate", "mesh": "crate.obj", "position": [0.3, 0, 1.0]})");
+  const Eigen::Vector2d p = cluttered.first_task().approach;
+  // Distance from a floor point to the crate's footprint, x [0.05, 0.55], z [0.75, 1.25].
+  const auto to_crate = [](const Eigen::Vector2d& q) {
+    const double dx = std::max({0.05 - q.x(), q.x() - 0.55, 0.0}), dz = std::max({0.75 - q.y(), q.y() - 1.25, 0.0});
+    return std::hypot(dx, dz);
+  };
+  const double wanted = PlanOptions{}.body_radius + kApproachClearance;
+  const double chair_front = crate_scene.objects[0].box.max.z();
+  for (double u = 0; u <= 1.0 + 1e-9; u += 0.01) {
+    const Eigen::Vector2d q = a + u * (p - a);
+    if (q.y() > chair_front) {
+      EXPECT_GE(to_crate(q), wanted - 0.05) << u;  // a cell of slack
+    }
+  }
+  EXPECT_LT(p.x(), a.x() - 0.1);  // round the side away from the crate
+  EXPECT_LT((p - a).norm(), 1.0);  // not beyond the crate
+  // The straight-ahead rule's cell, for comparison, was beyond the crate, its steps brushing it.
+  EXPECT_LT(to_crate(Eigen::Vector2d(a.x(), 1.3)), 0.1);
 }
 
 TEST(Route, AChainPlansOneLegPerTransitionCutAtItsMiddle) {
