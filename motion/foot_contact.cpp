@@ -3,7 +3,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <cstddef>
 
 #include "core/smoothing.h"
 #include "motion/metrics.h"
@@ -124,53 +123,21 @@ std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>
   const double ankle_height = standing_ankle_height(rest_pose(clip.skeleton));
   const std::vector<GlobalPose> poses = forward_kinematics(clip);
   const std::vector<Root> roots = roots_of(poses);
-  std::vector<double> w(n);
-  for (std::size_t t = 0; t < n; ++t) w[t] = smoothstep((actions[t][kSit] - o.from) / (o.full - o.from));
-  // Where a seated person's foot is at frame t: ahead of the hip by the thigh and knee_ahead.
-  auto seated_at = [&](std::size_t t, int side) {
-    const Eigen::Vector2d f = roots[t].facing.normalized();
-    const Eigen::Vector3d& hip = poses[t].position[static_cast<std::size_t>(kHip[side])];
-    const double thigh = (poses[t].position[static_cast<std::size_t>(kKnee[side])] - hip).norm();
-    return Eigen::Vector3d(hip.x() + f.x() * (thigh + o.knee_ahead), floor + ankle_height,
-                           hip.z() + f.y() * (thigh + o.knee_ahead));
-  };
   std::size_t changed = 0;
-  for (std::size_t a = 0; a < n;) {
-    if (w[a] <= 0) {
-      ++a;
-      continue;
+  for (std::size_t t = 0; t < n; ++t) {
+    const double w = smoothstep((actions[t][kSit] - o.from) / (o.full - o.from));
+    if (w <= 0) continue;
+    ++changed;
+    const Eigen::Vector2d f = roots[t].facing.normalized();
+    for (int side = 0; side < 2; ++side) {
+      const auto h = static_cast<std::size_t>(kHip[side]), k = static_cast<std::size_t>(kKnee[side]);
+      const Eigen::Vector3d& hip = poses[t].position[h];
+      const double thigh = (poses[t].position[k] - hip).norm();
+      const Eigen::Vector3d seated(hip.x() + f.x() * (thigh + o.knee_ahead), floor + ankle_height,
+                                   hip.z() + f.y() * (thigh + o.knee_ahead));
+      const Eigen::Vector3d& now = poses[t].position[static_cast<std::size_t>(kAnkle[side])];
+      solve_leg_ik(clip.skeleton, clip.frames[t], kHip[side], kKnee[side], kAnkle[side], (1.0 - w) * now + w * seated);
     }
-    std::size_t b = a;
-    while (b + 1 < n && w[b + 1] > 0) ++b;
-    // One place per foot for the whole sitting (frames a..b): where the feet are while fully
-    // seated (the mean over those frames; else at the frame seated most). The feet stay there
-    // while the body sits down and gets up over them: placed ahead of the moving hip, they
-    // walked forward with it into whatever stood in front of the seat (office bench scene).
-    // Once the pelvis has gone farther than kSeatedFeetStay from where it sat, the place
-    // follows the hips again (fully kSeatedFeetFollow later): a sit weight that lingers while
-    // the character walks away must not drag its feet back to the seat.
-    const double top = *std::max_element(w.begin() + static_cast<std::ptrdiff_t>(a), w.begin() + static_cast<std::ptrdiff_t>(b) + 1);
-    std::array<Eigen::Vector3d, 2> place = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-    Eigen::Vector2d sat = Eigen::Vector2d::Zero();
-    int count = 0;
-    for (std::size_t t = a; t <= b; ++t)
-      if (w[t] >= top - 1e-6) {
-        for (int side = 0; side < 2; ++side) place[static_cast<std::size_t>(side)] += seated_at(t, side);
-        sat += roots[t].position;
-        ++count;
-      }
-    for (auto& p : place) p /= count;
-    sat /= count;
-    for (std::size_t t = a; t <= b; ++t) {
-      const double follow = smoothstep(((roots[t].position - sat).norm() - kSeatedFeetStay) / (kSeatedFeetFollow - kSeatedFeetStay));
-      for (int side = 0; side < 2; ++side) {
-        const Eigen::Vector3d seat = (1.0 - follow) * place[static_cast<std::size_t>(side)] + follow * seated_at(t, side);
-        const Eigen::Vector3d& now = poses[t].position[static_cast<std::size_t>(kAnkle[side])];
-        solve_leg_ik(clip.skeleton, clip.frames[t], kHip[side], kKnee[side], kAnkle[side], (1.0 - w[t]) * now + w[t] * seat);
-      }
-    }
-    changed += b - a + 1;
-    a = b + 1;
   }
   return changed;
 }

@@ -86,12 +86,11 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
 // Feet on the floor while seated (issue 14, "poses that fit the object"): while the sit
 // weight is high, each ankle goes to the floor where a seated person's foot is — ahead of
 // its hip by the thigh's length plus `knee_ahead` along the body's facing, at the ankle's
-// standing height, taken where the body is fully seated and kept for the whole sitting —
-// blended in by the sit weight (none below 0.5, full from 0.8). Generated seated legs often
-// stretch a metre forward into whatever stands in front of the seat, and a body getting up
-// moves its pelvis forward over feet that stay; beyond kSeatedFeetStay (m) of where the pelvis
-// sat the place follows the hips again, fully at kSeatedFeetFollow. Returns the frames changed.
-constexpr double kSeatedFeetStay = 0.3, kSeatedFeetFollow = 0.6;
+// standing height — blended in by the sit weight (none below 0.5, full from 0.8). Generated
+// seated legs often stretch a metre forward into whatever stands in front of the seat.
+// (Keeping the feet where they sat while the body gets up cut the office scene's obstacle
+// frames by a third but cost 5 points of held-out FD: docs/benchmark/history.md, 2026-12-17.)
+// Returns the frames changed.
 struct SeatedFeetOptions {
   double knee_ahead = 0.05;  // m beyond the thigh: shins slope a little forward
   double from = 0.5, full = 0.8;

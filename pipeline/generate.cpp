@@ -123,7 +123,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   const std::vector<InteractionPoses> goal_poses = sample_goal_poses(models.vq, models.gpt, plans, ctx);
   const Vec standing = pose_theta(default_standing_pose());
   const std::optional<Vec> start_pose = o.start_pose ? std::optional<Vec>(pose_theta(*o.start_pose)) : std::nullopt;
-  std::vector<Leg> legs = make_legs(plans, goal_poses, start_pose, standing, o.plan.milestones);
+  std::vector<Leg> legs = make_legs(plans, goal_poses, start_pose, standing, o);
   sample_milestone_points(models.points, legs, ctx);
   complete_trajectories(models.trajectory, legs, ctx);
   sample_milestone_poses(models.poses, legs, ctx);

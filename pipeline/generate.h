@@ -48,6 +48,13 @@ struct GenerateOptions {
   // gradient (at any s and without guidance too: a cleanup of the trajectory). Off
   // (`--milestones-only`): only the milestones are guided, as in the paper.
   bool path_guidance = true;
+  // Beyond the paper: every sample but the first walks its own line. Its guide path wanders
+  // sideways from the A* path by a smooth bump, amplitude ~ N(0, path_jitter²) metres (zero at
+  // the leg's ends and flat there, so starts, joins and the final steps onto an object keep
+  // their direction), kept inside free space (pipeline/stages/legs.cpp). One A* path for all
+  // samples cost the guided motions 30–40 % of their trajectory diversity (APD_T). 0: every
+  // sample follows the A* path, as in the paper.
+  double path_jitter = 0.3;
   double temperature = 1.0;  // GPT code sampling
   std::uint64_t seed = 0;
   int threads = 0;
@@ -64,6 +71,10 @@ struct GeneratedLeg {
   std::string name;
   int task = 0;                  // the interaction it approaches or leaves (ScenePlan::tasks)
   std::vector<Root> milestones;  // generated (world)
+  // The guide this sample's leg followed: the plan's path, or (GenerateOptions::path_jitter)
+  // its own wandering of it, and the guide milestones on it.
+  std::vector<Eigen::Vector2d> guide_path;
+  std::vector<GuideMilestone> guide;
   int first_frame = 0;           // of the sample's clip
   int frames = 0;                // 60 (K − 1) + 1
 };

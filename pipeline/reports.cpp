@@ -180,13 +180,20 @@ json motion_sidecar_json(const Scene& scene, std::size_t si, const GeneratedSamp
     json m = json::array();
     for (const auto& mr : l.milestones)
       m.push_back({round_to(mr.position.x(), 4), round_to(mr.position.y(), 4), round_to(mr.facing_deg(), 2)});
+    json path = json::array(), guide = json::array();
+    for (const auto& p : l.guide_path) path.push_back({round_to(p.x(), 3), round_to(p.y(), 3)});
+    for (const auto& gm : l.guide)
+      guide.push_back({round_to(gm.position.x(), 3), round_to(gm.position.y(), 3), round_to(gm.facing_deg, 2)});
     legs_out.push_back({{"name", l.name},
                         {"task", task_name(plan.tasks[static_cast<std::size_t>(l.task)])},
                         {"first_frame", l.first_frame},
                         {"frames", l.frames},
-                        {"milestones", m}});
+                        {"milestones", m},
+                        {"guide_path", path},
+                        {"guide_milestones", guide}});
   }
-  // The plan this sample followed: its A* path and guide milestones per leg.
+  // The plan of this sample's anchors: its A* path and guide milestones per leg (the legs
+  // above have the guide the sample followed: with path_jitter its own wandering of it).
   json plan_legs = json::array();
   for (const auto& pl : plan.legs) {
     json path = json::array(), guide = json::array();
@@ -237,6 +244,7 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
           {"t_stop", o.t_stop},
           {"foot_lock", o.foot_lock},
           {"path_guidance", o.path_guidance},
+          {"path_jitter_m", o.guided ? json(o.path_jitter) : json(nullptr)},
           {"temperature", o.temperature},
           {"seed", o.seed},
           {"surface_points", surface_points},

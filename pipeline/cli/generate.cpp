@@ -439,6 +439,11 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_flag("--milestones-only", o->milestones_only,
                 "A* guidance on the milestones only, as in the paper (no path guidance of the trajectory, no push "
                 "out of obstacles)");
+  gen->add_option("--path-jitter", go.path_jitter,
+                  "Metres (standard deviation) by which the guide path of every sample after the first wanders "
+                  "sideways from the A* path, inside free space (0 = every sample follows the A* path, as in the paper)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 2.0));
   gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup)");
   gen->add_option("--keep", o->keep,
                   "Best of N: write the K best of the --samples drawn (successful first, then obstacle frames + "

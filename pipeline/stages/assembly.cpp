@@ -45,6 +45,8 @@ GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double
     gl.name = L.name;
     gl.task = L.task;
     gl.milestones = L.milestones;
+    gl.guide_path = L.path;
+    gl.guide = L.guide;
     const std::size_t skip = poses.empty() ? 0 : 1;  // legs share their boundary frame
     gl.first_frame = static_cast<int>(poses.size()) - static_cast<int>(skip);
     gl.frames = static_cast<int>(L.roots.size());

@@ -2,9 +2,12 @@
 #include <map>
 #include <memory>
 
+#include <cmath>
+
 #include "core/error.h"
 #include "diffusion/rng.h"
 #include "motion/stage_layout.h"
+#include "planning/smoothing.h"
 #include "pipeline/stages/stages.h"
 
 namespace waymark {
@@ -61,9 +64,87 @@ int hold_milestones(double hold_s) {
   return std::clamp(static_cast<int>(std::lround(hold_s / kMilestoneSeconds)), 0, kMaxMilestones - kMinMilestones);
 }
 
+namespace {
+// Arc length along `path` of its point nearest to q.
+double arc_length_at(const std::vector<Eigen::Vector2d>& path, const Eigen::Vector2d& q) {
+  double best = 1e300, at = 0, run = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const Eigen::Vector2d v = path[i] - path[i - 1];
+    const double len = v.norm();
+    const double t = len > 1e-12 ? std::clamp((q - path[i - 1]).dot(v) / (len * len), 0.0, 1.0) : 0.0;
+    const double d = (path[i - 1] + t * v - q).norm();
+    if (d < best) {
+      best = d;
+      at = run + t * len;
+    }
+    run += len;
+  }
+  return at;
+}
+}  // namespace
+
+std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& path, const InflatedMap& map, double jitter,
+                                         std::uint64_t seed, std::uint64_t stream) {
+  const double length = path_length(path);
+  if (path.size() < 2 || length < 1.0 || jitter <= 0) return path;
+  const GridGeometry2& g = map.map.geom;
+  auto free_at = [&](const Eigen::Vector2d& q) {
+    if (!g.contains(q)) return false;
+    const Eigen::Vector2i c = g.cell_of(q);
+    return !map.map.is_blocked(c.x(), c.y());
+  };
+  // The skew keeps the bump on one side of the path (its factor stays between ¼ and 1¾).
+  const double amplitude = jitter * counter_normal(seed, stream, 0),
+               skew = std::clamp(counter_normal(seed, stream, 1), -1.5, 1.5);
+  const double side = amplitude < 0 ? -1.0 : 1.0;
+  // Points every kStep metres along the path, each moved along its normal; the offset's
+  // magnitude changes by at most kSlope per metre along the path, so a point held back by an
+  // obstacle holds its neighbours back too (no kinks into the inflation).
+  constexpr double kStep = 0.1, kProbe = 0.02, kSlope = 0.5;
+  const int n = std::max(2, static_cast<int>(std::ceil(length / kStep)));
+  std::vector<Eigen::Vector2d> at(static_cast<std::size_t>(n) + 1), normal(at.size(), Eigen::Vector2d::Zero());
+  std::size_t seg = 1;
+  double run = 0;
+  for (int i = 0; i <= n; ++i) {
+    const double want = length * i / n;
+    while (seg + 1 < path.size() && run + (path[seg] - path[seg - 1]).norm() < want) {
+      run += (path[seg] - path[seg - 1]).norm();
+      ++seg;
+    }
+    const double len = (path[seg] - path[seg - 1]).norm();
+    const double f = len > 1e-12 ? std::clamp((want - run) / len, 0.0, 1.0) : 0.0;
+    at[static_cast<std::size_t>(i)] = path[seg - 1] + f * (path[seg] - path[seg - 1]);
+  }
+  std::vector<double> offset(at.size(), 0.0);
+  for (int i = 1; i < n; ++i) {
+    const auto iu = static_cast<std::size_t>(i);
+    const Eigen::Vector2d tangent = at[iu + 1] - at[iu - 1];
+    if (tangent.norm() < 1e-9 || !free_at(at[iu])) continue;
+    normal[iu] = side * Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+    const double u = static_cast<double>(i) / n;
+    const double want = std::abs(amplitude) * std::pow(std::sin(M_PI * u), 2) * (1.0 + 0.5 * skew * (2.0 * u - 1.0));
+    double reach = 0;  // free along the normal, up to the wanted offset plus the margin
+    while (reach < want + kWanderMargin && free_at(at[iu] + (reach + kProbe) * normal[iu])) reach += kProbe;
+    offset[iu] = std::clamp(std::min(want, reach - kWanderMargin), 0.0, want);
+  }
+  const double step = length / n;
+  for (std::size_t i = 1; i < offset.size(); ++i) offset[i] = std::min(offset[i], offset[i - 1] + kSlope * step);
+  for (std::size_t i = offset.size() - 1; i-- > 0;) offset[i] = std::min(offset[i], offset[i + 1] + kSlope * step);
+  std::vector<Eigen::Vector2d> out(at.size());
+  for (std::size_t i = 0; i < at.size(); ++i) out[i] = at[i] + offset[i] * normal[i];
+  out.front() = path.front();
+  out.back() = path.back();
+  const GridView view{map.map.blocked.data(), g.width, g.height};
+  for (std::size_t i = 1; i < out.size(); ++i)
+    if (!line_of_sight(view, (out[i - 1] - g.origin) / g.cell, (out[i] - g.origin) / g.cell) &&
+        line_of_sight(view, (at[i - 1] - g.origin) / g.cell, (at[i] - g.origin) / g.cell))
+      return path;
+  return out;
+}
+
 std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<InteractionPoses>& poses,
-                           const std::optional<Vec>& start_pose, const Vec& standing_pose,
-                           const MilestoneOptions& milestones) {
+                           const std::optional<Vec>& start_pose, const Vec& standing_pose, const GenerateOptions& o) {
+  const MilestoneOptions& milestones = o.plan.milestones;
   std::vector<Leg> legs;
   for (std::size_t s = 0; s < plans.sample_plan.size(); ++s) {
     const ScenePlan& p = plans.plans[plans.sample_plan[s]];
@@ -99,7 +180,7 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
       const bool after_join = L.phase == 0 && li > 0;
       const bool before_join = L.phase == 1 && li + 1 < p.legs.size();
       if (L.phase == 0) {
-        L.start = after_join ? root_at(pl.path.front(), L.guide.front().facing_deg)
+        L.start = after_join ? root_at(L.path.front(), L.guide.front().facing_deg)
                              : root_at(p.start, p.start_facing_deg);
         L.goal = goal_root(t);
         // At a join the pose is the previous leg's (filled in by the milestone-pose stage);
@@ -109,7 +190,7 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
         if (after_join) L.prev = static_cast<int>(legs.size()) - 1;
       } else {
         L.start = goal_root(t);
-        L.goal = root_at(pl.path.back(), L.guide.back().facing_deg);
+        L.goal = root_at(L.path.back(), L.guide.back().facing_deg);
         L.start_pose = pose_of(pl.task);
         L.goal_pose = standing_pose;
         L.ends_in_join = before_join;
@@ -130,6 +211,27 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
                                                        kMaxMilestones - L.guide.size());
         L.guide.insert(L.guide.begin(), hold, L.guide.front());
         L.hold = static_cast<int>(hold);
+      }
+      // A sample of its own: the path wanders, and the guide milestones (as many as on the
+      // plan's path, so the leg keeps its length in time) move with it, facing along it.
+      if (s > 0 && o.guided && o.path_jitter > 0) {
+        const std::vector<Eigen::Vector2d> w = wander_path(pl.path, p.map->inflated, o.path_jitter, o.seed,
+                                                           stream_id(static_cast<int>(s), kGuidePathStream, static_cast<int>(li)));
+        if (w != pl.path) {
+          L.path = w;
+          const double length = path_length(pl.path);
+          const int n = static_cast<int>(w.size()) - 1;
+          for (std::size_t k = 1; k + 1 < L.guide.size(); ++k) {
+            GuideMilestone& m = L.guide[k];
+            const double x = std::clamp(arc_length_at(pl.path, m.position) / length * n, 0.0, static_cast<double>(n));
+            const int i = std::min(n - 1, static_cast<int>(x));
+            const auto iu = static_cast<std::size_t>(i);
+            const Eigen::Vector2d d = w[iu + 1] - w[iu];
+            if ((m.position - L.anchor).norm() < 1e-9) continue;  // a hold at the anchor stays
+            m.position = w[iu] + (x - i) * d;
+            if (d.norm() > 1e-9) m.facing_deg = facing_deg_of(d.normalized());
+          }
+        }
       }
       L.K = static_cast<int>(L.guide.size());
       legs.push_back(std::move(L));

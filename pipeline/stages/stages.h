@@ -111,6 +111,7 @@ enum StageStream : int {
   kTrajectoryStream = 2,
   kMilestonePoseStream = 3,
   kInfillingStream = 4,
+  kGuidePathStream = 5,  // a sample's guide path wander (GenerateOptions::path_jitter)
   kAnchorStream = 7,  // which anchor candidate a sample takes
 };
 // Items per leg in a stream: room for the ≤ 18 segments or windows of a leg.
@@ -167,9 +168,17 @@ using InteractionPoses = std::vector<Vec>;
 // The legs of every sample in order, with their guides (at most kMaxMilestones; a leave leg
 // starts with its interaction's hold: hold_s / 2 s milestones at the anchor), roots and end
 // poses. A seated start's pose is `poses[s][0]` unless `start_pose` is given.
+// Samples after the first take a guide path that wanders from the plan's (wander_path).
 std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<InteractionPoses>& poses,
-                           const std::optional<Vec>& start_pose, const Vec& standing_pose,
-                           const MilestoneOptions& milestones);
+                           const std::optional<Vec>& start_pose, const Vec& standing_pose, const GenerateOptions& o);
+// A path that wanders sideways from `path` (world x, z) by amplitude · sin²(π u) · (1 + ½ b
+// (2u − 1)) metres at arc fraction u, amplitude and b drawn from N(0, jitter²) and N(0, 1) by
+// (seed, stream); each point moves only as far as the inflated map is free along its normal
+// (less kWanderMargin), the ends stay. Paths shorter than 1 m, or whose wandered points lose
+// sight of each other on the inflated map, come back as they were.
+constexpr double kWanderMargin = 0.05;
+std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& path, const InflatedMap& map, double jitter,
+                                         std::uint64_t seed, std::uint64_t stream);
 // Milestones held at the anchor for hold_s seconds (2 s per milestone, rounded).
 int hold_milestones(double hold_s);
 

@@ -339,29 +339,6 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
   }
   const std::vector<GlobalPose> g0 = forward_kinematics(raw);
   EXPECT_GT(g0[at].position[kLeftAnkle].z() - g0[at].position[kLeftHip].z(), 0.7);  // it was stretched
-
-  // Getting up: the pelvis moves forward while the sit weight is still full. The feet stay
-  // where they were seated while the pelvis is within kSeatedFeetStay of where it sat, and
-  // follow the hips once it has gone kSeatedFeetFollow (a lingering sit weight while walking
-  // away must not drag the feet back to the seat).
-  MotionClip up = raw;
-  for (std::size_t f = 0; f < up.frames.size(); ++f) up.frames[f].root = anchor;
-  for (int f = 160; f < 220; ++f) up.frames[static_cast<std::size_t>(f)].root.z() += 0.9 * (f - 159) / 60.0;  // 1.5 cm/frame
-  for (int f = 220; f < 290; ++f) up.frames[static_cast<std::size_t>(f)].root.z() += 0.9;
-  const std::vector<GlobalPose> moving = forward_kinematics(up);
-  place_seated_feet(up, actions, 0.0);
-  const std::vector<GlobalPose> gu = forward_kinematics(up);
-  for (int side : {kLeftAnkle, kRightAnkle}) {
-    const auto s_ = static_cast<std::size_t>(side);
-    const Eigen::Vector3d seated = gu[100].position[s_];
-    // Pelvis 0.24 m forward at frame 175: the feet have not moved.
-    for (int f = 100; f <= 175; ++f) EXPECT_LT((gu[static_cast<std::size_t>(f)].position[s_] - seated).norm(), 1e-6) << f;
-    // 0.9 m forward (frame 219, weight still full): ahead of the hips again, as seated.
-    const auto hip = static_cast<std::size_t>(side == kLeftAnkle ? kLeftHip : kRightHip);
-    const double ahead = gu[219].position[s_].z() - moving[219].position[hip].z();
-    EXPECT_GT(ahead, 0.3) << side;
-    EXPECT_LT(ahead, 0.6) << side;
-  }
 }
 
 }  // namespace

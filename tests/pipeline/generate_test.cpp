@@ -74,7 +74,7 @@ GuidanceFigures guidance_run(const fs::path& out, double s) {
     for (std::size_t l = 0; l < m["legs"].size(); ++l) {
       const auto& got = m["legs"][l]["milestones"];
       for (std::size_t k = 1; k + 1 < got.size(); ++k) {
-        const double d = distance_to_path(got[k][0].get<double>(), got[k][1].get<double>(), m["plan"]["legs"][l]["path"]);
+        const double d = distance_to_path(got[k][0].get<double>(), got[k][1].get<double>(), m["legs"][l]["guide_path"]);
         f.mean_m += d;
         f.max_m = std::max(f.max_m, d);
         ++n;
@@ -194,7 +194,7 @@ TEST(Generate, PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames) {
         const int first = m["legs"][l]["first_frame"].get<int>(), frames = m["legs"][l]["frames"].get<int>();
         for (int t = first; t < first + frames; t += 5) {
           const auto& r = m["root"][static_cast<std::size_t>(t)];
-          dist += distance_to_path(r[0].get<double>(), r[1].get<double>(), m["plan"]["legs"][l]["path"]);
+          dist += distance_to_path(r[0].get<double>(), r[1].get<double>(), m["legs"][l]["guide_path"]);
           ++n;
         }
       }
@@ -207,6 +207,58 @@ TEST(Generate, PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames) {
               obstacle_paper, dist_path, dist_paper);
   EXPECT_LT(obstacle_path, 0.5 * obstacle_paper);
   EXPECT_LT(dist_path, dist_paper);
+}
+
+// A sample's own guide (GenerateOptions::path_jitter): a smooth sideways wander from the A*
+// path, its ends in place, never into the inflated map — next to a wall it keeps to the free
+// side — the same for the same seed and stream, different across streams.
+TEST(Generate, AWanderingGuidePathStaysInFreeSpaceAndKeepsItsEnds) {
+  InflatedMap map;
+  map.map.geom.origin = Eigen::Vector2d(-1.013, -1.017);  // points off the cell corners
+  map.map.geom.cell = 0.05;
+  map.map.geom.width = 120;  // x -1 .. 5
+  map.map.geom.height = 60;  // z -1 .. 2
+  map.map.blocked.assign(map.map.geom.size(), 0);
+  // Inflation of a wall: blocked for z >= 0.2 over x 1.5 .. 2.5.
+  for (int row = 0; row < map.map.geom.height; ++row)
+    for (int col = 0; col < map.map.geom.width; ++col) {
+      const Eigen::Vector2d c = map.map.geom.centre(col, row);
+      if (c.y() >= 0.2 && c.x() >= 1.5 && c.x() <= 2.5) map.map.blocked[map.map.geom.index(col, row)] = 1;
+    }
+  const std::vector<Eigen::Vector2d> path = {{0, 0}, {4, 0}};
+  double sum_peak = 0;
+  int toward_wall = 0;
+  for (std::uint64_t stream = 0; stream < 40; ++stream) {
+    const std::vector<Eigen::Vector2d> w = wander_path(path, map, 0.3, 9, stream);
+    ASSERT_GE(w.size(), 3u);
+    EXPECT_EQ(w.front(), path.front());
+    EXPECT_EQ(w.back(), path.back());
+    EXPECT_EQ(w, wander_path(path, map, 0.3, 9, stream));
+    double peak = 0;
+    for (const auto& p : w) {
+      const Eigen::Vector2i c = map.map.geom.cell_of(p);
+      EXPECT_FALSE(map.map.is_blocked(c.x(), c.y())) << p.transpose();
+      EXPECT_NEAR(p.x(), std::clamp(p.x(), 0.0, 4.0), 1e-9);
+      peak = std::max(peak, std::abs(p.y()));
+      // Beside the wall the wander toward it stops short of its inflation (less the margin).
+      if (p.x() > 1.6 && p.x() < 2.4) {
+        EXPECT_LE(p.y(), 0.2 - kWanderMargin + 1e-9);
+      }
+      if (p.x() > 1.6 && p.x() < 2.4 && p.y() > 0.1) ++toward_wall;
+    }
+    // Flat at the ends: within 10 cm of either end the path is within 1 cm of the A* line.
+    for (const auto& p : w)
+      if (p.x() < 0.1 || p.x() > 3.9) {
+        EXPECT_LT(std::abs(p.y()), 0.01) << p.transpose();
+      }
+    sum_peak += peak;
+  }
+  std::printf("  mean peak wander %.3f m over 40 streams\n", sum_peak / 40);
+  EXPECT_GT(sum_peak / 40, 0.1);
+  EXPECT_LT(sum_peak / 40, 0.5);
+  EXPECT_GT(toward_wall, 0);  // some wander toward the wall, as far as it may
+  EXPECT_EQ(wander_path(path, map, 0.0, 9, 1), path);  // no jitter: the A* path
+  EXPECT_EQ(wander_path({{0, 0}, {0.5, 0}}, map, 0.3, 9, 1), (std::vector<Eigen::Vector2d>{{0, 0}, {0.5, 0}}));
 }
 
 // Best of N: --keep K writes the K best of the samples drawn, ranked (successful first, then

@@ -55,7 +55,9 @@ TEST(AStar, UnreachableOrBlockedEndsAreNotFound) {
   EXPECT_TRUE(a.search(g.view(), {3, 0}, {4, 2}).found);  // arrays reused after a failure
 }
 
-void check_map(const std::string& name) {
+// Every `stride`-th scenario (the files list 10 per path-length bucket, so every bucket is
+// still checked).
+void check_map(const std::string& name, std::size_t default_stride = 1) {
   const auto dir = test::shared_dir() / "data/movingai";
   MovingAiMap map = read_movingai_map(dir / name);
   std::vector<MovingAiScenario> scen = read_movingai_scenarios(dir / (name + ".scen"));
@@ -66,7 +68,7 @@ void check_map(const std::string& name) {
   // Under the sanitizers (scripts/sanitize.sh) every k-th scenario: the same code, a tenth
   // of the time.
   const char* stride_env = std::getenv("WAYMARK_TEST_SCENARIO_STRIDE");
-  const std::size_t stride = stride_env ? std::max(1, std::atoi(stride_env)) : 1;
+  const std::size_t stride = stride_env ? static_cast<std::size_t>(std::max(1, std::atoi(stride_env))) : default_stride;
   for (std::size_t i = 0; i < scen.size(); i += stride) {
     const auto& s = scen[i];
     AStarResult r = a.search(map.view(), {s.start_x, s.start_y}, {s.goal_x, s.goal_y});
@@ -89,7 +91,9 @@ TEST(AStar, MatchesMovingAiOptimalLengthsOnRoomsMap) {
 }
 TEST(AStar, MatchesMovingAiOptimalLengthsOnMazeMap) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
-  check_map("maze512-1-0.map");
+  // 12,120 scenarios whose searches expand most of the 512 × 512 maze (150 s on one core):
+  // every third, 4,040 of them.
+  check_map("maze512-1-0.map", 3);
 }
 
 TEST(MovingAi, ReaderErrorsNameTheLine) {
