@@ -1,8 +1,7 @@
 // The plans of the samples (one per anchor candidate used) and the legs they make.
+#include <cmath>
 #include <map>
 #include <memory>
-
-#include <cmath>
 
 #include "core/error.h"
 #include "diffusion/rng.h"
@@ -223,11 +222,11 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
           const int n = static_cast<int>(w.size()) - 1;
           for (std::size_t k = 1; k + 1 < L.guide.size(); ++k) {
             GuideMilestone& m = L.guide[k];
+            if ((m.position - L.anchor).norm() < 1e-9) continue;  // a hold at the anchor stays
             const double x = std::clamp(arc_length_at(pl.path, m.position) / length * n, 0.0, static_cast<double>(n));
             const int i = std::min(n - 1, static_cast<int>(x));
             const auto iu = static_cast<std::size_t>(i);
             const Eigen::Vector2d d = w[iu + 1] - w[iu];
-            if ((m.position - L.anchor).norm() < 1e-9) continue;  // a hold at the anchor stays
             m.position = w[iu] + (x - i) * d;
             if (d.norm() > 1e-9) m.facing_deg = facing_deg_of(d.normalized());
           }
