@@ -246,7 +246,11 @@ PlanningMap build_planning_map(const Scene& scene, const PlanOptions& opt, Timin
     // Each interaction's finder faces objects without a back towards where the character
     // comes from: the start, or the previous interaction's object.
     const std::vector<PlannedTask> tasks = plan_interactions(scene.file);
-    for (std::size_t i = 0; i < tasks.size(); ++i) map.anchors.push_back(interaction_anchors(scene, tasks, i));
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      map.anchors.push_back(interaction_anchors(scene, tasks, i));
+      map.clearance_from_others.push_back(
+          clearance_from_others(map.walkable, scene.objects[static_cast<std::size_t>(tasks[i].object)].box));
+    }
   }
   return map;
 }
@@ -264,7 +268,8 @@ ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map
   const PlanningMap& m = *plan.map;
   plan.tasks = plan_interactions(scene.file);
   plan.seated_start = scene.file.start_on.has_value();
-  if (m.anchors.size() != plan.tasks.size()) throw Error(file + "the planning map was built for another scene");
+  if (m.anchors.size() != plan.tasks.size() || m.clearance_from_others.size() != plan.tasks.size())
+    throw Error(file + "the planning map was built for another scene");
   for (std::size_t i = 0; i < plan.tasks.size(); ++i) {
     PlannedTask& t = plan.tasks[i];
     const int a = i < opt.task_anchors.size() ? opt.task_anchors[i] : opt.anchor_index;
@@ -332,7 +337,7 @@ ScenePlan plan_on_map(const Scene& scene, std::shared_ptr<const PlanningMap> map
     // kApproachClearance from every other object is taken, else the one that keeps the most:
     // the first free cell straight ahead of a chair with a crate 0.5 m in front of it lay
     // beyond the crate, and every sample sat down across it (office bench scene).
-    const std::vector<float> others = clearance_from_others(m.walkable, scene.objects[static_cast<std::size_t>(t.object)].box);
+    const std::vector<float>& others = m.clearance_from_others[i];
     const double wanted = opt.body_radius + kApproachClearance;
     double best_clear = -1;
     for (int k = 0; k <= 12 && best_clear < wanted; ++k) {

@@ -63,6 +63,9 @@ struct PlanningMap {
   // Per interaction of the plan (the seated start first, then the scene's tasks): every
   // anchor candidate, best first.
   std::vector<std::vector<Anchor>> anchors;
+  // Per interaction: metres from each walkable cell to the nearest blocked cell of any other
+  // object (the approach rule, kApproachClearance).
+  std::vector<std::vector<float>> clearance_from_others;
 };
 
 // One interaction of a plan: a task of the scene, or the seated start.

@@ -124,7 +124,7 @@ std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& pat
     const double want = std::abs(amplitude) * std::pow(std::sin(M_PI * u), 2) * (1.0 + 0.5 * skew * (2.0 * u - 1.0));
     double reach = 0;  // free along the normal, up to the wanted offset plus the margin
     while (reach < want + kWanderMargin && free_at(at[iu] + (reach + kProbe) * normal[iu])) reach += kProbe;
-    offset[iu] = std::clamp(std::min(want, reach - kWanderMargin), 0.0, want);
+    offset[iu] = std::clamp(reach - kWanderMargin, 0.0, want);
   }
   const double step = length / n;
   for (std::size_t i = 1; i < offset.size(); ++i) offset[i] = std::min(offset[i], offset[i - 1] + kSlope * step);

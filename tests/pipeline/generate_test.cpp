@@ -40,11 +40,12 @@ std::string gen_args(const std::string& scene, const fs::path& out, const std::s
 }
 
 // The A* guidance works where it matters (issue 14): over fixed seeds in the bundled
-// cluttered room, guided milestones (s = 0.25) lie near the A* path and unguided ones
-// (s = 1) do not, and guided samples collide with the furniture in fewer frames. Measured
-// with the shipped models (seed 7, 8 samples, 106 interior milestones): distance to the
-// path 0.13 m mean / 0.43 m max guided, 0.56 m / 1.97 m unguided; obstacle frames 31.5 % vs
-// 39.6 %. A guidance that no longer reaches the milestones (s = 0 and s = 1 alike) fails.
+// cluttered room, guided milestones (s = 0.25) lie near the guide path each sample followed
+// (the A* path, or with --path-jitter that sample's wander of it; the sidecar's guide_path)
+// and unguided ones (s = 1) do not, and guided samples collide with the furniture in fewer
+// frames. Measured with the shipped models (seed 7, 8 samples; 2026-12-17): distance to the
+// guide 0.13 m mean / 0.35 m max guided, 0.61 m / 1.99 m unguided; obstacle frames 2.2 % vs
+// 10.9 %. A guidance that no longer reaches the milestones (s = 0 and s = 1 alike) fails.
 double distance_to_path(double x, double z, const nlohmann::json& path) {
   double best = 1e300;
   for (std::size_t i = 0; i + 1 < path.size(); ++i) {
@@ -57,7 +58,7 @@ double distance_to_path(double x, double z, const nlohmann::json& path) {
   return best;
 }
 struct GuidanceFigures {
-  double mean_m = 0, max_m = 0;  // interior milestones' distance to the A* path
+  double mean_m = 0, max_m = 0;  // interior milestones' distance to their guide path
   double obstacle_pct = 0;       // mean over samples
 };
 GuidanceFigures guidance_run(const fs::path& out, double s) {
@@ -91,7 +92,7 @@ GuidanceFigures guidance_run(const fs::path& out, double s) {
 TEST(Generate, GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames) {
   test::TempDir dir;
   const GuidanceFigures guided = guidance_run(dir / "guided", 0.25), free = guidance_run(dir / "free", 1.0);
-  std::printf("  milestones to the A* path: guided %.3f m mean (%.3f max), unguided %.3f (%.3f); obstacle "
+  std::printf("  milestones to their guide path: guided %.3f m mean (%.3f max), unguided %.3f (%.3f); obstacle "
               "frames %.2f %% vs %.2f %%\n",
               guided.mean_m, guided.max_m, free.mean_m, free.max_m, guided.obstacle_pct, free.obstacle_pct);
   EXPECT_LT(guided.mean_m, 0.25);
