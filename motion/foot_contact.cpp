@@ -118,13 +118,13 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
 
 std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>& actions, double floor,
                               const SeatedFeetOptions& o) {
-  const std::size_t n = std::min(clip.frames.size(), actions.size());
-  if (n == 0) return 0;
+  const std::size_t n = std::min({clip.frames.size(), actions.size(), o.last == static_cast<std::size_t>(-1) ? o.last : o.last + 1});
+  if (o.first >= n) return 0;
   const double ankle_height = standing_ankle_height(rest_pose(clip.skeleton));
   const std::vector<GlobalPose> poses = forward_kinematics(clip);
   const std::vector<Root> roots = roots_of(poses);
   std::size_t changed = 0;
-  for (std::size_t t = 0; t < n; ++t) {
+  for (std::size_t t = o.first; t < n; ++t) {
     const double w = smoothstep((actions[t][kSit] - o.from) / (o.full - o.from));
     if (w <= 0) continue;
     ++changed;

@@ -90,10 +90,12 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
 // seated legs often stretch a metre forward into whatever stands in front of the seat.
 // (Keeping the feet where they sat while the body gets up cut the office scene's obstacle
 // frames by a third but cost 5 points of held-out FD: docs/benchmark/history.md, 2026-12-17.)
-// Returns the frames changed.
+// Only frames first..last (inclusive) change. `generate` places them only for an interaction
+// whose generated legs hit an obstacle (pipeline/generate.cpp). Returns the frames changed.
 struct SeatedFeetOptions {
   double knee_ahead = 0.05;  // m beyond the thigh: shins slope a little forward
   double from = 0.5, full = 0.8;
+  std::size_t first = 0, last = static_cast<std::size_t>(-1);
 };
 std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>& actions, double floor,
                               const SeatedFeetOptions& options = {});

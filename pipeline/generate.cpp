@@ -4,6 +4,8 @@
 #include <cmath>
 #include <map>
 
+#include "collision/body.h"
+#include "collision/penetration.h"
 #include "core/error.h"
 #include "core/hash.h"
 #include "motion/stage_layout.h"
@@ -84,7 +86,80 @@ Vec pose_theta(const GlobalPose& p) {
 // The standing pose's lowest foot joint (the ankle-to-toe joint) sits this high above the
 // floor, as in SAMP's standing frames.
 constexpr double kStandingSoleHeight = 0.04;
+
+// Feet on the floor while seated, only where they help (issue 14): the network's seated legs
+// are kept unless they hit an obstacle. Placing the feet everywhere cost 2 points of held-out
+// FD in rooms where nothing stands in front of the seat; without it the cluttered rooms'
+// obstacle frames rose 2.0 → 7.5 % (docs/benchmark/history.md, 2026-12-17). The collision
+// check is the benchmark's own (check_penetration against every object but the task's
+// target) over the task's frames, of the motion as the cleanup leaves it (after the foot
+// lock: where the feet stood while seated decides the plants of getting up), with and without
+// the placement. The index and body proxy are built once per call, and only in scenes with
+// more than one object.
+class SeatedFeetJudge {
+ public:
+  SeatedFeetJudge(const Scene& scene, const GenerateOptions& o, const OccupancyGrid* voxels, TimingContext* timing)
+      : scene_(scene), o_(o), voxels_(voxels), timing_(timing) {}
+
+  // Whether placing the seated feet of task `task` (frames first..last of `sample`, the
+  // placements decided so far in it, before the foot lock) lowers the task's
+  // obstacle-penetrating frames in the cleaned-up motion.
+  bool helps(const GeneratedSample& sample, const GeneratedTask& task, int target) {
+    if (scene_.objects.size() < 2) return false;  // nothing but the target to hit
+    const std::size_t n = std::min(sample.clip.frames.size(), sample.actions.size());
+    const auto first = static_cast<std::size_t>(task.first_frame);
+    const std::size_t last = std::min(static_cast<std::size_t>(task.last_frame), n - 1);
+    const SeatedFeetOptions sf = seated_feet_range(task);
+    bool seated = false;
+    for (std::size_t t = first; t <= last && !seated; ++t) seated = sample.actions[t][kSit] > sf.from;
+    if (!seated) return false;
+    prepare(sample.clip.skeleton);
+    PenetrationOptions po;
+    po.depth = po.volume = po.contacts = false;
+    po.threads = o_.threads;
+    po.target = target;
+    auto obstacle_frames = [&](bool place) {
+      MotionClip c = sample.clip;
+      if (place) place_seated_feet(c, sample.actions, scene_.file.floor, sf);
+      lock_foot_contacts(c, sample.contacts, scene_.file.floor, o_.foot);
+      MotionClip part{c.skeleton, c.fps, {}};
+      part.frames.assign(c.frames.begin() + static_cast<long>(first), c.frames.begin() + static_cast<long>(last) + 1);
+      const PenetrationReport r = check_penetration(*index_, part, *body_, {}, po);
+      return std::count_if(r.frames.begin(), r.frames.end(), [](const FramePenetration& f) { return f.obstacle_ratio > 0; });
+    };
+    return obstacle_frames(true) < obstacle_frames(false);
+  }
+
+  // The index built here, for the caller's own collision check (none when nothing was built).
+  std::optional<SceneIndex> take_index() { return std::move(index_); }
+
+ private:
+  void prepare(const Skeleton& skeleton) {
+    if (!index_) {
+      ScopedTimer t(timing_, "scene_index");
+      index_ = build_scene_index(scene_, o_.plan.voxel, o_.threads, voxels_);
+    }
+    if (!body_) {
+      ScopedTimer t(timing_, "body_proxy");
+      body_ = build_body_proxy(skeleton);
+    }
+  }
+
+  const Scene& scene_;
+  const GenerateOptions& o_;
+  const OccupancyGrid* voxels_;
+  TimingContext* timing_;
+  std::optional<SceneIndex> index_;
+  std::optional<BodyProxy> body_;
+};
 }  // namespace
+
+SeatedFeetOptions seated_feet_range(const GeneratedTask& task) {
+  SeatedFeetOptions sf;
+  sf.first = static_cast<std::size_t>(task.first_frame);
+  sf.last = static_cast<std::size_t>(task.last_frame);
+  return sf;
+}
 
 GlobalPose default_standing_pose() {
   const Skeleton sk = default_adult_skeleton();
@@ -130,6 +205,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   infill_motion(models.infilling, legs, ctx);
 
   GenerateResult result;
+  SeatedFeetJudge judge(scene, o, &plans.plans[0].map->occupancy, timing);
   {
     ScopedTimer timer(timing, "assemble");
     for (int s = 0; s < o.samples; ++s) {
@@ -140,7 +216,12 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
           place_pelvis_on_anchor(out.clip, out.actions, plan.tasks[static_cast<std::size_t>(t.task)].anchor.position,
                                  0.5, 0.8, static_cast<std::size_t>(t.first_frame),
                                  static_cast<std::size_t>(t.last_frame));
-        place_seated_feet(out.clip, out.actions, scene.file.floor);
+        for (GeneratedTask& t : out.tasks) {
+          using SF = GenerateOptions::SeatedFeet;
+          t.seated_feet = o.seated_feet == SF::Always ||
+                          (o.seated_feet == SF::Auto && judge.helps(out, t, plan.tasks[static_cast<std::size_t>(t.task)].object));
+          if (t.seated_feet) place_seated_feet(out.clip, out.actions, scene.file.floor, seated_feet_range(t));
+        }
         lock_foot_contacts(out.clip, out.contacts, scene.file.floor, o.foot);
       }
       out.anchors = plans.sample_anchors[static_cast<std::size_t>(s)];
@@ -149,6 +230,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
       result.samples.push_back(std::move(out));
     }
   }
+  result.index = judge.take_index();
   result.plans = std::move(plans.plans);
   return result;
 }

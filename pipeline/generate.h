@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "collision/penetration.h"
 #include "core/timing.h"
 #include "diffusion/model.h"
 #include "diffusion/vq.h"
@@ -64,6 +65,12 @@ struct GenerateOptions {
   // network's motion as is (`--raw`).
   bool foot_lock = true;
   FootLockOptions foot;
+  // Seated feet on the floor (motion/foot_contact.h, place_seated_feet), part of the contact
+  // cleanup: Auto places them for an interaction only where the generated legs hit an
+  // obstacle and the placement hits less (pipeline/generate.cpp); Always, everywhere (as
+  // before 2026-12-18); Never, the network's seated legs.
+  enum class SeatedFeet { Auto, Always, Never };
+  SeatedFeet seated_feet = SeatedFeet::Auto;
   PlanOptions plan;
   std::function<void(const std::string&)> progress;
 };
@@ -85,7 +92,13 @@ struct GeneratedTask {
   int task = 0;
   int first_frame = 0, last_frame = 0;  // the frames of its legs (approach and leave), inclusive
   int interaction_frame = 0;            // the interaction pose: the approach's last frame (0 when seated at the start)
+  // Its seated feet were placed on the floor (place_seated_feet over its frames): the
+  // generated legs hit an obstacle and the placement hit less (contact cleanup only).
+  bool seated_feet = false;
 };
+
+// The place_seated_feet options of a task's frames.
+SeatedFeetOptions seated_feet_range(const GeneratedTask& task);
 
 struct GeneratedSample {
   int anchor = 0;            // the first interaction's anchor candidate
@@ -105,6 +118,9 @@ struct GeneratedSample {
 struct GenerateResult {
   std::vector<ScenePlan> plans;  // per anchor used (plans[0] is anchor 0's)
   std::vector<GeneratedSample> samples;
+  // The collision index of the scene (build_scene_index with options.plan.voxel and the
+  // planning voxels) when the contact cleanup built one, for the caller's own check.
+  std::optional<SceneIndex> index;
 };
 
 GenerateResult generate_motions(const Scene& scene, const ModelSet& models, const GenerateOptions& options,

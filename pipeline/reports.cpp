@@ -146,6 +146,7 @@ json tasks_json(const GeneratedSample& smp, const SampleOutcome& outcome, const 
                      {"first_frame", gt.first_frame},
                      {"last_frame", gt.last_frame},
                      {"interaction_frame", gt.interaction_frame},
+                     {"seated_feet_placed", gt.seated_feet},
                      {"anchor",
                       {{"position",
                         {round_to(t.anchor.position.x(), 4), round_to(t.anchor.position.y(), 4),
@@ -243,6 +244,10 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
           {"guidance", o.guided ? json(o.guidance) : json(nullptr)},
           {"t_stop", o.t_stop},
           {"foot_lock", o.foot_lock},
+          {"seated_feet", !o.foot_lock ? json(nullptr)
+                          : o.seated_feet == GenerateOptions::SeatedFeet::Auto ? json("auto")
+                          : o.seated_feet == GenerateOptions::SeatedFeet::Always ? json("always")
+                                                                                  : json("never")},
           {"path_guidance", o.path_guidance},
           {"path_jitter_m", o.guided ? json(o.path_jitter) : json(nullptr)},
           {"temperature", o.temperature},

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
@@ -138,7 +139,8 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
         // Other legs take other strides: the feet are planted again on the character (its
         // 22 joints, then back onto it; their rest is the character's, so nothing is turned).
         MotionClip view = view_of(write_character_bvh(tm, *character));
-        place_seated_feet(view, smp.actions, scene.file.floor);
+        for (const GeneratedTask& task : smp.tasks)
+          if (task.seated_feet) place_seated_feet(view, smp.actions, scene.file.floor, seated_feet_range(task));
         lock_foot_contacts(view, smp.contacts, scene.file.floor, go.foot);
         tm = retarget(view, *character, scene.file.floor);
       }
@@ -150,7 +152,9 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
 
   progress("generate: collision check of " + std::to_string(res.samples.size()) + " samples");
   SceneIndex index;
-  {
+  if (res.index) {
+    index = std::move(*res.index);  // the contact cleanup's (the same voxel size and voxels)
+  } else {
     ScopedTimer t(&timing, "scene_index");
     // The planning voxels (every plan of a scene shares one map) serve the index too.
     const OccupancyGrid* voxels = res.plans.empty() || !res.plans.front().map ? nullptr : &res.plans.front().map->occupancy;
@@ -445,6 +449,15 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->capture_default_str()
       ->check(CLI::Range(0.0, 2.0));
   gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup)");
+  gen->add_option("--seated-feet", go.seated_feet,
+                  "Seated feet on the floor in front of the seat: auto (only where the generated legs hit an "
+                  "obstacle and the placement hits less), always, never")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, GenerateOptions::SeatedFeet>{{"auto", GenerateOptions::SeatedFeet::Auto},
+                                                             {"always", GenerateOptions::SeatedFeet::Always},
+                                                             {"never", GenerateOptions::SeatedFeet::Never}},
+          CLI::ignore_case))
+      ->default_str("auto");
   gen->add_option("--keep", o->keep,
                   "Best of N: write the K best of the --samples drawn (successful first, then obstacle frames + "
                   "5 x foot sliding)")

@@ -339,6 +339,18 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
   }
   const std::vector<GlobalPose> g0 = forward_kinematics(raw);
   EXPECT_GT(g0[at].position[kLeftAnkle].z() - g0[at].position[kLeftHip].z(), 0.7);  // it was stretched
+
+  // One interaction of a chain (generate places them per task): only frames first..last move,
+  // and those as the whole-clip placement moves them.
+  MotionClip whole = raw, some = raw;
+  place_seated_feet(whole, actions, 0.0);
+  SeatedFeetOptions range;
+  range.first = 140;
+  range.last = 160;
+  EXPECT_EQ(place_seated_feet(some, actions, 0.0, range), 21u);  // all seated (sit > 0.5)
+  for (std::size_t t : {139u, 161u}) EXPECT_EQ(some.frames[t].local[kLeftKnee], raw.frames[t].local[kLeftKnee]) << t;
+  for (std::size_t t : {140u, 150u, 160u}) EXPECT_EQ(some.frames[t].local[kLeftKnee], whole.frames[t].local[kLeftKnee]) << t;
+  EXPECT_NE(some.frames[150].local[kLeftKnee], raw.frames[150].local[kLeftKnee]);
 }
 
 }  // namespace

@@ -13,12 +13,15 @@
 #include <sstream>
 #include <nlohmann/json.hpp>
 
+#include "collision/body.h"
+#include "collision/penetration.h"
 #include "core/error.h"
 #include "motion/bvh.h"
 #include "motion/foot_contact.h"
 #include "motion/metrics.h"
 #include "motion/representation.h"
 #include "motion/rotation.h"
+#include "pipeline/reports.h"
 #include "pipeline/stages/stages.h"
 #include "test_util.h"
 
@@ -171,6 +174,88 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   EXPECT_GT(legs_differ, static_cast<int>(c.frames.size() / 10));
   // Seated, the pelvis is on the anchor: PE by the one rule is (about) zero.
   EXPECT_LT(a["samples"][0]["pe_cm"].get<double>(), 2.0);
+}
+
+// Seated feet only where they help (GenerateOptions::SeatedFeet::Auto, the default): per
+// interaction, the motion is exactly the one with the feet placed (Always) or the one without
+// (Never), and the chosen one hits the obstacles in no more of the task's frames than the
+// other — placed only where that is strictly fewer. In the bundled cluttered room some
+// samples place them and some keep the network's legs; with nothing but the seat in the scene
+// (the armchair) the network's seated legs are kept. Measured with the shipped models (seed 1,
+// 4 samples, the room): placed in samples 0 and 1 (obstacle frames 11 vs 15, 17 vs 20), kept
+// in 2 and 3 (1 vs 1, 5 vs 5).
+TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
+  const ModelSet set = ModelSet::load(models());
+  auto three = [&](const Scene& scene) {
+    std::array<GenerateResult, 3> r;
+    const GenerateOptions::SeatedFeet modes[3] = {GenerateOptions::SeatedFeet::Auto, GenerateOptions::SeatedFeet::Always,
+                                                  GenerateOptions::SeatedFeet::Never};
+    for (int m = 0; m < 3; ++m) {
+      GenerateOptions o;
+      o.samples = 4;
+      o.seed = 1;
+      o.threads = 2;
+      o.seated_feet = modes[m];
+      r[static_cast<std::size_t>(m)] = generate_motions(scene, set, o);
+    }
+    return r;
+  };
+  auto same_frames = [](const MotionClip& a, const MotionClip& b) {
+    if (a.frames.size() != b.frames.size()) return false;
+    for (std::size_t t = 0; t < a.frames.size(); ++t) {
+      if (a.frames[t].root != b.frames[t].root) return false;
+      for (std::size_t j = 0; j < a.frames[t].local.size(); ++j)
+        if (a.frames[t].local[j] != b.frames[t].local[j]) return false;
+    }
+    return true;
+  };
+  {
+    const Scene room = load_scene(example("cluttered_room"));
+    const auto [aut, always, never] = three(room);
+    ASSERT_TRUE(aut.index.has_value());  // built for the judgement, handed on
+    EXPECT_FALSE(never.index.has_value());
+    const BodyProxy body = build_body_proxy(aut.samples[0].clip.skeleton);
+    int placed = 0, kept = 0;
+    for (std::size_t s = 0; s < aut.samples.size(); ++s) {
+      const GeneratedSample& a = aut.samples[s];
+      ASSERT_EQ(a.tasks.size(), 1u);
+      const bool on = a.tasks[0].seated_feet;
+      EXPECT_TRUE(always.samples[s].tasks[0].seated_feet);
+      EXPECT_FALSE(never.samples[s].tasks[0].seated_feet);
+      EXPECT_TRUE(same_frames(a.clip, (on ? always : never).samples[s].clip)) << s;
+      auto hits = [&](const GeneratedSample& g) {
+        PenetrationOptions po;
+        po.depth = po.volume = po.contacts = false;
+        po.threads = 2;
+        po.frame_target = frame_targets(g, aut.plans[static_cast<std::size_t>(g.plan)]);
+        const PenetrationReport rep = check_penetration(*aut.index, g.clip, body, {}, po);
+        return std::count_if(rep.frames.begin(), rep.frames.end(), [](const FramePenetration& f) { return f.obstacle_ratio > 0; });
+      };
+      const long with = hits(always.samples[s]), without = hits(never.samples[s]);
+      std::printf("  sample %zu: obstacle frames placed %ld, network's legs %ld -> %s\n", s, with, without,
+                  on ? "placed" : "kept");
+      if (on)
+        EXPECT_LT(with, without) << s;
+      else
+        EXPECT_LE(without, with) << s;
+      (on ? placed : kept) += 1;
+    }
+    EXPECT_GT(placed, 0);
+    EXPECT_GT(kept, 0);
+  }
+  {
+    const Scene armchair = load_scene(example("armchair"));
+    ASSERT_EQ(armchair.objects.size(), 1u);
+    const auto [aut, always, never] = three(armchair);
+    EXPECT_FALSE(aut.index.has_value());
+    bool differs = false;
+    for (std::size_t s = 0; s < aut.samples.size(); ++s) {
+      EXPECT_FALSE(aut.samples[s].tasks[0].seated_feet);
+      EXPECT_TRUE(same_frames(aut.samples[s].clip, never.samples[s].clip)) << s;
+      differs = differs || !same_frames(always.samples[s].clip, never.samples[s].clip);
+    }
+    EXPECT_TRUE(differs);  // the placement does move seated legs
+  }
 }
 
 // Path guidance (beyond the paper, on by default): the planned path also guides trajectory
