@@ -1,12 +1,15 @@
 #include "pipeline/evaluation.h"
 
 #include <map>
+#include <set>
 
 #include "core/error.h"
 #include "core/parallel.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/metrics.h"
+#include "motion/representation.h"
+#include "motion/skeleton.h"
 
 namespace waymark {
 namespace fs = std::filesystem;
@@ -131,6 +134,27 @@ MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
   return m;
 }
 
+// The feature columns of each FdPart (motion/representation.cpp, fd_feature).
+std::vector<std::pair<std::string, std::vector<Eigen::Index>>> fd_part_columns() {
+  std::vector<std::pair<std::string, std::vector<Eigen::Index>>> parts = {
+      {"trajectory", {}}, {"pelvis", {}}, {"legs", {}}, {"upper body", {}}};
+  const std::set<int> legs = {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot};
+  for (int k = 0; k < kWindowSamples; ++k) {
+    const Eigen::Index base = 135 * k;
+    for (int c = 0; c < 3; ++c) parts[1].second.push_back(base + c);
+    for (int j = 0; j < kJoints; ++j)
+      for (int c = 0; c < 6; ++c) parts[legs.count(j) ? 2 : 3].second.push_back(base + 3 + 6 * j + c);
+    for (int c = 0; c < 4; ++c) parts[0].second.push_back(135 * kWindowSamples + 4 * k + c);
+  }
+  return parts;
+}
+
+Eigen::MatrixXd columns_of(const Eigen::MatrixXd& rows, const std::vector<Eigen::Index>& cols) {
+  Eigen::MatrixXd out(rows.rows(), static_cast<Eigen::Index>(cols.size()));
+  for (std::size_t c = 0; c < cols.size(); ++c) out.col(static_cast<Eigen::Index>(c)) = rows.col(cols[c]);
+  return out;
+}
+
 }  // namespace
 
 EvalReport evaluate(const fs::path& reference, const fs::path& generated, const EvalOptions& opt) {
@@ -161,6 +185,16 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
     for (std::size_t i = 0; i < even.size(); ++i) a.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(even[i]);
     for (std::size_t i = 0; i < odd.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(odd[i]);
     rep.fd_reference_halves = frechet_gaussian_distance(fit_gaussian(a), fit_gaussian(b));
+    for (const auto& [name, cols] : fd_part_columns()) {
+      FdPart part;
+      part.name = name;
+      part.dims = static_cast<int>(cols.size());
+      part.generated =
+          frechet_gaussian_distance(fit_gaussian(columns_of(gen.fd_rows, cols)), fit_gaussian(columns_of(ref.fd_rows, cols)));
+      part.reference_halves =
+          frechet_gaussian_distance(fit_gaussian(columns_of(a, cols)), fit_gaussian(columns_of(b, cols)));
+      rep.fd_parts.push_back(part);
+    }
   }
   return rep;
 }

@@ -20,9 +20,22 @@ struct MotionSetMetrics {
   std::size_t apd_groups = 0;
 };
 
+// FD of one block of the features alone (its marginal Gaussians): where a set's distance
+// lies. Blocks: "trajectory" (the 13 roots relative to the frame's), "pelvis" (the 13 pelvis
+// positions in the root frame), "legs" (6D rotations of hips, knees, ankles, feet), "upper
+// body" (6D of pelvis, spine, neck, head, collars and arms). The blocks' FDs need not add up
+// to the whole (their cross-covariances are left out).
+struct FdPart {
+  std::string name;
+  int dims = 0;
+  double generated = 0;        // against the reference, as MotionSetMetrics::fd
+  double reference_halves = 0;  // the floor: even against odd takes of the reference
+};
+
 struct EvalReport {
   MotionSetMetrics reference, generated;
   double fd_reference_halves = 0;  // FD between the even and the odd takes of the reference
+  std::vector<FdPart> fd_parts;
   std::vector<std::pair<std::string, std::string>> skipped;
 };
 

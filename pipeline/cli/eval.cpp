@@ -49,7 +49,16 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   if (o.json) {
     json j = {{"reference", metrics_json(r.reference)},
               {"generated", metrics_json(r.generated)},
-              {"fd_reference_halves", round_to(r.fd_reference_halves, 4)}};
+              {"fd_reference_halves", round_to(r.fd_reference_halves, 4)},
+              {"fd_parts", [&] {
+                 json parts = json::array();
+                 for (const FdPart& p : r.fd_parts)
+                   parts.push_back({{"part", p.name},
+                                    {"dims", p.dims},
+                                    {"generated", round_to(p.generated, 4)},
+                                    {"reference_halves", round_to(p.reference_halves, 4)}});
+                 return parts;
+               }()}};
     out << j.dump() << "\n";
     return 0;
   }
@@ -72,6 +81,12 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   row("APD pose", r.reference.apd_pose, r.generated.apd_pose, 3, "");
   out << "  FD between the even and odd takes of the reference: " << std::setprecision(3) << r.fd_reference_halves
       << "\n";
+  if (!r.fd_parts.empty()) {
+    out << "  FD by part of the features (each block alone; generated, and the even/odd floor):\n";
+    for (const FdPart& p : r.fd_parts)
+      out << "    " << std::left << std::setw(12) << p.name << std::right << std::setw(6) << p.dims << " dims"
+          << std::setw(10) << std::setprecision(2) << p.generated << std::setw(10) << p.reference_halves << "\n";
+  }
   return 0;
 }
 

@@ -338,8 +338,21 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   EXPECT_LT(j["generated"]["foot_sliding_cm"].get<double>(), 0.5);
   EXPECT_EQ(j["generated"]["success_rate"].get<double>(), 1.0);
   EXPECT_EQ(j["generated"]["takes"], 3);
+  // FD by part: the four blocks cover the 1,807 features once; a set against itself is 0 in
+  // each, and its halves are not (three takes: even against odd).
+  ASSERT_EQ(j["fd_parts"].size(), 4u);
+  int dims = 0;
+  for (const auto& p : j["fd_parts"]) {
+    dims += p["dims"].get<int>();
+    EXPECT_EQ(p["generated"].get<double>(), 0.0) << p["part"];
+    EXPECT_GT(p["reference_halves"].get<double>(), 0.0) << p["part"];
+  }
+  EXPECT_EQ(dims, kFdDim);
+  EXPECT_EQ(j["fd_parts"][2]["part"], "legs");
+  EXPECT_EQ(j["fd_parts"][2]["dims"], 13 * 8 * 6);
   CliRun t = run("eval --reference " + d + " --generated " + d);
   EXPECT_NE(t.out.find("foot sliding"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("FD by part"), std::string::npos) << t.out;
   CliRun bad = run("eval --reference " + (dir / "nothing").string() + " --generated " + d);
   EXPECT_EQ(bad.rc, 3) << bad.out;
   EXPECT_NE(bad.out.find("not a dataset folder"), std::string::npos) << bad.out;
