@@ -71,7 +71,7 @@ double capsule_area(const Capsule& c) {
 
 }  // namespace
 
-BodyProxy build_body_proxy(const Skeleton& sk, const BodyShape& shape, int surface_points) {
+BodyProxy build_body_proxy(const Skeleton& sk, const BodyShape& shape, int surface_points, bool volumes) {
   if (surface_points < 1) throw Error("the body needs at least one surface point");
   if (!(shape.height > 0)) throw Error("body height must be positive");
   BodyProxy body;
@@ -207,7 +207,7 @@ BodyProxy build_body_proxy(const Skeleton& sk, const BodyShape& shape, int surfa
     b = e;
   }
   // Volumes: each capsule tetrahedralized once.
-  for (std::size_t ci = 0; ci < body.capsules.size(); ++ci) {
+  for (std::size_t ci = 0; volumes && ci < body.capsules.size(); ++ci) {
     std::vector<Eigen::Vector3d> v;
     std::vector<std::array<int, 3>> f;
     capsule_surface(body.capsules[ci], v, f);

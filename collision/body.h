@@ -51,7 +51,10 @@ struct BodyProxy {
 };
 
 // Builds the proxy for a skeleton (rest offsets give the bone lengths). Deterministic.
-BodyProxy build_body_proxy(const Skeleton& skeleton, const BodyShape& shape = {}, int surface_points = 2048);
+// `volumes` false skips the tetrahedra (TetGen: most of the build's time); such a proxy serves
+// checks with PenetrationOptions::volume off only.
+BodyProxy build_body_proxy(const Skeleton& skeleton, const BodyShape& shape = {}, int surface_points = 2048,
+                           bool volumes = true);
 
 bool point_in_capsule(const Capsule& c, const Eigen::Vector3d& p_local);
 

@@ -221,6 +221,8 @@ PenetrationReport check_penetration(const SceneIndex& index, const MotionClip& c
                                     const std::vector<ActionWeights>& actions, const PenetrationOptions& opt) {
   const int threads = opt.threads;
   if (clip.frames.empty()) throw Error("the motion has no frames");
+  if (opt.volume && body.tets.size() != body.capsules.size())
+    throw Error("check_penetration: volumes asked of a body proxy built without them");
   if (!opt.frame_target.empty() && opt.frame_target.size() != clip.frames.size())
     throw Error("check_penetration: " + std::to_string(opt.frame_target.size()) + " frame targets for " +
                 std::to_string(clip.frames.size()) + " frames");

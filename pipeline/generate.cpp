@@ -91,21 +91,23 @@ constexpr double kStandingSoleHeight = 0.04;
 // are kept unless they hit an obstacle. Placing the feet everywhere cost 2 points of held-out
 // FD in rooms where nothing stands in front of the seat; without it the cluttered rooms'
 // obstacle frames rose 2.0 → 7.5 % (docs/benchmark/history.md, 2026-12-17). The collision
-// check is the benchmark's own (check_penetration against every object but the task's
-// target) over the task's frames, of the motion as the cleanup leaves it (after the foot
-// lock: where the feet stood while seated decides the plants of getting up), with and without
-// the placement. The index and body proxy are built once per call, and only in scenes with
-// more than one object.
+// check is the benchmark's own (check_penetration) over the task's frames, of the motion as
+// the cleanup leaves it (after the foot lock: where the feet stood while seated decides the
+// plants of getting up), with and without the placement, against the objects a seated leg
+// can reach: every object but the task's target whose box is within kSeatedFeetReach of the
+// target's (an index of the whole scene took 0.5 s in the bundled room, most of it the sofa
+// the character sits on). Indexes (one per target object) and the body proxy are built once
+// per call, on first use.
+constexpr double kSeatedFeetReach = 1.5;  // m, horizontal gap between boxes
 class SeatedFeetJudge {
  public:
-  SeatedFeetJudge(const Scene& scene, const GenerateOptions& o, const OccupancyGrid* voxels, TimingContext* timing)
-      : scene_(scene), o_(o), voxels_(voxels), timing_(timing) {}
+  SeatedFeetJudge(const Scene& scene, const GenerateOptions& o, TimingContext* timing)
+      : scene_(scene), o_(o), timing_(timing) {}
 
   // Whether placing the seated feet of task `task` (frames first..last of `sample`, the
   // placements decided so far in it, before the foot lock) lowers the task's
   // obstacle-penetrating frames in the cleaned-up motion.
   bool helps(const GeneratedSample& sample, const GeneratedTask& task, int target) {
-    if (scene_.objects.size() < 2) return false;  // nothing but the target to hit
     const std::size_t n = std::min(sample.clip.frames.size(), sample.actions.size());
     const auto first = static_cast<std::size_t>(task.first_frame);
     const std::size_t last = std::min(static_cast<std::size_t>(task.last_frame), n - 1);
@@ -113,43 +115,53 @@ class SeatedFeetJudge {
     bool seated = false;
     for (std::size_t t = first; t <= last && !seated; ++t) seated = sample.actions[t][kSit] > sf.from;
     if (!seated) return false;
-    prepare(sample.clip.skeleton);
+    const SceneIndex* index = index_near(target);
+    if (!index) return false;  // nothing within reach of the seat
+    if (!body_) {
+      ScopedTimer t(timing_, "body_proxy");
+      body_ = build_body_proxy(sample.clip.skeleton, BodyShape{}, 2048, false);  // no volumes: checked without them
+    }
     PenetrationOptions po;
     po.depth = po.volume = po.contacts = false;
     po.threads = o_.threads;
-    po.target = target;
     auto obstacle_frames = [&](bool place) {
       MotionClip c = sample.clip;
       if (place) place_seated_feet(c, sample.actions, scene_.file.floor, sf);
       lock_foot_contacts(c, sample.contacts, scene_.file.floor, o_.foot);
       MotionClip part{c.skeleton, c.fps, {}};
       part.frames.assign(c.frames.begin() + static_cast<long>(first), c.frames.begin() + static_cast<long>(last) + 1);
-      const PenetrationReport r = check_penetration(*index_, part, *body_, {}, po);
+      const PenetrationReport r = check_penetration(*index, part, *body_, {}, po);
       return std::count_if(r.frames.begin(), r.frames.end(), [](const FramePenetration& f) { return f.obstacle_ratio > 0; });
     };
     return obstacle_frames(true) < obstacle_frames(false);
   }
 
-  // The index built here, for the caller's own collision check (none when nothing was built).
-  std::optional<SceneIndex> take_index() { return std::move(index_); }
-
  private:
-  void prepare(const Skeleton& skeleton) {
-    if (!index_) {
-      ScopedTimer t(timing_, "scene_index");
-      index_ = build_scene_index(scene_, o_.plan.voxel, o_.threads, voxels_);
+  // The index of the objects within reach of object `target` (not the target itself), or
+  // null when there are none.
+  const SceneIndex* index_near(int target) {
+    auto it = indexes_.find(target);
+    if (it != indexes_.end()) return it->second ? &*it->second : nullptr;
+    ScopedTimer t(timing_, "seated_feet_index");
+    const Aabb3& seat = scene_.objects[static_cast<std::size_t>(target)].box;
+    Scene& near = near_[target];  // kept: the index points into its meshes
+    near.file = scene_.file;
+    for (std::size_t i = 0; i < scene_.objects.size(); ++i) {
+      const Aabb3& b = scene_.objects[i].box;
+      const double gx = std::max({0.0, b.min.x() - seat.max.x(), seat.min.x() - b.max.x()});
+      const double gz = std::max({0.0, b.min.z() - seat.max.z(), seat.min.z() - b.max.z()});
+      if (static_cast<int>(i) != target && std::hypot(gx, gz) <= kSeatedFeetReach) near.objects.push_back(scene_.objects[i]);
     }
-    if (!body_) {
-      ScopedTimer t(timing_, "body_proxy");
-      body_ = build_body_proxy(skeleton);
-    }
+    std::optional<SceneIndex>& slot = indexes_[target];
+    if (!near.objects.empty()) slot = build_scene_index(near, o_.plan.voxel, o_.threads);
+    return slot ? &*slot : nullptr;
   }
 
   const Scene& scene_;
   const GenerateOptions& o_;
-  const OccupancyGrid* voxels_;
   TimingContext* timing_;
-  std::optional<SceneIndex> index_;
+  std::map<int, Scene> near_;  // map nodes stay put
+  std::map<int, std::optional<SceneIndex>> indexes_;
   std::optional<BodyProxy> body_;
 };
 }  // namespace
@@ -205,7 +217,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   infill_motion(models.infilling, legs, ctx);
 
   GenerateResult result;
-  SeatedFeetJudge judge(scene, o, &plans.plans[0].map->occupancy, timing);
+  SeatedFeetJudge judge(scene, o, timing);
   {
     ScopedTimer timer(timing, "assemble");
     for (int s = 0; s < o.samples; ++s) {
@@ -230,7 +242,6 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
       result.samples.push_back(std::move(out));
     }
   }
-  result.index = judge.take_index();
   result.plans = std::move(plans.plans);
   return result;
 }

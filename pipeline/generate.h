@@ -14,7 +14,6 @@
 #include <string>
 #include <vector>
 
-#include "collision/penetration.h"
 #include "core/timing.h"
 #include "diffusion/model.h"
 #include "diffusion/vq.h"
@@ -118,9 +117,6 @@ struct GeneratedSample {
 struct GenerateResult {
   std::vector<ScenePlan> plans;  // per anchor used (plans[0] is anchor 0's)
   std::vector<GeneratedSample> samples;
-  // The collision index of the scene (build_scene_index with options.plan.voxel and the
-  // planning voxels) when the contact cleanup built one, for the caller's own check.
-  std::optional<SceneIndex> index;
 };
 
 GenerateResult generate_motions(const Scene& scene, const ModelSet& models, const GenerateOptions& options,

@@ -152,9 +152,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
 
   progress("generate: collision check of " + std::to_string(res.samples.size()) + " samples");
   SceneIndex index;
-  if (res.index) {
-    index = std::move(*res.index);  // the contact cleanup's (the same voxel size and voxels)
-  } else {
+  {
     ScopedTimer t(&timing, "scene_index");
     // The planning voxels (every plan of a scene shares one map) serve the index too.
     const OccupancyGrid* voxels = res.plans.empty() || !res.plans.front().map ? nullptr : &res.plans.front().map->occupancy;

@@ -9,6 +9,7 @@
 #include "collision/body.h"
 #include "collision/cgal_index.h"
 #include "collision/embree_index.h"
+#include "core/error.h"
 #include "motion/dataset.h"
 #include "motion/rotation.h"
 #include "planning/route.h"
@@ -77,6 +78,31 @@ TEST(Penetration, WalkingThroughABoxFlagsExactlyTheFramesInside) {
   EXPECT_GT(rep.summary.max_depth_cm, 20.0);  // the torso passes through the middle
   EXPECT_GT(rep.summary.max_volume_cm3, 10000.0);
   EXPECT_NEAR(rep.summary.pct_frames_above_0, flagged, 1e-9);  // 100 frames: % = count
+}
+
+// A proxy without volumes (generate's seated-feet judgement) has the same surface points and
+// gives the same per-frame ratios; asking it for volumes is a clear error.
+TEST(Penetration, AProxyWithoutVolumesGivesTheSameRatios) {
+  test::TempDir dir;
+  Scene scene = box_scene(dir);
+  const SceneIndex index = build_scene_index(scene, 0.05, 2);
+  const MotionClip clip = walk(100, 0.0);
+  const BodyProxy full = build_body_proxy(clip.skeleton, {}, 1024);
+  const BodyProxy light = build_body_proxy(clip.skeleton, {}, 1024, false);
+  EXPECT_TRUE(light.tets.empty());
+  EXPECT_EQ(light.points, full.points);
+  PenetrationOptions po;
+  po.depth = po.volume = po.contacts = false;
+  po.threads = 2;
+  const PenetrationReport a = check_penetration(index, clip, full, {}, po), b = check_penetration(index, clip, light, {}, po);
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  int hit = 0;
+  for (std::size_t t = 0; t < a.frames.size(); ++t) {
+    EXPECT_EQ(a.frames[t].ratio, b.frames[t].ratio) << t;
+    hit += a.frames[t].ratio > 0;
+  }
+  EXPECT_GT(hit, 10);
+  EXPECT_THROW(check_penetration(index, clip, light, {}, 2), Error);
 }
 
 // The task's target is not an obstacle: its frames count as target penetration, beyond

@@ -46,9 +46,9 @@ std::string gen_args(const std::string& scene, const fs::path& out, const std::s
 // cluttered room, guided milestones (s = 0.25) lie near the guide path each sample followed
 // (the A* path, or with --path-jitter that sample's wander of it; the sidecar's guide_path)
 // and unguided ones (s = 1) do not, and guided samples collide with the furniture in fewer
-// frames. Measured with the shipped models (seed 7, 8 samples; 2026-12-17): distance to the
-// guide 0.13 m mean / 0.35 m max guided, 0.61 m / 1.99 m unguided; obstacle frames 2.2 % vs
-// 10.9 %. A guidance that no longer reaches the milestones (s = 0 and s = 1 alike) fails.
+// frames. Measured with the shipped models (seed 7, 8 samples; 2026-12-18): distance to the
+// guide 0.13 m mean / 0.35 m max guided, 0.61 m / 1.99 m unguided; obstacle frames 2.4 % vs
+// 10.3 %. A guidance that no longer reaches the milestones (s = 0 and s = 1 alike) fails.
 double distance_to_path(double x, double z, const nlohmann::json& path) {
   double best = 1e300;
   for (std::size_t i = 0; i + 1 < path.size(); ++i) {
@@ -182,8 +182,8 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
 // other — placed only where that is strictly fewer. In the bundled cluttered room some
 // samples place them and some keep the network's legs; with nothing but the seat in the scene
 // (the armchair) the network's seated legs are kept. Measured with the shipped models (seed 1,
-// 4 samples, the room): placed in samples 0 and 1 (obstacle frames 11 vs 15, 17 vs 20), kept
-// in 2 and 3 (1 vs 1, 5 vs 5).
+// 4 samples, the room; 2026-12-18): placed in sample 0 (obstacle frames 20 vs 26), kept in 1–3
+// (27 vs 27, 0 vs 0, 4 vs 4).
 TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
   const ModelSet set = ModelSet::load(models());
   auto three = [&](const Scene& scene) {
@@ -212,8 +212,7 @@ TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
   {
     const Scene room = load_scene(example("cluttered_room"));
     const auto [aut, always, never] = three(room);
-    ASSERT_TRUE(aut.index.has_value());  // built for the judgement, handed on
-    EXPECT_FALSE(never.index.has_value());
+    const SceneIndex index = build_scene_index(room, 0.05, 2);
     const BodyProxy body = build_body_proxy(aut.samples[0].clip.skeleton);
     int placed = 0, kept = 0;
     for (std::size_t s = 0; s < aut.samples.size(); ++s) {
@@ -228,7 +227,7 @@ TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
         po.depth = po.volume = po.contacts = false;
         po.threads = 2;
         po.frame_target = frame_targets(g, aut.plans[static_cast<std::size_t>(g.plan)]);
-        const PenetrationReport rep = check_penetration(*aut.index, g.clip, body, {}, po);
+        const PenetrationReport rep = check_penetration(index, g.clip, body, {}, po);
         return std::count_if(rep.frames.begin(), rep.frames.end(), [](const FramePenetration& f) { return f.obstacle_ratio > 0; });
       };
       const long with = hits(always.samples[s]), without = hits(never.samples[s]);
@@ -247,7 +246,6 @@ TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
     const Scene armchair = load_scene(example("armchair"));
     ASSERT_EQ(armchair.objects.size(), 1u);
     const auto [aut, always, never] = three(armchair);
-    EXPECT_FALSE(aut.index.has_value());
     bool differs = false;
     for (std::size_t s = 0; s < aut.samples.size(); ++s) {
       EXPECT_FALSE(aut.samples[s].tasks[0].seated_feet);
@@ -262,7 +260,8 @@ TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
 // completion and walking roots are pushed out of the obstacles' inflation. Against the paper's
 // milestones-only guidance (fixed seeds, cluttered room) the roots keep closer to the path
 // and the body hits the furniture in under half as many frames. Measured with the shipped
-// models (seed 3, 8 samples): obstacle frames 4.1 % vs 20.8 %.
+// models (seed 3, 8 samples; 2026-12-18): obstacle frames 6.3 % vs 16.2 %, roots 0.17 m vs 0.21 m
+// from the path.
 TEST(Generate, PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames) {
   test::TempDir dir;
   const auto [a, b] = room_twice(dir, {"path", "--samples 4 --seed 3"}, {"paper", "--samples 4 --seed 3 --milestones-only"});
@@ -622,7 +621,9 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
   // by thresholds (ankle height, speed), so a millimetre can move a plant by a frame and the
   // leg's IK with it: some frames differ more (measured: 17 of 481 with GCC -O3, 28 with clang
   // -O1 under ASan; 39, then 108 since the action labels the plan knows changed this seed's
-  // motion), the rest must not, and the report's figures agree (below).
+  // motion; 149 with the infilling model of 2026-12-18, whose gait the plant thresholds cut
+  // more often: the plants shift by a frame, the report's sliding 0.268 against 0.262), the
+  // rest must not, and the report's figures agree (below).
   for (const char* flags : {"--raw", ""}) {
     const fs::path lo = dir / (std::string("low") + flags), hi = dir / (std::string("high") + flags);
     ASSERT_EQ(run(gen_args((dir / "low.json").string(), lo, std::string("--seed 4 -q --steps 4 ") + flags)).rc, 0);
@@ -644,7 +645,7 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
     if (std::string(flags) == "--raw")
       EXPECT_LT(worst, 0.02) << "joints of the raised motion vs the low one + 0.3 m";
     else
-      EXPECT_LE(off, pa.size() / 4) << "frames whose joints differ by more than 2 cm (worst " << worst << " m)";
+      EXPECT_LE(off, pa.size() / 3) << "frames whose joints differ by more than 2 cm (worst " << worst << " m)";
   }
   const MotionClip low = read_bvh(dir / "low/sample_000.bvh").clip, high = read_bvh(dir / "high/sample_000.bvh").clip;
   const std::vector<GlobalPose> pl = forward_kinematics(low), ph = forward_kinematics(high);
