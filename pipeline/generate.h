@@ -91,8 +91,8 @@ struct GeneratedTask {
   int task = 0;
   int first_frame = 0, last_frame = 0;  // the frames of its legs (approach and leave), inclusive
   int interaction_frame = 0;            // the interaction pose: the approach's last frame (0 when seated at the start)
-  // Its seated feet were placed on the floor (place_seated_feet over its frames): the
-  // generated legs hit an obstacle and the placement hit less (contact cleanup only).
+  // Its seated feet were placed on the floor (place_seated_feet over its frames): always with
+  // SeatedFeet::Always, with Auto where the placement hit the obstacles less (cleanup only).
   bool seated_feet = false;
 };
 
