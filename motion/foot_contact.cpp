@@ -61,29 +61,28 @@ double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee
   const Eigen::Vector3d ph = g.position[h], pk = g.position[k], pa = g.position[a];
   const double l1 = (pk - ph).norm(), l2 = (pa - pk).norm();
   if (l1 < 1e-9 || l2 < 1e-9) return (pa - target).norm();
-  Eigen::Vector3d to = target - ph;
-  double d = to.norm();
-  // Within reach, short of a straight knee (its bend direction would be undefined).
-  const double reach_min = std::abs(l1 - l2) + 1e-6, reach_max = 0.999 * (l1 + l2);
-  const Eigen::Vector3d u = d > 1e-9 ? Eigen::Vector3d(to / d) : Eigen::Vector3d(pa - ph).normalized();
-  d = std::clamp(d, reach_min, reach_max);
-  // The knee keeps its side: the bend plane holds the old knee (or, for a straight leg, the
-  // pelvis's forward direction).
-  Eigen::Vector3d v = (pk - ph) - (pk - ph).dot(u) * u;
-  if (v.norm() < 1e-6) v = g.rotation[p] * Eigen::Vector3d::UnitZ() - (g.rotation[p] * Eigen::Vector3d::UnitZ()).dot(u) * u;
-  v.normalize();
-  const double x = (l1 * l1 - l2 * l2 + d * d) / (2.0 * d);
-  const double y = std::sqrt(std::max(l1 * l1 - x * x, 0.0));
-  const Eigen::Vector3d knee_new = ph + x * u + y * v, ankle_new = ph + d * u;
-  const Eigen::Matrix3d q1 = Eigen::Quaterniond::FromTwoVectors(pk - ph, knee_new - ph).toRotationMatrix();
-  const Eigen::Matrix3d rh = q1 * g.rotation[h];
-  const Eigen::Matrix3d q2 = Eigen::Quaterniond::FromTwoVectors(q1 * (pa - pk), ankle_new - knee_new).toRotationMatrix();
-  const Eigen::Matrix3d rk = q2 * q1 * g.rotation[k];
+  // Within reach, short of a straight knee (its bend axis would be undefined).
+  const double d = std::clamp((target - ph).norm(), std::abs(l1 - l2) + 1e-6, 0.999 * (l1 + l2));
+  // First the knee bends or straightens about its own hinge — the normal of the plane of
+  // thigh and shin — until hip and ankle are d apart; then the whole leg swings about the hip
+  // by the least rotation that points it at the target. The knee's rotation changes only
+  // about its hinge (a generated knee turned about its other axes by the IK raised the legs'
+  // FD), and the knee turns with the leg.
+  Eigen::Vector3d hinge = (pk - ph).cross(pa - pk);
+  if (hinge.norm() < 1e-9) hinge = g.rotation[h] * Eigen::Vector3d::UnitX();  // straight: the thigh's x axis
+  hinge.normalize();
+  const double now = std::acos(std::clamp((ph - pk).normalized().dot((pa - pk).normalized()), -1.0, 1.0));
+  const double want = std::acos(std::clamp((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0, 1.0));
+  // About the hinge a positive turn bends the knee further (the shin away from the thigh's line).
+  const Eigen::Matrix3d qk = Eigen::AngleAxisd(now - want, hinge).toRotationMatrix();
+  const Eigen::Vector3d ankle_bent = pk + qk * (pa - pk);
+  const Eigen::Matrix3d qh = Eigen::Quaterniond::FromTwoVectors(ankle_bent - ph, target - ph).toRotationMatrix();
+  const Eigen::Matrix3d rh = qh * g.rotation[h], rk = qh * qk * g.rotation[k];
   pose.local[h] = g.rotation[p].transpose() * rh;
   pose.local[k] = rh.transpose() * rk;
   // The foot keeps its world rotation (or takes the one asked for).
   pose.local[a] = rk.transpose() * (foot_rotation ? *foot_rotation : g.rotation[a]);
-  return (ankle_new - target).norm();
+  return (ph + qh * (ankle_bent - ph) - target).norm();
 }
 
 double interaction_reach(double floor_distance) {

@@ -57,8 +57,10 @@ struct FootLockReport {
 
 // Two-bone IK of one leg in place on `pose`'s local rotations: moves the ankle (`ankle`,
 // whose parent is `knee`, whose parent is `hip`) to `target` (world), clamped to the leg's
-// reach. The knee stays in the plane of hip, target and its old position; the ankle's world
-// rotation is kept. Returns the distance (m) left between the ankle and the target.
+// reach. The knee turns only about its hinge (the normal of the thigh-shin plane) to set the
+// hip-ankle distance, then the leg swings about the hip by the least rotation onto the
+// target; the ankle's world rotation is kept. Returns the distance (m) left between the ankle
+// and the target.
 double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee, int ankle,
                     const Eigen::Vector3d& target, const Eigen::Matrix3d* foot_rotation = nullptr);
 

@@ -25,10 +25,11 @@ PoseFrame bent_pose(const Skeleton& sk) {
   return p;
 }
 
-TEST(FootContact, TwoBoneIkReachesTheTargetKeepsTheFootRotationAndTheKneeSide) {
+TEST(FootContact, TwoBoneIkReachesTheTargetKeepsTheFootRotationTheKneeSideAndItsHinge) {
   const Skeleton sk = default_adult_skeleton();
   PoseFrame p = bent_pose(sk);
   const GlobalPose before = forward_kinematics(sk, p);
+  const Eigen::Matrix3d before_local_knee = p.local[kLeftKnee];
   const Eigen::Vector3d target = before.position[kLeftAnkle] + Eigen::Vector3d(0.03, 0.05, 0.08);
   const double left = solve_leg_ik(sk, p, kLeftHip, kLeftKnee, kLeftAnkle, target);
   const GlobalPose after = forward_kinematics(sk, p);
@@ -45,6 +46,13 @@ TEST(FootContact, TwoBoneIkReachesTheTargetKeepsTheFootRotationAndTheKneeSide) {
   EXPECT_GT(side_after.z(), 0.0);
   for (int j : {kPelvis, kSpine3, kHead, kRightAnkle, kRightFoot, kLeftWrist})
     EXPECT_LT((after.position[static_cast<std::size_t>(j)] - before.position[static_cast<std::size_t>(j)]).norm(), 1e-12) << j;
+  // The knee turned only about its hinge: its local rotation changed by a rotation whose axis,
+  // in the world of the pose before, is the normal of the thigh-shin plane.
+  const Eigen::AngleAxisd knee_turn(before_local_knee.transpose() * p.local[kLeftKnee]);
+  EXPECT_GT(knee_turn.angle(), 0.01);
+  const Eigen::Vector3d hinge =
+      (before.position[kLeftKnee] - before.position[kLeftHip]).cross(before.position[kLeftAnkle] - before.position[kLeftKnee]).normalized();
+  EXPECT_GT(std::abs((before.rotation[kLeftKnee] * knee_turn.axis()).dot(hinge)), 1.0 - 1e-9);
   // Out of reach: the leg straightens toward the target and reports what is left.
   PoseFrame q = bent_pose(sk);
   const double far = solve_leg_ik(sk, q, kLeftHip, kLeftKnee, kLeftAnkle, before.position[kLeftHip] + Eigen::Vector3d(0, -2.0, 0));
