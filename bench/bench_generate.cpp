@@ -45,7 +45,7 @@ void BM_Generate(benchmark::State& state) {
   state.counters["peak_rss_mb"] = static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 BENCHMARK(BM_Generate)
-    ->ArgsProduct({{10, 25, 50}, {1}})
+    ->ArgsProduct({{10, 20, 25, 50}, {1}})
     ->Args({25, 4})
     ->ArgNames({"steps", "samples"})
     ->Unit(benchmark::kMillisecond)
@@ -54,7 +54,7 @@ BENCHMARK(BM_Generate)
 // A chain of 1, 2 or 4 interactions in the bundled chain room (a standing start, the end
 // point; its tasks in turn from: lie on the bed, sit on the sofa, sit on the chair, lie on
 // the bed again): generation time should grow with the number of tasks as the frames do
-// (linearly). One sample, 10 DDIM steps.
+// (linearly). One sample, the default DDIM steps (GenerateOptions).
 void BM_GenerateChain(benchmark::State& state) {
   static const ModelSet models = ModelSet::load(std::filesystem::path(WAYMARK_SOURCE_DIR) / "models");
   SceneFile file = parse_scene_file(std::filesystem::path(WAYMARK_SOURCE_DIR) / "examples/chain_room/scene.json");

@@ -36,16 +36,17 @@ struct ModelSet {
 
 struct GenerateOptions {
   int samples = 1;
-  // DDIM steps per diffusion stage: 20 gave FD 2–3.5 points lower than 10 on the quality
-  // benchmark (docs/benchmark/history.md, 2026-12-18, fifth session) at about twice the time.
-  int steps = 20;
+  // DDIM steps per diffusion stage. 20 gave FD 1.5–2.5 points lower than 10 on the quality
+  // benchmark (docs/benchmark/history.md, 2026-12-18, fifth session) at about twice the time:
+  // 2.1 s per 720 frames on a 2-core AMD EPYC, over the 1.5 s goal, so 10 stays the default.
+  int steps = 10;
   double eta = 1.0;
   bool guided = true;
   double guidance = 0.5;  // s of eq. 3 (1 = off)
   // Guidance applies while t >= t_stop. The paper's code: 100 of T = 1000 with 250 DDIM steps.
-  // With 20 steps (timesteps 999, 946, …, 105, 52, 0) 100 left the last two unguided and
-  // raised the cluttered obstacle frames 2.2 → 4.0 %; 50 guides all but the last, as 100 does
-  // with 10 steps.
+  // With 10 steps (999, 888, …, 111, 0) 50 and 100 are the same: all but the last step. With
+  // 20 (999, 946, …, 105, 52, 0) 100 left the last two unguided and raised the cluttered
+  // obstacle frames 2.2 → 4.0 %; 50 guides all but the last.
   int t_stop = 50;
   // Beyond the paper (docs/design-notes.md, "Trajectories that keep to free space"): the
   // planned path also guides trajectory completion (each frame's root pulled toward the path

@@ -8,7 +8,7 @@
 #            that is not in the training data: a sofa, a stool, a cabinet, a bookshelf, a
 #            table; not tuned on);
 #   runs     SAMPLES samples per scene (default 10, seed 1) at guidance s = 0.25, 0.5, 0.75
-#            and unguided (s = 1), STEPS DDIM steps (default 10);
+#            and unguided (s = 1), STEPS DDIM steps (default 10, as `generate`);
 #   figures  success; PE / RE to the anchor (the one rule of motion/metrics.h) and, for the
 #            held-out takes, PE to where the real person sat; obstacle-penetrating frames;
 #            target penetration beyond 3 cm; foot sliding on the frames that walk by
