@@ -36,7 +36,7 @@ struct ModelSet {
 
 struct GenerateOptions {
   int samples = 1;
-  // DDIM steps per diffusion stage. 20 gave FD 1.5–2.5 points lower than 10 on the quality
+  // DDIM steps per diffusion stage. 20 gave FD about 1.5 points lower than 10 on the quality
   // benchmark (docs/benchmark/history.md, 2026-12-18, fifth session) at about twice the time:
   // 2.1 s per 720 frames on a 2-core AMD EPYC, over the 1.5 s goal, so 10 stays the default.
   int steps = 10;
