@@ -7,9 +7,6 @@ include(CMakePackageConfigHelpers)
 set(waymark_modules waymark_cli waymark_pipeline waymark_diffusion waymark_collision waymark_collision_tetgen
   waymark_collision_embree waymark_collision_cgal waymark_collision_geometry waymark_planning
   waymark_motion waymark_scene waymark_scene_cgal waymark_scene_openmesh waymark_core)
-if(WAYMARK_TRAINING)
-  list(APPEND waymark_modules waymark_training)
-endif()
 
 # One shared library holding every module: their object files are its sources; linking the
 # modules themselves as well brings in their third-party libraries (privately; the archive
@@ -37,6 +34,10 @@ set_target_properties(waymark_library PROPERTIES OUTPUT_NAME waymark EXPORT_NAME
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 install(TARGETS waymark RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# `waymark train` runs the trainer installed beside it (LibTorch stays out of `waymark`).
+if(WAYMARK_TRAINING)
+  install(TARGETS waymark-train RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 install(TARGETS waymark_library EXPORT WaymarkTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 foreach(dir core scene planning motion collision diffusion pipeline)

@@ -40,11 +40,6 @@ if(WAYMARK_VIEWER)
     OBJECT_DEPENDS "${viewer_js};${viewer_dir}/src/index.html"
     COMPILE_DEFINITIONS "WAYMARK_VIEWER_JS=\"${viewer_js}\";WAYMARK_VIEWER_HTML=\"${viewer_dir}/src/index.html\"")
 endif()
-if(WAYMARK_TRAINING)
-  target_link_libraries(waymark_pipeline PUBLIC waymark_training)
-else()
-  target_sources(waymark_pipeline PRIVATE train_unavailable.cpp)
-endif()
 target_link_libraries(waymark_pipeline PUBLIC waymark_diffusion waymark_collision waymark_planning waymark_motion waymark_scene waymark_core waymark_flags
   nlohmann_json::nlohmann_json)
 

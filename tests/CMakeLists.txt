@@ -56,7 +56,8 @@ waymark_test(test_collision
   collision/penetration_test.cpp)
 target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)
 waymark_test(test_core
-  core/packed_columns_test.cpp)
+  core/packed_columns_test.cpp
+  core/parallel_test.cpp)
 waymark_test(test_diffusion
   diffusion/layers_test.cpp
   diffusion/model_test.cpp

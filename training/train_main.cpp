@@ -1,6 +1,8 @@
 // waymark-train: the trainer alone (the `waymark train` command without the rest of Waymark),
 // built by the trainer-only configuration (-DWAYMARK_TRAINER_ONLY=ON) where only LibTorch,
 // Eigen, CLI11 and nlohmann-json are at hand — a GPU machine (scripts/train-device.sh).
+#include <unistd.h>
+
 #include <iostream>
 
 #include "core/error.h"
@@ -12,9 +14,12 @@ int main(int argc, char** argv) {
   TrainCliOptions o;
   bool quiet = false;
   int threads = 0;
+  std::string recorded;
   add_train_options(&app, o);
   app.add_option("--threads", threads, "CPU threads (0: LibTorch's default)")->check(CLI::NonNegativeNumber);
   app.add_flag("-q,--quiet", quiet, "No progress lines");
+  // `waymark train` runs this program; the model card records the command as the user typed it.
+  app.add_option("--recorded-as", recorded, "The command line the model card records")->group("");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -23,9 +28,18 @@ int main(int argc, char** argv) {
   try {
     TrainCommand c = train_command_of(o, argc, argv, "waymark-train");
     c.threads = threads;
+    if (!recorded.empty()) c.command_line = recorded;
+    // On a terminal the step lines update one line; other lines stay.
+    const bool tty = ::isatty(STDERR_FILENO) != 0;
     const TrainSummary s = run_train_command(c, [&](const std::string& line) {
-      if (!quiet) std::cerr << line << "\n";
+      if (quiet) return;
+      const bool step = line.find(": step ") != std::string::npos;
+      if (tty)
+        std::cerr << "\r\033[K" << line << (step ? "" : "\n") << std::flush;
+      else
+        std::cerr << line << "\n";
     });
+    if (tty && !quiet) std::cerr << "\r\033[K" << std::flush;
     if (o.json) std::cout << train_summary_json(c, s).dump() << "\n";
     return 0;
   } catch (const Error& e) {  // the exit codes of `waymark` (README, Commands)

@@ -226,7 +226,10 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   const StageNetwork n = StageNetwork::load(dir / "m/trajectory.safetensors");
   EXPECT_EQ(n.architecture().d_model, 16);
   EXPECT_FALSE(n.normalization().empty());
-  EXPECT_NE(n.extra_metadata.at("waymark_command").find("--stage trajectory"), std::string::npos);
+  // `waymark train` runs waymark-train; the card records the command as typed.
+  const std::string recorded = n.extra_metadata.at("waymark_command");
+  EXPECT_EQ(recorded.rfind("waymark --threads 1 train --stage trajectory", 0), 0u) << recorded;
+  EXPECT_EQ(recorded.find("recorded-as"), std::string::npos) << recorded;
   const std::string card = test::read_text(dir / "m/trajectory.md");
   for (const char* s : {"| stage | `trajectory` |", "held out", "table003", "validation loss", "non-commercial"})
     EXPECT_NE(card.find(s), std::string::npos) << s;
@@ -381,6 +384,19 @@ TEST(TrainCli, PackedFeaturesTrainLikeTheOriginalsAndTheDeviceScriptBringsBackMo
   EXPECT_NE(failing.out.find("stage infilling failed"), std::string::npos) << failing.out;
   EXPECT_TRUE(fs::exists(dir / "result2/trajectory.safetensors"));
   EXPECT_FALSE(fs::exists(dir / "result2/infilling.safetensors"));
+}
+
+// Without waymark-train beside it, `waymark train` says what is missing (exit 3), and
+// writes nothing.
+TEST(TrainCli, SaysWhenTheTrainerIsNotBesideIt) {
+  test::TempDir dir;
+  fs::copy_file(WAYMARK_BINARY, dir / "waymark");
+  fs::permissions(dir / "waymark", fs::perms::owner_exec, fs::perm_options::add);
+  const test::CliRun r = test::run_shell((dir / "waymark").string() + " train --stage trajectory --data " +
+                                         (dir / "feat").string() + " -o " + (dir / "m.safetensors").string());
+  EXPECT_EQ(r.rc, 3) << r.out;
+  EXPECT_NE(r.out.find("waymark-train is not installed beside this waymark"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir / "m.safetensors"));
 }
 
 }  // namespace
