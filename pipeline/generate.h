@@ -40,7 +40,8 @@ struct GenerateOptions {
   // benchmark (docs/benchmark/history.md, 2026-12-18, fifth session) at about twice the time:
   // 2.1 s per 720 frames on a 2-core AMD EPYC, over the 1.5 s goal, so 10 stays the default.
   int steps = 10;
-  double eta = 1.0;
+  double eta = 1.0;       // DDIM η of the path stages (milestone points, trajectory)
+  double pose_eta = 1.0;  // DDIM η of the pose stages (milestone poses, infilling)
   bool guided = true;
   double guidance = 0.5;  // s of eq. 3 (1 = off)
   // Guidance applies while t >= t_stop. The paper's code: 100 of T = 1000 with 250 DDIM steps.

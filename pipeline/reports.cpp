@@ -241,6 +241,7 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
           {"keep", keep > 0 && keep < o.samples ? json(keep) : json(nullptr)},
           {"ddim_steps", o.steps},
           {"eta", o.eta},
+          {"pose_eta", o.pose_eta},
           {"guidance", o.guided ? json(o.guidance) : json(nullptr)},
           {"t_stop", o.t_stop},
           {"foot_lock", o.foot_lock},

@@ -427,7 +427,10 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_option("--steps", go.steps, "DDIM steps per diffusion stage")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
-  gen->add_option("--eta", go.eta, "DDIM eta (0 deterministic, 1 DDPM-like)")
+  gen->add_option("--eta", go.eta, "DDIM eta of the path stages, milestone points and trajectory (0 deterministic, 1 DDPM-like)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  gen->add_option("--pose-eta", go.pose_eta, "DDIM eta of the pose stages, milestone poses and infilling")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
   gen->add_option("--guidance", go.guidance, "A* guidance weight s of eq. 3 (1 = off)")

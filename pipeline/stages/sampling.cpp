@@ -34,7 +34,7 @@ std::uint64_t stream_id(int sample, int stage, int item) {
 
 RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, int batch, int tokens,
                        const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                       const GenerateOptions& o, const X0Hook& hook) {
+                       const GenerateOptions& o, const X0Hook& hook, double eta) {
   const NoiseSchedule schedule = NoiseSchedule::cosine(net.architecture().train_steps);
   const int D = net.architecture().input_dim;
   // Self-conditioning input: the previous step's x̂₀ after clamping and the hook, so guided
@@ -50,7 +50,7 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   };
   DdimOptions opt;
   opt.steps = o.steps;
-  opt.eta = o.eta;
+  opt.eta = eta;
   opt.seed = o.seed;
   opt.threads = o.threads;
   return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, keep);
@@ -62,7 +62,7 @@ RowMatrix sample_inpainted(const StageNetwork& net, const Conditions& c, int bat
   const EncodedConditions enc = net.encode(c, batch, tokens, o.threads);
   const RowMatrix fixed_n = net.normalization().normalize(fixed);
   X0Hook inpaint = [&](RowMatrix& x0, int) { blend_towards(x0, fixed_n, mask, 0.0); };
-  return net.normalization().denormalize(sample_stage(net, enc, batch, tokens, pad, ids, o, inpaint));
+  return net.normalization().denormalize(sample_stage(net, enc, batch, tokens, pad, ids, o, inpaint, o.pose_eta));
 }
 
 RowMatrix rows_of(const std::vector<Vec>& v, int dim) {

@@ -121,10 +121,11 @@ constexpr int kLengthDrawItem = 100;
 std::uint64_t stream_id(int sample, int stage, int item);
 
 // DDIM through one stage network (its own training schedule) with self-conditioning on the
-// previous x̂₀; `hook` edits x̂₀ (guidance, inpainting) before it is fed back.
+// previous x̂₀; `hook` edits x̂₀ (guidance, inpainting) before it is fed back. `eta`: the
+// stage's DDIM η (GenerateOptions::eta for the path stages, pose_eta for the pose stages).
 RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, int batch, int tokens,
                        const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                       const GenerateOptions& o, const X0Hook& hook);
+                       const GenerateOptions& o, const X0Hook& hook, double eta);
 
 // A pose stage's run (milestone poses, infilling): DDIM with the rows of `mask` inpainted
 // with `fixed` (raw values; x̂₀ replaced there at every step); returns the raw x̂₀.
