@@ -1,5 +1,15 @@
 #include "diffusion/rng.h"
 
+// GCC 12 flags its own AVX-512 intrinsics (the _mm512_undefined_* self-initializations, GCC
+// bug 105593) once Eigen's vectorized sin / cos are inlined here with -march=native: a false
+// "used uninitialized" in avx512fintrin.h. The state that applies is the one in force where
+// that header is included, so it is silenced for Eigen's include only (which brings it in).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#include <Eigen/Core>
+#pragma GCC diagnostic pop
+
+#include <algorithm>
 #include <cmath>
 
 namespace waymark {
@@ -33,6 +43,25 @@ double counter_normal(std::uint64_t seed, std::uint64_t stream, std::uint64_t co
   double even = 0, odd = 0;
   counter_normal_pair(seed, stream, counter / 2, even, odd);
   return counter % 2 == 0 ? even : odd;
+}
+
+void fill_normals(std::uint64_t seed, std::uint64_t stream, float* out, std::uint64_t n) {
+  constexpr int kPairs = 32;  // one block: 64 values
+  using Block = Eigen::Array<float, kPairs, 1>;
+  const std::uint64_t key = mix(mix(seed) ^ stream);  // counter_hash's key, once
+  Block u1, u2;
+  for (std::uint64_t first = 0; first < n; first += 2 * kPairs) {
+    for (int j = 0; j < kPairs; ++j) {
+      const std::uint64_t k = first / 2 + static_cast<std::uint64_t>(j);
+      // 24 random bits each, offset by half a step: strictly inside (0, 1).
+      u1[j] = (static_cast<float>(mix(key ^ (2 * k)) >> 40) + 0.5f) * (1.0f / 16777216.0f);
+      u2[j] = (static_cast<float>(mix(key ^ (2 * k + 1)) >> 40) + 0.5f) * (1.0f / 16777216.0f);
+    }
+    const Block r = (-2.0f * u1.log()).sqrt(), a = static_cast<float>(2.0 * M_PI) * u2;
+    const Block even = r * a.cos(), odd = r * a.sin();
+    const std::uint64_t m = std::min<std::uint64_t>(2 * kPairs, n - first);
+    for (std::uint64_t i = 0; i < m; ++i) out[first + i] = i % 2 == 0 ? even[static_cast<Eigen::Index>(i / 2)] : odd[static_cast<Eigen::Index>(i / 2)];
+  }
 }
 
 }  // namespace waymark

@@ -44,19 +44,12 @@ RowMatrix ddim_sample(const Denoiser& model, const NoiseSchedule& sch, Eigen::In
   if (sample_ids.empty() || rows % static_cast<Eigen::Index>(sample_ids.size()) != 0)
     throw Error("ddim_sample: rows must be a multiple of the number of samples");
   const Eigen::Index per = rows / static_cast<Eigen::Index>(sample_ids.size());
-  // Element i of a sample's block is counter i of its stream (pairs drawn together); samples
-  // fill in parallel, each writing its own rows, so the values never depend on threads.
+  // Element i of a sample's block is value i of its stream (fill_normals); samples fill in
+  // parallel, each writing its own rows, so the values never depend on threads.
   auto noise = [&](RowMatrix& z, std::uint64_t step) {
     const auto n = static_cast<std::uint64_t>(per * cols);
     parallel_interleaved(sample_ids.size(), sample_ids.size() > 1 ? opt.threads : 1, [&](std::size_t s, int) {
-      const std::uint64_t stream = noise_stream(sample_ids[s], step);
-      float* out = z.data() + static_cast<Eigen::Index>(s) * per * cols;
-      for (std::uint64_t k = 0; 2 * k < n; ++k) {
-        double even = 0, odd = 0;
-        counter_normal_pair(opt.seed, stream, k, even, odd);
-        out[2 * k] = static_cast<float>(even);
-        if (2 * k + 1 < n) out[2 * k + 1] = static_cast<float>(odd);
-      }
+      fill_normals(opt.seed, noise_stream(sample_ids[s], step), z.data() + static_cast<Eigen::Index>(s) * per * cols, n);
     });
   };
   RowMatrix x(rows, cols), z(rows, cols);

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
+
+#include <cmath>
 #include <set>
 
 #include "core/error.h"
@@ -58,6 +61,42 @@ TEST(Rng, CounterNoiseIsDeterministicNormalAndOrderFree) {
     ASSERT_GT(u, 0.0);
     ASSERT_LT(u, 1.0);
   }
+}
+
+TEST(Rng, FilledNoiseIsNormalAndEachValueDependsOnlyOnItsIndex) {
+  const std::uint64_t n = 200001;  // odd, and not a multiple of the 64-value block
+  std::vector<float> v(n);
+  fill_normals(7, noise_stream(3, 1), v.data(), n);
+  double sum = 0, sq = 0, fourth = 0, above2 = 0;
+  for (float x : v) {
+    ASSERT_TRUE(std::isfinite(x));
+    ASSERT_LT(std::abs(x), 6.0f);
+    sum += x;
+    sq += static_cast<double>(x) * x;
+    fourth += std::pow(static_cast<double>(x), 4);
+    above2 += std::abs(x) > 2 ? 1 : 0;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.01);
+  EXPECT_NEAR(sq / n, 1.0, 0.01);
+  EXPECT_NEAR(fourth / n, 3.0, 0.06);       // kurtosis of a normal
+  EXPECT_NEAR(above2 / n, 0.0455, 0.002);  // P(|z| > 2)
+  // Neighbours are not correlated (the pair's cos / sin halves included).
+  double lag1 = 0;
+  for (std::uint64_t i = 0; i + 1 < n; ++i) lag1 += static_cast<double>(v[i]) * v[i + 1];
+  EXPECT_NEAR(lag1 / (n - 1), 0.0, 0.01);
+  // A shorter fill gives the same first values; another stream or seed others.
+  std::vector<float> head(77), other(77), seed(77);
+  fill_normals(7, noise_stream(3, 1), head.data(), head.size());
+  fill_normals(7, noise_stream(3, 2), other.data(), other.size());
+  fill_normals(8, noise_stream(3, 1), seed.data(), seed.size());
+  int same_other = 0, same_seed = 0;
+  for (std::size_t i = 0; i < head.size(); ++i) {
+    ASSERT_EQ(head[i], v[i]) << i;
+    same_other += head[i] == other[i];
+    same_seed += head[i] == seed[i];
+  }
+  EXPECT_LT(same_other, 3);
+  EXPECT_LT(same_seed, 3);
 }
 
 TEST(Ddim, AnOracleDenoiserRecoversItsTargetForAnyEta) {
