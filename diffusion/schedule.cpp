@@ -60,14 +60,17 @@ RowMatrix ddim_sample(const Denoiser& model, const NoiseSchedule& sch, Eigen::In
     RowMatrix x0 = model(x, t);
     if (x0.rows() != rows || x0.cols() != cols) throw Error("ddim_sample: the model returned the wrong shape");
     if (opt.clamp) x0 = x0.cwiseMax(-1.0f).cwiseMin(1.0f);
+    const RowMatrix predicted = hook && opt.eps_from_prediction ? x0 : RowMatrix();
     if (hook) hook(x0, t);
     if (k + 1 == ts.size()) return x0;
     const int tp = ts[k + 1];
     const double ab = sch.alpha_bar[static_cast<std::size_t>(t)], abp = sch.alpha_bar[static_cast<std::size_t>(tp)];
     const double sigma = opt.eta * std::sqrt((1 - abp) / (1 - ab)) * std::sqrt(std::max(0.0, 1 - ab / abp));
     const double c_eps = std::sqrt(std::max(0.0, 1 - abp - sigma * sigma));
-    // ε̂ from x_t and x̂₀, then x_{t'} = √ᾱ' x̂₀ + √(1 − ᾱ' − σ²) ε̂ + σ z.
-    const RowMatrix eps = (x - static_cast<float>(std::sqrt(ab)) * x0) / static_cast<float>(std::sqrt(1 - ab));
+    // ε̂ from x_t and the network's x̂₀ (or the hooked one), then
+    // x_{t'} = √ᾱ' x̂₀ + √(1 − ᾱ' − σ²) ε̂ + σ z with the hooked x̂₀.
+    const RowMatrix& x0_eps = predicted.size() ? predicted : x0;
+    const RowMatrix eps = (x - static_cast<float>(std::sqrt(ab)) * x0_eps) / static_cast<float>(std::sqrt(1 - ab));
     noise(z, static_cast<std::uint64_t>(k + 1));
     x = static_cast<float>(std::sqrt(abp)) * x0 + static_cast<float>(c_eps) * eps + static_cast<float>(sigma) * z;
   }

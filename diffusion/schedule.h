@@ -29,6 +29,11 @@ struct DdimOptions {
   std::uint64_t seed = 0;
   bool clamp = true;  // x̂₀ to [−1, 1]
   int threads = 0;     // for drawing the noise (0: all cores); values never depend on it
+  // The step's ε̂ from the network's own x̂₀ (before the hook), so what the hook changes
+  // (guidance, inpainting) moves the next x_t by √ᾱ' times the change. False: ε̂ from the
+  // hooked x̂₀, as the reference's DDIM — which hands most of the change back through ε̂ when
+  // η is small (with η = 0, a guidance shift Δ moves x_t' by (√ᾱ' − √(1 − ᾱ')·√ᾱ / √(1 − ᾱ))·Δ).
+  bool eps_from_prediction = true;
 };
 
 // Predicts x̂₀ for a batch at timestep t: x_t (rows = samples × tokens) -> x̂₀ (same shape).

@@ -40,8 +40,17 @@ struct GenerateOptions {
   // benchmark (docs/benchmark/history.md, 2026-12-18, fifth session) at about twice the time:
   // 2.1 s per 720 frames on a 2-core AMD EPYC, over the 1.5 s goal, so 10 stays the default.
   int steps = 10;
-  double eta = 1.0;       // DDIM η of the path stages (milestone points, trajectory)
-  double pose_eta = 1.0;  // DDIM η of the pose stages (milestone poses, infilling)
+  // DDIM η of the path stages (milestone points, trajectory). 0 since 2026-12-19 (with ε̂ from
+  // the network's x̂₀, below): held-out FD 49.5 → 48.1 and foot sliding 0.226 → 0.166 at s = 0.5
+  // (docs/benchmark/history.md). The paper's code: 1.
+  double eta = 0.0;
+  // DDIM η of the pose stages (milestone poses, infilling): 0 there changed nothing measurable
+  // (held-out FD 49.5 → 49.6), so they keep 1.
+  double pose_eta = 1.0;
+  // DDIM's ε̂ from the network's own x̂₀, so guidance and inpainting move the next x_t in full
+  // (DdimOptions::eps_from_prediction). False (`--reference-ddim`): from the guided x̂₀, as the
+  // paper's code.
+  bool eps_from_prediction = true;
   bool guided = true;
   double guidance = 0.5;  // s of eq. 3 (1 = off)
   // Guidance applies while t >= t_stop. The paper's code: 100 of T = 1000 with 250 DDIM steps.

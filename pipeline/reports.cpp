@@ -242,6 +242,7 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
           {"ddim_steps", o.steps},
           {"eta", o.eta},
           {"pose_eta", o.pose_eta},
+          {"eps_from_prediction", o.eps_from_prediction},
           {"guidance", o.guided ? json(o.guidance) : json(nullptr)},
           {"t_stop", o.t_stop},
           {"foot_lock", o.foot_lock},

@@ -40,7 +40,7 @@ struct GenerateCliOptions {
   std::string scene, out_dir, models, start_pose, bvh_units = "cm", fbx_units = "cm", format = "bvh", joint_map;
   std::string skeleton, skeleton_joint_map;  // --skeleton CHARACTER.bvh: the motion written on it
   int points = 2048;
-  bool no_guidance = false, json = false, raw = false, milestones_only = false;
+  bool no_guidance = false, json = false, raw = false, milestones_only = false, reference_ddim = false;
   int keep = 0;  // best of N: write the K best samples (0: all, as drawn)
   GenerateOptions generate;     // the hierarchy's options, bound to the flags directly
   std::string manifest, shard;  // batch mode
@@ -113,6 +113,7 @@ int run_generate(const GenerateCliOptions& o, const GlobalOptions& g, std::ostre
   go.guided = !o.no_guidance;
   go.path_guidance = !o.milestones_only;
   go.foot_lock = !o.raw;
+  go.eps_from_prediction = !o.reference_ddim;
   go.threads = g.threads;
   go.plan.threads = g.threads;
   go.progress = progress;
@@ -433,6 +434,8 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_option("--pose-eta", go.pose_eta, "DDIM eta of the pose stages, milestone poses and infilling")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
+  gen->add_flag("--reference-ddim", o->reference_ddim,
+                "DDIM's noise estimate from the guided / inpainted x0, as the paper's code (default: from the network's own x0, so guidance moves the next step in full)");
   gen->add_option("--guidance", go.guidance, "A* guidance weight s of eq. 3 (1 = off)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));

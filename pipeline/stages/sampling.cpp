@@ -51,6 +51,7 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   DdimOptions opt;
   opt.steps = o.steps;
   opt.eta = eta;
+  opt.eps_from_prediction = o.eps_from_prediction;
   opt.seed = o.seed;
   opt.threads = o.threads;
   return ddim_sample(d, schedule, static_cast<Eigen::Index>(batch) * tokens, D, ids, opt, keep);

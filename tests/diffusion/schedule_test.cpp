@@ -158,5 +158,38 @@ TEST(Ddim, TheGuidanceHookPullsMaskedEntriesToTheGuide) {
   EXPECT_NEAR(x0(0, 1), 0.2f, 1e-6);
 }
 
+// What the hook changes reaches the next x_t in full: ε̂ comes from the network's own x̂₀
+// (eps_from_prediction), not from the edited one, which with η = 0 would hand most of a
+// guidance shift back through ε̂.
+TEST(Ddim, TheHooksChangeMovesTheNextStateByRootAlphaBar) {
+  NoiseSchedule s = NoiseSchedule::cosine(1000);
+  const RowMatrix guide = RowMatrix::Constant(2, 3, 0.6f);
+  std::vector<RowMatrix> last;
+  for (bool from_prediction : {true, false}) {
+    std::vector<RowMatrix> seen;  // x_t at each step
+    Denoiser zero = [&](const RowMatrix& x, int) {
+      seen.push_back(x);
+      return RowMatrix::Zero(x.rows(), x.cols()).eval();
+    };
+    DdimOptions o;
+    o.steps = 3;  // timesteps 999, 500, 0
+    o.eta = 0;
+    o.seed = 3;
+    o.eps_from_prediction = from_prediction;
+    const RowMatrix out = ddim_sample(zero, s, 2, 3, {0}, o, [&](RowMatrix& x0, int) { x0 = guide; });
+    ASSERT_EQ(seen.size(), 3u);
+    EXPECT_EQ((out - guide).cwiseAbs().maxCoeff(), 0.0f);  // the last x̂₀ is the hooked one
+    const double ab = s.alpha_bar[500], abp = s.alpha_bar[0];
+    // The step 500 → 0: x' = √ᾱ' g + √(1 − ᾱ') ε̂, ε̂ = (x − √ᾱ x̂₀) / √(1 − ᾱ), x̂₀ the network's (0) or g.
+    const RowMatrix x0_eps = from_prediction ? RowMatrix::Zero(2, 3).eval() : guide;
+    const RowMatrix eps = (seen[1] - static_cast<float>(std::sqrt(ab)) * x0_eps) / static_cast<float>(std::sqrt(1 - ab));
+    const RowMatrix expected = static_cast<float>(std::sqrt(abp)) * guide + static_cast<float>(std::sqrt(1 - abp)) * eps;
+    EXPECT_LT((seen[2] - expected).cwiseAbs().maxCoeff(), 1e-5) << from_prediction;
+    last.push_back(seen[2]);
+  }
+  // The two rules differ by about √ᾱ₅₀₀ · 0.6 · √(1 − ᾱ₀) / √(1 − ᾱ₅₀₀) here: small but clear.
+  EXPECT_GT((last[0] - last[1]).cwiseAbs().minCoeff(), 1e-3);
+}
+
 }  // namespace
 }  // namespace waymark
