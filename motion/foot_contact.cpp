@@ -94,23 +94,26 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
                                    std::size_t last) {
   const std::size_t n = std::min({clip.frames.size(), actions.size(), last == static_cast<std::size_t>(-1) ? last : last + 1});
   if (first >= n) return 0;
-  // The move onto the anchor as a displacement per frame (the root is the pelvis), smoothed
-  // over time: the weight rises and falls within a few frames, and the move (15–50 cm)
-  // released that fast slid the whole body at up to 8 m/s as the character got up.
-  std::vector<Eigen::Vector3d> d(n - first, Eigen::Vector3d::Zero());
+  // The weight of the move onto the anchor (the root is the pelvis), smoothed over time: the
+  // weight rises and falls within a few frames, and a move (15–50 cm) released that fast slid
+  // the whole body at up to 8 m/s as the character got up. The move itself is not smoothed:
+  // at full weight the pelvis is on the anchor even where the network's seated pelvis drifts
+  // (smoothing the displacement left it up to 17 cm off where the drift was fast).
+  std::vector<double> w(n - first, 0.0);
   for (std::size_t t = first; t < n; ++t) {
     const Eigen::Vector3d move = anchor - clip.frames[t].root;
-    const double w = interaction_reach(std::hypot(move.x(), move.z())) * smoothstep((actions[t][kSit] + actions[t][kLie] - from) / (full - from));
-    if (w > 0) d[t - first] = w * move;
+    w[t - first] = interaction_reach(std::hypot(move.x(), move.z())) *
+                   smoothstep((actions[t][kSit] + actions[t][kLie] - from) / (full - from));
   }
-  gaussian_smooth<Eigen::Vector3d>(
-      d.size(), [&](std::size_t i) { return d[i]; }, [&](std::size_t i, const Eigen::Vector3d& v) { d[i] = v; },
-      kAnchorMoveSigma, static_cast<int>(3 * kAnchorMoveSigma));
+  gaussian_smooth<double>(
+      w.size(), [&](std::size_t i) { return w[i]; }, [&](std::size_t i, double v) { w[i] = v; }, kAnchorMoveSigma,
+      static_cast<int>(3 * kAnchorMoveSigma));
   std::size_t changed = 0;
   for (std::size_t t = first; t < n; ++t) {
-    if (d[t - first].squaredNorm() < 1e-12) continue;
+    const double wt = std::min(1.0, w[t - first]);
+    if (wt < 1e-9) continue;
     ++changed;
-    clip.frames[t].root += d[t - first];
+    clip.frames[t].root += wt * (anchor - clip.frames[t].root);
   }
   return changed;
 }

@@ -332,6 +332,17 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
     }
   }
 
+  // The network's seated pelvis drifting (here a 0.5 m jump mid-seat): the pelvis stays on
+  // the anchor where the weight is full (smoothing the displacement instead of the weight left
+  // it up to 0.25 m off around the jump).
+  {
+    MotionClip drift = raw;
+    for (std::size_t f = 150; f < drift.frames.size(); ++f) drift.frames[f].root.x() += 0.5;
+    place_pelvis_on_anchor(drift, actions, anchor);
+    for (int f = 80 + reach; f <= 220 - reach; ++f)
+      EXPECT_LT((drift.frames[static_cast<std::size_t>(f)].root - anchor).norm(), 1e-9) << f;
+  }
+
   const std::size_t seated_frames = static_cast<std::size_t>(std::count_if(sit.begin(), sit.end(), [](double w) { return w > 0.5; }));
   EXPECT_EQ(place_seated_feet(clip, actions, 0.0), seated_frames);
   const std::vector<GlobalPose> g = forward_kinematics(clip);
