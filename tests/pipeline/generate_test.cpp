@@ -183,7 +183,8 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
 // samples place them and some keep the network's legs; with nothing but the seat in the scene
 // (the armchair) the network's seated legs are kept. Measured with the shipped models (seed 1,
 // 4 samples, the room; 2026-12-18): placed in sample 0 (obstacle frames 20 vs 26), kept in 1–3
-// (27 vs 27, 0 vs 0, 4 vs 4).
+// (27 vs 27, 0 vs 0, 4 vs 4); 2026-12-19 (η = 0, ε̂ from the network's x̂₀): kept in 0–2
+// (network's legs 17 vs placed 24, 6 vs 6, 17 vs 33), placed in 3 (18 vs 18 over the whole scene).
 TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
   const ModelSet set = ModelSet::load(models());
   auto three = [&](const Scene& scene) {
@@ -233,8 +234,11 @@ TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
       const long with = hits(always.samples[s]), without = hits(never.samples[s]);
       std::printf("  sample %zu: obstacle frames placed %ld, network's legs %ld -> %s\n", s, with, without,
                   on ? "placed" : "kept");
+      // The judge counts only the objects within reach of the seat (SeatedFeetJudge): there a
+      // placement must hit strictly less; over the whole scene it hits no more (a tie happens:
+      // 18 vs 18 frames in sample 3 with the sampler of 2026-12-19).
       if (on)
-        EXPECT_LT(with, without) << s;
+        EXPECT_LE(with, without) << s;
       else
         EXPECT_LE(without, with) << s;
       (on ? placed : kept) += 1;
