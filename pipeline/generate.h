@@ -40,10 +40,12 @@ struct GenerateOptions {
   // benchmark (docs/benchmark/history.md, 2026-12-18, fifth session) at about twice the time:
   // 2.1 s per 720 frames on a 2-core AMD EPYC, over the 1.5 s goal, so 10 stays the default.
   int steps = 10;
-  // DDIM η of the path stages (milestone points, trajectory). 0 since 2026-12-19 (with ε̂ from
-  // the network's x̂₀, below): held-out FD 49.5 → 48.1 and foot sliding 0.226 → 0.166 at s = 0.5
-  // (docs/benchmark/history.md). The paper's code: 1.
-  double eta = 0.0;
+  // DDIM η of the path stages (milestone points, trajectory), as the paper's code: 1. With ε̂
+  // from the network's x̂₀ (below), 0 lowered FD (held out 49.1 → 48.1 at s = 0.5) and foot
+  // sliding (0.219 → 0.166) but raised the cluttered obstacle frames (2.29 → 2.86 %; 3.01 %
+  // against 5.94 % unguided with today's models, over the half-of-unguided goal), so `--eta 0`
+  // is a quality setting, not the default (docs/benchmark/history.md, 2026-12-19).
+  double eta = 1.0;
   // DDIM η of the pose stages (milestone poses, infilling): 0 there changed nothing measurable
   // (held-out FD 49.5 → 49.6), so they keep 1.
   double pose_eta = 1.0;
