@@ -1,6 +1,6 @@
 // waymark train --stage S --data FEATURES -o MODEL: one model stage. The trainer is the
 // program `waymark-train` beside this one (built with -DWAYMARK_TRAINING=ON): `waymark`
-// itself does not link LibTorch, whose loading alone took about 0.5 s of every command. The
+// itself does not link LibTorch, whose loading alone took 0.6–0.7 s of CPU in every command. The
 // options are training/train_options.h's, so both programs take the same flags; this command
 // checks them, then runs `waymark-train` with them and the global --threads / --quiet, and
 // the model card records the command as typed (`waymark train ...`).
@@ -10,12 +10,10 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include "core/error.h"
 #include "pipeline/cli/cli.h"
