@@ -114,7 +114,7 @@ std::pair<StageData, StageData> split_holdout(const StageData& d, const std::vec
           b.empty() ? StageData{} : d.select(torch::tensor(b, torch::kInt64))};
 }
 
-StageData load_stage_data(const fs::path& dir, const std::string& stage) {
+StageData load_stage_data(const fs::path& dir, const std::string& stage, const Normalization* normalization) {
   const std::string frames_src = (dir / "frames.safetensors").string();
   const std::string grids_src = (dir / "object_grids.safetensors").string();
   const std::string file_stage = stage.rfind("goal_pose", 0) == 0 ? "goal_pose" : stage;
@@ -143,6 +143,14 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage) {
     return I.row(g);
   };
 
+  auto norm_of = [&] {
+    if (!normalization) return stats(f, src);
+    const Normalization own = stats(f, src);
+    if (normalization->mean.size() != own.mean.size())
+      throw Error(src + ": the given normalization has " + std::to_string(normalization->mean.size()) +
+                  " values, the stage's features " + std::to_string(own.mean.size()));
+    return *normalization;
+  };
   StageData d;
   d.stage = stage;
   auto it = f.metadata.find("data_hash");
@@ -159,7 +167,7 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage) {
     Array gx = array(f, "x", src);
     const auto fi = ints(f, "frame_index", src), gi = ints(f, "grid_index", src), act = ints(f, "action", src);
     M = gx.rows;
-    d.norm = stats(f, src);
+    d.norm = norm_of();
     for (std::int64_t m = 0; m < M; ++m) {
       const std::int64_t r = fi[static_cast<std::size_t>(m)];
       d.take.push_back(take_name(r));
@@ -177,7 +185,7 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage) {
     const auto mf = ints(f, "milestone_frames", src), len = ints(f, "length", src), gs = ints(f, "grid_start", src);
     const Tensor& mask = f.at("mask", src);
     M = static_cast<std::int64_t>(len.size());
-    d.norm = stats(f, src);
+    d.norm = norm_of();
     std::vector<std::int64_t> phase, gg;
     Array mx;
     if (stage == "milestone_points") {
@@ -251,7 +259,7 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage) {
     Array tx = array(f, "x", src);
     const auto sf = ints(f, "start_frame", src), gi = ints(f, "grid_index", src);
     M = tx.rows;
-    d.norm = stats(f, src);
+    d.norm = norm_of();
     for (std::int64_t m = 0; m < M; ++m) {
       const std::int64_t a = sf[static_cast<std::size_t>(m)], b = a + kSegment;
       d.take.push_back(take_name(b));
@@ -272,7 +280,7 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage) {
   } else if (stage == "infilling") {
     const auto ws = ints(f, "window_start", src), gi = ints(f, "grid_index", src);
     M = static_cast<std::int64_t>(ws.size());
-    d.norm = stats(f, src);
+    d.norm = norm_of();
     for (std::int64_t m = 0; m < M; ++m) {
       const std::int64_t w = ws[static_cast<std::size_t>(m)];
       d.take.push_back(take_name(w + kInfillWindow - 1));

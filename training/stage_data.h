@@ -33,7 +33,10 @@ struct StageData {
 // Reads FEATURES_DIR for `stage` (goal_pose_vq, goal_pose_gpt, milestone_points, trajectory,
 // milestone_poses, infilling). goal_pose_gpt has the goal poses as x (the VQ-VAE turns them
 // into codes) and its prefix conditions. Errors name the file and the missing tensor.
-StageData load_stage_data(const std::filesystem::path& features_dir, const std::string& stage);
+// `normalization`: use these statistics instead of the data's own (a warm start that keeps
+// the initial model's, e.g. on mirror-augmented features); null: computed from the data.
+StageData load_stage_data(const std::filesystem::path& features_dir, const std::string& stage,
+                          const Normalization* normalization = nullptr);
 
 // Splits by take name: samples whose take is in `holdout` go to the second set.
 std::pair<StageData, StageData> split_holdout(const StageData& d, const std::vector<std::string>& holdout);

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 
 #include "core/atomic_file.h"
@@ -118,7 +119,19 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   if (!vq_stage) (void)stage_layout(c.stage);  // unknown stage names fail before loading
   if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");
   if (line) line("train " + c.stage + ": reading " + c.data.string());
-  StageData all = load_stage_data(c.data, c.stage);
+  // A warm start on other features of the same kind (mirror-augmented, rebuilt) keeps the
+  // initial model's normalization, so its weights still read the inputs they were trained on.
+  std::optional<Normalization> init_norm;
+  if (c.init_normalization) {
+    if (c.init.empty()) throw Error("--init-normalization needs --init (the model whose normalization to keep)");
+    const SafetensorsFile f0 = read_safetensors(c.init);
+    const auto it = f0.metadata.find("waymark_normalization");
+    if (it == f0.metadata.end() || it->second.empty())
+      throw Error(c.init.string() + ": --init-normalization: the model file records no feature normalization");
+    const int dim = vq_stage || gpt_stage ? kGoalPoseDim : stage_layout(c.stage).x_dim;
+    init_norm = parse_normalization(it->second, dim, c.init.string());
+  }
+  StageData all = load_stage_data(c.data, c.stage, init_norm ? &*init_norm : nullptr);
   auto [train, val] = split_holdout(all, c.holdout);
   if (line)
     line("train " + c.stage + ": " + std::to_string(train.size()) + " training samples, " + std::to_string(val.size()) +

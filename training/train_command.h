@@ -19,6 +19,7 @@ struct TrainCommand {
   std::filesystem::path data, out, vq;  // vq: the trained VQ-VAE (goal_pose_gpt only)
   std::filesystem::path checkpoint;     // folder; default OUT.ckpt
   std::filesystem::path init;           // warm start: a model file of the same stage and size
+  bool init_normalization = false;      // normalize with the init model's statistics, not the data's
   int steps = 0;                        // 0: the stage's default
   int batch = 32;
   int d_model = 128, layers = 4, heads = 4, ff = 0;  // ff 0: 4 × d_model

@@ -64,6 +64,9 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->add_option("--init", tc->init,
                    "Warm start from this model file (same stage, size and feature normalization), e.g. the shipped one")
       ->check(CLI::ExistingFile);
+  train->add_flag("--init-normalization", tc->init_normalization,
+                  "With --init: keep that model's feature normalization (a warm start on other features of the "
+                  "same kind, e.g. `dataset build --mirror`)");
   train->add_option("--device", tc->device, "cpu, or cuda (a trainer built against a CUDA LibTorch)")
       ->capture_default_str()
       ->check(CLI::IsMember({"cpu", "cuda"}));

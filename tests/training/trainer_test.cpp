@@ -277,6 +277,47 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
 }
 
+// A warm start on mirror-augmented features: their statistics differ, so --init refuses them
+// (the weights would read other inputs) unless --init-normalization keeps the initial model's,
+// which the new file then carries; without --init the flag is an error.
+TEST(TrainCli, WarmStartOnMirroredFeaturesKeepsTheInitialNormalization) {
+  if (!fs::exists(fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions")) GTEST_SKIP() << "needs ../shared/data/samp";
+  test::TempDir dir;
+  three_take_features(dir.path());
+  if (HasFatalFailure()) return;
+  std::string out;
+  ASSERT_EQ(run("-q dataset build " + (dir / "data").string() + " --mirror -o " + (dir / "mirror").string(), &out), 0)
+      << out;
+  const std::string base = "--threads 1 train --stage trajectory --steps 2 --batch 4 --d-model 16 --layers 1 --heads 2 ";
+  ASSERT_EQ(run(base + "--data " + (dir / "feat").string() + " -o " + (dir / "m/trajectory.safetensors").string(), &out),
+            0)
+      << out;
+  const std::string warm =
+      base + "--data " + (dir / "mirror").string() + " --init " + (dir / "m/trajectory.safetensors").string();
+  out.clear();
+  EXPECT_EQ(run(warm + " -o " + (dir / "refused/trajectory.safetensors").string(), &out), 3);
+  EXPECT_NE(out.find("another normalization"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "refused/trajectory.safetensors"));
+  out.clear();
+  ASSERT_EQ(run(warm + " --init-normalization -o " + (dir / "kept/trajectory.safetensors").string(), &out), 0) << out;
+  const StageNetwork a = StageNetwork::load(dir / "m/trajectory.safetensors"),
+                     b = StageNetwork::load(dir / "kept/trajectory.safetensors");
+  EXPECT_EQ(normalization_json(a.normalization()), normalization_json(b.normalization()));
+  // A fresh run on the mirrored features has statistics of its own.
+  ASSERT_EQ(run(base + "--data " + (dir / "mirror").string() + " -o " + (dir / "own/trajectory.safetensors").string(),
+                &out),
+            0)
+      << out;
+  EXPECT_NE(normalization_json(a.normalization()),
+            normalization_json(StageNetwork::load(dir / "own/trajectory.safetensors").normalization()));
+  out.clear();
+  EXPECT_EQ(run(base + "--data " + (dir / "mirror").string() + " --init-normalization -o " +
+                    (dir / "x/trajectory.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("--init-normalization needs --init"), std::string::npos) << out;
+}
+
 // The GPU path, on the CPU: `dataset pack` gives the trainer the same samples (within the
 // packing's precision) and the same normalization; --time-limit stops a run and its card
 // says so; --device cuda on a LibTorch without CUDA is a clear error; and
