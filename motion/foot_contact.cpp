@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <tuple>
+#include <utility>
 
 #include "core/smoothing.h"
 #include "motion/metrics.h"
@@ -255,6 +257,12 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     tr.rotation.assign(static_cast<std::size_t>(n), Eigen::Quaterniond::Identity());
     // The foot's rotation about the vertical only: its toe direction kept on the floor plane.
     const Eigen::Vector3d toe_rest = rest_toe_direction(rest, side);
+    // How far (radians) an ankle-to-toe vector points below the floor plane.
+    auto toe_pitch = [](const Eigen::Vector3d& d) { return std::atan2(-d.y(), std::hypot(d.x(), d.z())); };
+    const double rest_pitch = toe_pitch(toe_rest);
+    const bool roll = o.max_toe_roll_deg > 0 || o.max_heel_roll_deg > 0;
+    const Eigen::Vector3d heel_rest =
+        Eigen::Vector3d(0, -ankle_height, 0) - 0.04 * Eigen::Vector3d(toe_rest.x(), 0, toe_rest.z()).normalized();
     auto flat = [&](const Eigen::Quaterniond& q) {
       const Eigen::Vector3d d = q * toe_rest;
       if (std::hypot(d.x(), d.z()) < 1e-6) return q;
@@ -264,17 +272,39 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     auto raw_rotation = [&](int t) {
       return Eigen::Quaterniond(poses[static_cast<std::size_t>(t)].rotation[static_cast<std::size_t>(kAnkle[side])]);
     };
+    // The plant: the foot flat, turned about the vertical as it was when the plant began
+    // (the first frame's foot exactly as the start pose has it). It rolls where the generated
+    // foot pitches: toes down (the heel rising before a step) about its toe joint, so the toe
+    // stays where it stands and the ankle rises with the heel; toes up (the heel striking)
+    // about its heel (FootLockOptions::max_toe_roll_deg, max_heel_roll_deg).
+    auto held_of = [&](const Lock& l) { return l.first > 0 ? flat(raw_rotation(l.first)) : raw_rotation(0); };
+    auto planted = [&](const Lock& l, const Eigen::Quaterniond& held, int t) {
+      std::pair<Eigen::Vector3d, Eigen::Quaterniond> out{l.at, held};
+      Eigen::Vector3d across = Eigen::Vector3d::UnitY().cross(held * toe_rest);
+      if (!roll || l.first == 0 || across.norm() < 1e-9) return out;
+      across.normalize();
+      const double pitch = toe_pitch(raw_rotation(t) * toe_rest) - rest_pitch;
+      if (pitch > 0) {
+        out.second = Eigen::Quaterniond(Eigen::AngleAxisd(std::min(pitch, o.max_toe_roll_deg * M_PI / 180.0), across)) * held;
+        out.first = l.at + held * toe_rest - out.second * toe_rest;
+      } else {
+        out.second = Eigen::Quaterniond(Eigen::AngleAxisd(std::max(pitch, -o.max_heel_roll_deg * M_PI / 180.0), across)) * held;
+        out.first = l.at + held * heel_rest - out.second * heel_rest;
+      }
+      return out;
+    };
     for (std::size_t i = 0; i < locks.size(); ++i) {
       const Lock& l = locks[i];
       ++rep.contacts;
-      // The plant: the foot flat, turned about the vertical as it was when the plant began
-      // (the first frame's foot exactly as the start pose has it).
-      const Eigen::Quaterniond held = l.first > 0 ? flat(raw_rotation(l.first)) : raw_rotation(0);
+      const Eigen::Quaterniond held = held_of(l);
+      Eigen::Vector3d end_at = l.at;
+      Eigen::Quaterniond end_rot = held;
       for (int t = l.first; t <= l.last; ++t) {
         const auto tu = static_cast<std::size_t>(t);
+        std::tie(end_at, end_rot) = planted(l, held, t);
         tr.weight[tu] = 1.0;
-        tr.target[tu] = l.at;
-        tr.rotation[tu] = held;
+        tr.target[tu] = end_at;
+        tr.rotation[tu] = end_rot;
         ++rep.locked_frames;
       }
       const bool step_follows = i + 1 < locks.size() && locks[i + 1].first - l.last - 1 <= o.max_swing_frames;
@@ -284,18 +314,18 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
         // swing's own lift) so it clears the floor and stays above the standing foot; the foot's rotation turns from one plant's to the next's, with the
         // generated swing's own roll and pitch at mid-swing.
         const Lock& m = locks[i + 1];
-        const Eigen::Quaterniond next = flat(raw_rotation(m.first));
+        const auto [land_at, next] = planted(m, held_of(m), m.first);
         const int a = l.last, b = m.first;
         for (int t = a + 1; t < b; ++t) {
           const auto tu = static_cast<std::size_t>(t);
           // The foot is over its next plant at kSwingArrive of the swing and then sets down.
           const double u = static_cast<double>(t - a) / (b - a), e = smoothstep(u / kSwingArrive);
-          Eigen::Vector3d p = (1 - e) * l.at + e * m.at;
-          const double base = (1 - u) * l.at.y() + u * m.at.y();
+          Eigen::Vector3d p = (1 - e) * end_at + e * land_at;
+          const double base = (1 - u) * end_at.y() + u * land_at.y();
           const double raw_lift = std::max(0.0, ankle_at(side, t).y() - base);
           const double bump = std::sqrt(std::sin(M_PI * u));
           p.y() = base + std::max(raw_lift, o.swing_lift * bump);
-          const Eigen::Quaterniond rot = held.slerp(e, next).slerp(std::sin(M_PI * u), raw_rotation(t));
+          const Eigen::Quaterniond rot = end_rot.slerp(e, next).slerp(std::sin(M_PI * u), raw_rotation(t));
           // The toes clear the floor too (a pitched-down swinging foot would drag them, and be
           // the lower foot): at least kToeClearance × bump above a flat foot's toes.
           const double toe_flat = floor + ankle_height + toe_rest.y();
@@ -310,8 +340,8 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
         for (int t = l.last + 1; t <= std::min(n - 1, l.last + o.blend_frames); ++t) {
           const auto tu = static_cast<std::size_t>(t);
           tr.weight[tu] = smoothstep(static_cast<double>(l.last + o.blend_frames + 1 - t) / (o.blend_frames + 1));
-          tr.target[tu] = l.at;
-          tr.rotation[tu] = held;
+          tr.target[tu] = end_at;
+          tr.rotation[tu] = end_rot;
         }
       }
       const bool step_precedes = i > 0 && l.first - locks[i - 1].last - 1 <= o.max_swing_frames;
@@ -321,8 +351,7 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
           const double w = smoothstep(static_cast<double>(t - (l.first - o.blend_frames - 1)) / (o.blend_frames + 1));
           if (w <= tr.weight[tu]) continue;
           tr.weight[tu] = w;
-          tr.target[tu] = l.at;
-          tr.rotation[tu] = held;
+          std::tie(tr.target[tu], tr.rotation[tu]) = planted(l, held, l.first);
         }
     }
   }

@@ -2,12 +2,14 @@
 // Feet that stay planted: contact cleanup of a generated motion (issue 14). The plants of both
 // feet are scheduled together so that while the feet are low someone stands (a slow foot
 // plants; while no foot stands the slower low one does; a plant ends when its foot lifts,
-// moves while the other stands, or is dragged too far). A plant is flat on the floor (the
-// ankle at its standing height, the foot turned only about the vertical); the swing between
-// two plants of a foot is made anew and clears the floor; each leg is solved by two-bone IK
-// (hip–knee–ankle, the knee keeping its side). Plants no step joins blend in and out over a
-// few frames. Only hip, knee and ankle rotations change, and the pelvis height where a leg
-// cannot reach its plant (max_pelvis_drop); the upper body stays as generated. docs/design-notes.md ("Believable motion") has the measurements.
+// moves while the other stands, or is dragged too far). A plant starts flat on the floor (the
+// ankle at its standing height, the foot turned only about the vertical) and rolls about its
+// toe or heel with the generated foot's pitch; the swing between two plants of a foot is made
+// anew and clears the floor; each leg is solved by two-bone IK (hip–knee–ankle, the knee
+// keeping its side). Plants no step joins blend in and out over a few frames. Only hip, knee
+// and ankle rotations change, and the pelvis height where a leg cannot reach its plant
+// (max_pelvis_drop); the upper body stays as generated. docs/design-notes.md ("Believable
+// motion") has the measurements.
 #include <array>
 #include <vector>
 
@@ -48,6 +50,15 @@ struct FootLockOptions {
   // target otherwise (the generated body outruns its planted foot); 0 keeps the root as
   // generated. 6 cm stays well inside the walking band of the foot-sliding metric.
   double max_pelvis_drop = 0.06;
+  // A planted foot rolls with the generated foot's pitch (at most these, degrees): toes down
+  // (the heel rising before a step) about its toe joint, so the toe stays where it stands and
+  // the ankle rises; toes up (the heel striking) about its heel. 0 and 0: the foot stays flat
+  // for the whole plant (as before 2026-12-19). Benchmark at s = 0.5 against flat plants: FD
+  // 49.6 → 49.0 held out, 41.8 → 41.2 cluttered, foot sliding 0.224 → 0.224 / 0.133 → 0.150; a
+  // heel roll of up to 10° gave FD 48.8 / 41.2 with sliding 0.241 / 0.204, 25° 48.9 / 0.27
+  // held out (docs/benchmark/history.md, 2026-12-19, seventh session).
+  double max_toe_roll_deg = 50;
+  double max_heel_roll_deg = 5;
 };
 
 struct FootLockReport {

@@ -250,6 +250,8 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
                           : o.seated_feet == GenerateOptions::SeatedFeet::Auto ? json("auto")
                           : o.seated_feet == GenerateOptions::SeatedFeet::Always ? json("always")
                                                                                   : json("never")},
+          {"toe_roll_deg", o.foot_lock ? json(o.foot.max_toe_roll_deg) : json(nullptr)},
+          {"heel_roll_deg", o.foot_lock ? json(o.foot.max_heel_roll_deg) : json(nullptr)},
           {"path_guidance", o.path_guidance},
           {"path_jitter_m", o.guided ? json(o.path_jitter) : json(nullptr)},
           {"temperature", o.temperature},

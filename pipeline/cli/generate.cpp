@@ -453,6 +453,16 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->capture_default_str()
       ->check(CLI::Range(0.0, 2.0));
   gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup)");
+  gen->add_option("--toe-roll", go.foot.max_toe_roll_deg,
+                  "Contact cleanup: a planted foot rolls about its toe with the generated foot's pitch, by at most "
+                  "this many degrees (0: flat)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 90.0));
+  gen->add_option("--heel-roll", go.foot.max_heel_roll_deg,
+                  "Contact cleanup: a planted foot rolls about its heel with the generated foot's pitch, by at most "
+                  "this many degrees (0: flat)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 90.0));
   gen->add_option("--seated-feet", go.seated_feet,
                   "Seated feet on the floor in front of the seat: auto (only where the generated legs hit an "
                   "obstacle and the placement hits less), always, never")

@@ -100,6 +100,66 @@ TEST(FootContact, ALabelledLowFootIsPinnedWhereItsContactBeganAndBlendsOut) {
   EXPECT_NEAR((before[20].position[kLeftFoot] - before[19].position[kLeftFoot]).norm(), 0.01, 1e-9);
 }
 
+// A plant rolls with the generated foot: the body stands still, the left foot is labelled in
+// contact for frames 5..29, and from frame 15 its generated toes pitch down 2° a frame (the
+// heel rising before a step), for frames 5..9 up 4° (the heel striking). Rolled about the toe,
+// the toe stays where the plant put it while the ankle rises with the heel and turns as
+// generated; rolled about the heel, the toes rise. With no roll the ankle stays put and flat.
+TEST(FootContact, APlantRollsAboutItsToeAndHeelWithTheGeneratedFoot) {
+  MotionClip clip;
+  clip.skeleton = default_adult_skeleton();
+  clip.fps = 30;
+  const PoseFrame base = bent_pose(clip.skeleton);  // the feet flat (hip −20°, knee 35°, ankle −15°)
+  std::vector<std::array<double, kContacts>> contacts;
+  for (int t = 0; t < 40; ++t) {
+    PoseFrame p = base;
+    if (t >= 15 && t < 30) p.local[kLeftAnkle] = rot_x(-15 + 2.0 * (t - 14));
+    if (t >= 5 && t < 10) p.local[kLeftAnkle] = rot_x(-15 - 4);
+    clip.frames.push_back(p);
+    std::array<double, kContacts> c{};
+    c[3] = t >= 5 && t < 30 ? 1.0 : 0.0;
+    contacts.push_back(c);
+  }
+  FootLockOptions flat;
+  flat.max_toe_roll_deg = flat.max_heel_roll_deg = 0;
+  MotionClip rolled = clip, kept_flat = clip;
+  ASSERT_EQ(lock_foot_contacts(rolled, contacts, 0.0).locked_frames, 25u);
+  ASSERT_EQ(lock_foot_contacts(kept_flat, contacts, 0.0, flat).locked_frames, 25u);
+  const std::vector<GlobalPose> gen = forward_kinematics(clip), r = forward_kinematics(rolled),
+                                f = forward_kinematics(kept_flat);
+  const Eigen::Vector3d toe = f[12].position[kLeftFoot], ankle = f[12].position[kLeftAnkle];
+  auto pitch_down = [](const GlobalPose& g) {  // of the ankle-to-toe direction, degrees
+    const Eigen::Vector3d d = g.position[kLeftFoot] - g.position[kLeftAnkle];
+    return std::atan2(-d.y(), std::hypot(d.x(), d.z())) * 180.0 / M_PI;
+  };
+  for (int t = 5; t < 30; ++t) {
+    const auto tu = static_cast<std::size_t>(t);
+    EXPECT_LT((f[tu].position[kLeftAnkle] - ankle).norm(), 1e-9) << t;   // flat: the ankle stays
+    EXPECT_LT((f[tu].position[kLeftFoot] - toe).norm(), 1e-9) << t;
+    if (t >= 10) {
+      EXPECT_LT((r[tu].position[kLeftFoot] - toe).norm(), 1e-6) << t;  // the toe stays
+    }
+  }
+  // Rolled about the toe: the ankle turns as generated (28° more pitch at frame 29) and rises.
+  EXPECT_NEAR(pitch_down(r[29]) - pitch_down(r[12]), pitch_down(gen[29]) - pitch_down(gen[12]), 0.5);
+  EXPECT_GT(pitch_down(r[29]) - pitch_down(r[12]), 25.0);
+  EXPECT_GT(r[29].position[kLeftAnkle].y() - ankle.y(), 0.04);
+  // Rolled about the heel: toes up by the generated 4° (under the 5° bound), the toes higher;
+  // a larger pitch is bounded. The right foot and the upper body are as without the roll.
+  EXPECT_NEAR(pitch_down(r[7]) - pitch_down(r[12]), -4.0, 0.5);
+  EXPECT_GT(r[7].position[kLeftFoot].y() - toe.y(), 0.008);
+  FootLockOptions bounded;
+  bounded.max_heel_roll_deg = 2;
+  MotionClip less = clip;
+  lock_foot_contacts(less, contacts, 0.0, bounded);
+  EXPECT_NEAR(pitch_down(forward_kinematics(less)[7]) - pitch_down(r[12]), -2.0, 0.5);
+  for (int t : {7, 20, 29}) {
+    const auto tu = static_cast<std::size_t>(t);
+    EXPECT_LT((r[tu].position[kRightAnkle] - f[tu].position[kRightAnkle]).norm(), 1e-12) << t;
+    EXPECT_LT((r[tu].position[kHead] - f[tu].position[kHead]).norm(), 1e-12) << t;
+  }
+}
+
 TEST(FootContact, AHighOrFastFootIsNotLocked) {
   MotionClip clip;
   clip.skeleton = default_adult_skeleton();
