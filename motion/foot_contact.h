@@ -54,11 +54,12 @@ struct FootLockOptions {
   // (the heel rising before a step) about its toe joint, so the toe stays where it stands and
   // the ankle rises; toes up (the heel striking) about its heel. 0 and 0: the foot stays flat
   // for the whole plant (as before 2026-12-19). Benchmark at s = 0.5 against flat plants: FD
-  // 49.6 → 49.0 held out, 41.8 → 41.2 cluttered, foot sliding 0.224 → 0.224 / 0.133 → 0.150; a
-  // heel roll of up to 10° gave FD 48.8 / 41.2 with sliding 0.241 / 0.204, 25° 48.9 / 0.27
-  // held out (docs/benchmark/history.md, 2026-12-19, seventh session).
+  // 49.6 → 49.1 held out, 41.8 → 41.2 cluttered, foot sliding 0.224 → 0.219 / 0.133 → 0.138;
+  // larger heel rolls raise the landing foot's toes, so the foot leaving the floor is more
+  // often the lower one the sliding metric follows: 5° 0.224 / 0.150, 10° 0.241 / 0.204 with
+  // FD 49.0–48.8 (docs/benchmark/history.md, 2026-12-19, seventh session).
   double max_toe_roll_deg = 50;
-  double max_heel_roll_deg = 5;
+  double max_heel_roll_deg = 3;
 };
 
 struct FootLockReport {

@@ -102,7 +102,7 @@ TEST(FootContact, ALabelledLowFootIsPinnedWhereItsContactBeganAndBlendsOut) {
 
 // A plant rolls with the generated foot: the body stands still, the left foot is labelled in
 // contact for frames 5..29, and from frame 15 its generated toes pitch down 2° a frame (the
-// heel rising before a step), for frames 5..9 up 4° (the heel striking). Rolled about the toe,
+// heel rising before a step), for frames 5..9 up 2.5° (the heel striking). Rolled about the toe,
 // the toe stays where the plant put it while the ankle rises with the heel and turns as
 // generated; rolled about the heel, the toes rise. With no roll the ankle stays put and flat.
 TEST(FootContact, APlantRollsAboutItsToeAndHeelWithTheGeneratedFoot) {
@@ -114,7 +114,7 @@ TEST(FootContact, APlantRollsAboutItsToeAndHeelWithTheGeneratedFoot) {
   for (int t = 0; t < 40; ++t) {
     PoseFrame p = base;
     if (t >= 15 && t < 30) p.local[kLeftAnkle] = rot_x(-15 + 2.0 * (t - 14));
-    if (t >= 5 && t < 10) p.local[kLeftAnkle] = rot_x(-15 - 4);
+    if (t >= 5 && t < 10) p.local[kLeftAnkle] = rot_x(-15 - 2.5);
     clip.frames.push_back(p);
     std::array<double, kContacts> c{};
     c[3] = t >= 5 && t < 30 ? 1.0 : 0.0;
@@ -144,15 +144,15 @@ TEST(FootContact, APlantRollsAboutItsToeAndHeelWithTheGeneratedFoot) {
   EXPECT_NEAR(pitch_down(r[29]) - pitch_down(r[12]), pitch_down(gen[29]) - pitch_down(gen[12]), 0.5);
   EXPECT_GT(pitch_down(r[29]) - pitch_down(r[12]), 25.0);
   EXPECT_GT(r[29].position[kLeftAnkle].y() - ankle.y(), 0.04);
-  // Rolled about the heel: toes up by the generated 4° (under the 5° bound), the toes higher;
+  // Rolled about the heel: toes up by the generated 2.5° (under the 3° bound), the toes higher;
   // a larger pitch is bounded. The right foot and the upper body are as without the roll.
-  EXPECT_NEAR(pitch_down(r[7]) - pitch_down(r[12]), -4.0, 0.5);
-  EXPECT_GT(r[7].position[kLeftFoot].y() - toe.y(), 0.008);
+  EXPECT_NEAR(pitch_down(r[7]) - pitch_down(r[12]), -2.5, 0.3);
+  EXPECT_GT(r[7].position[kLeftFoot].y() - toe.y(), 0.005);
   FootLockOptions bounded;
-  bounded.max_heel_roll_deg = 2;
+  bounded.max_heel_roll_deg = 1;
   MotionClip less = clip;
   lock_foot_contacts(less, contacts, 0.0, bounded);
-  EXPECT_NEAR(pitch_down(forward_kinematics(less)[7]) - pitch_down(r[12]), -2.0, 0.5);
+  EXPECT_NEAR(pitch_down(forward_kinematics(less)[7]) - pitch_down(r[12]), -1.0, 0.3);
   for (int t : {7, 20, 29}) {
     const auto tu = static_cast<std::size_t>(t);
     EXPECT_LT((r[tu].position[kRightAnkle] - f[tu].position[kRightAnkle]).norm(), 1e-12) << t;
