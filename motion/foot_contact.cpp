@@ -33,6 +33,8 @@ constexpr double kHardTravel = 1.6;
 constexpr double kSwingArrive = 0.8;
 // A swinging foot's toes stay this far (m, at mid-swing) above those of a flat standing foot.
 constexpr double kToeClearance = 0.03;
+// A heel roll turns the foot about a point on the floor under the ankle, this far (m) behind it.
+constexpr double kHeelBehindAnkle = 0.04;
 
 // Joint positions of the rest pose (all rotations identity: the foot flat, toes forward).
 GlobalPose rest_pose(const Skeleton& skeleton) {
@@ -262,7 +264,7 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     const double rest_pitch = toe_pitch(toe_rest);
     const bool roll = o.max_toe_roll_deg > 0 || o.max_heel_roll_deg > 0;
     const Eigen::Vector3d heel_rest =
-        Eigen::Vector3d(0, -ankle_height, 0) - 0.04 * Eigen::Vector3d(toe_rest.x(), 0, toe_rest.z()).normalized();
+        Eigen::Vector3d(0, -ankle_height, 0) - kHeelBehindAnkle * Eigen::Vector3d(toe_rest.x(), 0, toe_rest.z()).normalized();
     auto flat = [&](const Eigen::Quaterniond& q) {
       const Eigen::Vector3d d = q * toe_rest;
       if (std::hypot(d.x(), d.z()) < 1e-6) return q;

@@ -143,14 +143,8 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage, const N
     return I.row(g);
   };
 
-  auto norm_of = [&] {
-    if (!normalization) return stats(f, src);
-    const Normalization own = stats(f, src);
-    if (normalization->mean.size() != own.mean.size())
-      throw Error(src + ": the given normalization has " + std::to_string(normalization->mean.size()) +
-                  " values, the stage's features " + std::to_string(own.mean.size()));
-    return *normalization;
-  };
+  // The caller's statistics have the stage's width (parse_normalization checks it).
+  auto norm_of = [&] { return normalization ? *normalization : stats(f, src); };
   StageData d;
   d.stage = stage;
   auto it = f.metadata.find("data_hash");
