@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct TakeEval {
-  std::string object;
+  std::string object;  // the input's key (load_set)
   std::vector<GlobalPose> poses;
   std::vector<Root> roots;
   std::vector<ActionWeights> actions;
@@ -44,6 +44,12 @@ SetData load_set(const fs::path& dir, const EvalOptions& opt,
       t.poses = forward_kinematics(r.takes[i].clip);
       t.fps = r.takes[i].clip.fps;
       t.roots = roots_of(t.poses);
+      // The input a take answers, for APD: its object and where the motion starts (a generated
+      // motion's first frame is the scene's start). Two scenes with an object of the same name
+      // (a sofa in each) are two inputs.
+      if (!t.roots.empty())
+        t.object += "@" + std::to_string(std::lround(t.roots.front().position.x() * 100)) + "," +
+                    std::to_string(std::lround(t.roots.front().position.y() * 100));
       t.actions = r.takes[i].actions;
       t.goal = r.takes[i].goal;
       // Evaluate the valid frames only.
@@ -109,7 +115,7 @@ MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
   }
   m.success_rate = m.takes ? static_cast<double>(success) / static_cast<double>(m.takes) : 0.0;
   m.fd = frechet_gaussian_distance(fit_gaussian(s.fd_rows), reference);
-  // APD over successful takes of the same object (the same input), averaged over groups.
+  // APD over successful takes of the same input (object and start), averaged over groups.
   double am = 0, at = 0, ap = 0;
   for (const auto& [obj, ts] : groups) {
     if (ts.size() < 2) continue;

@@ -70,11 +70,11 @@ struct GenerateOptions {
   // Beyond the paper: every sample but the first walks its own line. Its guide path wanders
   // sideways from the A* path by a smooth bump, amplitude ~ N(0, path_jitter²) metres (zero at
   // the leg's ends and flat there, so starts, joins and the final steps onto an object keep
-  // their direction), kept inside free space (pipeline/stages/legs.cpp). Guided samples had
-  // 0.58 (held out) and 0.71 (cluttered) of the unguided trajectory diversity (APD_T); with
-  // 0.3 m the held-out ratio is 0.62 (docs/benchmark/history.md). 0: every sample follows the
-  // A* path, as in the paper.
-  double path_jitter = 0.3;
+  // their direction), kept inside free space (pipeline/stages/legs.cpp). At s = 0.5 guided
+  // samples had 0.58 (held out) and 0.47 (cluttered) of the unguided trajectory diversity
+  // (APD_T) without it; with 1 m, 0.85 and 0.48, at fewer obstacle frames than with 0.3 m
+  // (docs/benchmark/history.md, 2026-12-20). 0: every sample follows the A* path, as in the paper.
+  double path_jitter = 1.0;
   double temperature = 1.0;  // GPT code sampling
   std::uint64_t seed = 0;
   int threads = 0;

@@ -17,7 +17,8 @@
 #            upper body) in a second table; APD motion / trajectory / pose; seconds per motion.
 #            The real held-out takes under the same code (`waymark check` on their scenes)
 #            give the rows "real". At s = 0.5 (BEST_OF_LEVEL) two more rows per set: each
-#            scene's first sample (the models' own quality) and best of N (`--keep 1`).
+#            scene's first sample (the models' own quality), best of N (`--keep 1`) and the
+#            network's motion as is (`--raw`, the same seeds).
 # Writes OUT/benchmark.md and OUT/benchmark.json (OUT=out/benchmark); RECORD=1 also copies
 # them to docs/benchmark/latest.{md,json} and appends the table to docs/benchmark/history.md.
 # Needs jq and ../shared/data. About 20 minutes on 2 cores with the defaults.
@@ -154,6 +155,27 @@ for s in $LEVELS; do
         '{s: $s, set: $set, samples: $a.n, frames: $a.frames, success_pct: ($a.success * 100 / $a.n), pe_cm: $a.pe,
         re_deg: $a.re, pe_real_cm: $per, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target,
         below_floor_pct: $a.floor, foot_sliding_cm: $a.slide}')"
+      # The network's motion as is (`--raw`: no contact cleanup, no pose fitting) from the
+      # same seeds, so the goals on raw motion (foot sliding) are measured by the same code.
+      mkdir -p "$dir-raw/all"
+      for sc in $scenes; do
+        echo "benchmark: s=$s $set $sc, --raw" >&2
+        generate_scene "$sc" "$set" "$dir-raw" --raw
+        for f in "$dir-raw/$name"/sample_*.bvh; do
+          b=$(basename "$f" .bvh)
+          cp "$f" "$dir-raw/all/${name}_$b.bvh"
+          cp "${f%.bvh}.json" "$dir-raw/all/${name}_$b.json"
+        done
+      done
+      raw=$(summarize "$dir-raw")
+      rper=$([ "$set" = holdout ] && pe_real "$dir-raw" || echo null)
+      rev=$("$W" -q eval --reference "$SAMP" --generated "$dir-raw/all" --json)
+      add_row "$(jq -cn --argjson a "$raw" --argjson e "$rev" --arg s "$s" --arg set "$set, --raw" --argjson per "$rper" \
+        '{s: $s, set: $set, samples: $a.n, frames: $a.frames, success_pct: ($a.success * 100 / $a.n), pe_cm: $a.pe,
+        re_deg: $a.re, pe_real_cm: $per, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target,
+        below_floor_pct: $a.floor, foot_sliding_cm: $a.slide, fd: $e.generated.fd, fd_floor: $e.fd_reference_halves,
+        apd_motion: $e.generated.apd_motion, apd_trajectory_cm: $e.generated.apd_trajectory_cm,
+        apd_pose: $e.generated.apd_pose, fd_parts: ($e.fd_parts | map({(.part): .generated}) | add)}')"
     fi
   done
 done

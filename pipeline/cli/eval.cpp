@@ -1,5 +1,6 @@
 // waymark eval --reference DATA --generated DIR: motion metrics of a set against a reference.
 #include <iomanip>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -76,9 +77,23 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   row("RE", r.reference.re_deg, r.generated.re_deg, 2, "deg");
   row("success", 100 * r.reference.success_rate, 100 * r.generated.success_rate, 1, "%");
   row("FD", r.reference.fd, r.generated.fd, 3, "(vs reference)");
-  row("APD motion", r.reference.apd_motion, r.generated.apd_motion, 3, "");
-  row("APD trajectory", r.reference.apd_trajectory, r.generated.apd_trajectory, 2, "cm");
-  row("APD pose", r.reference.apd_pose, r.generated.apd_pose, 3, "");
+  // APD needs an input (object and start) sampled at least twice; "-" where a set has none.
+  auto apd_row = [&](const char* name, double a, double b, int prec, const char* unit) {
+    auto cell = [&](double v, std::size_t groups) {
+      std::ostringstream c;
+      if (groups > 0)
+        c << std::fixed << std::setprecision(prec) << v;
+      else
+        c << "-";
+      return c.str();
+    };
+    out << "  " << std::left << std::setw(22) << name << std::right << std::setw(12)
+        << cell(a, r.reference.apd_groups) << std::setw(12) << cell(b, r.generated.apd_groups) << "  " << unit << "\n";
+  };
+  apd_row("APD motion", r.reference.apd_motion, r.generated.apd_motion, 3, "");
+  apd_row("APD trajectory", r.reference.apd_trajectory, r.generated.apd_trajectory, 2, "cm");
+  apd_row("APD pose", r.reference.apd_pose, r.generated.apd_pose, 3, "");
+  row("APD inputs", static_cast<double>(r.reference.apd_groups), static_cast<double>(r.generated.apd_groups), 0, "(object and start sampled 2+ times)");
   out << "  FD between the even and odd takes of the reference: " << std::setprecision(3) << r.fd_reference_halves
       << "\n";
   if (!r.fd_parts.empty()) {

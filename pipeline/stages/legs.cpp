@@ -82,6 +82,28 @@ double arc_length_at(const std::vector<Eigen::Vector2d>& path, const Eigen::Vect
 }
 }  // namespace
 
+namespace {
+// `path` resampled at n + 1 points evenly spaced along it.
+std::vector<Eigen::Vector2d> resample_evenly(const std::vector<Eigen::Vector2d>& path, int n) {
+  const double length = path_length(path);
+  std::vector<Eigen::Vector2d> at(static_cast<std::size_t>(n) + 1);
+  std::size_t seg = 1;
+  double run = 0;
+  for (int i = 0; i <= n; ++i) {
+    const double want = length * i / n;
+    while (seg + 1 < path.size() && run + (path[seg] - path[seg - 1]).norm() < want) {
+      run += (path[seg] - path[seg - 1]).norm();
+      ++seg;
+    }
+    const double len = (path[seg] - path[seg - 1]).norm();
+    const double f = len > 1e-12 ? std::clamp((want - run) / len, 0.0, 1.0) : 0.0;
+    at[static_cast<std::size_t>(i)] = path[seg - 1] + f * (path[seg] - path[seg - 1]);
+  }
+  return at;
+}
+
+}  // namespace
+
 std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& path, const InflatedMap& map, double jitter,
                                          std::uint64_t seed, std::uint64_t stream) {
   const double length = path_length(path);
@@ -96,39 +118,36 @@ std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& pat
   const double amplitude = jitter * counter_normal(seed, stream, 0),
                skew = std::clamp(counter_normal(seed, stream, 1), -1.5, 1.5);
   const double side = amplitude < 0 ? -1.0 : 1.0;
-  // Points every kStep metres along the path, each moved along its normal; the offset's
-  // magnitude changes by at most kSlope per metre along the path, so a point held back by an
-  // obstacle holds its neighbours back too (no kinks into the inflation).
+  // Points every kStep metres along the path, each moved along its normal by the bump, as far
+  // as free space allows.
   constexpr double kStep = 0.1, kProbe = 0.02, kSlope = 0.5;
   const int n = std::max(2, static_cast<int>(std::ceil(length / kStep)));
-  std::vector<Eigen::Vector2d> at(static_cast<std::size_t>(n) + 1), normal(at.size(), Eigen::Vector2d::Zero());
-  std::size_t seg = 1;
-  double run = 0;
-  for (int i = 0; i <= n; ++i) {
-    const double want = length * i / n;
-    while (seg + 1 < path.size() && run + (path[seg] - path[seg - 1]).norm() < want) {
-      run += (path[seg] - path[seg - 1]).norm();
-      ++seg;
-    }
-    const double len = (path[seg] - path[seg - 1]).norm();
-    const double f = len > 1e-12 ? std::clamp((want - run) / len, 0.0, 1.0) : 0.0;
-    at[static_cast<std::size_t>(i)] = path[seg - 1] + f * (path[seg] - path[seg - 1]);
+  const std::vector<Eigen::Vector2d> at = resample_evenly(path, n);
+  std::vector<Eigen::Vector2d> normal(at.size(), Eigen::Vector2d::Zero());
+  std::vector<double> offset(at.size(), 0.0), want(at.size(), 0.0);
+  for (int i = 1; i < n; ++i) {
+    const double u = static_cast<double>(i) / n;
+    want[static_cast<std::size_t>(i)] =
+        std::abs(amplitude) * std::pow(std::sin(M_PI * u), 2) * (1.0 + 0.5 * skew * (2.0 * u - 1.0));
   }
-  std::vector<double> offset(at.size(), 0.0);
   for (int i = 1; i < n; ++i) {
     const auto iu = static_cast<std::size_t>(i);
     const Eigen::Vector2d tangent = at[iu + 1] - at[iu - 1];
     if (tangent.norm() < 1e-9 || !free_at(at[iu])) continue;
     normal[iu] = side * Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
-    const double u = static_cast<double>(i) / n;
-    const double want = std::abs(amplitude) * std::pow(std::sin(M_PI * u), 2) * (1.0 + 0.5 * skew * (2.0 * u - 1.0));
     double reach = 0;  // free along the normal, up to the wanted offset plus the margin
-    while (reach < want + kWanderMargin && free_at(at[iu] + (reach + kProbe) * normal[iu])) reach += kProbe;
-    offset[iu] = std::clamp(reach - kWanderMargin, 0.0, want);
+    while (reach < want[iu] + kWanderMargin && free_at(at[iu] + (reach + kProbe) * normal[iu])) reach += kProbe;
+    offset[iu] = std::clamp(reach - kWanderMargin, 0.0, want[iu]);
   }
+  // Where an obstacle holds a point back, its shortfall from the bump tapers off along the
+  // path at kSlope per metre, so its neighbours are held back too (no kinks into the
+  // inflation); in free space the bump is whole.
   const double step = length / n;
-  for (std::size_t i = 1; i < offset.size(); ++i) offset[i] = std::min(offset[i], offset[i - 1] + kSlope * step);
-  for (std::size_t i = offset.size() - 1; i-- > 0;) offset[i] = std::min(offset[i], offset[i + 1] + kSlope * step);
+  std::vector<double> shortfall(at.size());
+  for (std::size_t i = 0; i < at.size(); ++i) shortfall[i] = want[i] - offset[i];
+  for (std::size_t i = 1; i < at.size(); ++i) shortfall[i] = std::max(shortfall[i], shortfall[i - 1] - kSlope * step);
+  for (std::size_t i = at.size() - 1; i-- > 0;) shortfall[i] = std::max(shortfall[i], shortfall[i + 1] - kSlope * step);
+  for (std::size_t i = 0; i < at.size(); ++i) offset[i] = std::max(0.0, want[i] - shortfall[i]);
   std::vector<Eigen::Vector2d> out(at.size());
   for (std::size_t i = 0; i < at.size(); ++i) out[i] = at[i] + offset[i] * normal[i];
   out.front() = path.front();

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdio>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "core/safetensors.h"
@@ -361,6 +362,47 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   EXPECT_EQ(empty.rc, 3) << empty.out;
   EXPECT_NE(empty.out.find("no .bvh files"), std::string::npos) << empty.out;
   EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+// APD is over samples of one input. Two takes of the same sofa that start in different places
+// are two inputs (as two benchmark scenes that each have a "sofa"), not one group.
+TEST(Cli, EvalDiversityPairsOnlySamplesOfTheSameInput) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  test::TempDir dir;
+  const fs::path src = test::shared_dir() / "data/samp";
+  fs::create_directories(dir / "gen/motions");
+  fs::copy(src / "objects", dir / "gen/objects");
+  for (const auto& [take, as] : std::vector<std::pair<std::string, std::string>>{
+           {"sofa002", "a_0"}, {"sofa002", "a_1"}, {"sofa005", "b_0"}})
+    for (const char* ext : {".bvh", ".json"})
+      fs::copy_file(src / "motions" / (take + ext), dir / "gen/motions" / (as + ext));
+  copy_samp_subset(dir / "ref");
+  CliRun r = run("-q eval --reference " + (dir / "ref").string() + " --generated " + (dir / "gen").string() + " --json");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const nlohmann::json g = nlohmann::json::parse(r.out)["generated"];
+  // One group: the two copies of sofa002 (identical: no diversity); sofa005 (the same sofa,
+  // another start; all three succeed) is alone.
+  ASSERT_EQ(g["success_rate"].get<double>(), 1.0) << g;
+  EXPECT_EQ(g["apd_groups"], 1) << g;
+  EXPECT_EQ(g["apd_trajectory_cm"].get<double>(), 0.0) << g;
+  EXPECT_EQ(g["apd_motion"].get<double>(), 0.0) << g;
+  // The table: the reference (every take its own input) has no APD, shown as "-", not 0.
+  const CliRun t = run("-q eval --reference " + (dir / "ref").string() + " --generated " + (dir / "gen").string());
+  ASSERT_EQ(t.rc, 0) << t.out;
+  std::istringstream lines(t.out);
+  std::string line, apd_t, inputs;
+  while (std::getline(lines, line)) {
+    if (line.rfind("  APD trajectory", 0) == 0) apd_t = line;
+    if (line.rfind("  APD inputs", 0) == 0) inputs = line;
+  }
+  std::istringstream at(apd_t), in(inputs);
+  std::string w1, w2, ref, gen;
+  at >> w1 >> w2 >> ref >> gen;
+  EXPECT_EQ(ref, "-") << t.out;
+  EXPECT_EQ(gen, "0.00") << t.out;
+  in >> w1 >> w2 >> ref >> gen;
+  EXPECT_EQ(ref, "0") << t.out;
+  EXPECT_EQ(gen, "1") << t.out;
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include "collision/body.h"
 #include "collision/penetration.h"
 #include "core/error.h"
+#include "diffusion/rng.h"
 #include "motion/bvh.h"
 #include "motion/foot_contact.h"
 #include "motion/metrics.h"
@@ -348,6 +349,38 @@ TEST(Generate, AWanderingGuidePathStaysInFreeSpaceAndKeepsItsEnds) {
   EXPECT_GT(toward_wall, 0);  // some wander toward the wall, as far as it may
   EXPECT_EQ(wander_path(path, map, 0.0, 9, 1), path);  // no jitter: the A* path
   EXPECT_EQ(wander_path({{0, 0}, {0.5, 0}}, map, 0.3, 9, 1), (std::vector<Eigen::Vector2d>{{0, 0}, {0.5, 0}}));
+}
+
+// In free space the wander is the whole bump of its draw, however short the leg: a 2.5 m leg
+// with jitter 1 m wanders up to its amplitude (a fixed cap on the slope held such bumps to
+// ⅝ m at the middle, so a wider jitter hardly widened the samples' spread).
+TEST(Generate, AWanderInFreeSpaceIsTheWholeBump) {
+  InflatedMap map;
+  map.map.geom.origin = Eigen::Vector2d(-3.013, -3.017);
+  map.map.geom.cell = 0.05;
+  map.map.geom.width = 180;
+  map.map.geom.height = 120;  // z -3 .. 3: room for a bump of 1.6 m either side
+  map.map.blocked.assign(map.map.geom.size(), 0);
+  const std::vector<Eigen::Vector2d> path = {{0, 0}, {2.5, 0}};
+  int whole = 0, large = 0;
+  for (std::uint64_t stream = 0; stream < 40; ++stream) {
+    const double amplitude = 1.0 * counter_normal(9, stream, 0),
+                 skew = std::clamp(counter_normal(9, stream, 1), -1.5, 1.5);
+    double want = 0;
+    for (int i = 0; i <= 100; ++i) {
+      const double u = i / 100.0;
+      want = std::max(want, std::abs(amplitude) * std::pow(std::sin(M_PI * u), 2) * (1.0 + 0.5 * skew * (2.0 * u - 1.0)));
+    }
+    if (want + kWanderMargin > 2.9) continue;
+    const std::vector<Eigen::Vector2d> w = wander_path(path, map, 1.0, 9, stream);
+    double peak = 0;
+    for (const auto& p : w) peak = std::max(peak, std::abs(p.y()));
+    EXPECT_NEAR(peak, want, 0.02 + 0.02 * want) << "stream " << stream << ", amplitude " << amplitude;
+    whole += std::abs(peak - want) <= 0.02 + 0.02 * want;
+    large += want > 0.8;
+  }
+  EXPECT_GE(whole, 35);
+  EXPECT_GE(large, 5);  // the draws include bumps wider than the old cap
 }
 
 // Best of N: --keep K writes the K best of the samples drawn, ranked (successful first, then
