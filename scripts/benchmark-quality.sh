@@ -21,7 +21,8 @@
 #            network's motion as is (`--raw`, the same seeds).
 # Writes OUT/benchmark.md and OUT/benchmark.json (OUT=out/benchmark); RECORD=1 also copies
 # them to docs/benchmark/latest.{md,json} and appends the table to docs/benchmark/history.md.
-# Needs jq and ../shared/data. About 20 minutes on 2 cores with the defaults.
+# Needs jq and ../shared/data. About 40 minutes on 2 cores with the defaults (LEVELS="0.5 1.0":
+# 26 minutes on an AVX2 AMD EPYC, 2026-12-20).
 #   Usage: [LEVELS="0.25 0.5 0.75 1.0"] [SETS="holdout cluttered"] [RECORD=1] \
 #          scripts/benchmark-quality.sh [BUILD_DIR] [SAMPLES] [STEPS] [-- extra generate flags]
 set -euo pipefail
