@@ -95,6 +95,22 @@ generate_scene() {
   "$W" -q generate "$sc" -o "$out/$name" --samples "$N" --steps "$STEPS" --guidance "$s" --seed 1 \
     "${start[@]}" "$@" "${EXTRA[@]}"
 }
+# generate_all SET DIR [flags...]: every scene of $scenes into DIR/NAME, each sample also
+# copied to DIR/all (the folder `waymark eval` reads).
+generate_all() {
+  local set=$1 out=$2 label=${3:-}
+  shift 2
+  mkdir -p "$out/all"
+  for sc in $scenes; do
+    echo "benchmark: s=$s $set $sc${label:+, $label}" >&2
+    generate_scene "$sc" "$set" "$out" "$@"
+    for f in "$out/$name"/sample_*.bvh; do
+      b=$(basename "$f" .bvh)
+      cp "$f" "$out/all/${name}_$b.bvh"
+      cp "${f%.bvh}.json" "$out/all/${name}_$b.json"
+    done
+  done
+}
 
 rows="[]"
 add_row() { rows=$(jq -c --argjson r "$1" '. + [$r]' <<< "$rows"); }
@@ -116,17 +132,8 @@ add_row "$(jq -cn --argjson a "$real" --argjson e "$self" '{s: "real", set: "hol
 for s in $LEVELS; do
   for set in $SETS; do
     dir=$OUT/s$s/$set
-    mkdir -p "$dir/all"
     if [ "$set" = holdout ]; then scenes=$(for t in $HOLD; do echo "$OUT/scenes/$t.json"; done); else scenes=$CLUTTERED; fi
-    for sc in $scenes; do
-      echo "benchmark: s=$s $set $sc" >&2
-      generate_scene "$sc" "$set" "$dir"
-      for f in "$dir/$name"/sample_*.bvh; do
-        b=$(basename "$f" .bvh)
-        cp "$f" "$dir/all/${name}_$b.bvh"
-        cp "${f%.bvh}.json" "$dir/all/${name}_$b.json"
-      done
-    done
+    generate_all "$set" "$dir"
     stats=$(summarize "$dir")
     secs=$(jq -s '(map(.timings_ms.total) | add) / (map(.samples | length) | add) / 1000' "$dir"/*/report.json)
     per=$([ "$set" = holdout ] && pe_real "$dir" || echo null)
@@ -158,16 +165,7 @@ for s in $LEVELS; do
         below_floor_pct: $a.floor, foot_sliding_cm: $a.slide}')"
       # The network's motion as is (`--raw`: no contact cleanup, no pose fitting) from the
       # same seeds, so the goals on raw motion (foot sliding) are measured by the same code.
-      mkdir -p "$dir-raw/all"
-      for sc in $scenes; do
-        echo "benchmark: s=$s $set $sc, --raw" >&2
-        generate_scene "$sc" "$set" "$dir-raw" --raw
-        for f in "$dir-raw/$name"/sample_*.bvh; do
-          b=$(basename "$f" .bvh)
-          cp "$f" "$dir-raw/all/${name}_$b.bvh"
-          cp "${f%.bvh}.json" "$dir-raw/all/${name}_$b.json"
-        done
-      done
+      generate_all "$set" "$dir-raw" --raw
       raw=$(summarize "$dir-raw")
       rper=$([ "$set" = holdout ] && pe_real "$dir-raw" || echo null)
       rev=$("$W" -q eval --reference "$SAMP" --generated "$dir-raw/all" --json)
