@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct TakeEval {
-  std::string object;  // the input's key (load_set)
+  std::string input;  // the input it answers, for APD: object name @ start (load_set)
   std::vector<GlobalPose> poses;
   std::vector<Root> roots;
   std::vector<ActionWeights> actions;
@@ -40,7 +40,7 @@ SetData load_set(const fs::path& dir, const EvalOptions& opt,
   parallel_chunks(r.takes.size(), opt.threads, [&](std::size_t b, std::size_t e, int) {
     for (std::size_t i = b; i < e; ++i) {
       TakeEval& t = set.takes[i];
-      t.object = r.takes[i].object ? r.takes[i].object->name : "";
+      t.input = r.takes[i].object ? r.takes[i].object->name : "";
       t.poses = forward_kinematics(r.takes[i].clip);
       t.fps = r.takes[i].clip.fps;
       t.roots = roots_of(t.poses);
@@ -48,7 +48,7 @@ SetData load_set(const fs::path& dir, const EvalOptions& opt,
       // motion's first frame is the scene's start). Two scenes with an object of the same name
       // (a sofa in each) are two inputs.
       if (!t.roots.empty())
-        t.object += "@" + std::to_string(std::lround(t.roots.front().position.x() * 100)) + "," +
+        t.input += "@" + std::to_string(std::lround(t.roots.front().position.x() * 100)) + "," +
                     std::to_string(std::lround(t.roots.front().position.y() * 100));
       t.actions = r.takes[i].actions;
       t.goal = r.takes[i].goal;
@@ -105,7 +105,7 @@ MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
     }
     if (out.success) {
       ++success;
-      groups[t.object].push_back(&t);
+      groups[t.input].push_back(&t);
     }
   }
   m.foot_sliding_cm = m.sliding_frames ? slide_sum / static_cast<double>(m.sliding_frames) : 0.0;

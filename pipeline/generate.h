@@ -71,9 +71,10 @@ struct GenerateOptions {
   // sideways from the A* path by a smooth bump, amplitude ~ N(0, path_jitter²) metres (zero at
   // the leg's ends and flat there, so starts, joins and the final steps onto an object keep
   // their direction), kept inside free space (pipeline/stages/legs.cpp). At s = 0.5 guided
-  // samples had 0.58 (held out) and 0.47 (cluttered) of the unguided trajectory diversity
-  // (APD_T) without it; with 1 m, 0.85 and 0.48, at fewer obstacle frames than with 0.3 m
-  // (docs/benchmark/history.md, 2026-12-20). 0: every sample follows the A* path, as in the paper.
+  // samples had 0.60 (held out) and 0.47 (cluttered) of the unguided trajectory diversity
+  // (APD_T) with 0.3 m, the earlier default and the earlier wander rule; with 1 m, 0.85 and
+  // 0.48 at as many obstacle frames (docs/benchmark/history.md, 2026-12-20). 0: every sample
+  // follows the A* path, as in the paper.
   double path_jitter = 1.0;
   double temperature = 1.0;  // GPT code sampling
   std::uint64_t seed = 0;

@@ -452,7 +452,7 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
                   "sideways from the A* path, inside free space (0 = every sample follows the A* path, as in the paper)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 2.0));
-  gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup)");
+  gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup, no pelvis placed on the anchor, no seated feet)");
   gen->add_option("--toe-roll", go.foot.max_toe_roll_deg,
                   "Contact cleanup: a planted foot rolls about its toe with the generated foot's pitch, by at most "
                   "this many degrees (0: flat)")

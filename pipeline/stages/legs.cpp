@@ -80,9 +80,7 @@ double arc_length_at(const std::vector<Eigen::Vector2d>& path, const Eigen::Vect
   }
   return at;
 }
-}  // namespace
 
-namespace {
 // `path` resampled at n + 1 points evenly spaced along it.
 std::vector<Eigen::Vector2d> resample_evenly(const std::vector<Eigen::Vector2d>& path, int n) {
   const double length = path_length(path);
@@ -101,7 +99,6 @@ std::vector<Eigen::Vector2d> resample_evenly(const std::vector<Eigen::Vector2d>&
   }
   return at;
 }
-
 }  // namespace
 
 std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& path, const InflatedMap& map, double jitter,
