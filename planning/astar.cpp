@@ -72,7 +72,7 @@ void AStar::sift_down(std::size_t i) {
   heap_pos_[static_cast<std::size_t>(e.node)] = static_cast<int>(i);
 }
 
-AStarResult AStar::search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal) {
+AStarResult AStar::search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal, const float* extra_cost) {
   AStarResult res;
   if (!grid.free(start.x(), start.y()) || !grid.free(goal.x(), goal.y())) return res;
   reset(grid.width, grid.height);
@@ -116,7 +116,8 @@ AStarResult AStar::search(const GridView& grid, Eigen::Vector2i start, Eigen::Ve
       if (k >= 4 && (blocked[cur + dx[k]] || blocked[cur + dy[k] * pw])) continue;
       Node& nn = nodes_[static_cast<std::size_t>(nb)];
       if (nn.state == closed) continue;
-      const double g = g0 + (k >= 4 ? kSqrt2 : 1.0);
+      double g = g0 + (k >= 4 ? kSqrt2 : 1.0);
+      if (extra_cost) g += extra_cost[static_cast<std::size_t>(cy + dy[k] - 1) * grid.width + (cx + dx[k] - 1)];
       const bool seen = nn.state == open;
       if (seen && g >= nn.g) continue;
       nn.g = g;

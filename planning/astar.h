@@ -18,14 +18,18 @@ struct GridView {
 
 struct AStarResult {
   bool found = false;
-  double length = 0;                   // in cells
+  double length = 0;                   // in cells (with an extra cost: the path's cost)
   std::vector<Eigen::Vector2i> cells;  // start .. goal, (x, y)
   std::size_t expanded = 0;            // nodes taken off the open list
 };
 
 class AStar {
  public:
-  AStarResult search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal);
+  // `extra_cost`, when given (width * height, row-major, each ≥ 0), is added for entering a
+  // cell, in cells: a path keeps away from costly cells where it can at little extra length.
+  // The heuristic stays the octile distance (admissible), so the path is still optimal.
+  AStarResult search(const GridView& grid, Eigen::Vector2i start, Eigen::Vector2i goal,
+                     const float* extra_cost = nullptr);
 
  private:
   // Per cell: 16 bytes, so a 512 × 512 search touches 4 MB; the heap holds its own keys so

@@ -1,5 +1,6 @@
 #include "planning/smoothing.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -20,6 +21,9 @@ bool line_of_sight(const GridView& grid, const Eigen::Vector2d& a, const Eigen::
   const double tdx = sx ? std::abs(1.0 / d.x()) : inf, tdy = sy ? std::abs(1.0 / d.y()) : inf;
   const int steps = std::abs(x1 - x) + std::abs(y1 - y);
   for (int i = 0; i < steps + 2 && !(x == x1 && y == y1); ++i) {
+    // The next crossing is at or past b: b lies on the boundary of the cell reached (an end
+    // on a cell's lower edge or corner, reached from above), and every cell up to it is free.
+    if (std::min(tmx, tmy) >= 1.0) return true;
     if (std::abs(tmx - tmy) < 1e-12) {
       if (!grid.free(x + sx, y) || !grid.free(x, y + sy)) return false;
       x += sx;

@@ -1,4 +1,5 @@
 // The plans of the samples (one per anchor candidate used) and the legs they make.
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -6,6 +7,7 @@
 #include "core/error.h"
 #include "diffusion/rng.h"
 #include "motion/stage_layout.h"
+#include "planning/astar.h"
 #include "planning/smoothing.h"
 #include "pipeline/stages/stages.h"
 
@@ -57,6 +59,8 @@ constexpr double kNearAnchorMargin = 0.15;
 constexpr std::size_t kMinLeaveMilestones = 4;
 // Seconds per milestone (kSegment frames at 30 fps).
 constexpr double kMilestoneSeconds = 2.0;
+// A guide path this much longer than the plan's gets more milestones.
+constexpr double kMoreMilestonesStretch = 1.15;
 }  // namespace
 
 int hold_milestones(double hold_s) {
@@ -98,6 +102,103 @@ std::vector<Eigen::Vector2d> resample_evenly(const std::vector<Eigen::Vector2d>&
     at[static_cast<std::size_t>(i)] = path[seg - 1] + f * (path[seg] - path[seg - 1]);
   }
   return at;
+}
+// The detour of a wander (a bump of over kDetourMinBump metres) that obstacles hold back to
+// under kDetourHeld of its peak: a
+// route round the far side of the obstacle, through the point past it along the peak's
+// normal with the most clearance (the search ends at the first with kDetourVia beyond the
+// body radius, or at the end of the free stretch; under kWanderMargin: no way through,
+// further than kDetourReach: none either). The route is A* on the inflated map with a cost
+// for cells near its blocked edge (kDetourCost cells per cell at the edge, falling off as the
+// square of the clearance deficit to 0 at kDetourSoft beyond the body radius), so it keeps
+// to the middle of the free space it takes; string pulling shortcuts only where the segment
+// keeps kDetourPull beyond the body radius. Refused: a route longer than kDetourStretch × the
+// path, or one whose new part (points over kDetourOffPlan from the path) passes closer than
+// kDetourGap beyond the body radius to an obstacle — a motion squeezing through a gap the plan
+// did not need hits its sides (measured in docs/benchmark/history.md, 2026-12-20).
+constexpr double kDetourMinBump = 0.2, kDetourHeld = 0.5, kDetourVia = 0.2, kDetourReach = 2.5, kDetourSoft = 0.3, kDetourCost = 4.0,
+                 kDetourPull = 0.15, kDetourStretch = 1.8, kDetourOffPlan = 0.3, kDetourGap = 0.12;
+
+// The detour for `path` (evenly resampled as `at`, n + 1 points) held back at `from`, whose
+// normal towards the bump is `normal`; n + 1 evenly spaced points, or empty for none.
+std::vector<Eigen::Vector2d> detour_path(const std::vector<Eigen::Vector2d>& path, const std::vector<Eigen::Vector2d>& at,
+                                         const Eigen::Vector2d& from, const Eigen::Vector2d& normal,
+                                         const InflatedMap& map, int n) {
+  const GridGeometry2& g = map.map.geom;
+  if (map.clearance.size() != g.size()) return {};
+  auto clearance_at = [&](const Eigen::Vector2d& q) {
+    if (!g.contains(q)) return -1.0;
+    const Eigen::Vector2i c = g.cell_of(q);
+    return static_cast<double>(map.clearance[g.index(c.x(), c.y())]);
+  };
+  const GridView inflated{map.map.blocked.data(), g.width, g.height};
+  auto free_at = [&](const Eigen::Vector2d& q) {
+    if (!g.contains(q)) return false;
+    const Eigen::Vector2i c = g.cell_of(q);
+    return inflated.free(c.x(), c.y());
+  };
+  constexpr double kProbe = 0.02;
+  bool crossed = false;
+  double best = -1;
+  Eigen::Vector2d via;
+  for (double r = 0; r <= kDetourReach; r += kProbe) {
+    const Eigen::Vector2d q = from + r * normal;
+    const double c = clearance_at(q);
+    if (c < 0) break;
+    if (c < map.radius) {
+      if (best >= 0) break;  // the far side's free stretch has ended
+      crossed = true;
+    } else if (crossed && c > best) {
+      best = c;
+      via = q;
+      if (c >= map.radius + kDetourVia) break;
+    }
+  }
+  if (best < map.radius + kWanderMargin) return {};
+  // The route runs between the first and the last of the evenly spaced points that are free
+  // (a leg's path ends on its anchor, inside the object's inflation); before and after them,
+  // the path's own points.
+  std::size_t first_free = 0, last_free = at.size() - 1;
+  while (first_free < at.size() && !free_at(at[first_free])) ++first_free;
+  while (last_free > first_free && !free_at(at[last_free])) --last_free;
+  if (last_free <= first_free) return {};
+  std::vector<float> cost(g.size(), 0.0f);
+  std::vector<std::uint8_t> narrow(g.size(), 0);
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double deficit = std::max(0.0, (map.radius + kDetourSoft - map.clearance[i]) / kDetourSoft);
+    cost[i] = static_cast<float>(kDetourCost * deficit * deficit);
+    narrow[i] = map.clearance[i] < map.radius + kDetourPull;
+  }
+  AStar astar;
+  const Eigen::Vector2i a = g.cell_of(at[first_free]), v = g.cell_of(via), b = g.cell_of(at[last_free]);
+  const AStarResult to_via = astar.search(inflated, a, v, cost.data());
+  if (!to_via.found) return {};
+  const AStarResult from_via = astar.search(inflated, v, b, cost.data());
+  if (!from_via.found) return {};
+  // Each half pulled on its own, so the route keeps its via point.
+  const GridView pull_view{narrow.data(), g.width, g.height};
+  std::vector<Eigen::Vector2d> route(at.begin(), at.begin() + static_cast<std::ptrdiff_t>(first_free));
+  for (const Eigen::Vector2d& c : string_pull(pull_view, to_via.cells)) route.push_back(g.origin + g.cell * c);
+  const std::vector<Eigen::Vector2d> back = string_pull(pull_view, from_via.cells);
+  for (std::size_t i = 1; i < back.size(); ++i) route.push_back(g.origin + g.cell * back[i]);
+  route.insert(route.end(), at.begin() + static_cast<std::ptrdiff_t>(last_free) + 1, at.end());
+  route.front() = path.front();
+  route.back() = path.back();
+  if (path_length(route) > kDetourStretch * path_length(path)) return {};
+  std::vector<Eigen::Vector2d> out = resample_evenly(route, n);
+  out.front() = path.front();
+  out.back() = path.back();
+  for (std::size_t i = 1; i < out.size(); ++i)
+    if (free_at(out[i - 1]) && free_at(out[i]) &&
+        !line_of_sight(inflated, (out[i - 1] - g.origin) / g.cell, (out[i] - g.origin) / g.cell))
+      return {};
+  for (const Eigen::Vector2d& q : out) {
+    if (!free_at(q)) continue;
+    double off = 1e300;
+    for (const Eigen::Vector2d& p : at) off = std::min(off, (q - p).norm());
+    if (off > kDetourOffPlan && clearance_at(q) < map.radius + kDetourGap) return {};
+  }
+  return out;
 }
 }  // namespace
 
@@ -145,6 +246,12 @@ std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& pat
   for (std::size_t i = 1; i < at.size(); ++i) shortfall[i] = std::max(shortfall[i], shortfall[i - 1] - kSlope * step);
   for (std::size_t i = at.size() - 1; i-- > 0;) shortfall[i] = std::max(shortfall[i], shortfall[i + 1] - kSlope * step);
   for (std::size_t i = 0; i < at.size(); ++i) offset[i] = std::max(0.0, want[i] - shortfall[i]);
+  const std::size_t peak = static_cast<std::size_t>(std::max_element(want.begin(), want.end()) - want.begin());
+  if (want[peak] > kDetourMinBump && normal[peak].norm() > 0 &&
+      *std::max_element(offset.begin(), offset.end()) < kDetourHeld * want[peak]) {
+    std::vector<Eigen::Vector2d> d = detour_path(path, at, at[peak], normal[peak], map, n);
+    if (!d.empty()) return d;
+  }
   std::vector<Eigen::Vector2d> out(at.size());
   for (std::size_t i = 0; i < at.size(); ++i) out[i] = at[i] + offset[i] * normal[i];
   out.front() = path.front();
@@ -236,16 +343,38 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
           L.path = w;
           const double length = path_length(pl.path);
           const int n = static_cast<int>(w.size()) - 1;
-          for (std::size_t k = 1; k + 1 < L.guide.size(); ++k) {
-            GuideMilestone& m = L.guide[k];
-            if ((m.position - L.anchor).norm() < 1e-9) continue;  // a hold at the anchor stays
-            const double x = std::clamp(arc_length_at(pl.path, m.position) / length * n, 0.0, static_cast<double>(n));
+          // Each walking milestone's arc fraction along the plan's path (the hold's stay at
+          // the anchor). A route much longer than the plan's (a detour) gets more milestones,
+          // at the same fractions interpolated, so they stay as far apart as the plan's: the
+          // motion keeps its pace and follows the route's corners.
+          const auto hold = static_cast<std::size_t>(L.hold);
+          std::vector<double> f;
+          for (std::size_t k = hold; k < L.guide.size(); ++k)
+            f.push_back(std::clamp(arc_length_at(pl.path, L.guide[k].position) / length, 0.0, 1.0));
+          f.front() = 0;
+          f.back() = 1;
+          const double stretch = path_length(w) / length;
+          const std::size_t walking = f.size();
+          std::size_t more = walking;
+          if (stretch > kMoreMilestonesStretch)
+            more = std::clamp<std::size_t>(static_cast<std::size_t>(std::lround((walking - 1) * stretch)) + 1, walking,
+                                           static_cast<std::size_t>(kMaxMilestones) - hold);
+          std::vector<GuideMilestone> walk(more);
+          walk.front() = L.guide[hold];
+          walk.back() = L.guide.back();
+          for (std::size_t j = 1; j + 1 < more; ++j) {
+            const double at = static_cast<double>(j) * (walking - 1) / (more - 1);
+            const auto lo = std::min(walking - 2, static_cast<std::size_t>(at));
+            const double frac = f[lo] + (at - lo) * (f[lo + 1] - f[lo]);
+            const double x = frac * n;
             const int i = std::min(n - 1, static_cast<int>(x));
             const auto iu = static_cast<std::size_t>(i);
             const Eigen::Vector2d d = w[iu + 1] - w[iu];
-            m.position = w[iu] + (x - i) * d;
-            if (d.norm() > 1e-9) m.facing_deg = facing_deg_of(d.normalized());
+            walk[j].position = w[iu] + (x - i) * d;
+            walk[j].facing_deg = d.norm() > 1e-9 ? facing_deg_of(d.normalized()) : L.guide[hold + lo].facing_deg;
           }
+          L.guide.resize(hold);
+          L.guide.insert(L.guide.end(), walk.begin(), walk.end());
         }
       }
       L.K = static_cast<int>(L.guide.size());

@@ -176,8 +176,12 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
 // (2u − 1)) metres at arc fraction u, amplitude and b drawn from N(0, jitter²) and N(0, 1) by
 // (seed, stream); each point moves only as far as the inflated map is free along its normal
 // (less kWanderMargin), and a point's shortfall from the bump tapers off to its neighbours at
-// ½ m per metre; in free space the bump is whole. The ends stay. Paths shorter than 1 m, or
-// whose wandered points lose sight of each other on the inflated map, come back as they were.
+// ½ m per metre; in free space the bump is whole. A bump held back to under half its peak
+// takes a detour instead, when there is one: an A* route round the far side of the obstacle
+// that holds it back (legs.cpp, detour_path). The ends stay. Paths shorter than 1 m, or whose
+// wandered points lose sight of each other on the inflated map, come back as they were.
+// make_legs gives a guide path over 1.15 × the plan's length more milestones, as far apart
+// as the plan's.
 constexpr double kWanderMargin = 0.05;
 std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& path, const InflatedMap& map, double jitter,
                                          std::uint64_t seed, std::uint64_t stream);

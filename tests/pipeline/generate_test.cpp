@@ -22,6 +22,7 @@
 #include "motion/metrics.h"
 #include "motion/representation.h"
 #include "motion/rotation.h"
+#include "motion/stage_layout.h"
 #include "pipeline/reports.h"
 #include "pipeline/stages/stages.h"
 #include "test_util.h"
@@ -381,6 +382,68 @@ TEST(Generate, AWanderInFreeSpaceIsTheWholeBump) {
   }
   EXPECT_GE(whole, 35);
   EXPECT_GE(large, 5);  // the draws include bumps wider than the old cap
+}
+
+// A room 8 × 6 m with a crate on each side of a 4 m path, 0.25 m clear of it: every large
+// bump is held back to almost nothing, so the wander goes round the far side of the crate
+// on its side (a detour). With the crates reaching the room's walls there is no far side;
+// with a wall 0.66 m beyond each crate the far side is a gap the body fits through with
+// under 0.12 m to spare: in both the path stays between the crates.
+enum class FarSide { Open, None, Narrow };
+InflatedMap crates_beside_a_path(FarSide far) {
+  WalkableMap w;
+  w.geom.origin = Eigen::Vector2d(-2.0, -3.0);
+  w.geom.cell = 0.05;
+  w.geom.width = 160;
+  w.geom.height = 120;
+  w.blocked.assign(w.geom.size(), 0);
+  for (int row = 0; row < w.geom.height; ++row)
+    for (int col = 0; col < w.geom.width; ++col) {
+      const Eigen::Vector2d c = w.geom.centre(col, row);
+      const double side = std::abs(c.y());
+      const bool crate = c.x() > 1.4 && c.x() < 2.6 && side > 0.5 && (far == FarSide::None || side < 1.2);
+      const bool wall = far == FarSide::Narrow && side > 1.2 + 0.66;
+      w.blocked[w.geom.index(col, row)] = crate || wall;
+    }
+  return inflate(w, 0.25);
+}
+
+TEST(Generate, AWanderHeldBackByAnObstacleGoesRoundItsFarSide) {
+  const InflatedMap map = crates_beside_a_path(FarSide::Open), walls = crates_beside_a_path(FarSide::None),
+                    narrow = crates_beside_a_path(FarSide::Narrow);
+  const std::vector<Eigen::Vector2d> path = {{0, 0}, {4, 0}};
+  auto free_at = [](const InflatedMap& m, const Eigen::Vector2d& q) {
+    const Eigen::Vector2i c = m.map.geom.cell_of(q);
+    return m.map.geom.contains(q) && !m.map.is_blocked(c.x(), c.y());
+  };
+  auto between_the_crates = [](const std::vector<Eigen::Vector2d>& w, std::uint64_t stream) {
+    for (const auto& p : w) {
+      if (p.x() > 1.4 && p.x() < 2.6) {
+        EXPECT_LT(std::abs(p.y()), 0.5) << "stream " << stream;
+      }
+    }
+  };
+  int detours = 0, tried = 0;
+  for (std::uint64_t stream = 0; stream < 30; ++stream) {
+    if (std::abs(counter_normal(4, stream, 0)) < 0.6) continue;  // a small bump may pass between the crates
+    ++tried;
+    const std::vector<Eigen::Vector2d> w = wander_path(path, map, 1.0, 4, stream);
+    ASSERT_GE(w.size(), 2u);
+    EXPECT_EQ(w.front(), path.front());
+    EXPECT_EQ(w.back(), path.back());
+    double far = 0;
+    for (const auto& p : w) {
+      EXPECT_TRUE(free_at(map, p)) << "stream " << stream << " at " << p.transpose();
+      if (p.x() > 1.4 && p.x() < 2.6) far = std::max(far, std::abs(p.y()));
+    }
+    EXPECT_LE(path_length(w), 1.8 * 4.0 + 1e-9);
+    // Round the far side: past the crate (1.2 m) and its body radius.
+    detours += far > 1.2 + 0.25;
+    between_the_crates(wander_path(path, walls, 1.0, 4, stream), stream);
+    between_the_crates(wander_path(path, narrow, 1.0, 4, stream), stream);
+  }
+  EXPECT_GE(tried, 10);
+  EXPECT_GE(detours, tried - 1);
 }
 
 // Best of N: --keep K writes the K best of the samples drawn, ranked (successful first, then
@@ -784,6 +847,54 @@ TEST(Generate, SamplesShareOnePlanningMapAndEveryPlanningStageIsTimed) {
     ASSERT_EQ(alone.legs.size(), shared.legs.size());
     for (std::size_t l = 0; l < alone.legs.size(); ++l) EXPECT_EQ(alone.legs[l].path, shared.legs[l].path);
   }
+}
+
+// A guide path that takes a detour (over 1.15 × the plan's path) gets more milestones, as far
+// apart as the plan's, so the motion keeps its pace and follows the route; one that only
+// wanders keeps the plan's count. In stool_corner, 10 samples at seed 1 take detours.
+TEST(Generate, ADetourGetsMoreMilestonesAsFarApartAsThePlans) {
+  const Scene scene = load_scene((test::source_dir() / "bench/scenes/stool_corner.json").string());
+  GenerateOptions o;
+  o.samples = 10;
+  o.seed = 1;
+  const SamplePlans sp = plan_samples(scene, o, nullptr);
+  const Vec pose = Vec::Zero(kPoseDim);
+  std::vector<InteractionPoses> poses(static_cast<std::size_t>(o.samples));
+  for (std::size_t s = 0; s < poses.size(); ++s) poses[s].assign(sp.plans[sp.sample_plan[s]].tasks.size(), pose);
+  const std::vector<Leg> legs = make_legs(sp, poses, std::nullopt, pose, o);
+  int detours = 0, wanders = 0;
+  for (const Leg& L : legs) {
+    const ScenePlan& p = sp.plans[sp.sample_plan[static_cast<std::size_t>(L.sample)]];
+    const Leg* plan_leg = nullptr;  // the same leg of the first sample of that plan (no wander)
+    for (const Leg& M : legs)
+      if (sp.sample_plan[static_cast<std::size_t>(M.sample)] == sp.sample_plan[static_cast<std::size_t>(L.sample)] &&
+          M.sample < L.sample && M.index == L.index && M.path == p.legs[static_cast<std::size_t>(L.index)].path) {
+        plan_leg = &M;
+        break;
+      }
+    if (!plan_leg || L.path == plan_leg->path) continue;
+    const double stretch = path_length(L.path) / path_length(plan_leg->path);
+    const int walking = L.K - L.hold, plan_walking = plan_leg->K - plan_leg->hold;
+    auto widest = [](const Leg& leg) {
+      double w = 0;
+      for (std::size_t k = static_cast<std::size_t>(leg.hold) + 1; k < leg.guide.size(); ++k)
+        w = std::max(w, (leg.guide[k].position - leg.guide[k - 1].position).norm());
+      return w;
+    };
+    if (stretch > 1.15) {
+      ++detours;
+      EXPECT_GT(walking, plan_walking) << "sample " << L.sample << " leg " << L.index << " stretch " << stretch;
+      EXPECT_LE(L.K, kMaxMilestones);
+      if (L.K < kMaxMilestones) {
+        EXPECT_LT(widest(L), 1.3 * widest(*plan_leg)) << "sample " << L.sample;
+      }
+    } else {
+      ++wanders;
+      EXPECT_EQ(walking, plan_walking) << "sample " << L.sample << " leg " << L.index;
+    }
+  }
+  EXPECT_GE(detours, 2);
+  EXPECT_GE(wanders, 1);
 }
 
 TEST(Generate, WithoutGuidanceTheLengthHeadChoosesK) {

@@ -55,6 +55,30 @@ TEST(AStar, UnreachableOrBlockedEndsAreNotFound) {
   EXPECT_TRUE(a.search(g.view(), {3, 0}, {4, 2}).found);  // arrays reused after a failure
 }
 
+// An extra cost per cell entered: the path leaves a costly band when going round it is
+// cheaper, its cost is the length plus the costs entered, and no cost changes nothing.
+TEST(AStar, ExtraCostKeepsThePathOffCostlyCells) {
+  Grid g({".........", ".........", ".........", "........."});
+  AStar a;
+  const AStarResult plain = a.search(g.view(), {0, 0}, {8, 0});
+  ASSERT_TRUE(plain.found);
+  EXPECT_NEAR(plain.length, 8, 1e-12);
+  std::vector<float> cost(9 * 4, 0.0f);
+  for (int x = 2; x <= 6; ++x) cost[static_cast<std::size_t>(x)] = 3.0f;  // row 0, columns 2..6
+  const AStarResult r = a.search(g.view(), {0, 0}, {8, 0}, cost.data());
+  ASSERT_TRUE(r.found);
+  for (const Eigen::Vector2i& c : r.cells) EXPECT_EQ(cost[static_cast<std::size_t>(c.y()) * 9 + c.x()], 0.0f);
+  EXPECT_NEAR(r.length, 6 + 2 * std::sqrt(2.0), 1e-12);  // up one row, along it, back down
+  // Dearer detours than the band: straight through it.
+  std::vector<float> everywhere(9 * 4, 3.0f);
+  const AStarResult through = a.search(g.view(), {0, 0}, {8, 0}, everywhere.data());
+  ASSERT_TRUE(through.found);
+  EXPECT_EQ(through.cells.size(), 9u);
+  EXPECT_NEAR(through.length, 8 + 8 * 3.0, 1e-9);
+  std::vector<float> none(9 * 4, 0.0f);
+  EXPECT_EQ(a.search(g.view(), {0, 0}, {8, 0}, none.data()).cells, plain.cells);
+}
+
 // Every `stride`-th scenario (the files list 10 per path-length bucket, so every bucket is
 // still checked).
 void check_map(const std::string& name, std::size_t default_stride = 1) {

@@ -26,6 +26,18 @@ TEST(LineOfSight, BlockedCellsAndExactCornersStopIt) {
   EXPECT_FALSE(line_of_sight(e.view(), {0.5, 0.5}, {1.5, 1.5}));
 }
 
+// An end exactly on a cell's lower edge or corner, reached from above (the cell floor(b)
+// names lies beyond the segment's last cell): in sight when the cells it passes are free.
+TEST(LineOfSight, EndsOnCellBoundariesReachedFromAbove) {
+  Grid g({"....", "....", "....", "...."});
+  EXPECT_TRUE(line_of_sight(g.view(), {0.37, 2.3}, {2.0, 1.0}));  // corner, going −y
+  EXPECT_TRUE(line_of_sight(g.view(), {3.5, 3.5}, {2.0, 2.0}));   // corner, diagonally
+  EXPECT_TRUE(line_of_sight(g.view(), {1.5, 3.2}, {1.5, 1.0}));   // lower edge
+  Grid b({"....", ".#..", "....", "...."});
+  EXPECT_FALSE(line_of_sight(b.view(), {1.5, 3.2}, {1.5, 1.0}));  // its last cell, (1,1), is blocked
+  EXPECT_FALSE(line_of_sight(b.view(), {0.37, 2.3}, {2.0, 1.0}));  // passes (1,1)
+}
+
 TEST(StringPull, StraightensPathsAndKeepsThemFree) {
   Grid g({"..........", "..........", "....##....", "....##....", "..........", ".........."});
   AStar a;
