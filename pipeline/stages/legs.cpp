@@ -103,21 +103,21 @@ std::vector<Eigen::Vector2d> resample_evenly(const std::vector<Eigen::Vector2d>&
   }
   return at;
 }
+
 // The detour of a wander (a bump of over kDetourMinBump metres) that obstacles hold back to
-// under kDetourHeld of its peak: a
-// route round the far side of the obstacle, through the point past it along the peak's
-// normal with the most clearance (the search ends at the first with kDetourVia beyond the
-// body radius, or at the end of the free stretch; under kWanderMargin: no way through,
-// further than kDetourReach: none either). The route is A* on the inflated map with a cost
-// for cells near its blocked edge (kDetourCost cells per cell at the edge, falling off as the
-// square of the clearance deficit to 0 at kDetourSoft beyond the body radius), so it keeps
-// to the middle of the free space it takes; string pulling shortcuts only where the segment
-// keeps kDetourPull beyond the body radius. Refused: a route longer than kDetourStretch × the
-// path, or one whose new part (points over kDetourOffPlan from the path) passes closer than
-// kDetourGap beyond the body radius to an obstacle — a motion squeezing through a gap the plan
-// did not need hits its sides (measured in docs/benchmark/history.md, 2026-12-20).
-constexpr double kDetourMinBump = 0.2, kDetourHeld = 0.5, kDetourVia = 0.2, kDetourReach = 2.5, kDetourSoft = 0.3, kDetourCost = 4.0,
-                 kDetourPull = 0.15, kDetourStretch = 1.8, kDetourOffPlan = 0.3, kDetourGap = 0.12;
+// under kDetourHeld of its peak: a route round the far side of the obstacle, through the
+// point past it along the peak's normal with the most clearance (the search ends at the first
+// with kDetourVia beyond the body radius, or at the end of the free stretch; under
+// kWanderMargin: no way through; none within kDetourReach: no detour). The route is A* on the
+// inflated map with a cost for cells near its blocked edge (kDetourCost cells per cell at the
+// edge, falling off as the square of the clearance deficit to 0 at kDetourSoft beyond the body
+// radius), so it keeps to the middle of the free space it takes; string pulling shortcuts only
+// where the segment keeps kDetourPull beyond the body radius. Refused: a route longer than
+// kDetourStretch × the path, or one whose new part (points over kDetourOffPlan from the path)
+// comes closer than kDetourGap beyond the body radius to an obstacle — a motion squeezing
+// through a gap the plan did not need hits its sides (docs/benchmark/history.md, 2026-12-20).
+constexpr double kDetourMinBump = 0.2, kDetourHeld = 0.5, kDetourVia = 0.2, kDetourReach = 2.5, kDetourSoft = 0.3;
+constexpr double kDetourCost = 4.0, kDetourPull = 0.15, kDetourStretch = 1.8, kDetourOffPlan = 0.3, kDetourGap = 0.12;
 
 // The detour for `path` (evenly resampled as `at`, n + 1 points) held back at `from`, whose
 // normal towards the bump is `normal`; n + 1 evenly spaced points, or empty for none.
