@@ -73,10 +73,10 @@ struct GenerateOptions {
   // their direction), kept inside free space (pipeline/stages/legs.cpp). At s = 0.5 guided
   // samples had 0.60 (held out) and 0.47 (cluttered) of the unguided trajectory diversity
   // (APD_T) with 0.3 m, the earlier default and the earlier wander rule; with 1 m, 0.85 and
-  // 0.48 at as many obstacle frames; a bump the furniture holds back taking a detour round
-  // the far side of the obstacle (with more milestones), 0.98 and 0.82 at 2.80 % obstacle
-  // frames (docs/benchmark/history.md, 2026-12-20). 0: every sample follows the A* path, as
-  // in the paper.
+  // 0.48 at as many obstacle frames; with a bump the furniture holds back taking a detour
+  // round the far side of the obstacle, and guide paths over 1.15 × the plan's given more
+  // milestones, 0.89 and 0.82 at 2.80 % obstacle frames (docs/benchmark/history.md,
+  // 2026-12-20). 0: every sample follows the A* path, as in the paper.
   double path_jitter = 1.0;
   double temperature = 1.0;  // GPT code sampling
   std::uint64_t seed = 0;

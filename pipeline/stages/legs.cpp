@@ -344,9 +344,9 @@ std::vector<Leg> make_legs(const SamplePlans& plans, const std::vector<Interacti
           const double length = path_length(pl.path);
           const int n = static_cast<int>(w.size()) - 1;
           // Each walking milestone's arc fraction along the plan's path (the hold's stay at
-          // the anchor). A route much longer than the plan's (a detour) gets more milestones,
-          // at the same fractions interpolated, so they stay as far apart as the plan's: the
-          // motion keeps its pace and follows the route's corners.
+          // the anchor). A guide path over kMoreMilestonesStretch × the plan's (a detour, or a
+          // wide wander) gets more milestones, at the same fractions interpolated, so they stay
+          // as far apart as the plan's: the motion keeps its pace and follows the route's corners.
           const auto hold = static_cast<std::size_t>(L.hold);
           std::vector<double> f;
           for (std::size_t k = hold; k < L.guide.size(); ++k)
