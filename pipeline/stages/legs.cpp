@@ -85,6 +85,14 @@ double arc_length_at(const std::vector<Eigen::Vector2d>& path, const Eigen::Vect
   return at;
 }
 
+// Whether the floor point q (x, z) lies on the map in a free cell of the inflated map.
+bool free_on(const InflatedMap& map, const Eigen::Vector2d& q) {
+  const GridGeometry2& g = map.map.geom;
+  if (!g.contains(q)) return false;
+  const Eigen::Vector2i c = g.cell_of(q);
+  return !map.map.is_blocked(c.x(), c.y());
+}
+
 // `path` resampled at n + 1 points evenly spaced along it.
 std::vector<Eigen::Vector2d> resample_evenly(const std::vector<Eigen::Vector2d>& path, int n) {
   const double length = path_length(path);
@@ -132,11 +140,7 @@ std::vector<Eigen::Vector2d> detour_path(const std::vector<Eigen::Vector2d>& pat
     return static_cast<double>(map.clearance[g.index(c.x(), c.y())]);
   };
   const GridView inflated{map.map.blocked.data(), g.width, g.height};
-  auto free_at = [&](const Eigen::Vector2d& q) {
-    if (!g.contains(q)) return false;
-    const Eigen::Vector2i c = g.cell_of(q);
-    return inflated.free(c.x(), c.y());
-  };
+  auto free_at = [&](const Eigen::Vector2d& q) { return free_on(map, q); };
   constexpr double kProbe = 0.02;
   bool crossed = false;
   double best = -1;
@@ -207,11 +211,7 @@ std::vector<Eigen::Vector2d> wander_path(const std::vector<Eigen::Vector2d>& pat
   const double length = path_length(path);
   if (path.size() < 2 || length < 1.0 || jitter <= 0) return path;
   const GridGeometry2& g = map.map.geom;
-  auto free_at = [&](const Eigen::Vector2d& q) {
-    if (!g.contains(q)) return false;
-    const Eigen::Vector2i c = g.cell_of(q);
-    return !map.map.is_blocked(c.x(), c.y());
-  };
+  auto free_at = [&](const Eigen::Vector2d& q) { return free_on(map, q); };
   // The skew keeps the bump on one side of the path (its factor stays between ¼ and 1¾).
   const double amplitude = jitter * counter_normal(seed, stream, 0),
                skew = std::clamp(counter_normal(seed, stream, 1), -1.5, 1.5);

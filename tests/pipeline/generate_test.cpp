@@ -849,10 +849,10 @@ TEST(Generate, SamplesShareOnePlanningMapAndEveryPlanningStageIsTimed) {
   }
 }
 
-// A guide path that takes a detour (over 1.15 × the plan's path) gets more milestones, as far
-// apart as the plan's, so the motion keeps its pace and follows the route; one that only
-// wanders keeps the plan's count. In stool_corner, 10 samples at seed 1 take detours.
-TEST(Generate, ADetourGetsMoreMilestonesAsFarApartAsThePlans) {
+// A guide path over 1.15 × the plan's path (a detour, or a wide wander) gets more milestones,
+// as far apart as the plan's, so the motion keeps its pace and follows the route; a shorter
+// one keeps the plan's count. In stool_corner, 10 samples at seed 1 take detours.
+TEST(Generate, ALongGuidePathGetsMoreMilestonesAsFarApartAsThePlans) {
   const Scene scene = load_scene((test::source_dir() / "bench/scenes/stool_corner.json").string());
   GenerateOptions o;
   o.samples = 10;
@@ -862,7 +862,7 @@ TEST(Generate, ADetourGetsMoreMilestonesAsFarApartAsThePlans) {
   std::vector<InteractionPoses> poses(static_cast<std::size_t>(o.samples));
   for (std::size_t s = 0; s < poses.size(); ++s) poses[s].assign(sp.plans[sp.sample_plan[s]].tasks.size(), pose);
   const std::vector<Leg> legs = make_legs(sp, poses, std::nullopt, pose, o);
-  int detours = 0, wanders = 0;
+  int longer = 0, shorter = 0;
   for (const Leg& L : legs) {
     const ScenePlan& p = sp.plans[sp.sample_plan[static_cast<std::size_t>(L.sample)]];
     const Leg* plan_leg = nullptr;  // the same leg of the first sample of that plan (no wander)
@@ -882,19 +882,19 @@ TEST(Generate, ADetourGetsMoreMilestonesAsFarApartAsThePlans) {
       return w;
     };
     if (stretch > 1.15) {
-      ++detours;
+      ++longer;
       EXPECT_GT(walking, plan_walking) << "sample " << L.sample << " leg " << L.index << " stretch " << stretch;
       EXPECT_LE(L.K, kMaxMilestones);
       if (L.K < kMaxMilestones) {
         EXPECT_LT(widest(L), 1.3 * widest(*plan_leg)) << "sample " << L.sample;
       }
     } else {
-      ++wanders;
+      ++shorter;
       EXPECT_EQ(walking, plan_walking) << "sample " << L.sample << " leg " << L.index;
     }
   }
-  EXPECT_GE(detours, 2);
-  EXPECT_GE(wanders, 1);
+  EXPECT_GE(longer, 2);
+  EXPECT_GE(shorter, 1);
 }
 
 TEST(Generate, WithoutGuidanceTheLengthHeadChoosesK) {
