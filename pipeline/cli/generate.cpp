@@ -515,6 +515,9 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_option("--radius", go.plan.body_radius, "Body radius for the path planner in metres")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  gen->add_option("--spacing", go.plan.milestones.spacing, "Guide milestone spacing along the planned path in metres")
+      ->capture_default_str()
+      ->check(CLI::Range(0.3, 5.0));
   gen->add_flag("--json", o->json, "Print the per-sample summary as JSON");
   commands.push_back({gen, [o, &g, io] {
                         if (!o->manifest.empty()) return run_generate_batch(*o, g, io.out, io.err);

@@ -567,6 +567,30 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
 // between tasks move like the rest of the motion (no root faster than people walk: SAMP's
 // roots never exceed 1.2 m/s; these 3 samples: ≤ 1.8 m/s, a brisk walk) and hit obstacles no more than
 // the walking frames do; each task's object is the target only during its own frames.
+// --spacing sets the guide milestones' spacing as `plan --spacing` does: the approach leg
+// takes the plan's milestones at that spacing (more of them at 1.0 m than at the default
+// 1.5 m), and a spacing the planner cannot use is refused.
+TEST(Generate, SpacingSetsTheGuideMilestonesAsPlanDoes) {
+  test::TempDir dir;
+  ASSERT_EQ(run("-q plan " + example("cluttered_room") + " -o " + (dir / "p15").string()).rc, 0);
+  ASSERT_EQ(run("-q plan " + example("cluttered_room") + " -o " + (dir / "p10").string() + " --spacing 1.0").rc, 0);
+  const nlohmann::json p15 = nlohmann::json::parse(test::read_text(dir / "p15/plan.json"));
+  const nlohmann::json p10 = nlohmann::json::parse(test::read_text(dir / "p10/plan.json"));
+  ASSERT_GT(p10["legs"][0]["milestones"].size(), p15["legs"][0]["milestones"].size());
+  for (const auto& [name, plan] : {std::pair{"g15", &p15}, std::pair{"g10", &p10}}) {
+    const std::string extra = std::string("--samples 1 --steps 2 --path-jitter 0") +
+                              (std::string(name) == "g10" ? " --spacing 1.0" : "");
+    const CliRun r = run("-q " + gen_args(example("cluttered_room"), dir / name, extra));
+    ASSERT_EQ(r.rc, 0) << r.out;
+    const nlohmann::json m = nlohmann::json::parse(test::read_text(dir / name / "sample_000.json"));
+    EXPECT_EQ(m["legs"][0]["milestones"].size(), (*plan)["legs"][0]["milestones"].size()) << name;
+  }
+  const CliRun bad = run("-q " + gen_args(example("cluttered_room"), dir / "bad", "--spacing 0.1"));
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.out.find("--spacing"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "bad"));
+}
+
 TEST(Generate, AChainStartsSeatedReachesEveryTaskAndJoinsItsLegsSmoothly) {
   test::TempDir dir;
   const CliRun r = run(gen_args(example("chain_room"), dir / "out", "--samples 3 --seed 1"));
