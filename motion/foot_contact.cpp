@@ -43,10 +43,18 @@ GlobalPose rest_pose(const Skeleton& skeleton) {
   return forward_kinematics(skeleton, rest);
 }
 
+// The toe joint's height above the floor where real feet stand (m): SAMP's standing feet
+// (ankle slower than 0.1 m/s, at most 14 cm up, pelvis above 0.8 m; 54k foot-frames) have it
+// at −1.3 cm (median; 10th–90th percentile −1.9 to +0.8 cm): the mocap's toe joint is at the
+// sole, not above it. Until 2026-12-20 this was +3 cm, and every plant stood 4.4 cm higher
+// than a real foot does (knees bent to reach): the cleanup applied to SAMP's own takes moved
+// their FD by 5.9, legs 5.0 (docs/benchmark/history.md).
+constexpr double kStandingToeHeight = -0.013;
+
 // The ankle's height above the floor when the foot stands flat: its drop to the toe joint in
-// the rest pose, plus the toe joint's own height above the sole.
+// the rest pose, plus the toe joint's height where real feet stand.
 double standing_ankle_height(const GlobalPose& rest) {
-  return std::max(0.06, rest.position[kLeftAnkle].y() - rest.position[kLeftFoot].y() + 0.03);
+  return std::max(0.03, rest.position[kLeftAnkle].y() - rest.position[kLeftFoot].y() + kStandingToeHeight);
 }
 
 // The ankle-to-toe direction of the rest pose (world).
@@ -199,8 +207,8 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     return std::hypot(d.x(), d.z());
   };
   auto can_plant = [&](int side, int t) { return low(side, t) && t - lifted[static_cast<std::size_t>(side)] >= o.min_swing_frames; };
-  // A plant is on the floor, the foot flat: the ankle at its standing height, the foot turned
-  // only about the vertical (generated stance feet float up to 10 cm and tilt).
+  // A plant is on the floor, the foot level: the ankle at a real standing foot's height, the
+  // toe pitched as in the rest pose (generated stance feet float up to 10 cm and tilt).
   const GlobalPose rest = rest_pose(clip.skeleton);
   const double ankle_height = standing_ankle_height(rest);
   auto plant = [&](int side, int t) {
@@ -257,7 +265,7 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     tr.weight.assign(static_cast<std::size_t>(n), 0.0);
     tr.target.assign(static_cast<std::size_t>(n), Eigen::Vector3d::Zero());
     tr.rotation.assign(static_cast<std::size_t>(n), Eigen::Quaterniond::Identity());
-    // The foot's rotation about the vertical only: its toe direction kept on the floor plane.
+    // The ankle-to-toe vector of the rest pose: a foot standing flat.
     const Eigen::Vector3d toe_rest = rest_toe_direction(rest, side);
     // How far (radians) an ankle-to-toe vector points below the floor plane.
     auto toe_pitch = [](const Eigen::Vector3d& d) { return std::atan2(-d.y(), std::hypot(d.x(), d.z())); };
@@ -265,21 +273,24 @@ FootLockReport lock_foot_contacts(MotionClip& clip, const std::vector<std::array
     const bool roll = o.max_toe_roll_deg > 0 || o.max_heel_roll_deg > 0;
     const Eigen::Vector3d heel_rest =
         Eigen::Vector3d(0, -ankle_height, 0) - kHeelBehindAnkle * Eigen::Vector3d(toe_rest.x(), 0, toe_rest.z()).normalized();
-    auto flat = [&](const Eigen::Quaterniond& q) {
+    // A planted foot level: its toe pitched as in the rest pose (flat), its turn about the
+    // vertical and its roll about its own length kept as generated. (Turned about the vertical
+    // only, as until 2026-12-20, the cleanup of SAMP's own takes moved their legs' FD by 1.1 more.)
+    auto level = [&](const Eigen::Quaterniond& q) {
       const Eigen::Vector3d d = q * toe_rest;
-      if (std::hypot(d.x(), d.z()) < 1e-6) return q;
-      const double yaw = std::atan2(d.x(), d.z()) - std::atan2(toe_rest.x(), toe_rest.z());
-      return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()));
+      const Eigen::Vector3d across = Eigen::Vector3d::UnitY().cross(d);
+      if (across.norm() < 1e-6) return q;
+      return Eigen::Quaterniond(Eigen::AngleAxisd(rest_pitch - toe_pitch(d), across.normalized())) * q;
     };
     auto raw_rotation = [&](int t) {
       return Eigen::Quaterniond(poses[static_cast<std::size_t>(t)].rotation[static_cast<std::size_t>(kAnkle[side])]);
     };
-    // The plant: the foot flat, turned about the vertical as it was when the plant began
-    // (the first frame's foot exactly as the start pose has it). It rolls where the generated
+    // The plant: the foot level (flat in pitch, turned and rolled as it was when the plant
+    // began; the first frame's foot exactly as the start pose has it). It rolls where the generated
     // foot pitches: toes down (the heel rising before a step) about its toe joint, so the toe
     // stays where it stands and the ankle rises with the heel; toes up (the heel striking)
     // about its heel (FootLockOptions::max_toe_roll_deg, max_heel_roll_deg).
-    auto held_of = [&](const Lock& l) { return l.first > 0 ? flat(raw_rotation(l.first)) : raw_rotation(0); };
+    auto held_of = [&](const Lock& l) { return l.first > 0 ? level(raw_rotation(l.first)) : raw_rotation(0); };
     auto planted = [&](const Lock& l, const Eigen::Quaterniond& held, int t) {
       std::pair<Eigen::Vector3d, Eigen::Quaterniond> out{l.at, held};
       Eigen::Vector3d across = Eigen::Vector3d::UnitY().cross(held * toe_rest);

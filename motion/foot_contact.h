@@ -3,7 +3,8 @@
 // feet are scheduled together so that while the feet are low someone stands (a slow foot
 // plants; while no foot stands the slower low one does; a plant ends when its foot lifts,
 // moves while the other stands, or is dragged too far). A plant starts flat on the floor (the
-// ankle at its standing height, the foot turned only about the vertical) and rolls about its
+// ankle at a real standing foot's height, the toe pitched as in the rest pose, the foot's turn
+// and roll as generated) and rolls about its
 // toe or heel with the generated foot's pitch; the swing between two plants of a foot is made
 // anew and clears the floor; each leg is solved by two-bone IK (hip–knee–ankle, the knee
 // keeping its side). Plants no step joins blend in and out over a few frames. Only hip, knee

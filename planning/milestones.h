@@ -18,7 +18,11 @@ struct GuideMilestone {
 };
 
 struct MilestoneOptions {
-  double spacing = 1.5;
+  // 1.0 m; the paper's code has 1.5 m. SAMP's people walk 0.91 m in a milestone's 60 frames
+  // (median over the 60-frame windows that move over 0.3 m; 75th percentile 1.18 m): at 1.5 m
+  // every guided leg walked faster than three quarters of the data. Benchmark (issue 14,
+  // 2026-12-20, docs/benchmark/history.md): held-out FD 41.0 -> 38.2, foot sliding 0.114 -> 0.075.
+  double spacing = 1.0;
   double prune_radius = 0.5;
   double merge_radius = 0.5;
   int min_count = 3;

@@ -20,7 +20,7 @@ namespace {
 
 struct PlanCliOptions {
   std::string scene, out_dir, movingai_map, movingai_scen;
-  double voxel = 0.05, radius = 0.25, spacing = 1.5;
+  double voxel = 0.05, radius = 0.25, spacing = 1.0;
   int anchor = 0;
   bool json = false;
 };
@@ -122,9 +122,9 @@ void add_plan(CLI::App& app, const GlobalOptions& g, const Io& io, std::vector<C
   plan->add_option("--radius", po->radius, "Body radius for inflation in metres")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  plan->add_option("--spacing", po->spacing, "Guide milestone spacing in metres")
+  plan->add_option("--spacing", po->spacing, "Guide milestone spacing along the planned path in metres")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(0.3, 5.0));
   plan->add_option("--anchor", po->anchor, "Which anchor candidate to approach (0 = best)")->capture_default_str();
   plan->add_flag("--json", po->json, "Print plan.json to stdout as one line");
   plan->add_option("--movingai", po->movingai_map, "Moving AI .map file (benchmark mode)");

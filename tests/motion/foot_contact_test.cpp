@@ -5,7 +5,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 
+#include "motion/bvh.h"
 #include "motion/metrics.h"
+#include "test_util.h"
 
 
 namespace waymark {
@@ -13,7 +15,8 @@ namespace {
 
 Eigen::Matrix3d rot_x(double deg) { return Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
 
-// A standing pose with both knees a little bent (hips flexed forward, knees back).
+// A standing pose with both knees a little bent (hips flexed forward, knees back), the feet
+// flat with the toe joints where real standing feet have them (SAMP: 1.3 cm below the floor).
 PoseFrame bent_pose(const Skeleton& sk) {
   PoseFrame p;
   for (auto& r : p.local) r.setIdentity();
@@ -21,7 +24,7 @@ PoseFrame bent_pose(const Skeleton& sk) {
   p.local[kLeftKnee] = p.local[kRightKnee] = rot_x(35);
   p.local[kLeftAnkle] = p.local[kRightAnkle] = rot_x(-15);
   const GlobalPose g = forward_kinematics(sk, p);
-  p.root.y() = -std::min(g.position[kLeftFoot].y(), g.position[kLeftAnkle].y()) + 0.03;
+  p.root.y() = -std::min(g.position[kLeftFoot].y(), g.position[kLeftAnkle].y()) - 0.013;
   return p;
 }
 
@@ -223,8 +226,9 @@ TEST(FootContact, GlidingFeetTakeTurnsStandingAndSwingAboveTheFloor) {
       if (last >= 0 && standing != last) ++switches;
       last = standing;
     }
-    // Feet stay above the floor: the toes at most 1 cm into it.
-    EXPECT_GT(std::min(after[tu].position[kLeftFoot].y(), after[tu].position[kRightFoot].y()), -0.01) << t;
+    // Feet stay on the floor: the toe joints at most 2 cm into it (the floor band of the
+    // penetration report; real standing feet have them 1.3 cm below it).
+    EXPECT_GT(std::min(after[tu].position[kLeftFoot].y(), after[tu].position[kRightFoot].y()), -0.02) << t;
   }
   EXPECT_LE(nobody, n / 10);
   EXPECT_GE(switches, 5);  // left, right, left, ...
@@ -430,6 +434,53 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
   for (std::size_t t : {139u, 161u}) EXPECT_EQ(some.frames[t].local[kLeftKnee], raw.frames[t].local[kLeftKnee]) << t;
   for (std::size_t t : {140u, 150u, 160u}) EXPECT_EQ(some.frames[t].local[kLeftKnee], whole.frames[t].local[kLeftKnee]) << t;
   EXPECT_NE(some.frames[150].local[kLeftKnee], raw.frames[150].local[kLeftKnee]);
+}
+
+// Real people need no cleanup: applied to SAMP's own takes (every label on, as the shipped
+// models' labels are), the cleanup leaves a standing foot where it stood and the legs nearly
+// as they were. Until 2026-12-20 every plant stood 4.4 cm higher than a real foot does and
+// was turned about the vertical only: standing ankles moved 4.0 cm on average and the legs'
+// joints turned 14.0° (now 1.8 cm, 8.2°); SAMP's FD against itself became 5.9 (now 3.0).
+TEST(FootContact, RealMocapKeepsItsStandingFeetAndLegs) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(test::shared_dir() / "data/samp/motions"))
+    if (e.path().extension() == ".bvh") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 70u);
+  double ankle_moved = 0, leg_turned = 0;
+  std::size_t standing = 0, leg_frames = 0;
+  for (std::size_t i = 0; i < files.size(); i += 4) {  // 38 takes, every kind of object
+    const MotionClip raw = read_bvh(files[i]).clip;
+    MotionClip clean = raw;
+    const std::vector<std::array<double, kContacts>> labels(raw.size(), {1, 1, 1, 1, 1});
+    lock_foot_contacts(clean, labels, 0.0);
+    const std::vector<GlobalPose> a = forward_kinematics(raw), b = forward_kinematics(clean);
+    for (std::size_t t = 1; t + 1 < raw.size(); ++t) {
+      for (int j : {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle}) {
+        leg_turned += Eigen::AngleAxisd(Eigen::Quaterniond(raw.frames[t].local[static_cast<std::size_t>(j)]).inverse() *
+                                        Eigen::Quaterniond(clean.frames[t].local[static_cast<std::size_t>(j)]))
+                          .angle();
+        ++leg_frames;
+      }
+      for (int j : {kLeftAnkle, kRightAnkle}) {
+        const auto ju = static_cast<std::size_t>(j);
+        const Eigen::Vector3d d = a[t + 1].position[ju] - a[t - 1].position[ju];
+        const bool stands = std::hypot(d.x(), d.z()) * raw.fps / 2 < 0.1 && a[t].position[ju].y() < 0.14 &&
+                            a[t].position[kPelvis].y() > 0.8;
+        if (!stands) continue;
+        ankle_moved += (b[t].position[ju] - a[t].position[ju]).norm();
+        ++standing;
+      }
+    }
+  }
+  ASSERT_GT(standing, 5000u);
+  ankle_moved /= static_cast<double>(standing);
+  leg_turned = leg_turned / static_cast<double>(leg_frames) * 180.0 / M_PI;
+  std::cout << "standing ankles moved " << ankle_moved * 100 << " cm on average over " << standing
+            << " foot-frames; leg joints turned " << leg_turned << " deg on average\n";
+  EXPECT_LT(ankle_moved, 0.025);
+  EXPECT_LT(leg_turned, 11.0);
 }
 
 }  // namespace

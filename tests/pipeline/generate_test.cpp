@@ -568,18 +568,18 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
 // roots never exceed 1.2 m/s; these 3 samples: ≤ 1.8 m/s, a brisk walk) and hit obstacles no more than
 // the walking frames do; each task's object is the target only during its own frames.
 // --spacing sets the guide milestones' spacing as `plan --spacing` does: the approach leg
-// takes the plan's milestones at that spacing (more of them at 1.0 m than at the default
-// 1.5 m), and a spacing the planner cannot use is refused.
+// takes the plan's milestones at that spacing (more of them at the default 1.0 m than at the
+// paper's 1.5 m), and a spacing the planner cannot use is refused.
 TEST(Generate, SpacingSetsTheGuideMilestonesAsPlanDoes) {
   test::TempDir dir;
-  ASSERT_EQ(run("-q plan " + example("cluttered_room") + " -o " + (dir / "p15").string()).rc, 0);
-  ASSERT_EQ(run("-q plan " + example("cluttered_room") + " -o " + (dir / "p10").string() + " --spacing 1.0").rc, 0);
+  ASSERT_EQ(run("-q plan " + example("cluttered_room") + " -o " + (dir / "p15").string() + " --spacing 1.5").rc, 0);
+  ASSERT_EQ(run("-q plan " + example("cluttered_room") + " -o " + (dir / "p10").string()).rc, 0);
   const nlohmann::json p15 = nlohmann::json::parse(test::read_text(dir / "p15/plan.json"));
   const nlohmann::json p10 = nlohmann::json::parse(test::read_text(dir / "p10/plan.json"));
   ASSERT_GT(p10["legs"][0]["milestones"].size(), p15["legs"][0]["milestones"].size());
   for (const auto& [name, plan] : {std::pair{"g15", &p15}, std::pair{"g10", &p10}}) {
     const std::string extra = std::string("--samples 1 --steps 2 --path-jitter 0") +
-                              (std::string(name) == "g10" ? " --spacing 1.0" : "");
+                              (std::string(name) == "g15" ? " --spacing 1.5" : "");
     const CliRun r = run("-q " + gen_args(example("cluttered_room"), dir / name, extra));
     ASSERT_EQ(r.rc, 0) << r.out;
     const nlohmann::json m = nlohmann::json::parse(test::read_text(dir / name / "sample_000.json"));
@@ -747,11 +747,13 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
   // -O1 under ASan; 39, then 108 since the action labels the plan knows changed this seed's
   // motion; 149 with the infilling model of 2026-12-18, whose gait the plant thresholds cut
   // more often: the plants shift by a frame, the report's sliding 0.268 against 0.262), the
-  // rest must not, and the report's figures agree (below).
+  // rest must not, and the report's figures agree (below). At the paper's milestone spacing
+  // (1.5 m), where these were measured: at the default 1.0 m this seed's legs have more
+  // milestones and the raw motion's rounding grows to 2.5 cm at worst.
   for (const char* flags : {"--raw", ""}) {
     const fs::path lo = dir / (std::string("low") + flags), hi = dir / (std::string("high") + flags);
-    ASSERT_EQ(run(gen_args((dir / "low.json").string(), lo, std::string("--seed 4 -q --steps 4 ") + flags)).rc, 0);
-    ASSERT_EQ(run(gen_args((dir / "high.json").string(), hi, std::string("--seed 4 -q --steps 4 ") + flags)).rc, 0);
+    ASSERT_EQ(run(gen_args((dir / "low.json").string(), lo, std::string("--seed 4 -q --steps 4 --spacing 1.5 ") + flags)).rc, 0);
+    ASSERT_EQ(run(gen_args((dir / "high.json").string(), hi, std::string("--seed 4 -q --steps 4 --spacing 1.5 ") + flags)).rc, 0);
     const MotionClip a = read_bvh(lo / "sample_000.bvh").clip, b = read_bvh(hi / "sample_000.bvh").clip;
     ASSERT_EQ(a.frames.size(), b.frames.size());
     const std::vector<GlobalPose> pa = forward_kinematics(a), pb = forward_kinematics(b);

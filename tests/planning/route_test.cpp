@@ -41,8 +41,12 @@ TEST(Route, ExamplePlansStayInFreeSpaceAndEndAtTheAnchor) {
       // line of sight on the inflated map.
       for (std::size_t i = 2; i + 1 < leg.path.size(); ++i)
         EXPECT_TRUE(line_of_sight(view, (leg.path[i - 1] - g.origin) / g.cell, (leg.path[i] - g.origin) / g.cell));
+      // At most the spacing apart, or that and the prune / merge radius where a point near
+      // the goal or the previous milestone was dropped.
+      const MilestoneOptions mo;
       for (std::size_t i = 1; i < leg.milestones.size(); ++i)
-        EXPECT_LE((leg.milestones[i].position - leg.milestones[i - 1].position).norm(), 1.5 + 1e-9);
+        EXPECT_LE((leg.milestones[i].position - leg.milestones[i - 1].position).norm(),
+                  mo.spacing + std::max(mo.prune_radius, mo.merge_radius) + 1e-9);
     }
     const Eigen::Vector2d anchor(plan.first_task().anchor.position.x(), plan.first_task().anchor.position.z());
     EXPECT_NEAR((plan.legs[0].path.back() - anchor).norm(), 0, 1e-9);
