@@ -1,5 +1,5 @@
 // The whole hierarchy (`waymark generate` without the output writing) on the bundled
-// cluttered room: one sample, 841 frames (approach of 7 milestones, leaving leg of 9 with its hold), with the shipped
+// cluttered room: one sample, 1,081 frames at the default 1.0 m milestone spacing (841 at 1.5 m), with the shipped
 // models, at several DDIM step counts. Per-stage times are counters (ms per run); peak_rss_mb is the process's peak
 // resident memory so far. Goal on a 2-core machine: ≤ 7.13 s per motion (the paper's GPU time), then ≤ 1.5 s. Run:
 // build/bench/bench_generate --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
