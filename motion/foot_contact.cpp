@@ -46,7 +46,7 @@ GlobalPose rest_pose(const Skeleton& skeleton) {
 // The toe joint's height above the floor where real feet stand (m): SAMP's standing feet
 // (ankle slower than 0.1 m/s, at most 14 cm up, pelvis above 0.8 m; 54k foot-frames) have it
 // at −1.3 cm (median; 10th–90th percentile −1.9 to +0.8 cm): the mocap's toe joint is at the
-// sole, not above it. Until 2026-12-20 this was +3 cm, and every plant stood 4.4 cm higher
+// sole, not above it. Until 2026-12-20 this was +3 cm, and every plant stood 4.5 cm higher
 // than a real foot does (knees bent to reach): the cleanup applied to SAMP's own takes moved
 // their FD by 5.9, legs 5.0 (docs/benchmark/history.md).
 constexpr double kStandingToeHeight = -0.013;

@@ -438,7 +438,7 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
 
 // Real people need no cleanup: applied to SAMP's own takes (every label on, as the shipped
 // models' labels are), the cleanup leaves a standing foot where it stood and the legs nearly
-// as they were. Until 2026-12-20 every plant stood 4.4 cm higher than a real foot does and
+// as they were. Until 2026-12-20 every plant stood 4.5 cm higher than a real foot does and
 // was turned about the vertical only: standing ankles moved 4.0 cm on average and the legs'
 // joints turned 14.0° (now 1.8 cm, 8.2°); SAMP's FD against itself became 5.9 (now 3.0).
 TEST(FootContact, RealMocapKeepsItsStandingFeetAndLegs) {
