@@ -562,11 +562,6 @@ TEST(Generate, ArmchairSamplesHaveTheMilestoneFrameStructureAndReachTheSeat) {
             0);
 }
 
-// A chain (issue 15): the bundled chain room starts seated on the chair, lies on the bed,
-// sits on the sofa and walks to the end. Every task is reached in every sample; the joins
-// between tasks move like the rest of the motion (no root faster than people walk: SAMP's
-// roots never exceed 1.2 m/s; these 3 samples: ≤ 1.8 m/s, a brisk walk) and hit obstacles no more than
-// the walking frames do; each task's object is the target only during its own frames.
 // --spacing sets the guide milestones' spacing as `plan --spacing` does: the approach leg
 // takes the plan's milestones at that spacing (more of them at the default 1.0 m than at the
 // paper's 1.5 m), and a spacing the planner cannot use is refused.
@@ -591,6 +586,11 @@ TEST(Generate, SpacingSetsTheGuideMilestonesAsPlanDoes) {
   EXPECT_FALSE(fs::exists(dir / "bad"));
 }
 
+// A chain (issue 15): the bundled chain room starts seated on the chair, lies on the bed,
+// sits on the sofa and walks to the end. Every task is reached in every sample; the joins
+// between tasks move like the rest of the motion (no root faster than people walk: SAMP's
+// roots never exceed 1.2 m/s; these 3 samples: ≤ 1.8 m/s, a brisk walk) and hit obstacles no more than
+// the walking frames do; each task's object is the target only during its own frames.
 TEST(Generate, AChainStartsSeatedReachesEveryTaskAndJoinsItsLegsSmoothly) {
   test::TempDir dir;
   const CliRun r = run(gen_args(example("chain_room"), dir / "out", "--samples 3 --seed 1"));
