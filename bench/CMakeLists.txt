@@ -23,3 +23,8 @@ if(WAYMARK_TRAINING)
   target_link_libraries(bench_engine PRIVATE waymark_training waymark_diffusion benchmark::benchmark)
   set_target_properties(bench_engine PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endif()
+
+# The contact cleanup applied to real takes (scripts/benchmark-cleanup.sh).
+add_executable(cleanup_real cleanup_real.cpp)
+target_link_libraries(cleanup_real PRIVATE waymark_motion)
+set_target_properties(cleanup_real PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

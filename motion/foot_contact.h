@@ -26,8 +26,11 @@ struct FootLockOptions {
   double max_height = 0.14;
   // It plants when it moves slower than this on the floor plane (m/s, central difference), or
   // when no foot stands and it is the slower one. The shipped models' labels are on for nearly
-  // every frame, so height and speed decide in practice.
-  double max_speed = 0.5;
+  // every frame, so height and speed decide in practice. 0.3 since 2026-12-21 (was 0.5):
+  // benchmark at s = 0.5, cluttered obstacle frames 2.22 → 1.76 %, FD about the same,
+  // sliding +0.02-0.03; on SAMP's own takes the cleanup changes FD 3.00 → 2.26
+  // (bench/cleanup_real.cpp).
+  double max_speed = 0.3;
   int blend_frames = 4;  // frames to blend into and out of a plant that no step joins
   // A step (the swing between two plants of a foot) takes at least this many frames: a plant
   // that would begin sooner begins later, where the foot is then.
