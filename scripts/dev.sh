@@ -22,22 +22,29 @@ case "$mode" in
   *) echo "usage: scripts/dev.sh demo|test" >&2; exit 2 ;;
 esac
 
-scripts/install-deps.sh
+# Each step says how long it took (the CI target is about 25 minutes on 2 cores).
+step() {
+  local start=$SECONDS
+  "$@"
+  echo "dev.sh: $* took $((SECONDS - start)) s (total $SECONDS s)"
+}
+
+step scripts/install-deps.sh
 werror=OFF
 if [ "$mode" = test ]; then werror=ON; fi
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_WERROR=$werror -DWAYMARK_TRAINING=ON
-cmake --build build -j "${WAYMARK_JOBS:-2}"
+step cmake --build build -j "${WAYMARK_JOBS:-2}"
 
 if [ "$mode" = demo ]; then
   build/waymark generate examples/cluttered_room/scene.json -o out/cluttered_room --samples 2
   build/waymark view out/cluttered_room
   echo "out/cluttered_room: view.html (open in a browser), sample_000.bvh (Blender), report.json, frames.csv, plan.svg"
 else
-  ctest --test-dir build -j "${WAYMARK_JOBS:-2}" --output-on-failure
+  step ctest --test-dir build -j "${WAYMARK_JOBS:-2}" --output-on-failure
   if [ "${WAYMARK_QUICK:-0}" != 1 ]; then
-    scripts/check-isa.sh
-    scripts/train-device.sh --self-test
-    if [ "${WAYMARK_SANITIZE_ALL:-0}" = 1 ]; then scripts/sanitize.sh; else scripts/sanitize.sh --libraries; fi
-    WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0 scripts/fuzz.sh "${WAYMARK_FUZZ_SECONDS:-10}"
+    step scripts/check-isa.sh
+    step scripts/train-device.sh --self-test
+    if [ "${WAYMARK_SANITIZE_ALL:-0}" = 1 ]; then step scripts/sanitize.sh; else step scripts/sanitize.sh --libraries; fi
+    WAYMARK_FUZZ_BUILD=build-asan FUZZ_REBUILD=0 step scripts/fuzz.sh "${WAYMARK_FUZZ_SECONDS:-10}"
   fi
 fi
