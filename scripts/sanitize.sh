@@ -35,15 +35,17 @@ fi
 # detect_leaks: LeakSanitizer too; halt_on_error: the first report ends the test.
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-# The Moving AI tests run every 10th of their 15,930 scenarios here (the same code paths).
-export WAYMARK_TEST_SCENARIO_STRIDE="${WAYMARK_TEST_SCENARIO_STRIDE:-10}"
+# The Moving AI tests run every 30th of their 15,930 scenarios here, and the tests that read
+# every SAMP take every 4th (the same code paths; 79 and 62 s under ASan before).
+export WAYMARK_TEST_SCENARIO_STRIDE="${WAYMARK_TEST_SCENARIO_STRIDE:-30}"
+export WAYMARK_TEST_TAKE_STRIDE="${WAYMARK_TEST_TAKE_STRIDE:-4}"
 # Left out here (they run in the main build): tests that only repeat, several times over,
 # runs other tests make once under the sanitizers too — the determinism repeats (generate,
 # view and check three times each; the same seed on one and two threads), the guidance
 # statistics (16 samples in the cluttered room: a check of the models, not of memory), best
 # of N (the same generate twice, 257 s under ASan), path guidance against milestones-only
 # (the same, 4 samples each: a check of the method; every generate test runs its code) and the
-# Moving AI CLI mode over all 1,000+ scenarios of a map (the A* tests run every 10th here).
+# Moving AI CLI mode over all 1,000+ scenarios of a map (the A* tests run every 30th here).
 # Under ASan they took 310 s of test time of 640; their code paths stay covered.
 exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Generate\.GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames|Generate\.KeepWritesTheBestSamplesOfTheBatchRanked|Generate\.PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames|Cli\.MovingAiModePrintsOneJsonLinePerScenario)"
 if [ $# -eq 0 ]; then set -- -E "$exclude"; fi

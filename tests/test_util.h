@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -40,6 +42,13 @@ inline CliRun run_shell(const std::string& command) {
 inline CliRun run_waymark(const std::string& args) { return run_shell(std::string(WAYMARK_BINARY) + " " + args); }
 inline fs::path shared_dir() { return WAYMARK_SHARED_DIR; }
 inline bool have_shared() { return fs::exists(shared_dir() / "data"); }
+// Tests that go over every SAMP take read every k-th under the sanitizers
+// (WAYMARK_TEST_TAKE_STRIDE, set by scripts/sanitize.sh): the same code paths in a fraction of
+// the time; the main build reads them all.
+inline std::size_t take_stride() {
+  const char* v = std::getenv("WAYMARK_TEST_TAKE_STRIDE");
+  return v ? static_cast<std::size_t>(std::max(1, std::atoi(v))) : 1;
+}
 
 // A fresh folder under the system temp dir, removed when the object dies.
 class TempDir {

@@ -209,7 +209,8 @@ TEST(Bvh, SampTakesRoundTripWithin10Micrometres) {
     if (e.path().extension() == ".bvh") files.push_back(e.path());
   std::sort(files.begin(), files.end());
   ASSERT_GE(files.size(), 70u);
-  for (const auto& p : files) {
+  for (std::size_t i = 0; i < files.size(); i += test::take_stride()) {
+    const auto& p = files[i];
     SCOPED_TRACE(p.filename().string());
     BvhImport im = read_bvh(p);
     EXPECT_EQ(im.naming, "names (smplx)");

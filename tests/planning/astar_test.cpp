@@ -79,8 +79,8 @@ TEST(AStar, ExtraCostKeepsThePathOffCostlyCells) {
   EXPECT_EQ(a.search(g.view(), {0, 0}, {8, 0}, none.data()).cells, plain.cells);
 }
 
-// Every `stride`-th scenario (the files list 10 per path-length bucket, so every bucket is
-// still checked).
+// Every `stride`-th scenario (the files list 10 per path-length bucket: at 10 every bucket is
+// still checked, at the sanitizers' 30 every third, short and long paths alike).
 void check_map(const std::string& name, std::size_t default_stride = 1) {
   const auto dir = test::shared_dir() / "data/movingai";
   MovingAiMap map = read_movingai_map(dir / name);
@@ -89,8 +89,8 @@ void check_map(const std::string& name, std::size_t default_stride = 1) {
   AStar a;
   std::size_t bad = 0;
   double worst = 0;
-  // Under the sanitizers (scripts/sanitize.sh) every k-th scenario: the same code, a tenth
-  // of the time.
+  // Under the sanitizers (scripts/sanitize.sh) every k-th scenario: the same code in a
+  // fraction of the time.
   const char* stride_env = std::getenv("WAYMARK_TEST_SCENARIO_STRIDE");
   const std::size_t stride = stride_env ? static_cast<std::size_t>(std::max(1, std::atoi(stride_env))) : default_stride;
   for (std::size_t i = 0; i < scen.size(); i += stride) {
