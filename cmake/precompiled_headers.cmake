@@ -24,6 +24,10 @@ if(WAYMARK_PCH_ACTIVE)
   foreach(t waymark_scene waymark_planning waymark_collision waymark_diffusion waymark_pipeline waymark_cli)
     target_precompile_headers(${t} REUSE_FROM waymark_motion)
   endforeach()
+  # diffusion/rng.cpp silences GCC 12's false "used uninitialized" in its AVX-512 intrinsics
+  # around its own Eigen include (see the file); a precompiled Eigen would come in before that,
+  # unsilenced, and fail the -Werror build for AVX-512 (scripts/check-isa.sh skylake-avx512).
+  set_source_files_properties(diffusion/rng.cpp TARGET_DIRECTORY waymark_diffusion PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
 
 # The test binaries (tests/CMakeLists.txt), called after they are defined.
