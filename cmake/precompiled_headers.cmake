@@ -6,8 +6,9 @@
 # read). GCC checks a precompiled header against each file's options and parses the headers
 # themselves where it does not fit: the result is the same either way, only slower. Left out:
 # the LibTorch trainer (its flags differ; a LibTorch header set takes 48 s to compile and saves
-# 11 s a file), the CGAL and OpenMesh files, and clang (the sanitizer and fuzzer build), which
-# refuses a reused header whose macros differ.
+# 11 s a file), the CGAL and OpenMesh files, and clang (the sanitizer and fuzzer build: clang is
+# stricter about a reused header's macros; per-target headers there, 357 s against 444 s for the
+# sanitizer step's targets, are measured but not yet adopted).
 set(WAYMARK_PCH_ACTIVE OFF)
 if(WAYMARK_PCH AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set(WAYMARK_PCH_ACTIVE ON)

@@ -36,7 +36,8 @@ fi
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # The Moving AI tests run every 30th of their 15,930 scenarios here, and the tests that read
-# every SAMP take every 4th (the same code paths; 79 and 62 s under ASan before).
+# every SAMP take every 4th (the same code paths; at 10th and every take they took 79 and 62 s under ASan in a CI run
+# beside other work, 19 and 11 s at these strides).
 export WAYMARK_TEST_SCENARIO_STRIDE="${WAYMARK_TEST_SCENARIO_STRIDE:-30}"
 export WAYMARK_TEST_TAKE_STRIDE="${WAYMARK_TEST_TAKE_STRIDE:-4}"
 # Left out here (they run in the main build): tests that only repeat, several times over,
