@@ -1,5 +1,6 @@
 #include "pipeline/evaluation.h"
 
+#include <functional>
 #include <map>
 #include <set>
 
@@ -83,7 +84,8 @@ SetData load_set(const fs::path& dir, const EvalOptions& opt,
   return set;
 }
 
-MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
+// Everything but FD, which evaluate() computes with the others in parallel.
+MotionSetMetrics metrics_of(const SetData& s) {
   MotionSetMetrics m;
   m.takes = s.takes.size();
   double slide_sum = 0;
@@ -114,7 +116,6 @@ MotionSetMetrics metrics_of(const SetData& s, const Gaussian& reference) {
     m.re_deg /= static_cast<double>(m.goal_takes);
   }
   m.success_rate = m.takes ? static_cast<double>(success) / static_cast<double>(m.takes) : 0.0;
-  m.fd = frechet_gaussian_distance(fit_gaussian(s.fd_rows), reference);
   // APD over successful takes of the same input (object and start), averaged over groups.
   double am = 0, at = 0, ap = 0;
   for (const auto& [obj, ts] : groups) {
@@ -175,33 +176,47 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
   stage("reading the reference " + reference.string());
   SetData ref = load_set(reference, opt, &rep.skipped);
   if (ref.fd_rows.rows() < 2) throw Error(reference.string() + ": too few frames for FD statistics");
-  const Gaussian g = fit_gaussian(ref.fd_rows);
   const bool same = fs::equivalent(reference, generated, ec);
   if (!same) stage("reading the generated motions " + generated.string());
   SetData gen = same ? ref : load_set(generated, opt, &rep.skipped);
   stage("metrics of " + std::to_string(ref.takes.size()) + " + " + std::to_string(gen.takes.size()) + " takes");
-  rep.reference = metrics_of(ref, g);
-  rep.generated = same ? rep.reference : metrics_of(gen, g);
-  // Floor for FD: the even takes against the odd takes of the reference.
+  rep.reference = metrics_of(ref);
+  rep.generated = same ? rep.reference : metrics_of(gen);
+  // The FDs (each an O(n³) solve at up to 1,807 dimensions, most of eval's time), one task each
+  // on the threads: each set against the reference, the floor (the even takes against the odd
+  // takes of the reference) and both by part.
+  std::vector<std::function<void()>> fds;
+  // (The reference against itself is 0.)
+  const Gaussian g = fit_gaussian(ref.fd_rows);
+  rep.reference.fd = 0.0;
+  if (!same) fds.push_back([&] { rep.generated.fd = frechet_gaussian_distance(fit_gaussian(gen.fd_rows), g); });
   std::vector<Eigen::Index> even, odd;
   for (Eigen::Index r = 0; r < ref.fd_rows.rows(); ++r)
     (ref.fd_take[static_cast<std::size_t>(r)] % 2 ? odd : even).push_back(r);
+  Eigen::MatrixXd a, b;
   if (even.size() > 1 && odd.size() > 1) {
-    Eigen::MatrixXd a(static_cast<Eigen::Index>(even.size()), kFdDim), b(static_cast<Eigen::Index>(odd.size()), kFdDim);
+    a.resize(static_cast<Eigen::Index>(even.size()), kFdDim);
+    b.resize(static_cast<Eigen::Index>(odd.size()), kFdDim);
     for (std::size_t i = 0; i < even.size(); ++i) a.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(even[i]);
     for (std::size_t i = 0; i < odd.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(odd[i]);
-    rep.fd_reference_halves = frechet_gaussian_distance(fit_gaussian(a), fit_gaussian(b));
-    for (const auto& [name, cols] : fd_part_columns()) {
-      FdPart part;
-      part.name = name;
-      part.dims = static_cast<int>(cols.size());
-      part.generated =
-          frechet_gaussian_distance(fit_gaussian(columns_of(gen.fd_rows, cols)), fit_gaussian(columns_of(ref.fd_rows, cols)));
-      part.reference_halves =
-          frechet_gaussian_distance(fit_gaussian(columns_of(a, cols)), fit_gaussian(columns_of(b, cols)));
-      rep.fd_parts.push_back(part);
+    fds.push_back([&] { rep.fd_reference_halves = frechet_gaussian_distance(fit_gaussian(a), fit_gaussian(b)); });
+    const auto parts = fd_part_columns();
+    rep.fd_parts.resize(parts.size());
+    for (std::size_t p = 0; p < parts.size(); ++p) {
+      rep.fd_parts[p].name = parts[p].first;
+      rep.fd_parts[p].dims = static_cast<int>(parts[p].second.size());
+      const std::vector<Eigen::Index> cols = parts[p].second;
+      fds.push_back([&, p, cols] {
+        rep.fd_parts[p].generated =
+            frechet_gaussian_distance(fit_gaussian(columns_of(gen.fd_rows, cols)), fit_gaussian(columns_of(ref.fd_rows, cols)));
+      });
+      fds.push_back([&, p, cols] {
+        rep.fd_parts[p].reference_halves =
+            frechet_gaussian_distance(fit_gaussian(columns_of(a, cols)), fit_gaussian(columns_of(b, cols)));
+      });
     }
   }
+  parallel_interleaved(fds.size(), opt.threads, [&](std::size_t i, int) { fds[i](); });
   return rep;
 }
 

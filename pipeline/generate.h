@@ -40,6 +40,10 @@ struct GenerateOptions {
   // benchmark (docs/benchmark/history.md, 2026-12-18, fifth session) at about twice the time:
   // 2.1 s per 720 frames on a 2-core AMD EPYC, over the 1.5 s goal, so 10 stays the default.
   int steps = 10;
+  // DDIM steps of the motion-infilling stage alone (0: `steps`). The infilling stage makes the
+  // body (all but the path), and is most of the time (683 of 1,281 ms for 1,081 frames).
+  int infill_steps = 0;
+  int infill_steps_or_default() const { return infill_steps > 0 ? infill_steps : steps; }
   // DDIM η of the path stages (milestone points, trajectory), as the paper's code: 1. With ε̂
   // from the network's x̂₀ (below), 0 lowered FD (held out 49.1 → 48.1 at s = 0.5) and foot
   // sliding (0.219 → 0.166) but raised the cluttered obstacle frames (2.29 → 2.86 %; 3.01 %

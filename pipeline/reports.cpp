@@ -240,6 +240,7 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
   return {{"samples", o.samples},
           {"keep", keep > 0 && keep < o.samples ? json(keep) : json(nullptr)},
           {"ddim_steps", o.steps},
+          {"infill_steps", o.infill_steps_or_default()},
           {"eta", o.eta},
           {"pose_eta", o.pose_eta},
           {"eps_from_prediction", o.eps_from_prediction},

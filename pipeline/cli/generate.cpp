@@ -428,6 +428,9 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
   gen->add_option("--steps", go.steps, "DDIM steps per diffusion stage")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
+  gen->add_option("--infill-steps", go.infill_steps, "DDIM steps of the motion-infilling stage (0: --steps)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
   gen->add_option("--eta", go.eta, "DDIM eta of the path stages, milestone points and trajectory (0 deterministic, 1 DDPM-like)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));

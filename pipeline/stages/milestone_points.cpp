@@ -132,7 +132,7 @@ void sample_milestone_points(const StageNetwork& net, std::vector<Leg>& legs, co
     if (o.guided && t >= o.t_stop) blend_towards(x0, guide_n, mask, o.guidance);
     blend_towards(x0, known_n, known_mask, 0.0);
   };
-  const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, B, kMaxMilestones, &pad, ids, o, inject, o.eta));
+  const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, B, kMaxMilestones, &pad, ids, o, inject, o.eta, o.steps));
 
   // Milestone roots: the start- and goal-relative predictions blended, the goal's weight
   // rising along the leg; the ends are the leg's own.

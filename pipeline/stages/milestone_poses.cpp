@@ -45,7 +45,7 @@ void sample_batch(const StageNetwork& net, std::vector<Leg>& legs, const std::ve
   Conditions c;
   c.prefix = {rows_of(start_pose, kPoseDim), rows_of(goal_pose, kPoseDim), rows_of(grid, kObjectGridValues)};
   c.frame = rows_of(frame, kFrameCondDim);
-  const RowMatrix x = sample_inpainted(net, c, B, kMaxMilestones, &pad, ids, fixed, mask, ctx.options);
+  const RowMatrix x = sample_inpainted(net, c, B, kMaxMilestones, &pad, ids, fixed, mask, ctx.options, ctx.options.steps);
   for (int b = 0; b < B; ++b) {
     Leg& L = legs[batch[static_cast<std::size_t>(b)]];
     for (int k = 0; k < L.K; ++k) L.milestone_poses.push_back(x.row(b * kMaxMilestones + k).cast<double>().transpose());

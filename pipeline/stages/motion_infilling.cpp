@@ -103,7 +103,7 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
   }
   const int W = static_cast<int>(wins.size());
   ctx.say("generate: motion infilling (" + std::to_string(W) + " windows of " + std::to_string(kInfillWindow) +
-          " frames)");
+          " frames, " + std::to_string(ctx.options.infill_steps_or_default()) + " DDIM steps)");
   RowMatrix fixed = RowMatrix::Zero(W * kInfillWindow, kPoseDim), mask = fixed;
   for (int w = 0; w < W; ++w) {
     const int first = w * kInfillWindow + kInfillContext, last = w * kInfillWindow + kInfillWindow - 1 - kInfillContext;
@@ -115,7 +115,7 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
   Conditions c;
   c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
   c.frame = rows_of(frame, kFrameCondDim);
-  const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, ctx.options);
+  const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, ctx.options, ctx.options.infill_steps_or_default());
 
   // Blend overlapping windows: weights ramp over the shared frames; frames covered once keep
   // their window's values.

@@ -125,13 +125,13 @@ std::uint64_t stream_id(int sample, int stage, int item);
 // stage's DDIM η (GenerateOptions::eta for the path stages, pose_eta for the pose stages).
 RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, int batch, int tokens,
                        const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                       const GenerateOptions& o, const X0Hook& hook, double eta);
+                       const GenerateOptions& o, const X0Hook& hook, double eta, int steps);
 
 // A pose stage's run (milestone poses, infilling): DDIM with the rows of `mask` inpainted
-// with `fixed` (raw values; x̂₀ replaced there at every step); returns the raw x̂₀.
+// with `fixed` (raw values; x̂₀ replaced there at every step), `steps` DDIM steps; returns the raw x̂₀.
 RowMatrix sample_inpainted(const StageNetwork& net, const Conditions& c, int batch, int tokens,
                            const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o);
+                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o, int steps);
 
 // Condition rows: one row per vector, as float.
 RowMatrix rows_of(const std::vector<Vec>& v, int dim);

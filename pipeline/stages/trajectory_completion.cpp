@@ -238,7 +238,7 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
     }
     blend_towards(x0, net.normalization().normalize(target), mask, o.guidance);
   };
-  const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, S, T, nullptr, ids, o, guide ? pull : X0Hook(), o.eta));
+  const RowMatrix x = net.normalization().denormalize(sample_stage(net, enc, S, T, nullptr, ids, o, guide ? pull : X0Hook(), o.eta, o.steps));
 
   // Accumulate every segment's frames into its leg (roots packed as x, z, fx, fz; actions
   // and contacts as one vector), then average where segments meet.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/QR>
 #include <random>
 
 #include "core/error.h"
@@ -80,6 +81,27 @@ TEST(Metrics, FrechetGaussianDistanceMatchesClosedForms) {
   a.cov = Eigen::Vector3d(4, 0, 1).asDiagonal();
   b.cov = Eigen::Vector3d(1, 0, 9).asDiagonal();
   EXPECT_NEAR(frechet_gaussian_distance(a, b), 1.0 + 0.0 + 4.0, 1e-9);
+  // Covariances that share eigenvectors but are not diagonal, one of them singular:
+  // tr sqrt(Σa Σb) = Σ sqrt(x_i y_i) in that basis (rotated by a random orthogonal Q).
+  {
+    std::mt19937 qr(5);
+    std::normal_distribution<double> qn;
+    Eigen::MatrixXd r(40, 40);
+    for (int i = 0; i < r.size(); ++i) r(i) = qn(qr);
+    const Eigen::MatrixXd q = Eigen::HouseholderQR<Eigen::MatrixXd>(r).householderQ();
+    Eigen::VectorXd x(40), y(40);
+    for (int i = 0; i < 40; ++i) {
+      x[i] = i % 7 == 0 ? 0.0 : 0.5 + i * 0.1;
+      y[i] = 2.0 + std::sin(i);
+    }
+    a.mean = Eigen::VectorXd::Zero(40);
+    b.mean = Eigen::VectorXd::Constant(40, 0.5);
+    a.cov = q * x.asDiagonal() * q.transpose();
+    b.cov = q * y.asDiagonal() * q.transpose();
+    const double expected = 40 * 0.25 + x.sum() + y.sum() - 2.0 * x.cwiseProduct(y).cwiseSqrt().sum();
+    EXPECT_NEAR(frechet_gaussian_distance(a, b), expected, 1e-8 * expected);
+    EXPECT_NEAR(frechet_gaussian_distance(b, a), expected, 1e-8 * expected);
+  }
   // Rank-deficient sample covariances (2 samples in 50 dims) stay finite and >= 0, and a
   // set against itself is 0.
   std::mt19937 rng(2);
