@@ -61,3 +61,7 @@ target_link_libraries(waymark_cli PUBLIC waymark_pipeline waymark_flags CLI11::C
 add_executable(waymark main.cpp)
 target_link_libraries(waymark PRIVATE waymark_cli)
 set_target_properties(waymark PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# One translation unit for the commands: CLI11 2.1 (Debian's) emits ~200 functions (its
+# formatter, config parser, validators) into every file that includes it, ~5 s of -O3 code
+# generation each, nine times over.
+set_target_properties(waymark_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)

@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+set(WAYMARK_TEST_OPT "-O1" CACHE STRING "Optimization flag of the test binaries' own code in Release builds (empty: the build's)")
 include(GoogleTest)
 
 # ../shared beside the repository holds the real data; tests that need it skip without it.
@@ -14,6 +15,11 @@ function(waymark_test name)
     WAYMARK_BINARY="$<TARGET_FILE:waymark>"
     WAYMARK_FURNITURE_BINARY="$<TARGET_FILE:waymark-make-furniture>")
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # The tests' own code at -O1 (WAYMARK_TEST_OPT): it calls the libraries, which keep -O3, and
+  # the command line, and compiles in less time.
+  if(WAYMARK_TEST_OPT AND CMAKE_BUILD_TYPE STREQUAL "Release")
+    target_compile_options(${name} PRIVATE ${WAYMARK_TEST_OPT})
+  endif()
   # Each test carries its binary as label (ctest -L test_scene), for scripts/sanitize.sh --libraries.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${name})
 endfunction()
