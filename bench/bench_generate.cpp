@@ -1,6 +1,6 @@
 // The whole hierarchy (`waymark generate` without the output writing) on the bundled
 // cluttered room: one sample, 1,081 frames at the default 1.0 m milestone spacing (841 at 1.5 m), with the shipped
-// models, at several DDIM step counts. Per-stage times are counters (ms per run); peak_rss_mb is the process's peak
+// models, at several DDIM step counts (infill: the infilling stage's own, 0 = steps). Per-stage times are counters (ms per run); peak_rss_mb is the process's peak
 // resident memory so far. Goal on a 2-core machine: ≤ 7.13 s per motion (the paper's GPU time), then ≤ 1.5 s. Run:
 // build/bench/bench_generate --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -29,7 +29,8 @@ void BM_Generate(benchmark::State& state) {
   Fixture& f = fixture();
   GenerateOptions o;
   o.steps = static_cast<int>(state.range(0));
-  o.samples = static_cast<int>(state.range(1));
+  o.infill_steps = static_cast<int>(state.range(1));
+  o.samples = static_cast<int>(state.range(2));
   std::map<std::string, double> ms;
   std::size_t frames = 0;
   for (auto _ : state) {
@@ -45,9 +46,10 @@ void BM_Generate(benchmark::State& state) {
   state.counters["peak_rss_mb"] = static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 BENCHMARK(BM_Generate)
-    ->ArgsProduct({{10, 20, 25, 50}, {1}})
-    ->Args({25, 4})
-    ->ArgNames({"steps", "samples"})
+    ->ArgsProduct({{10, 20, 25, 50}, {0}, {1}})
+    ->Args({10, 5, 1})
+    ->Args({25, 0, 4})
+    ->ArgNames({"steps", "infill", "samples"})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

@@ -7,7 +7,7 @@
 #            and 5 cluttered scenes: the bundled room and bench/scenes/ (Poly Haven furniture
 #            that is not in the training data: a sofa, a stool, a cabinet, a bookshelf, a
 #            table; not tuned on);
-#   runs     SAMPLES samples per scene (default 10, seed 1) at guidance s = 0.25, 0.5, 0.75
+#   runs     SAMPLES samples per scene (default 10, seed 1; SEED=K another draw) at guidance s = 0.25, 0.5, 0.75
 #            and unguided (s = 1), STEPS DDIM steps (default 10, as `generate`);
 #   figures  success; PE / RE to the anchor (the one rule of motion/metrics.h) and, for the
 #            held-out takes, PE to where the real person sat; obstacle-penetrating frames;
@@ -23,7 +23,7 @@
 # them to docs/benchmark/latest.{md,json} and appends the table to docs/benchmark/history.md.
 # Needs jq and ../shared/data. About 40 minutes on 2 cores with the defaults (LEVELS="0.5 1.0":
 # 26 minutes on an AVX2 AMD EPYC, 2026-12-20).
-#   Usage: [LEVELS="0.25 0.5 0.75 1.0"] [SETS="holdout cluttered"] [RECORD=1] \
+#   Usage: [LEVELS="0.25 0.5 0.75 1.0"] [SETS="holdout cluttered"] [SEED=1] [RECORD=1] \
 #          scripts/benchmark-quality.sh [BUILD_DIR] [SAMPLES] [STEPS] [-- extra generate flags]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,6 +35,7 @@ shift $(($# < 3 ? $# : 3))
 EXTRA=("$@")
 LEVELS=${LEVELS:-0.25 0.5 0.75 1.0}
 SETS=${SETS:-holdout cluttered}
+SEED=${SEED:-1}
 OUT=${OUT:-out/benchmark}
 SAMP=../shared/data/samp
 HOLD="armchair018 chair_mo017 highstool015 lie_down_9 reebokstep022 sofa020 table018"
@@ -92,7 +93,7 @@ generate_scene() {
   [ "$name" = scene ] && name=$(basename "$(dirname "$sc")")
   local start=()
   [ "$set" = holdout ] && start=(--start-pose "$SAMP/motions/$name.bvh:0")
-  "$W" -q generate "$sc" -o "$out/$name" --samples "$N" --steps "$STEPS" --guidance "$s" --seed 1 \
+  "$W" -q generate "$sc" -o "$out/$name" --samples "$N" --steps "$STEPS" --guidance "$s" --seed "$SEED" \
     "${start[@]}" "$@" "${EXTRA[@]}"
 }
 # generate_all SET DIR [flags...]: every scene of $scenes into DIR/NAME, each sample also
@@ -188,8 +189,8 @@ models=$(for m in "$MODELS_DIR"/*.safetensors; do printf '%s %s\n' "$(basename "
   jq -R -s 'split("\n") | map(select(length > 0) | split(" ") | {(.[0]): .[1]}) | add')
 jq -n --argjson rows "$rows" --argjson models "$models" --arg date "$(date -u +%Y-%m-%d)" \
   --arg rev "$REV" --arg cpu "$(lscpu | sed -n 's/^Model name: *//p' | head -1)" \
-  --argjson n "$N" --argjson steps "$STEPS" --arg extra "${EXTRA[*]:-}" \
-  '{date: $date, revision: $rev, cpu: $cpu, samples_per_scene: $n, steps: $steps, extra_flags: $extra,
+  --argjson n "$N" --argjson steps "$STEPS" --argjson seed "$SEED" --arg extra "${EXTRA[*]:-}" \
+  '{date: $date, revision: $rev, cpu: $cpu, samples_per_scene: $n, steps: $steps, seed: $seed, extra_flags: $extra,
     models: $models, rows: $rows}' > "$OUT/benchmark.json"
 
 fmt='def f(d): if . == null then "–" else (. * pow(10; d) | round / pow(10; d) | tostring) end;'
@@ -212,7 +213,7 @@ if [ "${RECORD:-0}" = 1 ]; then
   cp "$OUT/benchmark.json" docs/benchmark/latest.json
   {
     echo
-    echo "## $(jq -r '"\(.date), revision \(.revision), \(.cpu), \(.samples_per_scene) samples, \(.steps) steps" + (if .extra_flags != "" then ", flags: \(.extra_flags)" else "" end)' "$OUT/benchmark.json")"
+    echo "## $(jq -r '"\(.date), revision \(.revision), \(.cpu), \(.samples_per_scene) samples, \(.steps) steps" + (if .seed != 1 then ", seed \(.seed)" else "" end) + (if .extra_flags != "" then ", flags: \(.extra_flags)" else "" end)' "$OUT/benchmark.json")"
     echo
     echo "Models: $(jq -r '.models | to_entries | map("\(.key) \(.value)") | join(", ")' "$OUT/benchmark.json")"
     echo
