@@ -351,6 +351,10 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   EXPECT_EQ(dims, kFdDim);
   EXPECT_EQ(j["fd_parts"][2]["part"], "legs");
   EXPECT_EQ(j["fd_parts"][2]["dims"], 13 * 8 * 6);
+  // The FDs run in parallel on the threads: one thread gives the same report.
+  CliRun one = run("-q --threads 1 eval --reference " + d + " --generated " + d + " --json");
+  ASSERT_EQ(one.rc, 0) << one.out;
+  EXPECT_EQ(nlohmann::json::parse(one.out), j);
   CliRun t = run("eval --reference " + d + " --generated " + d);
   EXPECT_NE(t.out.find("foot sliding"), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("FD by part"), std::string::npos) << t.out;

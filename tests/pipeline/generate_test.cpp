@@ -1133,3 +1133,36 @@ TEST(Generate, DatasetSceneRebuildsATakesSituation) {
 
 }  // namespace
 }  // namespace waymark
+
+namespace waymark {
+namespace {
+
+// --infill-steps changes only the motion-infilling stage: the same milestones and trajectory
+// roots (the earlier stages keep --steps), a different body motion, and the report says which
+// step counts made it.
+TEST(Generate, InfillStepsChangeOnlyTheInfilledMotion) {
+  test::TempDir dir;
+  const CliRun a = run("-q " + gen_args(example("cluttered_room"), dir / "a", "--steps 2 --seed 3"));
+  const CliRun b = run("-q " + gen_args(example("cluttered_room"), dir / "b", "--steps 2 --infill-steps 4 --seed 3"));
+  ASSERT_EQ(a.rc, 0) << a.out;
+  ASSERT_EQ(b.rc, 0) << b.out;
+  const nlohmann::json ra = nlohmann::json::parse(test::read_text(dir / "a/report.json"));
+  const nlohmann::json rb = nlohmann::json::parse(test::read_text(dir / "b/report.json"));
+  EXPECT_EQ(ra["options"]["ddim_steps"], 2);
+  EXPECT_EQ(ra["options"]["infill_steps"], 2);
+  EXPECT_EQ(rb["options"]["ddim_steps"], 2);
+  EXPECT_EQ(rb["options"]["infill_steps"], 4);
+  const nlohmann::json sa = nlohmann::json::parse(test::read_text(dir / "a/sample_000.json"));
+  const nlohmann::json sb = nlohmann::json::parse(test::read_text(dir / "b/sample_000.json"));
+  ASSERT_EQ(sa["legs"].size(), sb["legs"].size());
+  for (std::size_t l = 0; l < sa["legs"].size(); ++l) EXPECT_EQ(sa["legs"][l]["milestones"], sb["legs"][l]["milestones"]);
+  EXPECT_EQ(sa["root"], sb["root"]);
+  EXPECT_NE(test::read_text(dir / "a/sample_000.bvh"), test::read_text(dir / "b/sample_000.bvh"));
+  const CliRun bad = run("-q " + gen_args(example("cluttered_room"), dir / "c", "--infill-steps -1"));
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.out.find("--infill-steps"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "c"));
+}
+
+}  // namespace
+}  // namespace waymark
