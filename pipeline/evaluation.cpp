@@ -189,7 +189,12 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
   // (The reference against itself is 0.)
   const Gaussian g = fit_gaussian(ref.fd_rows);
   rep.reference.fd = 0.0;
-  if (!same) fds.push_back([&] { rep.generated.fd = frechet_gaussian_distance(fit_gaussian(gen.fd_rows), g); });
+  if (!same)
+    fds.push_back([&] {
+      const Gaussian fit = fit_gaussian(gen.fd_rows);
+      rep.generated.fd = frechet_gaussian_distance(fit, g);
+      rep.generated.fd_mean = (fit.mean - g.mean).squaredNorm();
+    });
   std::vector<Eigen::Index> even, odd;
   for (Eigen::Index r = 0; r < ref.fd_rows.rows(); ++r)
     (ref.fd_take[static_cast<std::size_t>(r)] % 2 ? odd : even).push_back(r);
@@ -207,8 +212,9 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
       rep.fd_parts[p].dims = static_cast<int>(parts[p].second.size());
       const std::vector<Eigen::Index> cols = parts[p].second;
       fds.push_back([&, p, cols] {
-        rep.fd_parts[p].generated =
-            frechet_gaussian_distance(fit_gaussian(columns_of(gen.fd_rows, cols)), fit_gaussian(columns_of(ref.fd_rows, cols)));
+        const Gaussian fit = fit_gaussian(columns_of(gen.fd_rows, cols)), r = fit_gaussian(columns_of(ref.fd_rows, cols));
+        rep.fd_parts[p].generated = frechet_gaussian_distance(fit, r);
+        rep.fd_parts[p].generated_mean = (fit.mean - r.mean).squaredNorm();
       });
       fds.push_back([&, p, cols] {
         rep.fd_parts[p].reference_halves =

@@ -16,6 +16,7 @@ struct MotionSetMetrics {
   std::size_t goal_takes = 0;
   double success_rate = 0;                                  // interaction peaks > 0.7 and ends < 0.3
   double fd = 0;                                            // against the reference's Gaussian
+  double fd_mean = 0;  // of fd, the means' term ‖μ − μ_ref‖² (the rest: the covariances')
   double apd_motion = 0, apd_trajectory = 0, apd_pose = 0;  // over pairs with the same object
   std::size_t apd_groups = 0;
 };
@@ -29,6 +30,7 @@ struct FdPart {
   std::string name;
   int dims = 0;
   double generated = 0;        // against the reference, as MotionSetMetrics::fd
+  double generated_mean = 0;   // of it, the means' term (as MotionSetMetrics::fd_mean)
   double reference_halves = 0;  // the floor: even against odd takes of the reference
 };
 

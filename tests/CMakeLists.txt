@@ -7,7 +7,10 @@ get_filename_component(WAYMARK_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSO
 
 function(waymark_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE waymark_pipeline waymark_motion GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+  # Each binary links the libraries it tests (below), not the whole pipeline: the sanitizer
+  # build of the libraries' tests (scripts/sanitize.sh --libraries) then compiles no pipeline,
+  # command line or viewer.
+  target_link_libraries(${name} PRIVATE waymark_motion GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
     assimp::assimp)
   target_compile_definitions(${name} PRIVATE
     WAYMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -33,16 +36,19 @@ waymark_test(test_scene
   scene/anchors_test.cpp
   scene/features_test.cpp
   scene/mesh_layer_test.cpp)
+target_link_libraries(test_scene PRIVATE waymark_scene)
 waymark_test(test_planning
   planning/astar_test.cpp
   planning/smoothing_test.cpp
   planning/milestones_test.cpp
   planning/route_test.cpp)
+target_link_libraries(test_planning PRIVATE waymark_planning)
 waymark_test(test_pipeline
   pipeline/cli_test.cpp
   pipeline/generate_test.cpp
   pipeline/bad_inputs_test.cpp
   pipeline/determinism_test.cpp)
+target_link_libraries(test_pipeline PRIVATE waymark_pipeline)
 if(WAYMARK_VIEWER)
   find_package(PNG REQUIRED)
   target_sources(test_pipeline PRIVATE pipeline/view_test.cpp)
@@ -60,10 +66,11 @@ waymark_test(test_motion
 target_link_libraries(test_motion PRIVATE TinyGLTF::TinyGLTF)
 waymark_test(test_collision
   collision/penetration_test.cpp)
-target_link_libraries(test_collision PRIVATE waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)
+target_link_libraries(test_collision PRIVATE waymark_collision waymark_planning waymark_collision_embree waymark_collision_cgal waymark_collision_geometry)
 waymark_test(test_core
   core/packed_columns_test.cpp
   core/parallel_test.cpp)
+target_link_libraries(test_core PRIVATE waymark_core)
 waymark_test(test_diffusion
   diffusion/layers_test.cpp
   diffusion/model_test.cpp
@@ -72,7 +79,7 @@ waymark_test(test_diffusion
 target_link_libraries(test_diffusion PRIVATE waymark_diffusion)
 if(WAYMARK_TRAINING)
   waymark_test(test_training training/parity_test.cpp training/stage_parity_test.cpp training/trainer_test.cpp)
-  target_link_libraries(test_training PRIVATE waymark_training waymark_diffusion)
+  target_link_libraries(test_training PRIVATE waymark_training waymark_diffusion waymark_pipeline)
   target_compile_definitions(test_training PRIVATE WAYMARK_TRAIN_BINARY="$<TARGET_FILE:waymark-train>")
   add_dependencies(test_training waymark waymark-train)
 endif()

@@ -30,6 +30,7 @@ json metrics_json(const MotionSetMetrics& m) {
           {"goal_takes", m.goal_takes},
           {"success_rate", round_to(m.success_rate, 4)},
           {"fd", round_to(m.fd, 4)},
+          {"fd_mean", round_to(m.fd_mean, 4)},
           {"apd_motion", round_to(m.apd_motion, 4)},
           {"apd_trajectory_cm", round_to(m.apd_trajectory, 3)},
           {"apd_pose", round_to(m.apd_pose, 4)},
@@ -57,6 +58,7 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
                    parts.push_back({{"part", p.name},
                                     {"dims", p.dims},
                                     {"generated", round_to(p.generated, 4)},
+                                    {"generated_mean", round_to(p.generated_mean, 4)},
                                     {"reference_halves", round_to(p.reference_halves, 4)}});
                  return parts;
                }()}};
@@ -77,6 +79,7 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   row("RE", r.reference.re_deg, r.generated.re_deg, 2, "deg");
   row("success", 100 * r.reference.success_rate, 100 * r.generated.success_rate, 1, "%");
   row("FD", r.reference.fd, r.generated.fd, 3, "(vs reference)");
+  row("  of it, means", r.reference.fd_mean, r.generated.fd_mean, 3, "(the rest: covariances)");
   // APD needs an input (object and start) sampled at least twice; "-" where a set has none.
   auto apd_row = [&](const char* name, double a, double b, int prec, const char* unit) {
     auto cell = [&](double v, std::size_t groups) {
@@ -97,10 +100,11 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   out << "  FD between the even and odd takes of the reference: " << std::setprecision(3) << r.fd_reference_halves
       << "\n";
   if (!r.fd_parts.empty()) {
-    out << "  FD by part of the features (each block alone; generated, and the even/odd floor):\n";
+    out << "  FD by part of the features (each block alone; generated, of it the means' term, and the even/odd floor):\n";
     for (const FdPart& p : r.fd_parts)
       out << "    " << std::left << std::setw(12) << p.name << std::right << std::setw(6) << p.dims << " dims"
-          << std::setw(10) << std::setprecision(2) << p.generated << std::setw(10) << p.reference_halves << "\n";
+          << std::setw(10) << std::setprecision(2) << p.generated << std::setw(10) << p.generated_mean << std::setw(10)
+          << p.reference_halves << "\n";
   }
   return 0;
 }

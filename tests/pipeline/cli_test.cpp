@@ -388,6 +388,9 @@ TEST(Cli, EvalDiversityPairsOnlySamplesOfTheSameInput) {
   // another start; all three succeed) is alone.
   ASSERT_EQ(g["success_rate"].get<double>(), 1.0) << g;
   EXPECT_EQ(g["apd_groups"], 1) << g;
+  // FD is the means' term plus the covariances' (a squared Bures distance, >= 0).
+  EXPECT_GT(g["fd_mean"].get<double>(), 0.0) << g;
+  EXPECT_LE(g["fd_mean"].get<double>(), g["fd"].get<double>()) << g;
   EXPECT_EQ(g["apd_trajectory_cm"].get<double>(), 0.0) << g;
   EXPECT_EQ(g["apd_motion"].get<double>(), 0.0) << g;
   // The table: the reference (every take its own input) has no APD, shown as "-", not 0.
