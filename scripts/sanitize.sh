@@ -45,10 +45,9 @@ export WAYMARK_TEST_TAKE_STRIDE="${WAYMARK_TEST_TAKE_STRIDE:-4}"
 # view and check three times each; the same seed on one and two threads), the guidance
 # statistics (16 samples in the cluttered room: a check of the models, not of memory), best
 # of N (the same generate twice, 257 s under ASan), path guidance against milestones-only
-# (the same, 4 samples each: a check of the method; every generate test runs its code) and the
-# Moving AI CLI mode over all 1,000+ scenarios of a map (the A* tests run every 30th here).
+# (the same, 4 samples each: a check of the method; every generate test runs its code).
 # Under ASan they took 310 s of test time of 640; their code paths stay covered.
-exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Generate\.GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames|Generate\.KeepWritesTheBestSamplesOfTheBatchRanked|Generate\.PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames|Cli\.MovingAiModePrintsOneJsonLinePerScenario)"
+exclude="^(Determinism\.|Generate\.SameSeedGivesByteIdenticalOutputsOnOneAndTwoThreads|Generate\.GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames|Generate\.KeepWritesTheBestSamplesOfTheBatchRanked|Generate\.PathGuidanceKeepsRootsNearThePathAndHalvesObstacleFrames)"
 if [ $# -eq 0 ]; then set -- -E "$exclude"; fi
 # Tests are labelled with their binary (tests/CMakeLists.txt).
 if [ $libraries = 1 ]; then set -- "$@" -L "^($(IFS='|'; echo "${lib_tests[*]}"))\$"; fi

@@ -189,9 +189,18 @@ TEST(Cli, BadInputsFailClearlyAndWriteNothing) {
 
 TEST(Cli, MovingAiModePrintsOneJsonLinePerScenario) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  // Every 10th scenario of the rooms map (the A* tests check all of them against their optimal
+  // lengths; this checks the command's output): the version line, then 214 scenarios.
   const fs::path d = test::shared_dir() / "data/movingai";
-  CliRun r =
-      run("plan --movingai " + (d / "8room_000.map").string() + " --scen " + (d / "8room_000.map.scen").string());
+  test::TempDir dir;
+  std::istringstream all(test::read_text(d / "8room_000.map.scen"));
+  std::string scen, l;
+  std::getline(all, l);
+  scen += l + "\n";
+  for (int i = 0; std::getline(all, l); ++i)
+    if (i % 10 == 0) scen += l + "\n";
+  test::write_text(dir / "some.scen", scen);
+  CliRun r = run("plan --movingai " + (d / "8room_000.map").string() + " --scen " + (dir / "some.scen").string());
   ASSERT_EQ(r.rc, 0) << r.out.substr(0, 500);
   std::istringstream lines(r.out);
   std::string line;
@@ -204,7 +213,7 @@ TEST(Cli, MovingAiModePrintsOneJsonLinePerScenario) {
     EXPECT_TRUE(j.contains("micros"));
     ++n;
   }
-  EXPECT_EQ(n, 2140);
+  EXPECT_EQ(n, 214);
 }
 
 TEST(Examples, FurnitureGeneratorReproducesTheBundledMeshes) {
