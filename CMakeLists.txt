@@ -28,7 +28,8 @@ option(WAYMARK_TRAINER_ONLY "Build only the stand-alone trainer waymark-train (L
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
-set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+set(WAYMARK_OPT "-O3" CACHE STRING "Optimization flag of Release builds (the trainer self-test builds at -O1)")
+set(CMAKE_CXX_FLAGS_RELEASE "${WAYMARK_OPT} -DNDEBUG")
 
 if(WAYMARK_ARCH)
   set(WAYMARK_MARCH_FLAG -march=${WAYMARK_ARCH})

@@ -64,7 +64,9 @@ if [ "$self_test" = 1 ]; then
   build/waymark -q dataset pack "$work/feat" -o "$work/packed"
   tar -C "$work/packed" -cJf "$work/pack.tar.xz" .
   rm -rf "$build"
-  "$0" --pack "$work/pack.tar.xz" --out "$work/result" --plan tests/training/device-plan-tiny.txt --build "$build"
+  # At -O1: the same configuration and targets as on the device, in less compile time (the
+  # tiny plan's run does not care how fast the trainer is).
+  WAYMARK_TRAINER_OPT=-O1 "$0" --pack "$work/pack.tar.xz" --out "$work/result" --plan tests/training/device-plan-tiny.txt --build "$build"
   for s in goal_pose_vq goal_pose_gpt trajectory; do
     [ -s "$work/result/$s.safetensors" ] || { echo "train-device --self-test: no $s model came back" >&2; exit 1; }
   done
@@ -115,8 +117,9 @@ if [ -z "$trainer" ]; then
   jobs=$(nproc)
   configure() {
     rm -rf "$build"
-    cmake -S . -B "$build" "${gen[@]}" -DCMAKE_BUILD_TYPE=Release -DWAYMARK_TRAINER_ONLY=ON "${vendor[@]}" \
-      "${torch_args[@]}" "$@" >> "$logs/build.log" 2>&1 &&
+    # WAYMARK_TRAINER_OPT (the self-test's -O1): the optimization of the build, -O3 otherwise.
+    cmake -S . -B "$build" "${gen[@]}" -DCMAKE_BUILD_TYPE=Release -DWAYMARK_OPT="${WAYMARK_TRAINER_OPT:--O3}" \
+      -DWAYMARK_TRAINER_ONLY=ON "${vendor[@]}" "${torch_args[@]}" "$@" >> "$logs/build.log" 2>&1 &&
       cmake --build "$build" -j "$jobs" --target waymark-train >> "$logs/build.log" 2>&1
   }
   say "building waymark-train in $build (log: report.tar/build.log)"
