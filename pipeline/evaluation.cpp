@@ -211,17 +211,20 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
       rep.fd_parts[p].name = parts[p].first;
       rep.fd_parts[p].dims = static_cast<int>(parts[p].second.size());
       const std::vector<Eigen::Index> cols = parts[p].second;
-      fds.push_back([&, p, cols] {
-        const Gaussian fit = fit_gaussian(columns_of(gen.fd_rows, cols)), r = fit_gaussian(columns_of(ref.fd_rows, cols));
-        rep.fd_parts[p].generated = frechet_gaussian_distance(fit, r);
-        rep.fd_parts[p].generated_mean = (fit.mean - r.mean).squaredNorm();
-      });
+      if (!same)  // a set against itself: 0, as the whole
+        fds.push_back([&, p, cols] {
+          const Gaussian fit = fit_gaussian(columns_of(gen.fd_rows, cols)), r = fit_gaussian(columns_of(ref.fd_rows, cols));
+          rep.fd_parts[p].generated = frechet_gaussian_distance(fit, r);
+          rep.fd_parts[p].generated_mean = (fit.mean - r.mean).squaredNorm();
+        });
       fds.push_back([&, p, cols] {
         rep.fd_parts[p].reference_halves =
             frechet_gaussian_distance(fit_gaussian(columns_of(a, cols)), fit_gaussian(columns_of(b, cols)));
       });
     }
   }
+  stage("FD: " + std::to_string(fds.size()) + " distances between Gaussians of up to " + std::to_string(kFdDim) +
+        " dimensions");
   parallel_interleaved(fds.size(), opt.threads, [&](std::size_t i, int) { fds[i](); });
   return rep;
 }

@@ -23,22 +23,38 @@ if [ ! -x "$build/fuzz/fuzz_assimp" ] || [ "${FUZZ_REBUILD:-1}" = 1 ]; then
   cmake --build "$build" -j "${WAYMARK_JOBS:-2}" --target fuzzers
 fi
 
-status=0
-for t in "${targets[@]}"; do
-  corpus="$build/corpus/$t"
-  findings="$build/findings/$t"
+# One fuzzer; its lines go to $build/fuzz_$t.out, printed in order when its batch is done.
+fuzz_one() {
+  local t=$1 corpus="$build/corpus/$1" findings="$build/findings/$1" log="$build/fuzz_$1.log"
   mkdir -p "$corpus" "$findings"
   cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
-  log="$build/fuzz_$t.log"
-  echo "fuzz: $t for ${seconds} s (runs limit ${runs}) -> $log"
-  # -rss_limit_mb / -malloc_limit_mb: an input that makes a parser allocate more than 2 GiB
-  # is a finding (a size field trusted without a bound).
-  if ! "$build/fuzz/fuzz_$t" "$corpus" -max_total_time="$seconds" -runs="$runs" -timeout=10 -rss_limit_mb=2048 \
-      -malloc_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" > "$log" 2>&1; then
-    echo "fuzz: $t FAILED — see $log and $findings" >&2
-    grep -E "ERROR|SUMMARY|Test unit written" "$log" | head -5 >&2 || true
-    status=1
-  fi
-  grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" | sed "s/^/  $t /" || true
+  {
+    echo "fuzz: $t for ${seconds} s (runs limit ${runs}) -> $log"
+    if ! "$build/fuzz/fuzz_$t" "$corpus" -max_total_time="$seconds" -runs="$runs" -timeout=10 -rss_limit_mb=2048 \
+        -malloc_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$findings/" > "$log" 2>&1; then
+      echo "fuzz: $t FAILED — see $log and $findings"
+      grep -E "ERROR|SUMMARY|Test unit written" "$log" | head -5 || true
+      echo FAILED > "$build/fuzz_$t.status"
+    else
+      echo ok > "$build/fuzz_$t.status"
+    fi
+    grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" | sed "s/^/  $t /" || true
+  } > "$build/fuzz_$t.out" 2>&1
+}
+
+# The fuzzers are single-threaded: WAYMARK_JOBS (2) of them at a time.
+jobs="${WAYMARK_JOBS:-2}"
+status=0
+for ((i = 0; i < ${#targets[@]}; i += jobs)); do
+  batch=("${targets[@]:i:jobs}")
+  for t in "${batch[@]}"; do
+    rm -f "$build/fuzz_$t.status"
+    fuzz_one "$t" &
+  done
+  wait
+  for t in "${batch[@]}"; do
+    cat "$build/fuzz_$t.out"
+    [ "$(cat "$build/fuzz_$t.status" 2>/dev/null)" = ok ] || status=1
+  done
 done
 exit $status
