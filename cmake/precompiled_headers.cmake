@@ -7,7 +7,9 @@
 # options and parses the headers themselves where it does not fit: the result is the same
 # either way, only slower. Clang (the sanitizer and fuzzer build): one header per target
 # (REUSE_FROM under clang not tried): the sanitizer step's targets in 357 s against 444 s
-# without (fresh build folders, two jobs, 2-core AMD EPYC). Left out: the LibTorch trainer
+# without in an A/B beside nothing else (fresh build folders, two jobs, 2-core AMD EPYC), but
+# in fresh-clone CI runs that build took about 426 s with them against about 440 s before, so
+# the gain there is small. Left out: the LibTorch trainer
 # (its flags differ; a LibTorch header set takes 48 s to compile and saves 11 s a file), the
 # CGAL and OpenMesh files, and other compilers.
 set(WAYMARK_PCH_ACTIVE OFF)
