@@ -198,7 +198,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
                 ErrorKind::Input);
   if (o.samples < 1) throw Error("--samples must be at least 1");
   if (o.steps < 1) throw Error("--steps must be at least 1");
-  if (o.infill_steps < 0) throw Error("--infill-steps must be at least 1 (0: --steps)");
+  if (o.infill_steps < 0) throw Error("--infill-steps must be 0 (the --steps count) or more");
 
   SamplePlans plans = plan_samples(scene, o, timing);
   SceneFeatures features;
