@@ -28,6 +28,7 @@ struct TrainCommand {
   int warmup = 0;                                    // linear warm-up steps
   double t_power = 1.0;                              // diffusion step sampling (trainer.h)
   double skip_sigma = 0;                             // skip preconditioning (diffusion/model.h); 0 off
+  double foot_loss = 0;                              // infilling: planted-foot term weight (trainer.h); 0 off
   std::uint64_t seed = 0;
   std::vector<std::string> holdout;  // take names kept out of training (validation)
   bool resume = false, f32 = false;
@@ -68,6 +69,7 @@ struct TrainSummary {
   bool time_limited = false;                                 // stopped by time_limit before the last step
   std::string init_hash;                                     // warm start: the initial model's hash
   double final_loss = 0, validation_loss = -1, seconds = 0;  // validation -1: nothing held out
+  double validation_foot_drift = -1;                         // infilling: metres per 5 frames (trainer.h); −1 none
 };
 
 // Runs the command; `line` gets progress lines (may be empty). Throws Error.

@@ -53,6 +53,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.1, 10.0));
   train
+      ->add_option("--foot-loss", tc->foot_loss,
+                   "Infilling: add this weight x the planted-foot drift (metres a foot in contact moves over 5 "
+                   "frames) to the loss (0 = off, the paper's loss)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  train
       ->add_option("--skip-sigma", tc->skip_sigma,
                    "Skip preconditioning of the denoiser with this data std (0 = off; 0.33 suits SAMP)")
       ->capture_default_str()
@@ -101,6 +107,8 @@ inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSumma
           {"resumed_at", s.first_step},
           {"final_loss", round6(s.final_loss)},
           {"validation_loss", s.validation_loss >= 0 ? nlohmann::json(round6(s.validation_loss)) : nlohmann::json()},
+          {"validation_foot_drift",
+           s.validation_foot_drift >= 0 ? nlohmann::json(round6(s.validation_foot_drift)) : nlohmann::json()},
           {"seconds", std::round(s.seconds * 10) / 10}};
 }
 

@@ -6,6 +6,8 @@
 
 #include "core/error.h"
 #include "diffusion/schedule.h"
+#include "motion/representation.h"
+#include "motion/stage_layout.h"
 
 namespace waymark {
 namespace fs = std::filesystem;
@@ -133,9 +135,10 @@ struct Loop {
   }
 };
 
-// One diffusion loss evaluation on a batch (training mode decides dropout).
-torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
-                                   double cond_dropout, double length_weight, bool self_cond_allowed, double t_power) {
+// x̂₀ of one batch at random t (training mode decides dropout).
+torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
+                         double cond_dropout, bool self_cond_allowed, double t_power,
+                         TorchConditions* used = nullptr) {
   const auto B = b.x.size(0);
   const auto T = net->arch.train_steps;
   // Drawn on the CPU (the same numbers on any device), then moved to the data's device.
@@ -152,15 +155,97 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
     torch::NoGradGuard ng;
     sc = net->forward(noisy, sc, t, b.pad, c).clamp(-1, 1).detach();
   }
-  auto loss = masked_l1(net->forward(noisy, sc, t, b.pad, c), b.x, b.pad);
+  auto pred = net->forward(noisy, sc, t, b.pad, c);
+  if (used) *used = std::move(c);
+  return pred;
+}
+
+// One diffusion loss evaluation on a batch (training mode decides dropout).
+torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
+                                   double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
+                                   double foot_weight = 0) {
+  TorchConditions c;
+  const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c);
+  auto loss = masked_l1(pred, b.x, b.pad);
   if (net->arch.length_classes > 0 && b.length.defined())
     loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
+  if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.frame, b.norm);
   return loss;
 }
 
 torch::Tensor batch_index(std::int64_t n, int batch) { return torch::randint(n, {batch}, torch::kInt64); }
 
 }  // namespace
+
+torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& frame, const Normalization& norm) {
+  if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !frame.defined() || frame.dim() != 3 ||
+      frame.size(2) != kFrameCondDim || frame.size(1) != pose.size(1))
+    throw Error("foot_drift_loss: needs infilling poses [B, N, 264] and their frame conditions [B, N, 437]");
+  if (norm.mean.size() != kPoseDim) throw Error("foot_drift_loss: needs the stage's pose normalization (264 values)");
+  const std::int64_t N = pose.size(1), gap = kWindowStep;
+  const auto zero = pose.sum() * 0.0;
+  if (N <= gap) return zero;
+  // Ankles and feet, left then right; their side's ankle contact label.
+  const int joints[4] = {7, 10, 8, 11};
+  const int side[4] = {kStateContacts + 3, kStateContacts + 3, kStateContacts + 4, kStateContacts + 4};
+  std::vector<std::int64_t> cols;
+  std::vector<float> scale, offset;
+  for (int j : joints)
+    for (int k = 0; k < 3; ++k) {
+      const int c = pose_offset(j, kPosePosition + k);
+      cols.push_back(c);
+      const float range = norm.max[c] - norm.min[c] > 1e-8f ? norm.max[c] - norm.min[c] : 1.0f;
+      // Normalization::denormalize as x · scale + offset.
+      scale.push_back(range / 2.0f * norm.std[c]);
+      offset.push_back((range / 2.0f + norm.min[c]) * norm.std[c] + norm.mean[c]);
+    }
+  const auto dev = pose.device();
+  const auto idx = torch::tensor(cols, torch::kInt64).to(dev);
+  auto p = pose.index_select(2, idx) * torch::tensor(scale).to(dev) + torch::tensor(offset).to(dev);
+  p = p.view({pose.size(0), N, 4, 3});
+  const auto prev = p.slice(1, 0, N - gap), cur = p.slice(1, gap, N);
+  // Frame i's window sample at offset −gap: root(i − gap) in root(i)'s frame (x, z, fx, fz).
+  const int w0 = kWindowSampleDim * (kWindowCentre - 1);
+  const auto rel = frame.slice(1, gap, N).slice(2, w0, w0 + 4).unsqueeze(2);  // [B, N − gap, 1, 4]
+  const auto rx = rel.select(3, 0), rz = rel.select(3, 1), fx = rel.select(3, 2), fz = rel.select(3, 3);
+  const auto px = prev.select(3, 0), py = prev.select(3, 1), pz = prev.select(3, 2);
+  // relative_root's frame: x along right = (f.z, −f.x), z along the facing; the earlier root's
+  // right axis is (fz, −fx) and its facing (fx, fz) in the later frame.
+  const auto x = rx + px * fz + pz * fx, z = rz - px * fx + pz * fz;
+  const auto d = ((x - cur.select(3, 0)).square() + (py - cur.select(3, 1)).square() +
+                  (z - cur.select(3, 2)).square() + 1e-10)
+                     .sqrt();
+  std::vector<std::int64_t> side_cols(side, side + 4);
+  const auto sidx = torch::tensor(side_cols, torch::kInt64).to(dev);
+  const auto contact = frame.index_select(2, sidx).clamp(0, 1);  // [B, N, 4]
+  const auto w = contact.slice(1, 0, N - gap) * contact.slice(1, gap, N);
+  return (w * d).sum() / w.sum().clamp_min(1e-6) + zero;
+}
+
+FootDrift validation_foot_drift(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
+  torch::NoGradGuard ng;
+  const bool was_training = net->is_training();
+  net->eval();
+  torch::manual_seed(seed);
+  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
+  FootDrift r;
+  std::int64_t count = 0;
+  for (std::int64_t i = 0; i < data.size(); i += 64) {
+    const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
+    const StageData b = data.select(idx);
+    const auto pred = predict_x0(net, b, alpha_bar, 0.0, false, 1.0);
+    const auto n = static_cast<double>(idx.size(0));
+    r.predicted += foot_drift_loss(pred, b.frame, b.norm).item<double>() * n;
+    r.of_data += foot_drift_loss(b.x, b.frame, b.norm).item<double>() * n;
+    count += idx.size(0);
+  }
+  if (was_training) net->train();
+  if (count) {
+    r.predicted /= static_cast<double>(count);
+    r.of_data /= static_cast<double>(count);
+  }
+  return r;
+}
 
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
   torch::NoGradGuard ng;
@@ -191,7 +276,8 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   net->train();
   for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
-    auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power);
+    auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
+                                     opt.foot_weight);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

@@ -34,6 +34,9 @@ struct TrainOptions {
   // steps at low noise, where min-max-normalized data (narrow bulk, wide tails) is otherwise
   // drowned by the noise on most t and the network learns to ignore x_t.
   double t_power = 1.0;
+  // Infilling only, beyond the paper: weight of the planted-foot term (foot_drift_loss below)
+  // added to the L1 loss; 0 off (the paper's loss).
+  double foot_weight = 0;
   std::uint64_t seed = 0;
   int progress_every = 50;
   std::function<void(int step, int steps, double loss, double steps_per_s)> progress;
@@ -67,8 +70,24 @@ TrainResult train_gpt(TorchStageNetwork& gpt, const StageData& train, const Stag
 // The nearest-code indices [N, parts] of normalized goal poses.
 torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x);
 
+// The planted-foot term of the infilling stage (beyond the paper): how far, in metres, a foot
+// that the frame conditions say is in contact at frames i − 5 and i moves in the world between
+// them. Each infilling frame's condition carries its trajectory window, whose sample at offset
+// −5 is the root of frame i − 5 in frame i's root frame; the ankle and foot joints of x̂₀
+// (denormalized with `norm`) at i − 5 are carried into frame i by it and compared with their
+// place at i. Weighted by the product of the two frames' ankle contact labels; the mean over
+// those weights (0 when nothing is planted). `pose`: [B, 91, 264] normalized; `frame`:
+// [B, 91, 437] raw frame conditions.
+torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& frame, const Normalization& norm);
+
 // Validation losses (deterministic for a given seed; no gradient).
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
+// The planted-foot term of x̂₀ on `data` (infilling), with the same draws of t and noise as
+// diffusion_loss for the seed, in metres; `of_data`: the term of the data itself (its floor).
+struct FootDrift {
+  double predicted = 0, of_data = 0;
+};
+FootDrift validation_foot_drift(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 
 // The tiny fixed-data form used by tests: x0 [N, tokens, input_dim] without conditions.
 std::vector<double> train_denoiser(TorchStageNetwork& net, const torch::Tensor& x0, const TrainOptions& options);

@@ -9,9 +9,12 @@
 #include <cstdio>
 #include <fstream>
 
+#include "core/error.h"
 #include "core/safetensors.h"
 #include "diffusion/model.h"
 #include "diffusion/vq.h"
+#include "motion/representation.h"
+#include "motion/stage_layout.h"
 #include "test_util.h"
 #include "training/stage_data.h"
 
@@ -116,6 +119,85 @@ TEST(Trainer, ConditionedDiffusionWithLengthHeadLearnsAndResumes) {
   EXPECT_EQ(r2.losses.size(), 100u);
   EXPECT_LT(mean(r2.losses, 0, 50), first / 1.5);  // it starts trained, not from scratch
   EXPECT_EQ(test::read_text(dir / "ckpt/step.txt"), "400\n");
+}
+
+// An infilling window built with the representation's own code: the root walks a curve while
+// turning; each foot is planted at a fixed world place for half the window (contact label 1)
+// and swings (label 0) for the other half.
+struct FootWindow {
+  torch::Tensor pose, frame;  // [1, 91, 264] normalized, [1, 91, 437]
+  Normalization norm;
+};
+FootWindow foot_window(double drift_per_frame) {
+  const int n = kInfillWindow;
+  std::vector<Root> roots(n);
+  std::vector<ActionWeights> actions(n);
+  std::vector<GlobalPose> poses(n);
+  for (int t = 0; t < n; ++t) {
+    const double a = 0.02 * t;
+    roots[t].position = {0.3 + 0.9 * std::sin(a), -0.2 + 0.02 * t};
+    roots[t].facing = {std::sin(0.4 + 2 * a), std::cos(0.4 + 2 * a)};
+    actions[t] = {0, 1, 0, 0, 0};
+    for (auto& r : poses[t].rotation) r.setIdentity();
+    for (int j = 0; j < kJoints; ++j)
+      poses[t].position[j] = {roots[t].position.x(), 0.9, roots[t].position.y()};
+    const bool left_planted = t < n / 2;
+    for (int side = 0; side < 2; ++side) {
+      const bool planted = side == 0 ? left_planted : !left_planted;
+      // Planted: the place the foot was put down, moved by the drift (world x) each frame.
+      const int since = planted ? (side == 0 ? t : t - n / 2) : 0;
+      const Eigen::Vector2d put = side == 0 ? roots[0].position : roots[n / 2].position;
+      const Eigen::Vector2d at = planted ? Eigen::Vector2d(put.x() + drift_per_frame * since, put.y())
+                                         : Eigen::Vector2d(roots[t].position + Eigen::Vector2d(0.1, 0.05 * std::sin(t)));
+      const int ankle = side == 0 ? 7 : 8, foot = side == 0 ? 10 : 11;
+      poses[t].position[ankle] = {at.x(), 0.08, at.y()};
+      poses[t].position[foot] = {at.x() + 0.05, 0.02, at.y() + 0.12};
+    }
+  }
+  RowMatrix x(n, kPoseDim);
+  std::vector<float> frame;
+  for (int t = 0; t < n; ++t) {
+    x.row(t) = pose_vector(poses, roots, t, 30.0).cast<float>().transpose();
+    std::array<double, kContacts> contacts{};
+    contacts[3] = t < n / 2 ? 1 : 0;
+    contacts[4] = t < n / 2 ? 0 : 1;
+    const Vec st = state_vector(trajectory_window(roots, actions, t), contacts);
+    for (int i = 0; i < kStateDim; ++i) frame.push_back(static_cast<float>(st[i]));
+    frame.insert(frame.end(), kEnvValues, 0.0f);
+  }
+  FootWindow w;
+  w.norm.mean = Vecf::Constant(kPoseDim, 0.1f);
+  w.norm.std = Vecf::Constant(kPoseDim, 0.7f);
+  w.norm.min = Vecf::Constant(kPoseDim, -3.0f);
+  w.norm.max = Vecf::Constant(kPoseDim, 2.0f);
+  const RowMatrix xn = w.norm.normalize(x);
+  w.pose = torch::from_blob(const_cast<float*>(xn.data()), {1, n, kPoseDim}, torch::kFloat32).clone();
+  w.frame = torch::tensor(frame).view({1, n, kFrameCondDim});
+  return w;
+}
+
+TEST(Trainer, FootDriftTermMeasuresHowFarPlantedFeetMoveInTheWorld) {
+  // Feet planted still: nothing drifts, though the root walks and turns under them.
+  const FootWindow still = foot_window(0.0);
+  EXPECT_LT(foot_drift_loss(still.pose, still.frame, still.norm).item<double>(), 2e-5);
+  // Planted feet sliding 1 cm per frame: 5 cm between the frames 5 apart.
+  FootWindow slide = foot_window(0.01);
+  slide.pose.set_requires_grad(true);
+  const auto loss = foot_drift_loss(slide.pose, slide.frame, slide.norm);
+  EXPECT_NEAR(loss.item<double>(), 0.05, 2e-4);
+  // The gradient reaches only the ankle and foot positions.
+  loss.backward();
+  auto g = slide.pose.grad().abs().sum(0).sum(0);  // [264]
+  EXPECT_GT(g[pose_offset(7, kPosePosition)].item<double>(), 0);
+  EXPECT_GT(g[pose_offset(11, kPosePosition + 2)].item<double>(), 0);
+  for (int j : {7, 8, 10, 11}) g.slice(0, pose_offset(j, kPosePosition), pose_offset(j, kPosePosition) + 3).zero_();
+  EXPECT_EQ(g.sum().item<double>(), 0.0);
+  // No foot in contact: 0, not a division by zero.
+  auto none = still.frame.clone();
+  none.slice(2, kStateContacts, kStateDim).zero_();
+  EXPECT_EQ(foot_drift_loss(slide.pose.detach(), none, slide.norm).item<double>(), 0.0);
+  // Shapes other than infilling's are refused.
+  EXPECT_THROW(foot_drift_loss(slide.pose.detach().slice(2, 0, 100), still.frame, still.norm), Error);
 }
 
 TEST(Trainer, VqVaeAndGptCutTheirLosses) {
@@ -274,6 +356,26 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
           &out),
       3);
   EXPECT_NE(out.find("needs --vq"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  // The planted-foot term: infilling's card names its weight and the held-out drift beside the
+  // takes' own; on any other stage it is refused.
+  out.clear();
+  ASSERT_EQ(run("--threads 1 train --stage infilling --data " + (dir / "feat").string() + " -o " +
+                    (dir / "f/infilling.safetensors").string() +
+                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --json",
+                &out),
+            0)
+      << out;
+  const std::string fcard = test::read_text(dir / "f/infilling.md");
+  for (const char* s : {"planted-foot term x 1.000", "| planted-foot drift | ", "the takes themselves: "})
+    EXPECT_NE(fcard.find(s), std::string::npos) << s << "\n" << fcard;
+  EXPECT_NE(out.find("\"validation_foot_drift\":"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(run("train --stage trajectory --foot-loss 1 --data " + (dir / "feat").string() + " -o " +
+                    (dir / "x.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("--foot-loss applies to --stage infilling"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
 }
 
