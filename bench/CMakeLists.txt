@@ -28,3 +28,8 @@ endif()
 add_executable(cleanup_real cleanup_real.cpp)
 target_link_libraries(cleanup_real PRIVATE waymark_motion)
 set_target_properties(cleanup_real PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+# The infilling stage alone on real takes' conditions (where the raw feet slide).
+add_executable(infill_real infill_real.cpp)
+target_link_libraries(infill_real PRIVATE waymark_pipeline)
+set_target_properties(infill_real PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -1,6 +1,7 @@
 #include "motion/skeleton.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <cmath>
 
 #include "core/error.h"
@@ -120,6 +121,75 @@ std::vector<GlobalPose> forward_kinematics(const MotionClip& clip) {
   std::vector<GlobalPose> out;
   out.reserve(clip.frames.size());
   for (const auto& f : clip.frames) out.push_back(forward_kinematics(clip.skeleton, f));
+  return out;
+}
+
+MotionClip clip_from_joints(const std::vector<GlobalPose>& poses, double fps, RotationFit fit) {
+  MotionClip out;
+  out.fps = fps;
+  out.skeleton = default_adult_skeleton();
+  if (poses.empty()) return out;
+  std::array<std::vector<int>, kJoints> children;
+  for (int j = 1; j < kJoints; ++j) children[static_cast<std::size_t>(kJointParents[static_cast<std::size_t>(j)])].push_back(j);
+  for (int j = 1; j < kJoints; ++j) {
+    const auto ju = static_cast<std::size_t>(j), pu = static_cast<std::size_t>(kJointParents[ju]);
+    Eigen::Vector3d dir = Eigen::Vector3d::Zero();
+    double length = 0;
+    for (const GlobalPose& g : poses) {
+      const Eigen::Vector3d bone = g.position[ju] - g.position[pu];
+      dir += g.rotation[pu].transpose() * bone;
+      length += bone.norm();
+    }
+    dir /= static_cast<double>(poses.size());
+    length /= static_cast<double>(poses.size());
+    if (fit == RotationFit::None) {
+      out.skeleton.offsets[ju] = dir;  // the rotations as given: the mean offset itself
+    } else {
+      // A direction that averages out (rotations at odds with the bone on every frame) keeps
+      // the default skeleton's; fitting makes either one point where the positions say.
+      const Eigen::Vector3d along = dir.norm() > 1e-6 ? dir.normalized() : out.skeleton.offsets[ju].normalized();
+      out.skeleton.offsets[ju] = along * length;
+    }
+  }
+  for (const GlobalPose& g : poses) {
+    std::array<Eigen::Matrix3d, kJoints> R = g.rotation;
+    if (fit != RotationFit::None) {
+      std::array<Eigen::Vector3d, kJoints> at{};  // the clip's joints, parents first
+      at[0] = g.position[0];
+      for (int j = 0; j < kJoints; ++j) {
+        const auto ju = static_cast<std::size_t>(j);
+        const std::vector<int>& ch = children[ju];
+        const bool leg = j == kPelvis || j == kLeftHip || j == kRightHip || j == kLeftKnee || j == kRightKnee || j == kLeftAnkle ||
+                         j == kRightAnkle;
+        const bool fitted = fit == RotationFit::All || leg;
+        if (fitted && ch.size() == 1) {
+          const auto cu = static_cast<std::size_t>(ch[0]);
+          const Eigen::Vector3d from = R[ju] * out.skeleton.offsets[cu], to = g.position[cu] - at[ju];
+          if (from.norm() > 1e-9 && to.norm() > 1e-9)
+            R[ju] = Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix() * R[ju];
+        } else if (fitted && ch.size() > 1) {
+          // Kabsch: the rotation taking the rest offsets closest onto the bones' targets.
+          Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+          for (int c : ch) {
+            const auto cu = static_cast<std::size_t>(c);
+            H += out.skeleton.offsets[cu] * (g.position[cu] - at[ju]).transpose();
+          }
+          const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+          Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+          D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+          R[ju] = svd.matrixV() * D * svd.matrixU().transpose();
+        }
+        for (int c : ch) at[static_cast<std::size_t>(c)] = at[ju] + R[ju] * out.skeleton.offsets[static_cast<std::size_t>(c)];
+      }
+    }
+    PoseFrame f;
+    f.root = g.position[kPelvis];
+    for (int j = 0; j < kJoints; ++j) {
+      const auto ju = static_cast<std::size_t>(j);
+      f.local[ju] = j == 0 ? R[ju] : Eigen::Matrix3d(R[static_cast<std::size_t>(kJointParents[ju])].transpose() * R[ju]);
+    }
+    out.frames.push_back(f);
+  }
   return out;
 }
 

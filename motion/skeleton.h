@@ -92,6 +92,23 @@ constexpr const char* kMirroredTakeSuffix = "~mirrored";
 std::string unmirrored_take_name(const std::string& name);
 std::vector<GlobalPose> forward_kinematics(const MotionClip& clip);
 
+// A clip on one skeleton from per-frame world joints, positions and rotations, such as the
+// networks' θ gives (pipeline/stages/assembly.cpp). Bone offsets: the mean over frames of
+// R_parentᵀ (p_j − p_parent) (a mocap skeleton comes back exactly); when fitting, that mean's
+// direction at the mean length |p_j − p_parent| (where the rotations scatter, the mean offset
+// is shorter than the bone). Where the rotations and the positions disagree — they are separate outputs of a
+// network — only the rotations reach a BVH, and its joints end up elsewhere than predicted
+// (generated shins read 22 cm where the positions say 40). Fitting turns joints' world
+// rotations, root first, so that their bones point from where the clip's joint now is to the
+// predicted positions of their children: by the least rotation where a joint has one child
+// (the twist about the bone stays as given), by the best rotation over its children (Kabsch)
+// where it has several (pelvis, spine3); joints with no child keep their rotation.
+// RotationFit::Legs fits the pelvis, hips, knees and ankles only (the feet go where the
+// positions say; spine, neck and arms keep their predicted world rotations); All, every joint
+// with a child (measured: the upper body's FD rose with it, docs/benchmark/history.md).
+enum class RotationFit { None, Legs, All };
+MotionClip clip_from_joints(const std::vector<GlobalPose>& poses, double fps, RotationFit fit);
+
 // Resamples to `fps` by time: root positions linearly, rotations by quaternion slerp.
 MotionClip resample(const MotionClip& clip, double fps);
 

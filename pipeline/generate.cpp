@@ -222,7 +222,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   {
     ScopedTimer timer(timing, "assemble");
     for (int s = 0; s < o.samples; ++s) {
-      GeneratedSample out = assemble_sample(legs, s, scene.file.floor);
+      GeneratedSample out = assemble_sample(legs, s, scene.file.floor, o.fit_rotations);
       const ScenePlan& plan = plans.plans[plans.sample_plan[static_cast<std::size_t>(s)]];
       if (o.foot_lock) {
         for (const GeneratedTask& t : out.tasks)

@@ -90,6 +90,14 @@ struct GenerateOptions {
   // network's motion as is (`--raw`).
   bool foot_lock = true;
   FootLockOptions foot;
+  // The written joints' rotations fitted to the generated joint positions (motion/skeleton.h,
+  // clip_from_joints; `--fit-rotations`), with or without the cleanup: the networks'
+  // rotations and positions are separate outputs and disagree. None (the default): the
+  // rotations as predicted, on bones averaged from the positions. Legs, at s = 0.5 over seeds
+  // 1 and 2: cleaned sliding 0.106 → 0.085 and 0.082 → 0.067 held out, raw 1.63 → 1.58, feet
+  // below the floor raw 30.9 → 19.4 %, but FD 0.2–0.9 higher on every row (cluttered 40.1 →
+  // 40.5, the goal still open): not the default (docs/benchmark/history.md, 2026-12-21).
+  RotationFit fit_rotations = RotationFit::None;
   // Seated feet on the floor (motion/foot_contact.h, place_seated_feet), part of the contact
   // cleanup: Auto places them for an interaction only where the generated legs hit an
   // obstacle and the placement hits less (pipeline/generate.cpp); Always, everywhere (as

@@ -456,6 +456,14 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->capture_default_str()
       ->check(CLI::Range(0.0, 2.0));
   gen->add_flag("--raw", o->raw, "Write the network's motion as is (no foot-contact cleanup, no pelvis placed on the anchor, no seated feet)");
+  gen->add_option("--fit-rotations", go.fit_rotations,
+                  "Fit the written joints' rotations to the network's joint positions, which the predicted "
+                  "rotations alone do not reproduce: none (default), legs (pelvis, hips, knees, ankles) or all")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, RotationFit>{{"none", RotationFit::None},
+                                                                             {"legs", RotationFit::Legs},
+                                                                             {"all", RotationFit::All}},
+                                          CLI::ignore_case))
+      ->default_str("none");
   gen->add_option("--toe-roll", go.foot.max_toe_roll_deg,
                   "Contact cleanup: a planted foot rolls about its toe with the generated foot's pitch, by at most "
                   "this many degrees (0: flat)")

@@ -1,5 +1,6 @@
 // Assembly: a sample's legs (poses θ in their roots' frames) → world joint positions and
-// rotations → one clip on a skeleton whose bone offsets are read off the generated joints.
+// rotations → one clip on a skeleton whose bone offsets are read off the generated joints,
+// its rotations fitted to the generated positions (motion/skeleton.h, clip_from_joints).
 #include "motion/rotation.h"
 #include "motion/stage_layout.h"
 #include "pipeline/stages/stages.h"
@@ -21,22 +22,9 @@ GlobalPose world_pose(const Root& r, const Vec& th, double floor) {
   return g;
 }
 
-// Bone offsets from the generated joints: offset_j = R_parentᵀ (p_j − p_parent), averaged
-// over the frames (constant for motion-capture data, so this recovers its skeleton).
-Skeleton skeleton_of(const std::vector<GlobalPose>& poses) {
-  Skeleton sk = default_adult_skeleton();
-  for (int j = 1; j < kJoints; ++j) {
-    const auto ju = static_cast<std::size_t>(j), pu = static_cast<std::size_t>(kJointParents[ju]);
-    Eigen::Vector3d m = Eigen::Vector3d::Zero();
-    for (const auto& g : poses) m += g.rotation[pu].transpose() * (g.position[ju] - g.position[pu]);
-    sk.offsets[ju] = m / static_cast<double>(poses.size());
-  }
-  return sk;
-}
-
 }  // namespace
 
-GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double floor) {
+GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double floor, RotationFit fit_rotations) {
   GeneratedSample out;
   std::vector<GlobalPose> poses;
   for (const Leg& L : legs) {
@@ -74,19 +62,7 @@ GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double
     out.legs.push_back(std::move(gl));
   }
   if (!out.tasks.empty()) out.interaction_frame = out.tasks.front().interaction_frame;
-  out.clip.skeleton = skeleton_of(poses);
-  out.clip.fps = kFps;
-  for (const auto& g : poses) {
-    PoseFrame f;
-    f.root = g.position[kPelvis];
-    for (int j = 0; j < kJoints; ++j) {
-      const auto ju = static_cast<std::size_t>(j);
-      f.local[ju] = j == 0 ? g.rotation[ju]
-                           : Eigen::Matrix3d(g.rotation[static_cast<std::size_t>(kJointParents[ju])].transpose() *
-                                             g.rotation[ju]);
-    }
-    out.clip.frames.push_back(f);
-  }
+  out.clip = clip_from_joints(poses, kFps, fit_rotations);
   return out;
 }
 

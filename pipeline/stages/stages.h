@@ -216,7 +216,8 @@ void sample_milestone_poses(const StageNetwork& net, std::vector<Leg>& legs, con
 void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageContext& ctx);
 
 // A sample's legs (in order) → its skeleton clip, roots, actions, contacts and leg spans;
-// the poses' heights (above the floor) are placed on the scene's floor height.
-GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double floor);
+// the poses' heights (above the floor) are placed on the scene's floor height; the joints'
+// rotations fitted to their positions as `fit_rotations` says (clip_from_joints).
+GeneratedSample assemble_sample(const std::vector<Leg>& legs, int sample, double floor, RotationFit fit_rotations);
 
 }  // namespace waymark

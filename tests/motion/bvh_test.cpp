@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "motion/rotation.h"
+#include "clips.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -227,6 +228,116 @@ TEST(Skeleton, ResamplingKeepsTimeAndInterpolates) {
   EXPECT_EQ(r.fps, 30.0);
   const double ratio = im.clip.fps / 30.0;
   EXPECT_NEAR(r.frames[10].root.z(), im.clip.frames[0].root.z() + 0.02 * 10 * ratio, 1e-9);
+}
+
+// Joints of a clip whose rotations disagree with its positions, as a network's θ can: the
+// positions of a walking clip, each joint's world rotation turned away by `deg` about a
+// random axis (the leaves' too).
+std::vector<GlobalPose> disagreeing(const std::vector<GlobalPose>& truth, double deg, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<GlobalPose> out = truth;
+  for (GlobalPose& g : out)
+    for (auto& R : g.rotation)
+      R = Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix() * R;
+  return out;
+}
+
+double worst_joint_error(const std::vector<GlobalPose>& a, const std::vector<GlobalPose>& b) {
+  double e = 0;
+  for (std::size_t f = 0; f < a.size(); ++f)
+    for (int j = 0; j < kJoints; ++j)
+      e = std::max(e, (a[f].position[static_cast<std::size_t>(j)] - b[f].position[static_cast<std::size_t>(j)]).norm());
+  return e;
+}
+
+TEST(Skeleton, ClipFromConsistentJointsComesBackExactlyFittedOrNot) {
+  const MotionClip walk = test::turning_walk(40, 3, 0.4);
+  const std::vector<GlobalPose> joints = forward_kinematics(walk);
+  for (RotationFit fit : {RotationFit::None, RotationFit::Legs, RotationFit::All}) {
+    const MotionClip c = clip_from_joints(joints, 30.0, fit);
+    ASSERT_EQ(c.frames.size(), joints.size());
+    EXPECT_EQ(c.fps, 30.0);
+    for (int j = 1; j < kJoints; ++j)
+      EXPECT_LT((c.skeleton.offsets[static_cast<std::size_t>(j)] - walk.skeleton.offsets[static_cast<std::size_t>(j)]).norm(), 1e-9);
+    const std::vector<GlobalPose> back = forward_kinematics(c);
+    EXPECT_LT(worst_joint_error(back, joints), 1e-9) << "fit " << static_cast<int>(fit);
+    for (std::size_t f = 0; f < joints.size(); ++f)
+      EXPECT_LT((back[f].rotation[kLeftKnee] - joints[f].rotation[kLeftKnee]).norm(), 1e-9);
+  }
+}
+
+TEST(Skeleton, FittedRotationsPutTheClipsJointsWhereThePositionsSay) {
+  const MotionClip walk = test::turning_walk(40, 5, 0.4);
+  const std::vector<GlobalPose> truth = forward_kinematics(walk);
+  const std::vector<GlobalPose> joints = disagreeing(truth, 15.0, 11);
+  // Rotations as given: the bones average short and the feet land centimetres off.
+  const MotionClip predicted = clip_from_joints(joints, 30.0, RotationFit::None);
+  const double off = worst_joint_error(forward_kinematics(predicted), truth);
+  EXPECT_GT(off, 0.05);
+  // Fitted: every joint where its position says, the bones at their lengths. (Not exactly:
+  // the rest directions at the pelvis and spine3, averaged through the turned rotations, no
+  // longer match the three children there all at once: 0.2 mm.)
+  const MotionClip fitted = clip_from_joints(joints, 30.0, RotationFit::All);
+  const std::vector<GlobalPose> back = forward_kinematics(fitted);
+  EXPECT_LT(worst_joint_error(back, truth), 1e-3);
+  for (int j = 1; j < kJoints; ++j)
+    EXPECT_NEAR(fitted.skeleton.offsets[static_cast<std::size_t>(j)].norm(),
+                walk.skeleton.offsets[static_cast<std::size_t>(j)].norm(), 1e-9);
+  for (std::size_t f = 0; f < joints.size(); ++f) {
+    // Leaves keep the rotation they were given; a one-child joint keeps its twist about the
+    // bone: its fitted rotation differs from the given one by a turn about an axis normal to it.
+    EXPECT_LT((back[f].rotation[kLeftFoot] - joints[f].rotation[kLeftFoot]).norm(), 1e-9);
+    EXPECT_LT((back[f].rotation[kHead] - joints[f].rotation[kHead]).norm(), 1e-9);
+    const Eigen::AngleAxisd turn(Eigen::Matrix3d(back[f].rotation[kLeftKnee] * joints[f].rotation[kLeftKnee].transpose()));
+    const Eigen::Vector3d shin = (truth[f].position[kLeftAnkle] - truth[f].position[kLeftKnee]).normalized();
+    if (std::abs(turn.angle()) > 1e-6) {
+      EXPECT_LT(std::abs(turn.axis().dot(shin)), 1e-4);  // a lost twist: ~0.1 or more
+    }
+  }
+}
+
+TEST(Skeleton, FittingTheLegsPutsTheFeetWhereThePositionsSayAndKeepsTheUpperBody) {
+  const MotionClip walk = test::turning_walk(40, 5, 0.4);
+  const std::vector<GlobalPose> truth = forward_kinematics(walk);
+  const std::vector<GlobalPose> joints = disagreeing(truth, 15.0, 13);
+  const std::vector<GlobalPose> as_given = forward_kinematics(clip_from_joints(joints, 30.0, RotationFit::None));
+  const std::vector<GlobalPose> back = forward_kinematics(clip_from_joints(joints, 30.0, RotationFit::Legs));
+  double feet = 0, feet_given = 0;
+  for (std::size_t f = 0; f < joints.size(); ++f) {
+    for (int j : {kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot}) {
+      const auto ju = static_cast<std::size_t>(j);
+      feet = std::max(feet, (back[f].position[ju] - truth[f].position[ju]).norm());
+      feet_given = std::max(feet_given, (as_given[f].position[ju] - truth[f].position[ju]).norm());
+    }
+    for (int j : {kSpine1, kSpine3, kNeck, kHead, kLeftShoulder, kRightElbow, kLeftWrist})
+      EXPECT_LT((back[f].rotation[static_cast<std::size_t>(j)] - joints[f].rotation[static_cast<std::size_t>(j)]).norm(), 1e-9);
+  }
+  EXPECT_LT(feet, 1e-3);
+  EXPECT_GT(feet_given, 0.03);
+}
+
+TEST(Skeleton, FittedClipFollowsPositionsWhoseBonesChangeLength) {
+  // A network's bones are not rigid: each frame's shins 2 cm longer or shorter. The fitted
+  // clip's ankles stay within that of the positions; the clip's bones keep one length.
+  const MotionClip walk = test::turning_walk(40, 7, 0.3);
+  std::vector<GlobalPose> joints = forward_kinematics(walk);
+  for (std::size_t f = 0; f < joints.size(); ++f)
+    for (int a : {kLeftAnkle, kRightAnkle}) {
+      const auto au = static_cast<std::size_t>(a), ku = static_cast<std::size_t>(a == kLeftAnkle ? kLeftKnee : kRightKnee);
+      const Eigen::Vector3d shin = joints[f].position[au] - joints[f].position[ku];
+      const Eigen::Vector3d moved = joints[f].position[ku] + shin * (1 + (f % 2 ? 0.05 : -0.05));
+      const Eigen::Vector3d d = moved - joints[f].position[au];
+      joints[f].position[au] += d;
+      for (int c : {a == kLeftAnkle ? kLeftFoot : kRightFoot}) joints[f].position[static_cast<std::size_t>(c)] += d;
+    }
+  const std::vector<GlobalPose> back = forward_kinematics(clip_from_joints(joints, 30.0, RotationFit::Legs));
+  double worst = 0;
+  for (std::size_t f = 0; f < joints.size(); ++f)
+    for (int a : {kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot})
+      worst = std::max(worst, (back[f].position[static_cast<std::size_t>(a)] - joints[f].position[static_cast<std::size_t>(a)]).norm());
+  EXPECT_LT(worst, 0.025);
+  EXPECT_GT(worst, 0.01);  // the shins are rigid: the 2 cm cannot all be followed
 }
 
 }  // namespace

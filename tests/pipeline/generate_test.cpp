@@ -1164,5 +1164,35 @@ TEST(Generate, InfillStepsChangeOnlyTheInfilledMotion) {
   EXPECT_FALSE(fs::exists(dir / "c"));
 }
 
+// --fit-rotations legs (GenerateOptions::fit_rotations): the written pelvis and legs turn to
+// the network's joint positions; the path, the spine, neck and arms (their world rotations)
+// stay as predicted; none is the default.
+TEST(Generate, FitRotationsTurnsOnlyThePelvisAndLegs) {
+  test::TempDir dir;
+  const CliRun a = run("-q " + gen_args(example("cluttered_room"), dir / "a", "--steps 2 --seed 3 --raw"));
+  const CliRun b = run("-q " + gen_args(example("cluttered_room"), dir / "b", "--steps 2 --seed 3 --raw --fit-rotations legs"));
+  ASSERT_EQ(a.rc, 0) << a.out;
+  ASSERT_EQ(b.rc, 0) << b.out;
+  EXPECT_EQ(nlohmann::json::parse(test::read_text(dir / "a/report.json"))["options"]["fit_rotations"], "none");
+  EXPECT_EQ(nlohmann::json::parse(test::read_text(dir / "b/report.json"))["options"]["fit_rotations"], "legs");
+  EXPECT_EQ(nlohmann::json::parse(test::read_text(dir / "a/sample_000.json"))["root"],
+            nlohmann::json::parse(test::read_text(dir / "b/sample_000.json"))["root"]);
+  const std::vector<GlobalPose> pa = forward_kinematics(read_bvh((dir / "a/sample_000.bvh").string()).clip);
+  const std::vector<GlobalPose> pb = forward_kinematics(read_bvh((dir / "b/sample_000.bvh").string()).clip);
+  ASSERT_EQ(pa.size(), pb.size());
+  int knees_differ = 0;
+  for (std::size_t t = 0; t < pa.size(); ++t) {
+    EXPECT_LT((pa[t].position[kPelvis] - pb[t].position[kPelvis]).norm(), 1e-4);
+    for (int j : {kSpine1, kSpine3, kNeck, kHead, kLeftShoulder, kRightElbow, kLeftWrist})
+      EXPECT_LT((pa[t].rotation[static_cast<std::size_t>(j)] - pb[t].rotation[static_cast<std::size_t>(j)]).norm(), 1e-3) << t;
+    knees_differ += (pa[t].rotation[kLeftKnee] - pb[t].rotation[kLeftKnee]).norm() > 1e-3;
+  }
+  EXPECT_GT(knees_differ, static_cast<int>(pa.size() / 2));
+  const CliRun bad = run("-q " + gen_args(example("cluttered_room"), dir / "c", "--fit-rotations knees"));
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.out.find("--fit-rotations"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "c"));
+}
+
 }  // namespace
 }  // namespace waymark

@@ -1,0 +1,223 @@
+// Where the raw feet slide: the motion-infilling stage alone, given everything from real takes.
+// For every infilling window of the named takes in a features folder (`waymark dataset build`)
+// this samples the infilling network exactly as generation does (sample_inpainted: DDIM with
+// the window's two milestone poses inpainted at frames 15 and 75), with the take's own
+// conditions — its trajectory windows, contact labels, env and object grid — and measures
+// foot sliding (motion/metrics.h: the lower foot's horizontal displacement) on the frames
+// between the milestones that walk in the real take: for the sampled joint positions on the
+// take's real roots, for the clip a BVH of them holds (motion/skeleton.h, clip_from_joints:
+// the rotations as predicted, and fitted to the positions, as `generate` writes them), and for
+// the take's own poses on the same frames. Sliding near the take's own says the
+// infilling network plants feet when its conditions are real (so raw sliding in `generate`
+// comes from what the earlier stages hand it); sliding near `generate --raw`'s says the
+// network itself does not. (Each window on its own: `generate` blends overlapping windows.)
+// The last line compares the sampled shins' mean length with the takes'.
+//   build/bench/infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N]
+//                           [--seed N] [--contacts real|on]
+// --contacts on sets both ankle labels of every frame to 1, as the shipped trajectory stage
+// predicts them (docs/benchmark/history.md, 2026-12-21, thirteenth session).
+#include <algorithm>
+#include <cstdlib>
+#include <exception>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/safetensors.h"
+#include "motion/metrics.h"
+#include "motion/rotation.h"
+#include "motion/stage_layout.h"
+#include "pipeline/stages/stages.h"
+
+namespace fs = std::filesystem;
+
+namespace waymark {
+namespace {
+
+int usage() {
+  std::cerr << "usage: infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--seed N]\n"
+               "                   [--contacts real|on]\n";
+  return 2;
+}
+
+// Joint positions of pose rows (root frame) placed on roots (x, z, fx, fz rows); rotations
+// from the forward and up vectors.
+std::vector<GlobalPose> placed(const float* pose, const float* root, std::size_t n) {
+  std::vector<GlobalPose> out(n);
+  for (std::size_t t = 0; t < n; ++t) {
+    Root r;
+    r.position = {root[4 * t], root[4 * t + 1]};
+    r.facing = Eigen::Vector2d(root[4 * t + 2], root[4 * t + 3]).normalized();
+    for (int j = 0; j < kJoints; ++j) {
+      const float* p = pose + t * kPoseDim + pose_offset(j, kPosePosition);
+      out[t].position[static_cast<std::size_t>(j)] = from_root_frame(r, Eigen::Vector3d(p[0], p[1], p[2]));
+      const float* f = pose + t * kPoseDim + pose_offset(j, kPoseForward);
+      const float* u = pose + t * kPoseDim + pose_offset(j, kPoseUp);
+      out[t].rotation[static_cast<std::size_t>(j)] =
+          rotation_from_forward_up(dir_from_root_frame(r, Eigen::Vector3d(f[0], f[1], f[2])),
+                                   dir_from_root_frame(r, Eigen::Vector3d(u[0], u[1], u[2])));
+    }
+  }
+  return out;
+}
+
+int run(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc), paths;
+  int steps = 10;
+  std::uint64_t seed = 1;
+  bool contacts_on = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if ((args[i] == "--steps" || args[i] == "--seed" || args[i] == "--contacts") && i + 1 < args.size()) {
+      const std::string k = args[i], v = args[++i];
+      if (k == "--steps") steps = std::atoi(v.c_str());
+      if (k == "--seed") seed = std::strtoull(v.c_str(), nullptr, 10);
+      if (k == "--contacts") {
+        if (v != "real" && v != "on") return usage();
+        contacts_on = v == "on";
+      }
+    } else if (!args[i].empty() && args[i][0] == '-') {
+      return usage();
+    } else {
+      paths.push_back(args[i]);
+    }
+  }
+  if (paths.size() != 3 || steps < 1) return usage();
+  const fs::path features = paths[0];
+  std::set<std::string> wanted;
+  {
+    std::stringstream ss(paths[2]);
+    for (std::string s; std::getline(ss, s, ',');)
+      if (!s.empty()) wanted.insert(s);
+  }
+  const SafetensorsFile frames = read_safetensors(features / "frames.safetensors");
+  const SafetensorsFile windows = read_safetensors(features / "infilling.safetensors");
+  const SafetensorsFile grids = read_safetensors(features / "object_grids.safetensors");
+  const std::string src = (features / "frames.safetensors").string();
+  const std::vector<float> root = frames.at("root", src).to_float(), pose = frames.at("pose", src).to_float(),
+                           state = frames.at("state", src).to_float(), env = frames.at("env", src).to_float();
+  const std::vector<std::int64_t> take_of = frames.at("take", src).to_int();
+  const std::vector<float> I = grids.at("I", "object_grids").to_float();
+  const std::vector<std::int64_t> starts = windows.at("window_start", "infilling").to_int(),
+                                  grid_index = windows.at("grid_index", "infilling").to_int();
+  const nlohmann::json takes = nlohmann::json::parse(frames.metadata.at("takes"));
+  const StageNetwork net = StageNetwork::load(paths[1]);
+
+  GenerateOptions o;
+  o.seed = seed;
+  o.threads = 0;
+  double slide_gen = 0, slide_real = 0, slide_fk = 0, slide_fit = 0;
+  // The legs' proportions: a loss on the feet alone can move ankles off their shins.
+  double shin_gen = 0, shin_real = 0;
+  std::size_t shins = 0;
+  std::size_t walked = 0, used_windows = 0;
+  std::cout << "take                    windows  walking frames  sliding sampled  BVH, predicted     BVH, fitted  sliding real (cm/frame)\n";
+  for (std::size_t k = 0; k < takes.size(); ++k) {
+    const std::string name = takes[k]["name"];
+    if (!wanted.count(name)) continue;
+    wanted.erase(name);
+    const auto first = takes[k]["first_row"].get<std::size_t>(), n = takes[k]["frames"].get<std::size_t>();
+    // Which frames walk, judged on the whole real take (its standing height).
+    const std::vector<char> walks = walking_frames(placed(&pose[first * kPoseDim], &root[first * 4], n), kFps);
+    std::vector<std::size_t> mine;
+    for (std::size_t w = 0; w < starts.size(); ++w)
+      if (static_cast<std::size_t>(take_of[static_cast<std::size_t>(starts[w])]) == k) mine.push_back(w);
+    if (mine.empty()) continue;
+    const int W = static_cast<int>(mine.size());
+    const int last = kInfillWindow - 1 - kInfillContext;
+    std::vector<Vec> pose_first, pose_last, grid, frame;
+    std::vector<std::uint64_t> ids;
+    RowMatrix fixed = RowMatrix::Zero(W * kInfillWindow, kPoseDim), mask = fixed;
+    auto pose_row = [&](std::size_t row) {
+      return Eigen::Map<const Eigen::VectorXf>(&pose[row * kPoseDim], kPoseDim).cast<double>().eval();
+    };
+    for (int w = 0; w < W; ++w) {
+      const auto s = static_cast<std::size_t>(starts[mine[static_cast<std::size_t>(w)]]);
+      ids.push_back(stream_id(static_cast<int>(mine[static_cast<std::size_t>(w)]), kInfillingStream, 0));
+      pose_first.push_back(pose_row(s + kInfillContext));
+      pose_last.push_back(pose_row(s + static_cast<std::size_t>(last)));
+      const auto g = static_cast<std::size_t>(grid_index[mine[static_cast<std::size_t>(w)]]);
+      grid.push_back(Eigen::Map<const Eigen::VectorXf>(&I[g * kObjectGridDim], kObjectGridDim).cast<double>());
+      for (int i = 0; i < kInfillWindow; ++i) {
+        const std::size_t u = s + static_cast<std::size_t>(i);
+        Vec st = Eigen::Map<const Eigen::VectorXf>(&state[u * kStateDim], kStateDim).cast<double>();
+        if (contacts_on) st[kStateContacts + 3] = st[kStateContacts + 4] = 1.0;
+        frame.push_back(concat(st, Eigen::Map<const Eigen::VectorXf>(&env[u * kEnvDim], kEnvDim).cast<double>()));
+      }
+      fixed.row(w * kInfillWindow + kInfillContext) = pose_first.back().cast<float>().transpose();
+      fixed.row(w * kInfillWindow + last) = pose_last.back().cast<float>().transpose();
+      mask.row(w * kInfillWindow + kInfillContext).setOnes();
+      mask.row(w * kInfillWindow + last).setOnes();
+    }
+    Conditions c;
+    c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
+    c.frame = rows_of(frame, kFrameCondDim);
+    const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps);
+    double sg = 0, sr = 0, sk = 0, sf = 0;
+    std::size_t m = 0;
+    for (int w = 0; w < W; ++w) {
+      const auto s = static_cast<std::size_t>(starts[mine[static_cast<std::size_t>(w)]]);
+      std::vector<float> xs(static_cast<std::size_t>(kInfillWindow) * kPoseDim);
+      for (int i = 0; i < kInfillWindow; ++i)
+        for (int d = 0; d < kPoseDim; ++d) xs[static_cast<std::size_t>(i) * kPoseDim + static_cast<std::size_t>(d)] = x(w * kInfillWindow + i, d);
+      const std::vector<GlobalPose> gen = placed(xs.data(), &root[s * 4], kInfillWindow);
+      const std::vector<GlobalPose> gen_fk = forward_kinematics(clip_from_joints(gen, kFps, RotationFit::None));
+      const std::vector<GlobalPose> gen_fit = forward_kinematics(clip_from_joints(gen, kFps, RotationFit::Legs));
+      const std::vector<GlobalPose> real = placed(&pose[s * kPoseDim], &root[s * 4], kInfillWindow);
+      for (int i = 0; i < kInfillWindow; ++i)
+        for (auto [kn, an] : {std::pair{kLeftKnee, kLeftAnkle}, std::pair{kRightKnee, kRightAnkle}}) {
+          const auto ku = static_cast<std::size_t>(kn), au = static_cast<std::size_t>(an), iu = static_cast<std::size_t>(i);
+          shin_gen += (gen[iu].position[au] - gen[iu].position[ku]).norm();
+          shin_real += (real[iu].position[au] - real[iu].position[ku]).norm();
+          ++shins;
+        }
+      for (int i = kInfillContext + 1; i <= last; ++i) {
+        const std::size_t f = s - first + static_cast<std::size_t>(i);
+        if (!walks[f]) continue;
+        sg += foot_slide_cm(gen, static_cast<std::size_t>(i));
+        sr += foot_slide_cm(real, static_cast<std::size_t>(i));
+        sk += foot_slide_cm(gen_fk, static_cast<std::size_t>(i));
+        sf += foot_slide_cm(gen_fit, static_cast<std::size_t>(i));
+        ++m;
+      }
+    }
+    std::cout << std::left << std::setw(24) << name << std::right << std::setw(7) << W << std::setw(16) << m
+              << std::fixed << std::setprecision(3) << std::setw(17) << (m ? sg / m : 0.0) << std::setw(16)
+              << (m ? sk / m : 0.0) << std::setw(16) << (m ? sf / m : 0.0) << std::setw(14) << (m ? sr / m : 0.0)
+              << "\n";
+    slide_fk += sk;
+    slide_fit += sf;
+    slide_gen += sg;
+    slide_real += sr;
+    walked += m;
+    used_windows += static_cast<std::size_t>(W);
+  }
+  for (const std::string& s : wanted) std::cerr << "infill_real: " << s << ": no such take in " << src << "\n";
+  std::cout << std::left << std::setw(24) << "all" << std::right << std::setw(7) << used_windows << std::setw(16)
+            << walked << std::fixed << std::setprecision(3) << std::setw(17)
+            << (walked ? slide_gen / static_cast<double>(walked) : 0.0) << std::setw(16)
+            << (walked ? slide_fk / static_cast<double>(walked) : 0.0) << std::setw(16)
+            << (walked ? slide_fit / static_cast<double>(walked) : 0.0) << std::setw(14)
+            << (walked ? slide_real / static_cast<double>(walked) : 0.0) << "\n";
+  std::cout << "shin (knee to ankle), mean over every window frame: sampled " << std::setprecision(1)
+            << (shins ? 100 * shin_gen / static_cast<double>(shins) : 0.0) << " cm, real "
+            << (shins ? 100 * shin_real / static_cast<double>(shins) : 0.0) << " cm\n";
+  return wanted.empty() ? 0 : 1;
+}
+
+}  // namespace
+}  // namespace waymark
+
+int main(int argc, char** argv) {
+  try {
+    return waymark::run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "infill_real: " << e.what() << "\n";
+    return 1;
+  }
+}
