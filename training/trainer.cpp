@@ -169,7 +169,7 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
   auto loss = masked_l1(pred, b.x, b.pad);
   if (net->arch.length_classes > 0 && b.length.defined())
     loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
-  if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.frame, b.norm);
+  if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.x, b.frame, b.norm);
   return loss;
 }
 
@@ -177,10 +177,12 @@ torch::Tensor batch_index(std::int64_t n, int batch) { return torch::randint(n, 
 
 }  // namespace
 
-torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& frame, const Normalization& norm) {
+torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
+                              const Normalization& norm) {
   if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !frame.defined() || frame.dim() != 3 ||
-      frame.size(2) != kFrameCondDim || frame.size(1) != pose.size(1))
-    throw Error("foot_drift_loss: needs infilling poses [B, N, 264] and their frame conditions [B, N, 437]");
+      frame.size(2) != kFrameCondDim || frame.size(1) != pose.size(1) || !target.defined() ||
+      target.sizes() != pose.sizes())
+    throw Error("foot_drift_loss: needs infilling poses and their data [B, N, 264] and frame conditions [B, N, 437]");
   if (norm.mean.size() != kPoseDim) throw Error("foot_drift_loss: needs the stage's pose normalization (264 values)");
   const std::int64_t N = pose.size(1), gap = kWindowStep;
   const auto zero = pose.sum() * 0.0;
@@ -201,8 +203,13 @@ torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& fr
     }
   const auto dev = pose.device();
   const auto idx = torch::tensor(cols, torch::kInt64).to(dev);
-  auto p = pose.index_select(2, idx) * torch::tensor(scale).to(dev) + torch::tensor(offset).to(dev);
+  const auto scale_t = torch::tensor(scale).to(dev), offset_t = torch::tensor(offset).to(dev);
+  auto p = pose.index_select(2, idx) * scale_t + offset_t;
   p = p.view({pose.size(0), N, 4, 3});
+  // The data's ankles on the floor (each joint takes its side's ankle): [B, N, 4].
+  const auto data_y = (target.detach().index_select(2, idx) * scale_t + offset_t).view({pose.size(0), N, 4, 3}).select(3, 1);
+  const auto ankle_y = torch::stack({data_y.select(2, 0), data_y.select(2, 0), data_y.select(2, 2), data_y.select(2, 2)}, 2);
+  const auto on_floor = (ankle_y <= kFootFloorHeight).to(pose.scalar_type());
   const auto prev = p.slice(1, 0, N - gap), cur = p.slice(1, gap, N);
   // Frame i's window sample at offset −gap: root(i − gap) in root(i)'s frame (x, z, fx, fz).
   const int w0 = kWindowSampleDim * (kWindowCentre - 1);
@@ -217,7 +224,7 @@ torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& fr
                      .sqrt();
   std::vector<std::int64_t> side_cols(side, side + 4);
   const auto sidx = torch::tensor(side_cols, torch::kInt64).to(dev);
-  const auto contact = frame.index_select(2, sidx).clamp(0, 1);  // [B, N, 4]
+  const auto contact = frame.index_select(2, sidx).clamp(0, 1) * on_floor;  // [B, N, 4]
   const auto w = contact.slice(1, 0, N - gap) * contact.slice(1, gap, N);
   return (w * d).sum() / w.sum().clamp_min(1e-6) + zero;
 }
@@ -235,8 +242,8 @@ FootDrift validation_foot_drift(TorchStageNetwork& net, const StageData& data, s
     const StageData b = data.select(idx);
     const auto pred = predict_x0(net, b, alpha_bar, 0.0, false, 1.0);
     const auto n = static_cast<double>(idx.size(0));
-    r.predicted += foot_drift_loss(pred, b.frame, b.norm).item<double>() * n;
-    r.of_data += foot_drift_loss(b.x, b.frame, b.norm).item<double>() * n;
+    r.predicted += foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
+    r.of_data += foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>() * n;
     count += idx.size(0);
   }
   if (was_training) net->train();

@@ -75,10 +75,16 @@ torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x);
 // them. Each infilling frame's condition carries its trajectory window, whose sample at offset
 // −5 is the root of frame i − 5 in frame i's root frame; the ankle and foot joints of x̂₀
 // (denormalized with `norm`) at i − 5 are carried into frame i by it and compared with their
-// place at i. Weighted by the product of the two frames' ankle contact labels; the mean over
-// those weights (0 when nothing is planted). `pose`: [B, 91, 264] normalized; `frame`:
-// [B, 91, 437] raw frame conditions.
-torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& frame, const Normalization& norm);
+// place at i. Weighted by the product of the two frames' ankle contact labels, and only where
+// the data's ankle (`target`, the window's x₀) is on the floor at both frames — at most
+// kFootFloorHeight up: a label also says a foot rests on a bed or a step, where the root turns
+// under a leg a metre long, and drift there taught the network to shorten the shins (25 cm
+// for 40 on held-out lie_down_9, 2026-12-21). The mean over those weights (0 when nothing is
+// planted). `pose`, `target`: [B, 91, 264] normalized; `frame`: [B, 91, 437] raw frame
+// conditions.
+constexpr double kFootFloorHeight = 0.14;  // m, the ankle's contact distance of the labels
+torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
+                              const Normalization& norm);
 
 // Validation losses (deterministic for a given seed; no gradient).
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);

@@ -128,7 +128,7 @@ struct FootWindow {
   torch::Tensor pose, frame;  // [1, 91, 264] normalized, [1, 91, 437]
   Normalization norm;
 };
-FootWindow foot_window(double drift_per_frame) {
+FootWindow foot_window(double drift_per_frame, double ankle_height = 0.08) {
   const int n = kInfillWindow;
   std::vector<Root> roots(n);
   std::vector<ActionWeights> actions(n);
@@ -150,8 +150,8 @@ FootWindow foot_window(double drift_per_frame) {
       const Eigen::Vector2d at = planted ? Eigen::Vector2d(put.x() + drift_per_frame * since, put.y())
                                          : Eigen::Vector2d(roots[t].position + Eigen::Vector2d(0.1, 0.05 * std::sin(t)));
       const int ankle = side == 0 ? 7 : 8, foot = side == 0 ? 10 : 11;
-      poses[t].position[ankle] = {at.x(), 0.08, at.y()};
-      poses[t].position[foot] = {at.x() + 0.05, 0.02, at.y() + 0.12};
+      poses[t].position[ankle] = {at.x(), ankle_height, at.y()};
+      poses[t].position[foot] = {at.x() + 0.05, ankle_height - 0.06, at.y() + 0.12};
     }
   }
   RowMatrix x(n, kPoseDim);
@@ -179,11 +179,11 @@ FootWindow foot_window(double drift_per_frame) {
 TEST(Trainer, FootDriftTermMeasuresHowFarPlantedFeetMoveInTheWorld) {
   // Feet planted still: nothing drifts, though the root walks and turns under them.
   const FootWindow still = foot_window(0.0);
-  EXPECT_LT(foot_drift_loss(still.pose, still.frame, still.norm).item<double>(), 2e-5);
+  EXPECT_LT(foot_drift_loss(still.pose, still.pose, still.frame, still.norm).item<double>(), 2e-5);
   // Planted feet sliding 1 cm per frame: 5 cm between the frames 5 apart.
   FootWindow slide = foot_window(0.01);
   slide.pose.set_requires_grad(true);
-  const auto loss = foot_drift_loss(slide.pose, slide.frame, slide.norm);
+  const auto loss = foot_drift_loss(slide.pose, slide.pose.detach(), slide.frame, slide.norm);
   EXPECT_NEAR(loss.item<double>(), 0.05, 2e-4);
   // The gradient reaches only the ankle and foot positions.
   loss.backward();
@@ -195,9 +195,15 @@ TEST(Trainer, FootDriftTermMeasuresHowFarPlantedFeetMoveInTheWorld) {
   // No foot in contact: 0, not a division by zero.
   auto none = still.frame.clone();
   none.slice(2, kStateContacts, kStateDim).zero_();
-  EXPECT_EQ(foot_drift_loss(slide.pose.detach(), none, slide.norm).item<double>(), 0.0);
+  EXPECT_EQ(foot_drift_loss(slide.pose.detach(), slide.pose.detach(), none, slide.norm).item<double>(), 0.0);
+  // Feet that rest on furniture (the data's ankles 30 cm up, labels on): not counted, however
+  // the prediction's feet move; the same feet 13 cm up are still on the floor.
+  const FootWindow raised = foot_window(0.0, 0.30);
+  EXPECT_EQ(foot_drift_loss(slide.pose.detach(), raised.pose, slide.frame, slide.norm).item<double>(), 0.0);
+  EXPECT_NEAR(foot_drift_loss(slide.pose.detach(), foot_window(0.0, 0.13).pose, slide.frame, slide.norm).item<double>(),
+              0.05, 2e-4);
   // Shapes other than infilling's are refused.
-  EXPECT_THROW(foot_drift_loss(slide.pose.detach().slice(2, 0, 100), still.frame, still.norm), Error);
+  EXPECT_THROW(foot_drift_loss(slide.pose.detach().slice(2, 0, 100), still.pose, still.frame, still.norm), Error);
 }
 
 TEST(Trainer, VqVaeAndGptCutTheirLosses) {
