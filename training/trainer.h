@@ -77,11 +77,12 @@ torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x);
 // (denormalized with `norm`) at i − 5 are carried into frame i by it and compared with their
 // place at i. Weighted by the product of the two frames' ankle contact labels, and only where
 // the data's ankle (`target`, the window's x₀) is on the floor at both frames — at most
-// kFootFloorHeight up: a label also says a foot rests on a bed or a step, where the root turns
-// under a leg a metre long, and drift there taught the network to shorten the shins (25 cm
-// for 40 on held-out lie_down_9, 2026-12-21). The mean over those weights (0 when nothing is
-// planted). `pose`, `target`: [B, 91, 264] normalized; `frame`: [B, 91, 437] raw frame
-// conditions.
+// kFootFloorHeight up: a label also says a foot rests on a bed or a step, which is not the
+// floor plant the sliding metric means. (The gate does not stop what the term does to the
+// legs: models trained with it or without shorten the shins in held-out lie_down_9 and
+// reebokstep022 — 25–36 cm against 40–43, docs/benchmark/history.md, 2026-12-21.) The mean
+// over those weights (0 when nothing is planted). `pose`, `target`: [B, 91, 264] normalized;
+// `frame`: [B, 91, 437] raw frame conditions.
 constexpr double kFootFloorHeight = 0.14;  // m, the ankle's contact distance of the labels
 torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
                               const Normalization& norm);
