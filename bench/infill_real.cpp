@@ -21,7 +21,6 @@
 #include <exception>
 #include <iomanip>
 #include <iostream>
-#include <map>
 #include <set>
 #include <sstream>
 #include <string>

@@ -96,9 +96,9 @@ std::vector<GlobalPose> forward_kinematics(const MotionClip& clip);
 // networks' θ gives (pipeline/stages/assembly.cpp). Bone offsets: the mean over frames of
 // R_parentᵀ (p_j − p_parent) (a mocap skeleton comes back exactly); when fitting, that mean's
 // direction at the mean length |p_j − p_parent| (where the rotations scatter, the mean offset
-// is shorter than the bone). Where the rotations and the positions disagree — they are separate outputs of a
-// network — only the rotations reach a BVH, and its joints end up elsewhere than predicted
-// (generated shins read 22 cm where the positions say 40). Fitting turns joints' world
+// is shorter than the bone). Where the rotations and the positions disagree — they are
+// separate outputs of a network — only the rotations reach a BVH, and its joints end up
+// elsewhere than predicted. Fitting turns joints' world
 // rotations, root first, so that their bones point from where the clip's joint now is to the
 // predicted positions of their children: by the least rotation where a joint has one child
 // (the twist about the bone stays as given), by the best rotation over its children (Kabsch)

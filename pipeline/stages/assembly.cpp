@@ -1,6 +1,7 @@
 // Assembly: a sample's legs (poses θ in their roots' frames) → world joint positions and
 // rotations → one clip on a skeleton whose bone offsets are read off the generated joints,
-// its rotations fitted to the generated positions (motion/skeleton.h, clip_from_joints).
+// its rotations as predicted or fitted to the generated positions (GenerateOptions::
+// fit_rotations; motion/skeleton.h, clip_from_joints).
 #include "motion/rotation.h"
 #include "motion/stage_layout.h"
 #include "pipeline/stages/stages.h"
