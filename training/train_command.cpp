@@ -120,6 +120,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");
   if (c.foot_loss > 0 && c.stage != "infilling")
     throw Error("--foot-loss applies to --stage infilling (its frames carry the contact labels), not " + c.stage);
+  if (c.bone_loss > 0 && c.stage != "infilling")
+    throw Error("--bone-loss applies to --stage infilling (its frames are whole poses), not " + c.stage);
   if (line) line("train " + c.stage + ": reading " + c.data.string());
   // A warm start on other features of the same kind (mirror-augmented, rebuilt) keeps the
   // initial model's normalization, so its weights still read the inputs they were trained on.
@@ -146,6 +148,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.lr = c.lr > 0 ? c.lr : (vq_stage || gpt_stage ? 3e-4 : 1e-4);
   o.t_power = c.t_power;
   o.foot_weight = c.foot_loss;
+  o.bone_weight = c.bone_loss;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
@@ -171,7 +174,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   }
   SafetensorsFile file;
   TrainResult r;
-  std::optional<FootDrift> foot;  // infilling with held-out takes
+  std::optional<PoseTerms> foot;  // infilling with held-out takes
   std::string arch_text;
   std::int64_t params = 0;
   if (vq_stage) {
@@ -232,7 +235,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       net->to(device);
       const StageData train_on = train.to(device), val_on = val.to(device);
       r = train_diffusion_stage(net, train_on, val.size() ? &val_on : nullptr, o);
-      if (c.stage == "infilling" && val.size()) foot = validation_foot_drift(net, val_on, o.seed + 7);
+      if (c.stage == "infilling" && val.size()) foot = validation_pose_terms(net, val_on, o.seed + 7);
     }
     file = export_model_file(net, !c.f32, gpt_stage ? Normalization{} : all.norm);
     arch_text = architecture_json(a);
@@ -284,7 +287,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << c.seed << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string())
        << (c.lr_final != 1.0 ? ", cosine decay to lr x " + fixed(c.lr_final, 3) : std::string())
        << (c.warmup > 0 ? ", warm-up " + std::to_string(c.warmup) : std::string())
-       << (c.foot_loss > 0 ? ", planted-foot term x " + fixed(c.foot_loss, 3) : std::string()) << ") |\n"
+       << (c.foot_loss > 0 ? ", planted-foot term x " + fixed(c.foot_loss, 3) : std::string())
+       << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
                                 (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") + ") |\n")
@@ -296,13 +300,18 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << "| validation loss | " << (r.validation_loss >= 0 ? fixed(r.validation_loss, 4) : std::string("-"))
        << " (held-out takes) |\n";
   if (foot)
-    card << "| planted-foot drift | " << fixed(100 * foot->predicted, 2) << " cm per 5 frames on the held-out takes (x̂₀ at "
-         << "the validation draws of t; the takes themselves: " << fixed(100 * foot->of_data, 2) << " cm) |\n";
+    card << "| planted-foot drift | " << fixed(100 * foot->foot_drift, 2)
+         << " cm per 5 frames on the held-out takes (x̂₀ at the validation draws of t; the takes themselves: "
+         << fixed(100 * foot->foot_drift_of_data, 2) << " cm) |\n"
+         << "| bone-length error | " << fixed(100 * foot->bone_error, 2)
+         << " cm per bone on the held-out takes (x̂₀ at the validation draws of t) |\n";
   if (file.metadata.count("waymark_codes_used"))
     card << "| codes used per part | " << file.metadata["waymark_codes_used"] << " of " << kCodesPerSlot << " |\n";
   card << "\nLosses: diffusion stages L1 on x̂₀ in the normalized space (+ 1e-4 × length cross-entropy for "
           "milestone points"
        << (c.foot_loss > 0 ? "; + " + fixed(c.foot_loss, 3) + " × the planted-foot drift in metres (infilling, training/trainer.h)"
+                           : std::string())
+       << (c.bone_loss > 0 ? "; + " + fixed(c.bone_loss, 3) + " × the bone-length error in metres (infilling, training/trainer.h)"
                            : std::string())
        << "); VQ-VAE reconstruction L1; GPT code cross-entropy.\n\n"
        << "License: a model trained on SAMP (`../shared/data/samp`) inherits SAMP's non-commercial research "
@@ -326,7 +335,10 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   summary.first_step = r.first_step;
   summary.final_loss = r.final_loss;
   summary.validation_loss = r.validation_loss;
-  if (foot) summary.validation_foot_drift = foot->predicted;
+  if (foot) {
+    summary.validation_foot_drift = foot->foot_drift;
+    summary.validation_bone_error = foot->bone_error;
+  }
   summary.seconds = secs;
   return summary;
 }

@@ -59,6 +59,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
   train
+      ->add_option("--bone-loss", tc->bone_loss,
+                   "Infilling: add this weight x the bone-length error (metres each bone of the prediction is "
+                   "longer or shorter than the data's) to the loss (0 = off, the paper's loss)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  train
       ->add_option("--skip-sigma", tc->skip_sigma,
                    "Skip preconditioning of the denoiser with this data std (0 = off; 0.33 suits SAMP)")
       ->capture_default_str()
@@ -109,6 +115,8 @@ inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSumma
           {"validation_loss", s.validation_loss >= 0 ? nlohmann::json(round6(s.validation_loss)) : nlohmann::json()},
           {"validation_foot_drift",
            s.validation_foot_drift >= 0 ? nlohmann::json(round6(s.validation_foot_drift)) : nlohmann::json()},
+          {"validation_bone_error",
+           s.validation_bone_error >= 0 ? nlohmann::json(round6(s.validation_bone_error)) : nlohmann::json()},
           {"seconds", std::round(s.seconds * 10) / 10}};
 }
 

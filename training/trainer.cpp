@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "diffusion/schedule.h"
 #include "motion/representation.h"
+#include "motion/skeleton.h"
 #include "motion/stage_layout.h"
 
 namespace waymark {
@@ -163,19 +164,65 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
 // One diffusion loss evaluation on a batch (training mode decides dropout).
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
-                                   double foot_weight = 0) {
+                                   double foot_weight = 0, double bone_weight = 0) {
   TorchConditions c;
   const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c);
   auto loss = masked_l1(pred, b.x, b.pad);
   if (net->arch.length_classes > 0 && b.length.defined())
     loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
   if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.x, b.frame, b.norm);
+  if (bone_weight > 0) loss = loss + bone_weight * bone_length_loss(pred, b.x, b.norm);
   return loss;
 }
 
 torch::Tensor batch_index(std::int64_t n, int batch) { return torch::randint(n, {batch}, torch::kInt64); }
 
 }  // namespace
+
+namespace {
+
+// The positions of `joints` in `pose` ([B, N, 264] normalized), denormalized as
+// Normalization::denormalize does (x · scale + offset): [B, N, joints, 3] metres.
+torch::Tensor joint_positions(const torch::Tensor& pose, const std::vector<int>& joints, const Normalization& norm) {
+  std::vector<std::int64_t> cols;
+  std::vector<float> scale, offset;
+  for (int j : joints)
+    for (int k = 0; k < 3; ++k) {
+      const int c = pose_offset(j, kPosePosition + k);
+      cols.push_back(c);
+      const float range = norm.max[c] - norm.min[c] > 1e-8f ? norm.max[c] - norm.min[c] : 1.0f;
+      scale.push_back(range / 2.0f * norm.std[c]);
+      offset.push_back((range / 2.0f + norm.min[c]) * norm.std[c] + norm.mean[c]);
+    }
+  const auto dev = pose.device();
+  const auto idx = torch::tensor(cols, torch::kInt64).to(dev);
+  const auto p = pose.index_select(2, idx) * torch::tensor(scale).to(dev) + torch::tensor(offset).to(dev);
+  return p.view({pose.size(0), pose.size(1), static_cast<std::int64_t>(joints.size()), 3});
+}
+
+}  // namespace
+
+torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
+  if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !target.defined() ||
+      target.sizes() != pose.sizes())
+    throw Error("bone_length_loss: needs poses and their data [B, N, 264]");
+  if (norm.mean.size() != kPoseDim) throw Error("bone_length_loss: needs the stage's pose normalization (264 values)");
+  std::vector<int> all(kJoints);
+  for (int j = 0; j < kJoints; ++j) all[j] = j;
+  std::vector<std::int64_t> child, parent;
+  for (int j = 0; j < kJoints; ++j)
+    if (kJointParents[j] >= 0) {
+      child.push_back(j);
+      parent.push_back(kJointParents[j]);
+    }
+  const auto dev = pose.device();
+  const auto ci = torch::tensor(child, torch::kInt64).to(dev), pi = torch::tensor(parent, torch::kInt64).to(dev);
+  auto lengths = [&](const torch::Tensor& x) {
+    const auto p = joint_positions(x, all, norm);
+    return (p.index_select(2, ci) - p.index_select(2, pi)).square().sum(3).add(1e-10).sqrt();  // [B, N, bones]
+  };
+  return (lengths(pose) - lengths(target.detach())).abs().mean();
+}
 
 torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
                               const Normalization& norm) {
@@ -188,26 +235,12 @@ torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& ta
   const auto zero = pose.sum() * 0.0;
   if (N <= gap) return zero;
   // Ankles and feet, left then right; their side's ankle contact label.
-  const int joints[4] = {7, 10, 8, 11};
+  const std::vector<int> joints = {7, 10, 8, 11};
   const int side[4] = {kStateContacts + 3, kStateContacts + 3, kStateContacts + 4, kStateContacts + 4};
-  std::vector<std::int64_t> cols;
-  std::vector<float> scale, offset;
-  for (int j : joints)
-    for (int k = 0; k < 3; ++k) {
-      const int c = pose_offset(j, kPosePosition + k);
-      cols.push_back(c);
-      const float range = norm.max[c] - norm.min[c] > 1e-8f ? norm.max[c] - norm.min[c] : 1.0f;
-      // Normalization::denormalize as x · scale + offset.
-      scale.push_back(range / 2.0f * norm.std[c]);
-      offset.push_back((range / 2.0f + norm.min[c]) * norm.std[c] + norm.mean[c]);
-    }
   const auto dev = pose.device();
-  const auto idx = torch::tensor(cols, torch::kInt64).to(dev);
-  const auto scale_t = torch::tensor(scale).to(dev), offset_t = torch::tensor(offset).to(dev);
-  auto p = pose.index_select(2, idx) * scale_t + offset_t;
-  p = p.view({pose.size(0), N, 4, 3});
+  const auto p = joint_positions(pose, joints, norm);
   // The data's ankles on the floor (each joint takes its side's ankle): [B, N, 4].
-  const auto data_y = (target.detach().index_select(2, idx) * scale_t + offset_t).view({pose.size(0), N, 4, 3}).select(3, 1);
+  const auto data_y = joint_positions(target.detach(), joints, norm).select(3, 1);
   const auto ankle_y = torch::stack({data_y.select(2, 0), data_y.select(2, 0), data_y.select(2, 2), data_y.select(2, 2)}, 2);
   const auto on_floor = (ankle_y <= kFootFloorHeight).to(pose.scalar_type());
   const auto prev = p.slice(1, 0, N - gap), cur = p.slice(1, gap, N);
@@ -229,27 +262,29 @@ torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& ta
   return (w * d).sum() / w.sum().clamp_min(1e-6) + zero;
 }
 
-FootDrift validation_foot_drift(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
+PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
   torch::NoGradGuard ng;
   const bool was_training = net->is_training();
   net->eval();
   torch::manual_seed(seed);
   const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
-  FootDrift r;
+  PoseTerms r;
   std::int64_t count = 0;
   for (std::int64_t i = 0; i < data.size(); i += 64) {
     const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
     const StageData b = data.select(idx);
     const auto pred = predict_x0(net, b, alpha_bar, 0.0, false, 1.0);
     const auto n = static_cast<double>(idx.size(0));
-    r.predicted += foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
-    r.of_data += foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>() * n;
+    r.foot_drift += foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
+    r.foot_drift_of_data += foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>() * n;
+    r.bone_error += bone_length_loss(pred, b.x, b.norm).item<double>() * n;
     count += idx.size(0);
   }
   if (was_training) net->train();
   if (count) {
-    r.predicted /= static_cast<double>(count);
-    r.of_data /= static_cast<double>(count);
+    r.foot_drift /= static_cast<double>(count);
+    r.foot_drift_of_data /= static_cast<double>(count);
+    r.bone_error /= static_cast<double>(count);
   }
   return r;
 }
@@ -284,7 +319,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
-                                     opt.foot_weight);
+                                     opt.foot_weight, opt.bone_weight);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

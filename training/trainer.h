@@ -37,6 +37,8 @@ struct TrainOptions {
   // Infilling only, beyond the paper: weight of the planted-foot term (foot_drift_loss below)
   // added to the L1 loss; 0 off (the paper's loss).
   double foot_weight = 0;
+  // Infilling only, beyond the paper: weight of the bone-length term (bone_length_loss below).
+  double bone_weight = 0;
   std::uint64_t seed = 0;
   int progress_every = 50;
   std::function<void(int step, int steps, double loss, double steps_per_s)> progress;
@@ -87,14 +89,23 @@ constexpr double kFootFloorHeight = 0.14;  // m, the ankle's contact distance of
 torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
                               const Normalization& norm);
 
+// The bone-length term (beyond the paper): the mean over frames and the 21 bones of how far, in
+// metres, each bone of `pose` (parent to child joint position, denormalized with `norm`) is
+// longer or shorter than the same bone of `target` (the data, x₀). A person's bones keep their
+// length; the L1 loss on positions alone lets a network trade a bone's length for a smaller
+// planted-foot drift (the foot-term models' 25–36 cm shins, docs/benchmark/history.md).
+// `pose`, `target`: [B, N, 264] normalized.
+torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm);
+
 // Validation losses (deterministic for a given seed; no gradient).
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
-// The planted-foot term of x̂₀ on `data` (infilling), with the same draws of t and noise as
-// diffusion_loss for the seed, in metres; `of_data`: the term of the data itself (its floor).
-struct FootDrift {
-  double predicted = 0, of_data = 0;
+// The pose terms of x̂₀ on `data` (infilling), with the same draws of t and noise as
+// diffusion_loss for the seed, in metres: the planted-foot drift, that of the data itself (its
+// floor), and the bone-length error.
+struct PoseTerms {
+  double foot_drift = 0, foot_drift_of_data = 0, bone_error = 0;
 };
-FootDrift validation_foot_drift(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
+PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 
 // The tiny fixed-data form used by tests: x0 [N, tokens, input_dim] without conditions.
 std::vector<double> train_denoiser(TorchStageNetwork& net, const torch::Tensor& x0, const TrainOptions& options);

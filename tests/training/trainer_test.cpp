@@ -206,6 +206,48 @@ TEST(Trainer, FootDriftTermMeasuresHowFarPlantedFeetMoveInTheWorld) {
   EXPECT_THROW(foot_drift_loss(slide.pose.detach().slice(2, 0, 100), still.pose, still.frame, still.norm), Error);
 }
 
+TEST(Trainer, BoneTermMeasuresHowMuchEachBoneChangesLength) {
+  // An identity normalization (mean 0, std 1, range [−1, 1]): the values are metres.
+  Normalization id;
+  id.mean = Vecf::Zero(kPoseDim);
+  id.std = Vecf::Ones(kPoseDim);
+  id.min = Vecf::Constant(kPoseDim, -1.0f);
+  id.max = Vecf::Ones(kPoseDim);
+  const int n = 12;
+  torch::manual_seed(4);
+  const auto target = torch::rand({2, n, kPoseDim});
+  auto at = [](const torch::Tensor& x, int j) { return x.slice(2, pose_offset(j, kPosePosition), pose_offset(j, kPosePosition) + 3); };
+  EXPECT_LT(bone_length_loss(target, target, id).item<double>(), 1e-6);
+  // The whole body turned and moved: every joint elsewhere, every bone as long.
+  const float c = std::cos(0.7f), s = std::sin(0.7f);
+  auto moved = target.clone();
+  for (int j = 0; j < kJoints; ++j) {
+    const auto p = at(target, j);
+    const auto x = p.select(2, 0), y = p.select(2, 1), z = p.select(2, 2);
+    at(moved, j).copy_(torch::stack({c * x + s * z + 1.0f, y - 0.3f, -s * x + c * z + 2.0f}, 2));
+  }
+  EXPECT_GT((moved - target).abs().mean().item<double>(), 0.1);
+  EXPECT_LT(bone_length_loss(moved, target, id).item<double>(), 1e-5);
+  // The left ankle and foot moved 5 cm along the shin: that one bone 5 cm longer in every frame,
+  // the mean over the 21 bones 5/21 cm.
+  auto longer = target.clone();
+  const auto shin = at(target, 7) - at(target, 4);
+  const auto step = shin / shin.norm(2, 2, true) * 0.05;
+  at(longer, 7).add_(step);
+  at(longer, 10).add_(step);
+  longer.set_requires_grad(true);
+  const auto loss = bone_length_loss(longer, target, id);
+  EXPECT_NEAR(loss.item<double>(), 0.05 / 21, 1e-5);
+  // The gradient reaches joint positions only (not rotations or velocities).
+  loss.backward();
+  auto g = longer.grad().abs().sum(0).sum(0);  // [264]
+  EXPECT_GT(g[pose_offset(7, kPosePosition + 1)].item<double>(), 0);
+  for (int j = 0; j < kJoints; ++j) g.slice(0, pose_offset(j, kPosePosition), pose_offset(j, kPosePosition) + 3).zero_();
+  EXPECT_EQ(g.sum().item<double>(), 0.0);
+  EXPECT_THROW(bone_length_loss(target.slice(2, 0, 100), target.slice(2, 0, 100), id), Error);
+  EXPECT_THROW(bone_length_loss(target, target.slice(1, 0, 5), id), Error);
+}
+
 TEST(Trainer, VqVaeAndGptCutTheirLosses) {
   torch::manual_seed(2);
   VqArchitecture a;
@@ -368,20 +410,29 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run("--threads 1 train --stage infilling --data " + (dir / "feat").string() + " -o " +
                     (dir / "f/infilling.safetensors").string() +
-                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --json",
+                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --json",
                 &out),
             0)
       << out;
   const std::string fcard = test::read_text(dir / "f/infilling.md");
-  for (const char* s : {"planted-foot term x 1.000", "| planted-foot drift | ", "the takes themselves: "})
+  for (const char* s : {"planted-foot term x 1.000", "| planted-foot drift | ", "the takes themselves: ",
+                        "bone-length term x 2.000", "| bone-length error | ", "2.000 × the bone-length error"})
     EXPECT_NE(fcard.find(s), std::string::npos) << s << "\n" << fcard;
   EXPECT_NE(out.find("\"validation_foot_drift\":"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"validation_bone_error\":"), std::string::npos) << out;
   out.clear();
   EXPECT_EQ(run("train --stage trajectory --foot-loss 1 --data " + (dir / "feat").string() + " -o " +
                     (dir / "x.safetensors").string(),
                 &out),
             3);
   EXPECT_NE(out.find("--foot-loss applies to --stage infilling"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  out.clear();
+  EXPECT_EQ(run("train --stage milestone_poses --bone-loss 1 --data " + (dir / "feat").string() + " -o " +
+                    (dir / "x.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("--bone-loss applies to --stage infilling"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
 }
 
