@@ -120,6 +120,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");
   if (c.foot_loss > 0 && c.stage != "infilling")
     throw Error("--foot-loss applies to --stage infilling (its frames carry the contact labels), not " + c.stage);
+  if (c.ema > 0 && (vq_stage || gpt_stage))
+    throw Error("--ema applies to the diffusion stages, not " + c.stage);
   if (c.bone_loss > 0 && c.stage != "infilling")
     throw Error("--bone-loss applies to --stage infilling (its frames are whole poses), not " + c.stage);
   if (line) line("train " + c.stage + ": reading " + c.data.string());
@@ -149,6 +151,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.t_power = c.t_power;
   o.foot_weight = c.foot_loss;
   o.bone_weight = c.bone_loss;
+  o.ema_decay = c.ema;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
@@ -288,7 +291,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.lr_final != 1.0 ? ", cosine decay to lr x " + fixed(c.lr_final, 3) : std::string())
        << (c.warmup > 0 ? ", warm-up " + std::to_string(c.warmup) : std::string())
        << (c.foot_loss > 0 ? ", planted-foot term x " + fixed(c.foot_loss, 3) : std::string())
-       << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string()) << ") |\n"
+       << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string())
+       << (c.ema > 0 ? ", weights: moving average, decay " + fixed(c.ema, 5) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
                                 (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") + ") |\n")
@@ -298,7 +302,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << "| final training loss | " << fixed(r.final_loss, 4) << " (mean of the last 100 steps; first step "
        << (r.losses.empty() ? std::string("-") : fixed(r.losses.front(), 4)) << ") |\n"
        << "| validation loss | " << (r.validation_loss >= 0 ? fixed(r.validation_loss, 4) : std::string("-"))
-       << " (held-out takes) |\n";
+       << " (held-out takes"
+       << (r.validation_loss_raw >= 0 ? "; the last step's weights: " + fixed(r.validation_loss_raw, 4) : std::string())
+       << ") |\n";
   if (foot)
     card << "| planted-foot drift | " << fixed(100 * foot->foot_drift, 2)
          << " cm per 5 frames on the held-out takes (x̂₀ at the validation draws of t; the takes themselves: "
@@ -335,6 +341,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   summary.first_step = r.first_step;
   summary.final_loss = r.final_loss;
   summary.validation_loss = r.validation_loss;
+  summary.validation_loss_raw = r.validation_loss_raw;
   if (foot) {
     summary.validation_foot_drift = foot->foot_drift;
     summary.validation_bone_error = foot->bone_error;

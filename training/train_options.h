@@ -59,6 +59,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
   train
+      ->add_option("--ema", tc->ema,
+                   "Diffusion stages: write the moving average of the weights with this decay (e.g. 0.999, "
+                   "about the last 1000 steps) instead of the last step's (0 = off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.99999));
+  train
       ->add_option("--bone-loss", tc->bone_loss,
                    "Infilling: add this weight x the bone-length error (metres each bone of the prediction is "
                    "longer or shorter than the data's) to the loss (0 = off, the paper's loss)")
@@ -113,6 +119,8 @@ inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSumma
           {"resumed_at", s.first_step},
           {"final_loss", round6(s.final_loss)},
           {"validation_loss", s.validation_loss >= 0 ? nlohmann::json(round6(s.validation_loss)) : nlohmann::json()},
+          {"validation_loss_raw",
+           s.validation_loss_raw >= 0 ? nlohmann::json(round6(s.validation_loss_raw)) : nlohmann::json()},
           {"validation_foot_drift",
            s.validation_foot_drift >= 0 ? nlohmann::json(round6(s.validation_foot_drift)) : nlohmann::json()},
           {"validation_bone_error",

@@ -52,9 +52,14 @@ struct Loop {
   TrainResult result;
   int start = 0;
   Clock::time_point t0 = Clock::now();
+  std::vector<torch::Tensor> ema;  // the parameters' moving average (opt.ema_decay > 0)
 
   Loop(const TrainOptions& o, torch::nn::Module& m, torch::optim::Optimizer& optim)
       : opt(o), module(m), optimizer(optim) {
+    if (opt.ema_decay > 0) {
+      torch::NoGradGuard ng;
+      for (const auto& p : module.parameters()) ema.push_back(p.detach().clone());
+    }
     if (opt.resume) {
       if (opt.checkpoint.empty()) throw Error("--resume needs a checkpoint folder");
       const fs::path step_file = opt.checkpoint / "step.txt";
@@ -67,6 +72,17 @@ struct Loop {
       module.load(am);
       ao.load_from((opt.checkpoint / "optimizer.pt").string());
       optimizer.load(ao);
+      // The average goes on from the checkpoint's; a run saved without one starts it here.
+      const fs::path ema_file = opt.checkpoint / "ema.pt";
+      if (!ema.empty() && fs::exists(ema_file)) {
+        torch::serialize::InputArchive ae;
+        ae.load_from(ema_file.string());
+        for (std::size_t i = 0; i < ema.size(); ++i) ae.read("p" + std::to_string(i), ema[i]);
+      } else if (!ema.empty()) {
+        torch::NoGradGuard ng;
+        const auto ps = module.parameters();
+        for (std::size_t i = 0; i < ema.size(); ++i) ema[i].copy_(ps[i]);
+      }
     }
     result.first_step = start;
     torch::manual_seed(opt.seed + static_cast<std::uint64_t>(start));
@@ -81,6 +97,12 @@ struct Loop {
     ao.save_to((opt.checkpoint / "optimizer.pt.tmp").string());
     fs::rename(opt.checkpoint / "model.pt.tmp", opt.checkpoint / "model.pt");
     fs::rename(opt.checkpoint / "optimizer.pt.tmp", opt.checkpoint / "optimizer.pt");
+    if (!ema.empty()) {
+      torch::serialize::OutputArchive ae;
+      for (std::size_t i = 0; i < ema.size(); ++i) ae.write("p" + std::to_string(i), ema[i]);
+      ae.save_to((opt.checkpoint / "ema.pt.tmp").string());
+      fs::rename(opt.checkpoint / "ema.pt.tmp", opt.checkpoint / "ema.pt");
+    }
     std::ofstream(opt.checkpoint / "step.txt.tmp") << step << "\n";
     fs::rename(opt.checkpoint / "step.txt.tmp", opt.checkpoint / "step.txt");
   }
@@ -113,6 +135,11 @@ struct Loop {
   }
 
   void after_step(int step, double loss) {
+    if (!ema.empty()) {
+      torch::NoGradGuard ng;
+      const auto ps = module.parameters();
+      for (std::size_t i = 0; i < ema.size(); ++i) ema[i].mul_(opt.ema_decay).add_(ps[i].detach(), 1.0 - opt.ema_decay);
+    }
     result.losses.push_back(loss);
     if (!std::isfinite(loss))
       throw Error("training diverged (loss is " + std::to_string(loss) + ") at step " + std::to_string(step + 1));
@@ -122,6 +149,13 @@ struct Loop {
       opt.progress(done, opt.steps, loss, (done - start) / std::max(secs, 1e-9));
     }
     if (!opt.checkpoint.empty() && (done % opt.checkpoint_every == 0 || done == opt.steps)) save(done);
+  }
+
+  // Puts the moving average into the module's parameters (the weights a run exports).
+  void use_ema() {
+    torch::NoGradGuard ng;
+    const auto ps = module.parameters();
+    for (std::size_t i = 0; i < ema.size(); ++i) ps[i].copy_(ema[i]);
   }
 
   TrainResult finish() {
@@ -328,6 +362,10 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   }
   net->eval();
   TrainResult r = loop.finish();
+  if (!loop.ema.empty()) {
+    if (val && val->size()) r.validation_loss_raw = diffusion_loss(net, *val, opt.seed + 7);
+    loop.use_ema();
+  }
   if (val && val->size()) r.validation_loss = diffusion_loss(net, *val, opt.seed + 7);
   return r;
 }

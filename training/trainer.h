@@ -39,6 +39,11 @@ struct TrainOptions {
   double foot_weight = 0;
   // Infilling only, beyond the paper: weight of the bone-length term (bone_length_loss below).
   double bone_weight = 0;
+  // Diffusion stages: > 0 keeps a moving average of the parameters (ema ← d·ema + (1 − d)·θ
+  // after each step, from the initial weights) and ends the run with it in the network — the
+  // weights of most diffusion models' samples; the average lags the live weights by about
+  // 1 / (1 − d) steps. 0: the last step's weights.
+  double ema_decay = 0;
   std::uint64_t seed = 0;
   int progress_every = 50;
   std::function<void(int step, int steps, double loss, double steps_per_s)> progress;
@@ -58,6 +63,7 @@ struct TrainResult {
   bool time_limited = false;    // stopped by time_limit_s
   double final_loss = 0;        // mean of the last 100 steps (or fewer)
   double validation_loss = -1;  // on the held-out set; −1 without one
+  double validation_loss_raw = -1;  // with ema_decay: that of the last step's weights
   double seconds = 0;
 };
 

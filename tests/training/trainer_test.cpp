@@ -248,6 +248,58 @@ TEST(Trainer, BoneTermMeasuresHowMuchEachBoneChangesLength) {
   EXPECT_THROW(bone_length_loss(target, target.slice(1, 0, 5), id), Error);
 }
 
+// A tiny denoiser on fixed smooth data, the same weights for the same torch seed.
+std::vector<torch::Tensor> tiny_run(double ema, int steps, const fs::path& checkpoint = {}, bool resume = false) {
+  Architecture a;
+  a.stage = "tiny";
+  a.input_dim = a.output_dim = 4;
+  a.d_model = 16;
+  a.layers = 1;
+  a.heads = 2;
+  a.ff = 32;
+  a.max_tokens = 8;
+  torch::manual_seed(3);
+  TorchStageNetwork net(a, 0.0);
+  const auto tok = torch::arange(8).to(torch::kFloat32).view({1, 8, 1});
+  const auto data = 0.8 * torch::sin(0.6 * tok + torch::linspace(0, 3, 32).view({32, 1, 1}));
+  TrainOptions o;
+  o.steps = steps;
+  o.batch = 8;
+  o.lr = 3e-3;
+  o.seed = 5;
+  o.ema_decay = ema;
+  o.checkpoint = checkpoint;
+  o.checkpoint_every = 10;
+  o.resume = resume;
+  (void)train_denoiser(net, data.expand({32, 8, 4}).contiguous(), o);
+  std::vector<torch::Tensor> w;
+  for (const auto& p : net->parameters()) w.push_back(p.detach().clone());
+  return w;
+}
+double distance(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+  double d = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) d += (a[i] - b[i]).square().sum().item<double>();
+  return std::sqrt(d);
+}
+
+TEST(Trainer, MovingAverageWeightsLagTheLastStepsAndResume) {
+  const auto init = tiny_run(0, 0), last = tiny_run(0, 40);
+  const double moved = distance(init, last);
+  ASSERT_GT(moved, 0.05);
+  // A decay of ~0 is the last step's weights; one near 1 stays at the initial ones; 0.9 lies
+  // between, nearer the end.
+  EXPECT_LT(distance(tiny_run(1e-9, 40), last), 1e-5 * moved);
+  EXPECT_LT(distance(tiny_run(0.99999, 40), init), 0.01 * moved);
+  const auto mid = tiny_run(0.9, 40);
+  EXPECT_GT(distance(mid, last), 1e-3 * moved);
+  EXPECT_LT(distance(mid, last), distance(mid, init));
+  // A resumed run goes on from the checkpoint's average, not from the live weights there.
+  test::TempDir dir;
+  (void)tiny_run(0.99999, 20, dir.path() / "ckpt");
+  ASSERT_TRUE(fs::exists(dir.path() / "ckpt/ema.pt"));
+  EXPECT_LT(distance(tiny_run(0.99999, 40, dir.path() / "ckpt", true), init), 0.01 * moved);
+}
+
 TEST(Trainer, VqVaeAndGptCutTheirLosses) {
   torch::manual_seed(2);
   VqArchitecture a;
@@ -410,16 +462,18 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run("--threads 1 train --stage infilling --data " + (dir / "feat").string() + " -o " +
                     (dir / "f/infilling.safetensors").string() +
-                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --json",
+                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --ema 0.9 --json",
                 &out),
             0)
       << out;
   const std::string fcard = test::read_text(dir / "f/infilling.md");
   for (const char* s : {"planted-foot term x 1.000", "| planted-foot drift | ", "the takes themselves: ",
-                        "bone-length term x 2.000", "| bone-length error | ", "2.000 × the bone-length error"})
+                        "bone-length term x 2.000", "| bone-length error | ", "2.000 × the bone-length error",
+                        "weights: moving average, decay 0.90000", "the last step's weights: "})
     EXPECT_NE(fcard.find(s), std::string::npos) << s << "\n" << fcard;
   EXPECT_NE(out.find("\"validation_foot_drift\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_bone_error\":"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"validation_loss_raw\":"), std::string::npos) << out;
   out.clear();
   EXPECT_EQ(run("train --stage trajectory --foot-loss 1 --data " + (dir / "feat").string() + " -o " +
                     (dir / "x.safetensors").string(),
@@ -433,6 +487,13 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
                 &out),
             3);
   EXPECT_NE(out.find("--bone-loss applies to --stage infilling"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  out.clear();
+  EXPECT_EQ(run("train --stage goal_pose_vq --ema 0.999 --data " + (dir / "feat").string() + " -o " +
+                    (dir / "x.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("--ema applies to the diffusion stages"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
 }
 
