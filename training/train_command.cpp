@@ -122,6 +122,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     throw Error("--foot-loss applies to --stage infilling (its frames carry the contact labels), not " + c.stage);
   if (c.ema > 0 && (vq_stage || gpt_stage))
     throw Error("--ema applies to the diffusion stages, not " + c.stage);
+  if (c.fk_loss > 0 && c.stage != "infilling")
+    throw Error("--fk-loss applies to --stage infilling (its frames are whole poses), not " + c.stage);
   if (c.bone_loss > 0 && c.stage != "infilling")
     throw Error("--bone-loss applies to --stage infilling (its frames are whole poses), not " + c.stage);
   if (line) line("train " + c.stage + ": reading " + c.data.string());
@@ -151,6 +153,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.t_power = c.t_power;
   o.foot_weight = c.foot_loss;
   o.bone_weight = c.bone_loss;
+  o.fk_weight = c.fk_loss;
   o.ema_decay = c.ema;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
@@ -292,6 +295,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.warmup > 0 ? ", warm-up " + std::to_string(c.warmup) : std::string())
        << (c.foot_loss > 0 ? ", planted-foot term x " + fixed(c.foot_loss, 3) : std::string())
        << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string())
+       << (c.fk_loss > 0 ? ", rotation-position term x " + fixed(c.fk_loss, 3) : std::string())
        << (c.ema > 0 ? ", weights: moving average, decay " + fixed(c.ema, 5) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
@@ -310,7 +314,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
          << " cm per 5 frames on the held-out takes (x̂₀ at the validation draws of t; the takes themselves: "
          << fixed(100 * foot->foot_drift_of_data, 2) << " cm) |\n"
          << "| bone-length error | " << fixed(100 * foot->bone_error, 2)
-         << " cm per bone on the held-out takes (x̂₀ at the validation draws of t) |\n";
+         << " cm per bone on the held-out takes (x̂₀ at the validation draws of t) |\n"
+         << "| rotation-position error | " << fixed(100 * foot->fk_error, 2)
+         << " cm per bone: each bone of x̂₀ from where its parent's predicted rotation puts it |\n";
   if (file.metadata.count("waymark_codes_used"))
     card << "| codes used per part | " << file.metadata["waymark_codes_used"] << " of " << kCodesPerSlot << " |\n";
   card << "\nLosses: diffusion stages L1 on x̂₀ in the normalized space (+ 1e-4 × length cross-entropy for "
@@ -319,6 +325,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                            : std::string())
        << (c.bone_loss > 0 ? "; + " + fixed(c.bone_loss, 3) + " × the bone-length error in metres (infilling, training/trainer.h)"
                            : std::string())
+       << (c.fk_loss > 0 ? "; + " + fixed(c.fk_loss, 3) + " × the rotation-position error in metres (infilling, training/trainer.h)"
+                         : std::string())
        << "); VQ-VAE reconstruction L1; GPT code cross-entropy.\n\n"
        << "License: a model trained on SAMP (`../shared/data/samp`) inherits SAMP's non-commercial research "
           "terms.\n";
@@ -345,6 +353,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   if (foot) {
     summary.validation_foot_drift = foot->foot_drift;
     summary.validation_bone_error = foot->bone_error;
+    summary.validation_fk_error = foot->fk_error;
   }
   summary.seconds = secs;
   return summary;

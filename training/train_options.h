@@ -65,6 +65,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 0.99999));
   train
+      ->add_option("--fk-loss", tc->fk_loss,
+                   "Infilling: add this weight x the rotation-position error (metres each bone of the prediction "
+                   "is from where its parent's predicted rotation puts it) to the loss (0 = off, the paper's loss)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  train
       ->add_option("--bone-loss", tc->bone_loss,
                    "Infilling: add this weight x the bone-length error (metres each bone of the prediction is "
                    "longer or shorter than the data's) to the loss (0 = off, the paper's loss)")
@@ -125,6 +131,8 @@ inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSumma
            s.validation_foot_drift >= 0 ? nlohmann::json(round6(s.validation_foot_drift)) : nlohmann::json()},
           {"validation_bone_error",
            s.validation_bone_error >= 0 ? nlohmann::json(round6(s.validation_bone_error)) : nlohmann::json()},
+          {"validation_fk_error",
+           s.validation_fk_error >= 0 ? nlohmann::json(round6(s.validation_fk_error)) : nlohmann::json()},
           {"seconds", std::round(s.seconds * 10) / 10}};
 }
 

@@ -198,7 +198,7 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
 // One diffusion loss evaluation on a batch (training mode decides dropout).
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
-                                   double foot_weight = 0, double bone_weight = 0) {
+                                   double foot_weight = 0, double bone_weight = 0, double fk_weight = 0) {
   TorchConditions c;
   const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c);
   auto loss = masked_l1(pred, b.x, b.pad);
@@ -206,6 +206,7 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
     loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
   if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.x, b.frame, b.norm);
   if (bone_weight > 0) loss = loss + bone_weight * bone_length_loss(pred, b.x, b.norm);
+  if (fk_weight > 0) loss = loss + fk_weight * fk_consistency_loss(pred, b.x, b.norm);
   return loss;
 }
 
@@ -215,14 +216,16 @@ torch::Tensor batch_index(std::int64_t n, int batch) { return torch::randint(n, 
 
 namespace {
 
-// The positions of `joints` in `pose` ([B, N, 264] normalized), denormalized as
-// Normalization::denormalize does (x · scale + offset): [B, N, joints, 3] metres.
-torch::Tensor joint_positions(const torch::Tensor& pose, const std::vector<int>& joints, const Normalization& norm) {
+// Field `field` (kPosePosition, kPoseForward, kPoseUp) of `joints` in `pose` ([B, N, 264]
+// normalized), denormalized as Normalization::denormalize does (x · scale + offset):
+// [B, N, joints, 3].
+torch::Tensor joint_fields(const torch::Tensor& pose, const std::vector<int>& joints, int field,
+                           const Normalization& norm) {
   std::vector<std::int64_t> cols;
   std::vector<float> scale, offset;
   for (int j : joints)
     for (int k = 0; k < 3; ++k) {
-      const int c = pose_offset(j, kPosePosition + k);
+      const int c = pose_offset(j, field + k);
       cols.push_back(c);
       const float range = norm.max[c] - norm.min[c] > 1e-8f ? norm.max[c] - norm.min[c] : 1.0f;
       scale.push_back(range / 2.0f * norm.std[c]);
@@ -233,6 +236,38 @@ torch::Tensor joint_positions(const torch::Tensor& pose, const std::vector<int>&
   const auto p = pose.index_select(2, idx) * torch::tensor(scale).to(dev) + torch::tensor(offset).to(dev);
   return p.view({pose.size(0), pose.size(1), static_cast<std::int64_t>(joints.size()), 3});
 }
+torch::Tensor joint_positions(const torch::Tensor& pose, const std::vector<int>& joints, const Normalization& norm) {
+  return joint_fields(pose, joints, kPosePosition, norm);
+}
+
+// Rotation matrices [..., 3, 3] (columns x, up, forward) from forward and up vectors [..., 3],
+// as rotation_from_forward_up (motion/rotation.h): up normalized, forward made orthogonal.
+torch::Tensor rotations_from_forward_up(const torch::Tensor& f, const torch::Tensor& u) {
+  const auto un = u / u.norm(2, -1, true).clamp_min(1e-8);
+  auto fo = f - (f * un).sum(-1, true) * un;
+  fo = fo / fo.norm(2, -1, true).clamp_min(1e-8);
+  return torch::stack({torch::cross(un, fo, -1), un, fo}, -1);
+}
+
+const std::vector<int>& all_joints() {
+  static const std::vector<int> j = [] {
+    std::vector<int> v(kJoints);
+    for (int i = 0; i < kJoints; ++i) v[i] = i;
+    return v;
+  }();
+  return j;
+}
+
+// Children and their parents (the 21 bones), as index tensors on `dev`.
+std::pair<torch::Tensor, torch::Tensor> bones_on(torch::Device dev) {
+  std::vector<std::int64_t> child, parent;
+  for (int j = 0; j < kJoints; ++j)
+    if (kJointParents[j] >= 0) {
+      child.push_back(j);
+      parent.push_back(kJointParents[j]);
+    }
+  return {torch::tensor(child, torch::kInt64).to(dev), torch::tensor(parent, torch::kInt64).to(dev)};
+}
 
 }  // namespace
 
@@ -241,21 +276,32 @@ torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& t
       target.sizes() != pose.sizes())
     throw Error("bone_length_loss: needs poses and their data [B, N, 264]");
   if (norm.mean.size() != kPoseDim) throw Error("bone_length_loss: needs the stage's pose normalization (264 values)");
-  std::vector<int> all(kJoints);
-  for (int j = 0; j < kJoints; ++j) all[j] = j;
-  std::vector<std::int64_t> child, parent;
-  for (int j = 0; j < kJoints; ++j)
-    if (kJointParents[j] >= 0) {
-      child.push_back(j);
-      parent.push_back(kJointParents[j]);
-    }
-  const auto dev = pose.device();
-  const auto ci = torch::tensor(child, torch::kInt64).to(dev), pi = torch::tensor(parent, torch::kInt64).to(dev);
+  const auto [ci, pi] = bones_on(pose.device());
   auto lengths = [&](const torch::Tensor& x) {
-    const auto p = joint_positions(x, all, norm);
+    const auto p = joint_positions(x, all_joints(), norm);
     return (p.index_select(2, ci) - p.index_select(2, pi)).square().sum(3).add(1e-10).sqrt();  // [B, N, bones]
   };
   return (lengths(pose) - lengths(target.detach())).abs().mean();
+}
+
+torch::Tensor fk_consistency_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
+  if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !target.defined() ||
+      target.sizes() != pose.sizes())
+    throw Error("fk_consistency_loss: needs poses and their data [B, N, 264]");
+  if (norm.mean.size() != kPoseDim) throw Error("fk_consistency_loss: needs the stage's pose normalization (264 values)");
+  const auto [ci, pi] = bones_on(pose.device());
+  const auto& all = all_joints();
+  auto bone = [&](const torch::Tensor& p) { return p.index_select(2, ci) - p.index_select(2, pi); };  // [B, N, 21, 3]
+  auto parent_rotation = [&](const torch::Tensor& x) {
+    return rotations_from_forward_up(joint_fields(x, all, kPoseForward, norm), joint_fields(x, all, kPoseUp, norm))
+        .index_select(2, pi);  // [B, N, 21, 3, 3]
+  };
+  const auto data = target.detach();
+  // The data's bone in its parent's frame (mocap: rotations and joints agree exactly) ...
+  const auto local = torch::matmul(parent_rotation(data).transpose(-1, -2), bone(joint_positions(data, all, norm)).unsqueeze(-1));
+  // ... turned by the predicted parent rotation, against the predicted bone.
+  const auto by_rotation = torch::matmul(parent_rotation(pose), local).squeeze(-1);
+  return ((bone(joint_positions(pose, all, norm)) - by_rotation).square().sum(-1) + 1e-10).sqrt().mean();
 }
 
 torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
@@ -312,6 +358,7 @@ PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, s
     r.foot_drift += foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
     r.foot_drift_of_data += foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>() * n;
     r.bone_error += bone_length_loss(pred, b.x, b.norm).item<double>() * n;
+    r.fk_error += fk_consistency_loss(pred, b.x, b.norm).item<double>() * n;
     count += idx.size(0);
   }
   if (was_training) net->train();
@@ -319,6 +366,7 @@ PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, s
     r.foot_drift /= static_cast<double>(count);
     r.foot_drift_of_data /= static_cast<double>(count);
     r.bone_error /= static_cast<double>(count);
+    r.fk_error /= static_cast<double>(count);
   }
   return r;
 }
@@ -353,7 +401,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
-                                     opt.foot_weight, opt.bone_weight);
+                                     opt.foot_weight, opt.bone_weight, opt.fk_weight);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

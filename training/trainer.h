@@ -39,6 +39,8 @@ struct TrainOptions {
   double foot_weight = 0;
   // Infilling only, beyond the paper: weight of the bone-length term (bone_length_loss below).
   double bone_weight = 0;
+  // Infilling only, beyond the paper: weight of the rotation–position term (fk_consistency_loss).
+  double fk_weight = 0;
   // Diffusion stages: > 0 keeps a moving average of the parameters (ema ← d·ema + (1 − d)·θ
   // after each step, from the initial weights) and ends the run with it in the network — the
   // weights of most diffusion models' samples; the average lags the live weights by about
@@ -103,13 +105,21 @@ torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& ta
 // `pose`, `target`: [B, N, 264] normalized.
 torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm);
 
+// The rotation–position term (beyond the paper): how far, in metres, each bone of `pose`
+// (parent to child joint position) is from where the pose's own rotation of the parent puts
+// it — the data's bone in the data parent's frame, turned by the predicted parent rotation
+// (forward and up, made orthonormal as rotation_from_forward_up does). The BVH is written from
+// the rotations, the position terms (foot, bone) act on the joints; this ties the two (the
+// data gives 0). Mean over frames and the 21 bones. Shapes as bone_length_loss.
+torch::Tensor fk_consistency_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm);
+
 // Validation losses (deterministic for a given seed; no gradient).
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 // The pose terms of x̂₀ on `data` (infilling), with the same draws of t and noise as
 // diffusion_loss for the seed, in metres: the planted-foot drift, that of the data itself (its
-// floor), and the bone-length error.
+// floor), the bone-length error and the rotation–position error.
 struct PoseTerms {
-  double foot_drift = 0, foot_drift_of_data = 0, bone_error = 0;
+  double foot_drift = 0, foot_drift_of_data = 0, bone_error = 0, fk_error = 0;
 };
 PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 

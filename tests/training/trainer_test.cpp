@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -248,6 +250,66 @@ TEST(Trainer, BoneTermMeasuresHowMuchEachBoneChangesLength) {
   EXPECT_THROW(bone_length_loss(target, target.slice(1, 0, 5), id), Error);
 }
 
+// Poses whose joints follow their rotations exactly (as mocap's do): each joint at its parent
+// plus the parent's global rotation of a fixed offset; `turn` turns the rotation of `joint`
+// (not its position) by that many radians about a fixed axis. [1, n, 264], metres.
+torch::Tensor consistent_poses(int n, int joint = -1, double turn = 0, const Eigen::Matrix3d& whole = Eigen::Matrix3d::Identity(),
+                               const Eigen::Vector3d& shift = Eigen::Vector3d::Zero()) {
+  torch::Tensor x = torch::zeros({1, n, kPoseDim});
+  auto a = x.accessor<float, 3>();
+  for (int t = 0; t < n; ++t) {
+    std::array<Eigen::Matrix3d, kJoints> r;
+    std::array<Eigen::Vector3d, kJoints> p;
+    for (int j = 0; j < kJoints; ++j) {
+      r[j] = whole * Eigen::AngleAxisd(0.3 * j + 0.1 * t, Eigen::Vector3d(std::sin(j), 1.0, std::cos(2.0 * j)).normalized())
+                         .toRotationMatrix();
+      const int q = kJointParents[j];
+      const Eigen::Vector3d offset(0.02 * (j % 3), -0.1 - 0.01 * j, 0.03 * ((j + 1) % 2));
+      p[j] = q < 0 ? Eigen::Vector3d(whole * Eigen::Vector3d(0.1 * t, 0.9, 0.0) + shift) : Eigen::Vector3d(p[q] + r[q] * offset);
+    }
+    // About the parent frame's z: at right angles to the offsets of the joints whose z is 0.
+    if (joint >= 0) r[joint] = r[joint] * Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    for (int j = 0; j < kJoints; ++j)
+      for (int k = 0; k < 3; ++k) {
+        a[0][t][pose_offset(j, kPosePosition + k)] = static_cast<float>(p[j][k]);
+        a[0][t][pose_offset(j, kPoseForward + k)] = static_cast<float>(r[j](k, 2));
+        a[0][t][pose_offset(j, kPoseUp + k)] = static_cast<float>(r[j](k, 1));
+      }
+  }
+  return x;
+}
+
+TEST(Trainer, RotationPositionTermMeasuresBonesAwayFromWhereTheirParentsTurnThem) {
+  Normalization id;
+  id.mean = Vecf::Zero(kPoseDim);
+  id.std = Vecf::Ones(kPoseDim);
+  id.min = Vecf::Constant(kPoseDim, -1.0f);
+  id.max = Vecf::Ones(kPoseDim);
+  const int n = 6;
+  const auto data = consistent_poses(n);
+  // (The term's floor is 1e-5 m: the square root's guard.)
+  EXPECT_LT(fk_consistency_loss(data, data, id).item<double>(), 2e-5);
+  // The whole body turned and moved, joints and rotations alike: still consistent.
+  const Eigen::Matrix3d whole = Eigen::AngleAxisd(1.1, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  EXPECT_LT(fk_consistency_loss(consistent_poses(n, -1, 0, whole, Eigen::Vector3d(1, 0, -2)), data, id).item<double>(),
+            2e-5);
+  // The left knee's rotation turned 20° while the joints stay: only its bone to the ankle
+  // (offset length L, at right angles to the turn's axis) is off, by 2 L sin 10°, in every
+  // frame — the mean over 21 bones.
+  auto turned = consistent_poses(n, 4, 20 * M_PI / 180).set_requires_grad(true);
+  const double L = Eigen::Vector3d(0.02 * (7 % 3), -0.1 - 0.07, 0.03 * (8 % 2)).norm();
+  const auto loss = fk_consistency_loss(turned, data, id);
+  EXPECT_NEAR(loss.item<double>(), 2 * L * std::sin(10 * M_PI / 180) / 21, 2e-5);
+  // The gradient reaches the knee's rotation and the bone's joints, never velocities.
+  loss.backward();
+  auto g = turned.grad().abs().sum(0).sum(0);
+  EXPECT_GT(g.slice(0, pose_offset(4, kPoseForward), pose_offset(4, kPoseUp) + 3).sum().item<double>(), 0);
+  EXPECT_GT(g.slice(0, pose_offset(7, kPosePosition), pose_offset(7, kPosePosition) + 3).sum().item<double>(), 0);
+  for (int j = 0; j < kJoints; ++j)
+    EXPECT_EQ(g.slice(0, pose_offset(j, kPoseVelocity), pose_offset(j, kPoseVelocity) + 3).sum().item<double>(), 0.0);
+  EXPECT_THROW(fk_consistency_loss(data.slice(2, 0, 100), data.slice(2, 0, 100), id), Error);
+}
+
 // A tiny denoiser on fixed smooth data, the same weights for the same torch seed.
 std::vector<torch::Tensor> tiny_run(double ema, int steps, const fs::path& checkpoint = {}, bool resume = false) {
   Architecture a;
@@ -462,18 +524,20 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run("--threads 1 train --stage infilling --data " + (dir / "feat").string() + " -o " +
                     (dir / "f/infilling.safetensors").string() +
-                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --ema 0.9 --json",
+                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --fk-loss 3 --ema 0.9 --json",
                 &out),
             0)
       << out;
   const std::string fcard = test::read_text(dir / "f/infilling.md");
   for (const char* s : {"planted-foot term x 1.000", "| planted-foot drift | ", "the takes themselves: ",
                         "bone-length term x 2.000", "| bone-length error | ", "2.000 × the bone-length error",
-                        "weights: moving average, decay 0.90000", "the last step's weights: "})
+                        "weights: moving average, decay 0.90000", "the last step's weights: ",
+                        "rotation-position term x 3.000", "| rotation-position error | "})
     EXPECT_NE(fcard.find(s), std::string::npos) << s << "\n" << fcard;
   EXPECT_NE(out.find("\"validation_foot_drift\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_bone_error\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_loss_raw\":"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"validation_fk_error\":"), std::string::npos) << out;
   out.clear();
   EXPECT_EQ(run("train --stage trajectory --foot-loss 1 --data " + (dir / "feat").string() + " -o " +
                     (dir / "x.safetensors").string(),
@@ -487,6 +551,13 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
                 &out),
             3);
   EXPECT_NE(out.find("--bone-loss applies to --stage infilling"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  out.clear();
+  EXPECT_EQ(run("train --stage trajectory --fk-loss 1 --data " + (dir / "feat").string() + " -o " +
+                    (dir / "x.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("--fk-loss applies to --stage infilling"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
   out.clear();
   EXPECT_EQ(run("train --stage goal_pose_vq --ema 0.999 --data " + (dir / "feat").string() + " -o " +
