@@ -269,13 +269,19 @@ std::pair<torch::Tensor, torch::Tensor> bones_on(torch::Device dev) {
   return {torch::tensor(child, torch::kInt64).to(dev), torch::tensor(parent, torch::kInt64).to(dev)};
 }
 
+// The two pose terms' inputs: poses and their data of one shape [B, N, 264], a pose normalization.
+void check_pose_pair(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm,
+                     const char* term) {
+  if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !target.defined() ||
+      target.sizes() != pose.sizes())
+    throw Error(std::string(term) + ": needs poses and their data [B, N, 264]");
+  if (norm.mean.size() != kPoseDim) throw Error(std::string(term) + ": needs the stage's pose normalization (264 values)");
+}
+
 }  // namespace
 
 torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
-  if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !target.defined() ||
-      target.sizes() != pose.sizes())
-    throw Error("bone_length_loss: needs poses and their data [B, N, 264]");
-  if (norm.mean.size() != kPoseDim) throw Error("bone_length_loss: needs the stage's pose normalization (264 values)");
+  check_pose_pair(pose, target, norm, "bone_length_loss");
   const auto [ci, pi] = bones_on(pose.device());
   auto lengths = [&](const torch::Tensor& x) {
     const auto p = joint_positions(x, all_joints(), norm);
@@ -285,10 +291,7 @@ torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& t
 }
 
 torch::Tensor fk_consistency_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
-  if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !target.defined() ||
-      target.sizes() != pose.sizes())
-    throw Error("fk_consistency_loss: needs poses and their data [B, N, 264]");
-  if (norm.mean.size() != kPoseDim) throw Error("fk_consistency_loss: needs the stage's pose normalization (264 values)");
+  check_pose_pair(pose, target, norm, "fk_consistency_loss");
   const auto [ci, pi] = bones_on(pose.device());
   const auto& all = all_joints();
   auto bone = [&](const torch::Tensor& p) { return p.index_select(2, ci) - p.index_select(2, pi); };  // [B, N, 21, 3]
