@@ -212,10 +212,6 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
 
 torch::Tensor batch_index(std::int64_t n, int batch) { return torch::randint(n, {batch}, torch::kInt64); }
 
-}  // namespace
-
-namespace {
-
 // Field `field` (kPosePosition, kPoseForward, kPoseUp) of `joints` in `pose` ([B, N, 264]
 // normalized), denormalized as Normalization::denormalize does (x · scale + offset):
 // [B, N, joints, 3].

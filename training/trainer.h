@@ -90,7 +90,8 @@ torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x);
 // kFootFloorHeight up: a label also says a foot rests on a bed or a step, which is not the
 // floor plant the sliding metric means. (The gate does not stop what the term does to the
 // legs: models trained with it or without shorten the shins in held-out lie_down_9 and
-// reebokstep022 — 25–36 cm against 40–43, docs/benchmark/history.md, 2026-12-21.) The mean
+// reebokstep022 — 25–36 cm against 40–43; bone_length_loss below does, docs/benchmark/history.md,
+// fifteenth session.) The mean
 // over those weights (0 when nothing is planted). `pose`, `target`: [B, 91, 264] normalized;
 // `frame`: [B, 91, 437] raw frame conditions.
 constexpr double kFootFloorHeight = 0.14;  // m, the ankle's contact distance of the labels
