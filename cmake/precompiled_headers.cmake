@@ -43,9 +43,9 @@ if(WAYMARK_PCH_ACTIVE)
   waymark_precompile(waymark_motion
     "waymark_scene;waymark_planning;waymark_collision;waymark_diffusion;waymark_pipeline;waymark_cli"
     ${WAYMARK_PCH_HEADERS})
-  # diffusion/rng.cpp silences GCC 12's false "used uninitialized" in its AVX-512 intrinsics
-  # around its own Eigen include (see the file); a precompiled Eigen would come in before that,
-  # unsilenced, and fail the -Werror build for AVX-512 (scripts/check-isa.sh skylake-avx512).
+  # Files that include core/quiet_intrinsics.h before Eigen (GCC 12's false AVX-512 "used
+  # uninitialized", see there): a precompiled Eigen would come in first — GCC does not keep a
+  # diagnostic pragma's state in a precompiled header — and fail the -Werror build for AVX-512.
   set_source_files_properties(diffusion/rng.cpp TARGET_DIRECTORY waymark_diffusion PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endif()
 
@@ -57,4 +57,5 @@ function(waymark_precompile_tests)
   waymark_precompile(test_scene
     "test_planning;test_pipeline;test_motion;test_collision;test_core;test_diffusion"
     ${WAYMARK_PCH_HEADERS} <gtest/gtest.h>)
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/tests/motion/metrics_test.cpp TARGET_DIRECTORY test_motion PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endfunction()

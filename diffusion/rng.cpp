@@ -1,13 +1,8 @@
 #include "diffusion/rng.h"
 
-// GCC 12 flags its own AVX-512 intrinsics (the _mm512_undefined_* self-initializations, GCC
-// bug 105593) once Eigen's vectorized sin / cos are inlined here with -march=native: a false
-// "used uninitialized" in avx512fintrin.h. The state that applies is the one in force where
-// that header is included, so it is silenced for Eigen's include only (which brings it in).
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
+#include "core/quiet_intrinsics.h"  // before Eigen: GCC 12's false AVX-512 warning (see there)
+
 #include <Eigen/Core>
-#pragma GCC diagnostic pop
 
 #include <algorithm>
 #include <cmath>

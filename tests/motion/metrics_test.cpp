@@ -1,3 +1,7 @@
+// First, before any Eigen: its 8×8 double transposes at -O1 raise GCC 12's false AVX-512
+// warning (core/quiet_intrinsics.h); built without the precompiled headers for it.
+#include "core/quiet_intrinsics.h"
+
 #include "motion/metrics.h"
 
 #include <gtest/gtest.h>
