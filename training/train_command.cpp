@@ -118,14 +118,14 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   const bool vq_stage = c.stage == "goal_pose_vq", gpt_stage = c.stage == "goal_pose_gpt";
   if (!vq_stage) (void)stage_layout(c.stage);  // unknown stage names fail before loading
   if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");
-  if (c.foot_loss > 0 && c.stage != "infilling")
-    throw Error("--foot-loss applies to --stage infilling (its frames carry the contact labels), not " + c.stage);
   if (c.ema > 0 && (vq_stage || gpt_stage))
     throw Error("--ema applies to the diffusion stages, not " + c.stage);
-  if (c.fk_loss > 0 && c.stage != "infilling")
-    throw Error("--fk-loss applies to --stage infilling (its frames are whole poses), not " + c.stage);
-  if (c.bone_loss > 0 && c.stage != "infilling")
-    throw Error("--bone-loss applies to --stage infilling (its frames are whole poses), not " + c.stage);
+  const std::pair<const char*, double> infilling_terms[] = {
+      {"--foot-loss", c.foot_loss}, {"--bone-loss", c.bone_loss}, {"--fk-loss", c.fk_loss}, {"--fk-foot-loss", c.fk_foot_loss}};
+  for (const auto& [flag, weight] : infilling_terms)
+    if (weight > 0 && c.stage != "infilling")
+      throw Error(std::string(flag) + " applies to --stage infilling (its frames are whole poses with contact labels), not " +
+                  c.stage);
   if (line) line("train " + c.stage + ": reading " + c.data.string());
   // A warm start on other features of the same kind (mirror-augmented, rebuilt) keeps the
   // initial model's normalization, so its weights still read the inputs they were trained on.
@@ -154,6 +154,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.foot_weight = c.foot_loss;
   o.bone_weight = c.bone_loss;
   o.fk_weight = c.fk_loss;
+  o.fk_foot_weight = c.fk_foot_loss;
   o.ema_decay = c.ema;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
@@ -296,6 +297,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.foot_loss > 0 ? ", planted-foot term x " + fixed(c.foot_loss, 3) : std::string())
        << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string())
        << (c.fk_loss > 0 ? ", rotation-position term x " + fixed(c.fk_loss, 3) : std::string())
+       << (c.fk_foot_loss > 0 ? ", rotation planted-foot term x " + fixed(c.fk_foot_loss, 3) : std::string())
        << (c.ema > 0 ? ", weights: moving average, decay " + fixed(c.ema, 5) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
@@ -316,7 +318,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
          << "| bone-length error | " << fixed(100 * foot->bone_error, 2)
          << " cm per bone on the held-out takes (x̂₀ at the validation draws of t) |\n"
          << "| rotation-position error | " << fixed(100 * foot->fk_error, 2)
-         << " cm per bone: each bone of x̂₀ from where its parent's predicted rotation puts it |\n";
+         << " cm per bone: each bone of x̂₀ from where its parent's predicted rotation puts it |\n"
+         << "| planted-foot drift, rotations | " << fixed(100 * foot->rotation_foot_drift, 2)
+         << " cm per 5 frames: the feet x̂₀'s rotations place down each leg from its pelvis (the BVH's feet) |\n";
   if (file.metadata.count("waymark_codes_used"))
     card << "| codes used per part | " << file.metadata["waymark_codes_used"] << " of " << kCodesPerSlot << " |\n";
   card << "\nLosses: diffusion stages L1 on x̂₀ in the normalized space (+ 1e-4 × length cross-entropy for "
@@ -327,6 +331,10 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                            : std::string())
        << (c.fk_loss > 0 ? "; + " + fixed(c.fk_loss, 3) + " × the rotation-position error in metres (infilling, training/trainer.h)"
                          : std::string())
+       << (c.fk_foot_loss > 0 ? "; + " + fixed(c.fk_foot_loss, 3) +
+                                    " × the planted-foot drift of the feet the rotations place, in metres (infilling, "
+                                    "training/trainer.h)"
+                              : std::string())
        << "); VQ-VAE reconstruction L1; GPT code cross-entropy.\n\n"
        << "License: a model trained on SAMP (`../shared/data/samp`) inherits SAMP's non-commercial research "
           "terms.\n";
@@ -354,6 +362,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     summary.validation_foot_drift = foot->foot_drift;
     summary.validation_bone_error = foot->bone_error;
     summary.validation_fk_error = foot->fk_error;
+    summary.validation_rotation_foot_drift = foot->rotation_foot_drift;
   }
   summary.seconds = secs;
   return summary;

@@ -31,6 +31,7 @@ struct TrainCommand {
   double foot_loss = 0;                              // infilling: planted-foot term weight (trainer.h); 0 off
   double bone_loss = 0;                              // infilling: bone-length term weight (trainer.h); 0 off
   double fk_loss = 0;                                // infilling: rotation–position term weight (trainer.h); 0 off
+  double fk_foot_loss = 0;  // infilling: planted-foot term on the feet the rotations place (trainer.h); 0 off
   double ema = 0;                                    // diffusion stages: weight moving-average decay; 0 off
   std::uint64_t seed = 0;
   std::vector<std::string> holdout;  // take names kept out of training (validation)
@@ -76,6 +77,7 @@ struct TrainSummary {
   double validation_foot_drift = -1;                         // infilling: metres per 5 frames (trainer.h); −1 none
   double validation_bone_error = -1;                         // infilling: metres per bone (trainer.h); −1 none
   double validation_fk_error = -1;                           // infilling: metres per bone (trainer.h); −1 none
+  double validation_rotation_foot_drift = -1;                // infilling: metres per 5 frames (trainer.h); −1 none
 };
 
 // Runs the command; `line` gets progress lines (may be empty). Throws Error.

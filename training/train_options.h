@@ -71,6 +71,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
   train
+      ->add_option("--fk-foot-loss", tc->fk_foot_loss,
+                   "Infilling: add this weight x the planted-foot drift of the feet the predicted rotations place "
+                   "(down each leg from the pelvis, as the BVH shows them) to the loss (0 = off, the paper's loss)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  train
       ->add_option("--bone-loss", tc->bone_loss,
                    "Infilling: add this weight x the bone-length error (metres each bone of the prediction is "
                    "longer or shorter than the data's) to the loss (0 = off, the paper's loss)")
@@ -133,6 +139,9 @@ inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSumma
            s.validation_bone_error >= 0 ? nlohmann::json(round6(s.validation_bone_error)) : nlohmann::json()},
           {"validation_fk_error",
            s.validation_fk_error >= 0 ? nlohmann::json(round6(s.validation_fk_error)) : nlohmann::json()},
+          {"validation_rotation_foot_drift", s.validation_rotation_foot_drift >= 0
+                                                 ? nlohmann::json(round6(s.validation_rotation_foot_drift))
+                                                 : nlohmann::json()},
           {"seconds", std::round(s.seconds * 10) / 10}};
 }
 

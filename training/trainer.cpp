@@ -198,7 +198,8 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
 // One diffusion loss evaluation on a batch (training mode decides dropout).
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
-                                   double foot_weight = 0, double bone_weight = 0, double fk_weight = 0) {
+                                   double foot_weight = 0, double bone_weight = 0, double fk_weight = 0,
+                                   double fk_foot_weight = 0) {
   TorchConditions c;
   const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c);
   auto loss = masked_l1(pred, b.x, b.pad);
@@ -207,6 +208,7 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
   if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.x, b.frame, b.norm);
   if (bone_weight > 0) loss = loss + bone_weight * bone_length_loss(pred, b.x, b.norm);
   if (fk_weight > 0) loss = loss + fk_weight * fk_consistency_loss(pred, b.x, b.norm);
+  if (fk_foot_weight > 0) loss = loss + fk_foot_weight * rotation_foot_drift_loss(pred, b.x, b.frame, b.norm);
   return loss;
 }
 
@@ -274,54 +276,53 @@ void check_pose_pair(const torch::Tensor& pose, const torch::Tensor& target, con
   if (norm.mean.size() != kPoseDim) throw Error(std::string(term) + ": needs the stage's pose normalization (264 values)");
 }
 
-}  // namespace
-
-torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
-  check_pose_pair(pose, target, norm, "bone_length_loss");
-  const auto [ci, pi] = bones_on(pose.device());
-  auto lengths = [&](const torch::Tensor& x) {
-    const auto p = joint_positions(x, all_joints(), norm);
-    return (p.index_select(2, ci) - p.index_select(2, pi)).square().sum(3).add(1e-10).sqrt();  // [B, N, bones]
-  };
-  return (lengths(pose) - lengths(target.detach())).abs().mean();
-}
-
-torch::Tensor fk_consistency_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
-  check_pose_pair(pose, target, norm, "fk_consistency_loss");
+// The data's bones (parent to child joint, [B, N, 21, 3], in the order of bones_on) in their
+// data parents' frames — mocap: rotations and joints agree exactly — turned by the predicted
+// parent rotations of `pose`: where the pose's own rotations put each bone.
+torch::Tensor bones_by_rotation(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
   const auto [ci, pi] = bones_on(pose.device());
   const auto& all = all_joints();
-  auto bone = [&](const torch::Tensor& p) { return p.index_select(2, ci) - p.index_select(2, pi); };  // [B, N, 21, 3]
   auto parent_rotation = [&](const torch::Tensor& x) {
     return rotations_from_forward_up(joint_fields(x, all, kPoseForward, norm), joint_fields(x, all, kPoseUp, norm))
         .index_select(2, pi);  // [B, N, 21, 3, 3]
   };
   const auto data = target.detach();
-  // The data's bone in its parent's frame (mocap: rotations and joints agree exactly) ...
-  const auto local = torch::matmul(parent_rotation(data).transpose(-1, -2), bone(joint_positions(data, all, norm)).unsqueeze(-1));
-  // ... turned by the predicted parent rotation, against the predicted bone.
-  const auto by_rotation = torch::matmul(parent_rotation(pose), local).squeeze(-1);
-  return ((bone(joint_positions(pose, all, norm)) - by_rotation).square().sum(-1) + 1e-10).sqrt().mean();
+  const auto p = joint_positions(data, all, norm);
+  const auto bone = p.index_select(2, ci) - p.index_select(2, pi);
+  const auto local = torch::matmul(parent_rotation(data).transpose(-1, -2), bone.unsqueeze(-1));
+  return torch::matmul(parent_rotation(pose), local).squeeze(-1);
 }
 
-torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
-                              const Normalization& norm) {
+// The ankles and feet, left then right (foot_drift_loss's joints).
+const std::vector<int>& foot_joints() {
+  static const std::vector<int> j = {kLeftAnkle, kLeftFoot, kRightAnkle, kRightFoot};
+  return j;
+}
+
+void check_foot_inputs(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
+                       const Normalization& norm, const char* term) {
   if (!pose.defined() || pose.dim() != 3 || pose.size(2) != kPoseDim || !frame.defined() || frame.dim() != 3 ||
       frame.size(2) != kFrameCondDim || frame.size(1) != pose.size(1) || !target.defined() ||
       target.sizes() != pose.sizes())
-    throw Error("foot_drift_loss: needs infilling poses and their data [B, N, 264] and frame conditions [B, N, 437]");
-  if (norm.mean.size() != kPoseDim) throw Error("foot_drift_loss: needs the stage's pose normalization (264 values)");
-  const std::int64_t N = pose.size(1), gap = kWindowStep;
-  const auto zero = pose.sum() * 0.0;
+    throw Error(std::string(term) +
+                ": needs infilling poses and their data [B, N, 264] and frame conditions [B, N, 437]");
+  if (norm.mean.size() != kPoseDim) throw Error(std::string(term) + ": needs the stage's pose normalization (264 values)");
+}
+
+// foot_drift_loss's measure (trainer.h) of foot positions `p` [B, N, 4, 3] (foot_joints, each in
+// its frame's root frame): the planted drift between frames 5 apart.
+torch::Tensor planted_drift(const torch::Tensor& p, const torch::Tensor& target, const torch::Tensor& frame,
+                            const Normalization& norm) {
+  const std::int64_t N = p.size(1), gap = kWindowStep;
+  const auto zero = p.sum() * 0.0;
   if (N <= gap) return zero;
-  // Ankles and feet, left then right; their side's ankle contact label.
-  const std::vector<int> joints = {7, 10, 8, 11};
+  // Each joint's side's ankle contact label.
   const int side[4] = {kStateContacts + 3, kStateContacts + 3, kStateContacts + 4, kStateContacts + 4};
-  const auto dev = pose.device();
-  const auto p = joint_positions(pose, joints, norm);
+  const auto dev = p.device();
   // The data's ankles on the floor (each joint takes its side's ankle): [B, N, 4].
-  const auto data_y = joint_positions(target.detach(), joints, norm).select(3, 1);
+  const auto data_y = joint_positions(target.detach(), foot_joints(), norm).select(3, 1);
   const auto ankle_y = torch::stack({data_y.select(2, 0), data_y.select(2, 0), data_y.select(2, 2), data_y.select(2, 2)}, 2);
-  const auto on_floor = (ankle_y <= kFootFloorHeight).to(pose.scalar_type());
+  const auto on_floor = (ankle_y <= kFootFloorHeight).to(p.scalar_type());
   const auto prev = p.slice(1, 0, N - gap), cur = p.slice(1, gap, N);
   // Frame i's window sample at offset −gap: root(i − gap) in root(i)'s frame (x, z, fx, fz).
   const int w0 = kWindowSampleDim * (kWindowCentre - 1);
@@ -341,6 +342,59 @@ torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& ta
   return (w * d).sum() / w.sum().clamp_min(1e-6) + zero;
 }
 
+}  // namespace
+
+torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
+  check_pose_pair(pose, target, norm, "bone_length_loss");
+  const auto [ci, pi] = bones_on(pose.device());
+  auto lengths = [&](const torch::Tensor& x) {
+    const auto p = joint_positions(x, all_joints(), norm);
+    return (p.index_select(2, ci) - p.index_select(2, pi)).square().sum(3).add(1e-10).sqrt();  // [B, N, bones]
+  };
+  return (lengths(pose) - lengths(target.detach())).abs().mean();
+}
+
+torch::Tensor fk_consistency_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
+  check_pose_pair(pose, target, norm, "fk_consistency_loss");
+  const auto [ci, pi] = bones_on(pose.device());
+  const auto p = joint_positions(pose, all_joints(), norm);
+  const auto bone = p.index_select(2, ci) - p.index_select(2, pi);  // [B, N, 21, 3]
+  return ((bone - bones_by_rotation(pose, target, norm)).square().sum(-1) + 1e-10).sqrt().mean();
+}
+
+torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
+                              const Normalization& norm) {
+  check_foot_inputs(pose, target, frame, norm, "foot_drift_loss");
+  return planted_drift(joint_positions(pose, foot_joints(), norm), target, frame, norm);
+}
+
+torch::Tensor rotation_foot_positions(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
+  check_pose_pair(pose, target, norm, "rotation_foot_positions");
+  // Down each leg from the predicted pelvis: bone k of bones_on is the one of joint k + 1
+  // (every joint but the pelvis has a parent, parents come first).
+  const auto by_rotation = bones_by_rotation(pose, target, norm);
+  const auto pelvis = joint_positions(pose, {kPelvis}, norm).select(2, 0);  // [B, N, 3]
+  std::vector<torch::Tensor> at(kJoints);
+  at[kPelvis] = pelvis;
+  std::vector<torch::Tensor> out;
+  for (int j : foot_joints()) {
+    std::vector<int> chain;
+    for (int k = j; k != kPelvis; k = kJointParents[static_cast<std::size_t>(k)]) chain.push_back(k);
+    for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
+      const auto k = static_cast<std::size_t>(*it);
+      if (!at[k].defined()) at[k] = at[static_cast<std::size_t>(kJointParents[k])] + by_rotation.select(2, *it - 1);
+    }
+    out.push_back(at[static_cast<std::size_t>(j)]);
+  }
+  return torch::stack(out, 2);
+}
+
+torch::Tensor rotation_foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
+                                       const Normalization& norm) {
+  check_foot_inputs(pose, target, frame, norm, "rotation_foot_drift_loss");
+  return planted_drift(rotation_foot_positions(pose, target, norm), target, frame, norm);
+}
+
 PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
   torch::NoGradGuard ng;
   const bool was_training = net->is_training();
@@ -358,6 +412,7 @@ PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, s
     r.foot_drift_of_data += foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>() * n;
     r.bone_error += bone_length_loss(pred, b.x, b.norm).item<double>() * n;
     r.fk_error += fk_consistency_loss(pred, b.x, b.norm).item<double>() * n;
+    r.rotation_foot_drift += rotation_foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
     count += idx.size(0);
   }
   if (was_training) net->train();
@@ -366,6 +421,7 @@ PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, s
     r.foot_drift_of_data /= static_cast<double>(count);
     r.bone_error /= static_cast<double>(count);
     r.fk_error /= static_cast<double>(count);
+    r.rotation_foot_drift /= static_cast<double>(count);
   }
   return r;
 }
@@ -400,7 +456,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
-                                     opt.foot_weight, opt.bone_weight, opt.fk_weight);
+                                     opt.foot_weight, opt.bone_weight, opt.fk_weight, opt.fk_foot_weight);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

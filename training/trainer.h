@@ -41,6 +41,9 @@ struct TrainOptions {
   double bone_weight = 0;
   // Infilling only, beyond the paper: weight of the rotation–position term (fk_consistency_loss).
   double fk_weight = 0;
+  // Infilling only, beyond the paper: weight of the planted-foot term on the feet the rotations
+  // place (rotation_foot_drift_loss below).
+  double fk_foot_weight = 0;
   // Diffusion stages: > 0 keeps a moving average of the parameters (ema ← d·ema + (1 − d)·θ
   // after each step, from the initial weights) and ends the run with it in the network — the
   // weights of most diffusion models' samples; the average lags the live weights by about
@@ -114,13 +117,29 @@ torch::Tensor bone_length_loss(const torch::Tensor& pose, const torch::Tensor& t
 // data gives 0). Mean over frames and the 21 bones. Shapes as bone_length_loss.
 torch::Tensor fk_consistency_loss(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm);
 
+// The ankles and feet (left ankle, left foot, right ankle, right foot: [B, N, 4, 3], metres, in
+// each frame's root frame) where the pose's own rotations put them: from the predicted pelvis
+// down each leg, the data's bones in their data parents' frames turned by the predicted parent
+// rotations (fk_consistency_loss's bones). The BVH is written this way — the pelvis and the
+// rotations, on bones of fixed length — so these are the feet a BVH of x̂₀ shows. The data gives
+// its own joints (to float precision). Shapes as bone_length_loss.
+torch::Tensor rotation_foot_positions(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm);
+
+// The planted-foot term (foot_drift_loss's measure, its labels and floor gate) on the feet of
+// rotation_foot_positions instead of the predicted joints: the foot term acts on the joints,
+// which the BVH does not show, while the rotations can turn the leg frame by frame with the
+// joints still. Shapes as foot_drift_loss.
+torch::Tensor rotation_foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
+                                       const Normalization& norm);
+
 // Validation losses (deterministic for a given seed; no gradient).
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 // The pose terms of x̂₀ on `data` (infilling), with the same draws of t and noise as
 // diffusion_loss for the seed, in metres: the planted-foot drift, that of the data itself (its
-// floor), the bone-length error and the rotation–position error.
+// floor), the bone-length error, the rotation–position error and the planted-foot drift of the
+// feet the rotations place.
 struct PoseTerms {
-  double foot_drift = 0, foot_drift_of_data = 0, bone_error = 0, fk_error = 0;
+  double foot_drift = 0, foot_drift_of_data = 0, bone_error = 0, fk_error = 0, rotation_foot_drift = 0;
 };
 PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 

@@ -310,6 +310,74 @@ TEST(Trainer, RotationPositionTermMeasuresBonesAwayFromWhereTheirParentsTurnThem
   EXPECT_THROW(fk_consistency_loss(data.slice(2, 0, 100), data.slice(2, 0, 100), id), Error);
 }
 
+TEST(Trainer, RotationFeetFollowThePelvisAndTheRotationsDownEachLeg) {
+  Normalization id;
+  id.mean = Vecf::Zero(kPoseDim);
+  id.std = Vecf::Ones(kPoseDim);
+  id.min = Vecf::Constant(kPoseDim, -1.0f);
+  id.max = Vecf::Ones(kPoseDim);
+  const int n = 6;
+  const auto data = consistent_poses(n);
+  auto joint = [](const torch::Tensor& x, int j) {
+    return x.slice(2, pose_offset(j, kPosePosition), pose_offset(j, kPosePosition) + 3);  // [1, n, 3]
+  };
+  // Joints that follow their rotations: the feet the rotations place are the joints.
+  const auto feet = rotation_foot_positions(data, data, id);
+  ASSERT_EQ(feet.sizes(), (std::vector<std::int64_t>{1, n, 4, 3}));
+  const int foot_joint[4] = {kLeftAnkle, kLeftFoot, kRightAnkle, kRightFoot};
+  for (int k = 0; k < 4; ++k)
+    EXPECT_LT((feet.select(2, k) - joint(data, foot_joint[k])).abs().max().item<double>(), 1e-5) << k;
+  // The left knee's rotation turned 20°, the joints kept: the left ankle and foot the rotations
+  // place move by the chord 2 L sin 10° (L the knee-to-ankle offset, at right angles to the turn's
+  // axis), the right leg's stay.
+  const auto turned = consistent_poses(n, kLeftKnee, 20 * M_PI / 180);
+  const double L = Eigen::Vector3d(0.02 * (7 % 3), -0.1 - 0.07, 0.03 * (8 % 2)).norm();
+  const auto moved = rotation_foot_positions(turned, data, id);
+  for (int k = 0; k < 2; ++k) {
+    const auto off = (moved.select(2, k) - joint(data, foot_joint[k])).square().sum(-1).sqrt();
+    EXPECT_NEAR(off.min().item<double>(), 2 * L * std::sin(10 * M_PI / 180), 1e-5) << k;
+    EXPECT_NEAR(off.max().item<double>(), 2 * L * std::sin(10 * M_PI / 180), 1e-5) << k;
+  }
+  for (int k = 2; k < 4; ++k)
+    EXPECT_LT((moved.select(2, k) - joint(data, foot_joint[k])).abs().max().item<double>(), 1e-5) << k;
+  EXPECT_THROW(rotation_foot_positions(data.slice(2, 0, 100), data.slice(2, 0, 100), id), Error);
+
+  // The planted-foot drift of those feet: for the data itself, the joints' (its feet are its joints).
+  const FootWindow slide = foot_window(0.01);
+  EXPECT_NEAR(rotation_foot_drift_loss(slide.pose, slide.pose, slide.frame, slide.norm).item<double>(),
+              foot_drift_loss(slide.pose, slide.pose, slide.frame, slide.norm).item<double>(), 1e-5);
+  // A prediction whose joints stay planted while its left knee's rotation turns a little more
+  // each frame (0.01 rad): the joint term sees nothing, the rotation term the ankle and foot the
+  // turning shin carries along.
+  const FootWindow still = foot_window(0.0);
+  RowMatrix x(kInfillWindow, kPoseDim);
+  const auto flat = still.pose.view({kInfillWindow, kPoseDim}).contiguous();
+  std::copy(flat.data_ptr<float>(), flat.data_ptr<float>() + flat.numel(), x.data());
+  x = still.norm.denormalize(x);
+  for (int t = 0; t < kInfillWindow; ++t) {
+    const Eigen::Matrix3f r = Eigen::AngleAxisf(0.01f * static_cast<float>(t), Eigen::Vector3f::UnitX()).toRotationMatrix();
+    for (int field : {kPoseForward, kPoseUp}) {
+      const int c = pose_offset(kLeftKnee, field);
+      x.row(t).segment<3>(c) = (r * x.row(t).segment<3>(c).transpose()).transpose();
+    }
+  }
+  const RowMatrix xn = still.norm.normalize(x);
+  auto bent = torch::from_blob(const_cast<float*>(xn.data()), {1, kInfillWindow, kPoseDim}, torch::kFloat32).clone();
+  bent.set_requires_grad(true);
+  EXPECT_LT(foot_drift_loss(bent, still.pose, still.frame, still.norm).item<double>(), 2e-5);
+  const auto loss = rotation_foot_drift_loss(bent, still.pose, still.frame, still.norm);
+  // The shin (knee at the pelvis's height, ankle 8 cm up: ~0.8 m) turns 0.05 rad per 5 frames.
+  EXPECT_GT(loss.item<double>(), 0.01);
+  // The gradient reaches the pelvis, the rotations down the legs, never the foot joints' own positions.
+  loss.backward();
+  auto g = bent.grad().abs().sum(0).sum(0);
+  EXPECT_GT(g.slice(0, pose_offset(kLeftKnee, kPoseForward), pose_offset(kLeftKnee, kPoseUp) + 3).sum().item<double>(), 0);
+  EXPECT_GT(g.slice(0, pose_offset(kPelvis, kPosePosition), pose_offset(kPelvis, kPosePosition) + 3).sum().item<double>(), 0);
+  for (int j : {kLeftAnkle, kLeftFoot, kRightAnkle, kRightFoot})
+    EXPECT_EQ(g.slice(0, pose_offset(j, kPosePosition), pose_offset(j, kPosePosition) + 3).sum().item<double>(), 0.0);
+  EXPECT_THROW(rotation_foot_drift_loss(bent.detach(), still.pose, still.frame.slice(2, 0, 100), still.norm), Error);
+}
+
 // A tiny denoiser on fixed smooth data, the same weights for the same torch seed.
 std::vector<torch::Tensor> tiny_run(double ema, int steps, const fs::path& checkpoint = {}, bool resume = false) {
   Architecture a;
@@ -524,7 +592,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run("--threads 1 train --stage infilling --data " + (dir / "feat").string() + " -o " +
                     (dir / "f/infilling.safetensors").string() +
-                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --fk-loss 3 --ema 0.9 --json",
+                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --fk-loss 3 --fk-foot-loss 4 --ema 0.9 --json",
                 &out),
             0)
       << out;
@@ -532,33 +600,29 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   for (const char* s : {"planted-foot term x 1.000", "| planted-foot drift | ", "the takes themselves: ",
                         "bone-length term x 2.000", "| bone-length error | ", "2.000 × the bone-length error",
                         "weights: moving average, decay 0.90000", "the last step's weights: ",
-                        "rotation-position term x 3.000", "| rotation-position error | "})
+                        "rotation-position term x 3.000", "| rotation-position error | ",
+                        "rotation planted-foot term x 4.000", "| planted-foot drift, rotations | ",
+                        "4.000 × the planted-foot drift of the feet the rotations place"})
     EXPECT_NE(fcard.find(s), std::string::npos) << s << "\n" << fcard;
   EXPECT_NE(out.find("\"validation_foot_drift\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_bone_error\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_loss_raw\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_fk_error\":"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"validation_rotation_foot_drift\":"), std::string::npos) << out;
   out.clear();
-  EXPECT_EQ(run("train --stage trajectory --foot-loss 1 --data " + (dir / "feat").string() + " -o " +
-                    (dir / "x.safetensors").string(),
-                &out),
-            3);
-  EXPECT_NE(out.find("--foot-loss applies to --stage infilling"), std::string::npos) << out;
-  EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
-  out.clear();
-  EXPECT_EQ(run("train --stage milestone_poses --bone-loss 1 --data " + (dir / "feat").string() + " -o " +
-                    (dir / "x.safetensors").string(),
-                &out),
-            3);
-  EXPECT_NE(out.find("--bone-loss applies to --stage infilling"), std::string::npos) << out;
-  EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
-  out.clear();
-  EXPECT_EQ(run("train --stage trajectory --fk-loss 1 --data " + (dir / "feat").string() + " -o " +
-                    (dir / "x.safetensors").string(),
-                &out),
-            3);
-  EXPECT_NE(out.find("--fk-loss applies to --stage infilling"), std::string::npos) << out;
-  EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  // The infilling-only terms on other stages: refused, nothing written.
+  for (const auto& [stage, flag] : std::vector<std::pair<std::string, std::string>>{
+           {"trajectory", "--foot-loss"}, {"milestone_poses", "--bone-loss"}, {"trajectory", "--fk-loss"},
+           {"milestone_points", "--fk-foot-loss"}}) {
+    out.clear();
+    EXPECT_EQ(run("train --stage " + stage + " " + flag + " 1 --data " + (dir / "feat").string() + " -o " +
+                      (dir / "x.safetensors").string(),
+                  &out),
+              3)
+        << flag;
+    EXPECT_NE(out.find(flag + " applies to --stage infilling"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  }
   out.clear();
   EXPECT_EQ(run("train --stage goal_pose_vq --ema 0.999 --data " + (dir / "feat").string() + " -o " +
                     (dir / "x.safetensors").string(),
