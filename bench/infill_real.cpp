@@ -11,7 +11,15 @@
 // infilling network plants feet when its conditions are real (so raw sliding in `generate`
 // comes from what the earlier stages hand it); sliding near `generate --raw`'s says the
 // network itself does not. (Each window on its own: `generate` blends overlapping windows.)
-// The last line compares the sampled shins' mean length with the takes'.
+// The last lines compare the sampled shins' mean length with the takes', how far the two feet
+// are apart in height on the walking frames (a stepping gait lifts one: the real takes' figure;
+// feet that glide stay level), and how far a second draw (seed + 1) lies from the first
+// against how far the first lies from the take, over the joints of the frames between the
+// milestones — a network that samples little more than the mean of its conditions gives a
+// second draw much nearer the first than the take is. The very last line: the network's x̂₀
+// error (L1, normalized space, frames between the milestones, no self-conditioning) given the
+// take's own poses noised to t = 0 … 999 — a network that reads x_t errs less at low t
+// (docs/design-notes.md: the first milestone-point model erred as much at t = 0 as at 200).
 //   build/bench/infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N]
 //                           [--seed N] [--contacts real|on]
 // --contacts on sets both ankle labels of every frame to 1, as the shipped trajectory stage
@@ -21,6 +29,7 @@
 #include <exception>
 #include <iomanip>
 #include <iostream>
+#include <random>
 #include <set>
 #include <sstream>
 #include <string>
@@ -114,6 +123,14 @@ int run(int argc, char** argv) {
   // The legs' proportions: a loss on the feet alone can move ankles off their shins.
   double shin_gen = 0, shin_real = 0;
   std::size_t shins = 0;
+  // Feet apart in height on walking frames (ankles, cm), sampled and real; the draws' spread.
+  double lift_gen = 0, lift_real = 0, draw_gap = 0, take_gap = 0;
+  std::size_t gap_frames = 0;
+  const std::vector<int> sweep_t = {0, 25, 50, 100, 200, 400, 700, 999};
+  std::vector<double> sweep_err(sweep_t.size(), 0.0);
+  int sweep_windows = 0;
+  GenerateOptions o2 = o;
+  o2.seed = seed + 1;
   std::size_t walked = 0, used_windows = 0;
   std::cout << "take                    windows  walking frames  sliding sampled  BVH, predicted     BVH, fitted  sliding real (cm/frame)\n";
   for (std::size_t k = 0; k < takes.size(); ++k) {
@@ -157,6 +174,37 @@ int run(int argc, char** argv) {
     c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
     c.frame = rows_of(frame, kFrameCondDim);
     const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps);
+    const RowMatrix x2 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o2, steps);
+    {
+      RowMatrix x0(W * kInfillWindow, kPoseDim);
+      for (int w = 0; w < W; ++w) {
+        const auto s0 = static_cast<std::size_t>(starts[mine[static_cast<std::size_t>(w)]]);
+        for (int i = 0; i < kInfillWindow; ++i)
+          x0.row(w * kInfillWindow + i) =
+              Eigen::Map<const Eigen::RowVectorXf>(&pose[(s0 + static_cast<std::size_t>(i)) * kPoseDim], kPoseDim);
+      }
+      const RowMatrix x0n = net.normalization().normalize(x0);
+      const EncodedConditions enc = net.encode(c, W, kInfillWindow, 0);
+      const NoiseSchedule sched = NoiseSchedule::cosine(net.architecture().train_steps);
+      std::mt19937 gen(static_cast<unsigned>(seed));
+      std::normal_distribution<float> nd;
+      RowMatrix eps(x0n.rows(), x0n.cols());
+      for (Eigen::Index r = 0; r < eps.rows(); ++r)
+        for (Eigen::Index q = 0; q < eps.cols(); ++q) eps(r, q) = nd(gen);
+      const RowMatrix zero = RowMatrix::Zero(x0n.rows(), x0n.cols());
+      for (std::size_t q = 0; q < sweep_t.size(); ++q) {
+        const double ab = sched.alpha_bar[static_cast<std::size_t>(sweep_t[q])];
+        const RowMatrix xt = static_cast<float>(std::sqrt(ab)) * x0n + static_cast<float>(std::sqrt(1 - ab)) * eps;
+        const RowMatrix pred = net.forward(xt, zero, std::vector<int>(static_cast<std::size_t>(W), sweep_t[q]), W,
+                                           kInfillWindow, nullptr, &enc, 0);
+        for (int w = 0; w < W; ++w)
+          sweep_err[q] += (pred.middleRows(w * kInfillWindow + kInfillContext + 1, last - kInfillContext - 1) -
+                           x0n.middleRows(w * kInfillWindow + kInfillContext + 1, last - kInfillContext - 1))
+                              .cwiseAbs()
+                              .mean();
+      }
+      sweep_windows += W;
+    }
     double sg = 0, sr = 0, sk = 0, sf = 0;
     std::size_t m = 0;
     for (int w = 0; w < W; ++w) {
@@ -168,6 +216,14 @@ int run(int argc, char** argv) {
       const std::vector<GlobalPose> gen_fk = forward_kinematics(clip_from_joints(gen, kFps, RotationFit::None));
       const std::vector<GlobalPose> gen_fit = forward_kinematics(clip_from_joints(gen, kFps, RotationFit::Legs));
       const std::vector<GlobalPose> real = placed(&pose[s * kPoseDim], &root[s * 4], kInfillWindow);
+      for (int i = kInfillContext + 1; i < last; ++i)
+        for (int j = 0; j < kJoints; ++j)
+          for (int d = 0; d < 3; ++d) {
+            const int col = pose_offset(j, kPosePosition + d), row = w * kInfillWindow + i;
+            draw_gap += std::abs(x(row, col) - x2(row, col));
+            take_gap += std::abs(x(row, col) - pose[(s + static_cast<std::size_t>(i)) * kPoseDim + static_cast<std::size_t>(col)]);
+            ++gap_frames;
+          }
       for (int i = 0; i < kInfillWindow; ++i)
         for (auto [kn, an] : {std::pair{kLeftKnee, kLeftAnkle}, std::pair{kRightKnee, kRightAnkle}}) {
           const auto ku = static_cast<std::size_t>(kn), au = static_cast<std::size_t>(an), iu = static_cast<std::size_t>(i);
@@ -182,6 +238,9 @@ int run(int argc, char** argv) {
         sr += foot_slide_cm(real, static_cast<std::size_t>(i));
         sk += foot_slide_cm(gen_fk, static_cast<std::size_t>(i));
         sf += foot_slide_cm(gen_fit, static_cast<std::size_t>(i));
+        const auto iu = static_cast<std::size_t>(i);
+        lift_gen += std::abs(gen[iu].position[kLeftAnkle].y() - gen[iu].position[kRightAnkle].y());
+        lift_real += std::abs(real[iu].position[kLeftAnkle].y() - real[iu].position[kRightAnkle].y());
         ++m;
       }
     }
@@ -206,6 +265,17 @@ int run(int argc, char** argv) {
   std::cout << "shin (knee to ankle), mean over every window frame: sampled " << std::setprecision(1)
             << (shins ? 100 * shin_gen / static_cast<double>(shins) : 0.0) << " cm, real "
             << (shins ? 100 * shin_real / static_cast<double>(shins) : 0.0) << " cm\n";
+  std::cout << "ankles apart in height, walking frames: sampled " << std::setprecision(2)
+            << (walked ? 100 * lift_gen / static_cast<double>(walked) : 0.0) << " cm, real "
+            << (walked ? 100 * lift_real / static_cast<double>(walked) : 0.0) << " cm\n";
+  std::cout << "joints between the milestones: a second draw " << std::setprecision(2)
+            << (gap_frames ? 100 * draw_gap / static_cast<double>(gap_frames) : 0.0)
+            << " cm from the first, the take "
+            << (gap_frames ? 100 * take_gap / static_cast<double>(gap_frames) : 0.0) << " cm (mean per coordinate)\n";
+  std::cout << "x̂₀ error (L1, normalized) given the take noised to t:" << std::setprecision(4);
+  for (std::size_t k = 0; k < sweep_t.size(); ++k)
+    std::cout << " " << sweep_t[k] << ": " << (sweep_windows ? sweep_err[k] / sweep_windows : 0.0);
+  std::cout << "\n";
   return wanted.empty() ? 0 : 1;
 }
 

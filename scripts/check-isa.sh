@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
 # Compiles every Waymark library (the Eigen-heavy code: scene, motion, diffusion, collision,
-# planning, pipeline; not the command-line files, which hold CLI11 and little math) with -Werror for other instruction sets than this machine's, so a
+# planning, pipeline; not the command-line files, which hold CLI11 and little math) and the
+# library tests (their own code at -O1, where GCC inlines Eigen's packet code differently: a
+# false AVX-512 warning in tests/motion/metrics_test.cpp failed the build on a Zen 4 machine
+# while the libraries passed) with -Werror for other instruction sets than this machine's, so a
 # GCC warning that only one ISA's code path raises (GCC 12 reports false -Warray-bounds and
 # -Wmaybe-uninitialized positives inside Eigen's packet code that depend on -march) fails
 # here, not on a user's machine. Nothing is run: the binaries need that CPU.
 #   scripts/check-isa.sh [ARCH ...]   default: haswell (AVX2 + FMA) skylake-avx512
-# Builds in build-isa-ARCH (Release, no tests, benchmarks, viewer or trainer). An ARCH whose
+# Builds in build-isa-ARCH (Release, no benchmarks, viewer or trainer). An ARCH whose
 # vector extensions (the SSE/AVX/FMA/F16C macros Eigen chooses its packet code by) are this
 # machine's own is skipped: the main -Werror build (-march=native) compiled those code paths
 # (WAYMARK_ISA_ALL=1 builds it anyway).
@@ -16,6 +19,7 @@ if [ ${#archs[@]} -eq 0 ]; then archs=(haswell skylake-avx512); fi
 cxx=${CXX:-c++}
 vector_isa() { "$cxx" -march="$1" -dM -E -x c++ /dev/null | grep -oE '__(SSE[0-9_]*|SSSE3|AVX[0-9A-Z_]*|FMA|F16C)__' | sort | tr '\n' ' '; }
 native=$(vector_isa native)
+tests="test_scene test_planning test_pipeline test_motion test_collision test_core test_diffusion"
 for arch in "${archs[@]}"; do
   dir="build-isa-$arch"
   if [ "${WAYMARK_ISA_ALL:-0}" != 1 ] && [ "$(vector_isa "$arch")" = "$native" ]; then
@@ -24,12 +28,12 @@ for arch in "${archs[@]}"; do
   fi
   start=$(date +%s)
   cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_ARCH="$arch" -DWAYMARK_WERROR=ON \
-    -DWAYMARK_BUILD_TESTS=OFF -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_VIEWER=OFF -DWAYMARK_TRAINING=OFF > "$dir.configure.log" 2>&1 ||
+    -DWAYMARK_BUILD_TESTS=ON -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_VIEWER=OFF -DWAYMARK_TRAINING=OFF > "$dir.configure.log" 2>&1 ||
     { cat "$dir.configure.log"; exit 1; }
-  if ! cmake --build "$dir" -j "${WAYMARK_JOBS:-2}" --target waymark_pipeline > "$dir.log" 2>&1; then
+  if ! cmake --build "$dir" -j "${WAYMARK_JOBS:-2}" --target waymark_pipeline $tests > "$dir.log" 2>&1; then
     grep -E "error|warning" "$dir.log" | head -40 || true
     echo "check-isa: -march=$arch: the build fails with -Werror (full log: $dir.log)" >&2
     exit 1
   fi
-  echo "check-isa: -march=$arch: every library compiles warning-free ($(( $(date +%s) - start )) s)"
+  echo "check-isa: -march=$arch: every library and library test compiles warning-free ($(( $(date +%s) - start )) s)"
 done

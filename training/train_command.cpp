@@ -47,9 +47,14 @@ std::string duration(double s) {
 
 // Warm start: copies the parameters of a model file written by `waymark train` for the same
 // stage and size into `m`, after checking that its architecture and feature normalization are
-// this run's (a different normalization would silently mean different inputs).
-void warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json, const Normalization& norm,
-                bool with_codebooks) {
+// this run's (a different normalization would silently mean different inputs). The one
+// difference allowed is the skip preconditioning when this run asks for its own (`skip_given`:
+// --skip-sigma): the parameters are the same, only what the output means changes — the output
+// at low noise becomes x_t plus a small correction, where a plain x₀ predictor may have learnt to
+// ignore x_t (docs/design-notes.md) — and training adapts the head. Returns the initial model's
+// skip σ where it differed (the card says so), else −1.
+double warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json, const Normalization& norm,
+                  bool with_codebooks, bool skip_given = false) {
   const SafetensorsFile f = read_safetensors(init);
   auto meta = [&](const std::string& key) {
     auto it = f.metadata.find(key);
@@ -58,9 +63,16 @@ void warm_start(torch::nn::Module& m, const fs::path& init, const std::string& a
   // Compared as parsed, so files written before a field was added still match.
   const std::string theirs = with_codebooks ? vq_architecture_json(parse_vq_architecture(meta("waymark_model"), init.string()))
                                             : architecture_json(parse_architecture(meta("waymark_model"), init.string()));
-  if (theirs != arch_json)
+  double skip_changed = -1;
+  if (theirs != arch_json && skip_given && !with_codebooks) {
+    Architecture a = parse_architecture(meta("waymark_model"), init.string());
+    const double was = a.skip_sigma;
+    a.skip_sigma = parse_architecture(arch_json, "this run").skip_sigma;
+    if (architecture_json(a) == arch_json) skip_changed = was;
+  }
+  if (theirs != arch_json && skip_changed < 0)
     throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
-                " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff/--skip-sigma");
+                " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff (--skip-sigma may differ)");
   // The normalization must be this run's: the same statistics within 0.1 % (features rebuilt
   // by a later version of the same code move a few of them in the fourth digit; a different
   // data set or augmentation moves them far more).
@@ -96,6 +108,7 @@ void warm_start(torch::nn::Module& m, const fs::path& init, const std::string& a
   if (used != f.tensors.size())
     throw Error(init.string() + ": --init model has " + std::to_string(f.tensors.size()) + " tensors, this run " +
                 std::to_string(used));
+  return skip_changed;
 }
 
 }  // namespace
@@ -172,6 +185,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   torch::manual_seed(c.seed);
 
   std::string init_hash, init_steps;
+  double init_skip = -1;  // the initial model's skip σ where this run changed it
   if (!c.init.empty()) {
     init_hash = fnv1a_hex(c.init);
     const SafetensorsFile f0 = read_safetensors(c.init);
@@ -217,7 +231,13 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     }
     TorchStageNetwork net(a, 0.1);
     for (const auto& p : net->parameters()) params += p.numel();
-    if (!c.init.empty()) warm_start(*net, c.init, architecture_json(a), gpt_stage ? Normalization{} : all.norm, false);
+    if (!c.init.empty()) {
+      init_skip = warm_start(*net, c.init, architecture_json(a), gpt_stage ? Normalization{} : all.norm, false,
+                             c.skip_sigma > 0);
+      if (init_skip >= 0 && line)
+        line("train " + c.stage + ": warm start from " + c.init.string() + " with skip preconditioning " +
+             fixed(init_skip, 2) + " -> " + fixed(c.skip_sigma, 2) + " (the output head adapts)");
+    }
     if (gpt_stage) {
       const PartVqVae engine_vq = PartVqVae::load(c.vq);
       // Codes of the (normalized) goal poses from the trained VQ-VAE through the engine, the
@@ -301,7 +321,11 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.ema > 0 ? ", weights: moving average, decay " + fixed(c.ema, 5) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
-                                (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") + ") |\n")
+                                (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") +
+                                (init_skip >= 0 ? ", its skip preconditioning " + fixed(init_skip, 2) + " changed to " +
+                                                      fixed(c.skip_sigma, 2)
+                                                : std::string()) +
+                                ") |\n")
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
        << " steps/s, " << (c.device == "cuda" ? "CUDA" : "CPU") << ", LibTorch " << TORCH_VERSION << ", "
        << torch::get_num_threads() << " threads) |\n"

@@ -574,6 +574,33 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   EXPECT_EQ(run(warm + " --d-model 32 -o " + (dir / "w2/trajectory.safetensors").string(), &out), 3);
   EXPECT_NE(out.find("another architecture"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "w2/trajectory.safetensors"));
+  // The skip preconditioning may change on a warm start when the run asks for it: the same
+  // parameters (bit for bit at a vanishing learning rate), the card saying so; a file written
+  // with it is skip-preconditioned; going back without --skip-sigma is refused.
+  out.clear();
+  ASSERT_EQ(run(warm + " --d-model 16 --skip-sigma 0.3 -o " + (dir / "s/trajectory.safetensors").string(), &out), 0)
+      << out;
+  EXPECT_NE(out.find("with skip preconditioning 0.00 -> 0.30"), std::string::npos) << out;
+  {
+    const SafetensorsFile a = read_safetensors(dir / "m/trajectory.safetensors");
+    const SafetensorsFile b = read_safetensors(dir / "s/trajectory.safetensors");
+    for (const auto& [name, t] : a.tensors) {
+      const std::vector<float> x = t.to_float(), y = b.at(name, "skip").to_float();
+      ASSERT_EQ(x.size(), y.size()) << name;
+      for (std::size_t i = 0; i < x.size(); ++i) ASSERT_NEAR(x[i], y[i], 1e-6) << name;
+    }
+    EXPECT_NEAR(StageNetwork::load(dir / "s/trajectory.safetensors").architecture().skip_sigma, 0.3, 1e-9);
+    const std::string scard = test::read_text(dir / "s/trajectory.md");
+    EXPECT_NE(scard.find("its skip preconditioning 0.00 changed to 0.30"), std::string::npos) << scard;
+  }
+  out.clear();
+  EXPECT_EQ(run("--threads 1 train --stage trajectory --data " + (dir / "feat").string() +
+                    " --steps 1 --batch 4 --layers 1 --heads 2 --d-model 16 --init " +
+                    (dir / "s/trajectory.safetensors").string() + " -o " + (dir / "s2/trajectory.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("another architecture"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "s2/trajectory.safetensors"));
   // Bad input: a missing feature folder and a GPT without its VQ-VAE are clear errors.
   out.clear();
   EXPECT_EQ(run("train --stage infilling --data " + (dir / "nope").string() + " -o " + (dir / "x.safetensors").string(),
