@@ -15,7 +15,7 @@ using nlohmann::json;
 namespace {
 
 json arch_json_object(const Architecture& a) {
-  return {{"format_version", a.format_version},
+  json j = {{"format_version", a.format_version},
           {"stage", a.stage},
           {"input_dim", a.input_dim},
           {"output_dim", a.output_dim},
@@ -33,6 +33,8 @@ json arch_json_object(const Architecture& a) {
           {"length_min", a.length_min},
           {"causal", a.causal},
           {"skip_sigma", a.skip_sigma}};
+  if (a.skip_per_dim) j["skip_per_dim"] = true;  // only when set: older files' text stays as it was
+  return j;
 }
 
 json vec_json(const Vecf& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
@@ -74,6 +76,7 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     a.length_min = j.value("length_min", 0);
     a.causal = j.value("causal", false);
     a.skip_sigma = j.value("skip_sigma", 0.0);
+    a.skip_per_dim = j.value("skip_per_dim", false);
   } catch (const json::exception& e) {
     throw Error(source + ": waymark_model has a field of the wrong type: " + e.what());
   }
@@ -86,6 +89,8 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
   if (!(a.skip_sigma >= 0 && a.skip_sigma < 100)) throw Error(source + ": waymark_model.skip_sigma out of range");
   if (a.skip_sigma > 0 && a.input_dim != a.output_dim)
     throw Error(source + ": waymark_model.skip_sigma needs equal input and output widths");
+  if (a.skip_per_dim && !(a.skip_sigma > 0))
+    throw Error(source + ": waymark_model.skip_per_dim needs skip_sigma > 0 (the value of dimensions without a range)");
   if (a.prefix_tokens() >= a.max_tokens) throw Error(source + ": max_tokens must exceed the prefix token count");
   const std::string act = j.value("activation", std::string("elu"));
   if (act == "elu")
@@ -98,6 +103,18 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
 }
 
 std::string architecture_json(const Architecture& a) { return arch_json_object(a).dump(); }
+
+std::vector<double> skip_sigmas(const Architecture& a, const Normalization& n) {
+  if (!a.skip_per_dim) return {};
+  if (n.mean.size() != a.output_dim)
+    throw Error("skip_per_dim: needs the normalization of the " + std::to_string(a.output_dim) + " outputs");
+  std::vector<double> s(static_cast<std::size_t>(a.output_dim));
+  for (int c = 0; c < a.output_dim; ++c) {
+    const double range = static_cast<double>(n.max[c]) - n.min[c];
+    s[static_cast<std::size_t>(c)] = range > 1e-8 ? 2.0 / range : a.skip_sigma;
+  }
+  return s;
+}
 
 RowMatrix Normalization::normalize(const RowMatrix& x) const {
   if (empty()) return x;
@@ -187,6 +204,9 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
   n.positions_ = sinusoid_table(a.max_tokens, d);
   n.time_table_ = sinusoid_table(a.train_steps, d);
   n.alpha_bar_ = NoiseSchedule::cosine(a.train_steps).alpha_bar;
+  if (a.skip_per_dim && n.norm_.empty())
+    throw Error(source + ": waymark_model.skip_per_dim needs the file's waymark_normalization (its ranges)");
+  n.set_normalization(n.norm_);
   return n;
 }
 
@@ -222,6 +242,14 @@ StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
   if (a.length_classes > 0) {
     w.tensor("length.token", {d}, 1.0);
     w.linear("length.out", a.length_classes, d);
+  }
+  if (a.skip_per_dim) {  // its σ come from a normalization: the identity one (σ 1) until one is set
+    Normalization unit;
+    unit.mean = Vecf::Zero(a.output_dim);
+    unit.std = Vecf::Ones(a.output_dim);
+    unit.min = Vecf::Constant(a.output_dim, -1.0f);
+    unit.max = Vecf::Ones(a.output_dim);
+    f.metadata["waymark_normalization"] = normalization_json(unit);
   }
   return from_file(f, "random model");
 }
@@ -393,14 +421,20 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
   activate(m, a.activation);
   RowMatrix y = out_.forward(m + hf, threads);
   if (a.skip_sigma > 0) {
-    const double s2 = a.skip_sigma * a.skip_sigma;
+    const Eigen::Index D = y.cols();
+    Eigen::RowVectorXf c_skip(D), c_out(D);
     for (int b = 0; b < batch; ++b) {
       const double ab = alpha_bar_[static_cast<std::size_t>(t[static_cast<std::size_t>(b)])];
-      const double den = ab * s2 + 1 - ab;
-      const auto c_skip = static_cast<float>(std::sqrt(ab) * s2 / den);
-      const auto c_out = static_cast<float>(a.skip_sigma * std::sqrt(1 - ab) / std::sqrt(den));
+      for (Eigen::Index c = 0; c < D; ++c) {
+        const double sd = skip_sd_.empty() ? a.skip_sigma : skip_sd_[static_cast<std::size_t>(c)], s2 = sd * sd;
+        const double den = ab * s2 + 1 - ab;
+        c_skip[c] = static_cast<float>(std::sqrt(ab) * s2 / den);
+        c_out[c] = static_cast<float>(sd * std::sqrt(1 - ab) / std::sqrt(den));
+      }
       const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
-      y.middleRows(r0, tokens) = c_skip * x_t.middleRows(r0, tokens) + c_out * y.middleRows(r0, tokens);
+      y.middleRows(r0, tokens) = (x_t.middleRows(r0, tokens).array().rowwise() * c_skip.array() +
+                                  y.middleRows(r0, tokens).array().rowwise() * c_out.array())
+                                     .matrix();
     }
   }
   return y;

@@ -52,6 +52,11 @@ struct Architecture {
   // at low noise the identity is built in, so the network cannot ignore x_t (and with it the
   // A* guidance and inpainting carried by x_t). 0: plain F (the code GPT).
   double skip_sigma = 0;
+  // With skip_sigma: each output dimension's own data std in the normalized space instead —
+  // 2 / (max − min) of its z-scores (unit std), from the model's normalization — so the skip
+  // is the optimal linear denoiser of each dimension (narrow ones no longer pass on noise
+  // that the network must cancel); skip_sigma for dimensions without a range.
+  bool skip_per_dim = false;
   int format_version = 1;
 
   int prefix_tokens() const { return static_cast<int>(prefix.size()); }
@@ -88,6 +93,9 @@ struct DecoderLayer {
 // The architecture as the JSON stored in `__metadata__["waymark_model"]`, and back.
 std::string architecture_json(const Architecture& a);
 Architecture parse_architecture(const std::string& json_text, const std::string& source);
+// Architecture::skip_per_dim: each output dimension's σ from the normalization (2 / range,
+// skip_sigma where a dimension has none); empty without skip_per_dim.
+std::vector<double> skip_sigmas(const Architecture& a, const Normalization& n);
 
 class StageNetwork {
  public:
@@ -115,7 +123,10 @@ class StageNetwork {
 
   const Architecture& architecture() const { return arch_; }
   const Normalization& normalization() const { return norm_; }
-  void set_normalization(Normalization n) { norm_ = std::move(n); }
+  void set_normalization(Normalization n) {
+    norm_ = std::move(n);
+    skip_sd_ = norm_.empty() ? std::vector<double>{} : skip_sigmas(arch_, norm_);
+  }
   // Further `__metadata__` entries (data hash, training command), kept through to_file.
   std::map<std::string, std::string> extra_metadata;
 
@@ -131,6 +142,7 @@ class StageNetwork {
   std::vector<DecoderLayer> layers_;
   RowMatrix positions_, time_table_;
   std::vector<double> alpha_bar_;
+  std::vector<double> skip_sd_;  // Architecture::skip_per_dim: the per-dimension σ (else empty)
 };
 
 }  // namespace waymark

@@ -73,6 +73,15 @@ TorchStageNetworkImpl::TorchStageNetworkImpl(const Architecture& a, double dropo
   time_table = register_buffer("time_table", sinusoid(a.train_steps, a.d_model));
   const NoiseSchedule sch = NoiseSchedule::cosine(a.train_steps);
   alpha_bar = register_buffer("alpha_bar", torch::tensor(sch.alpha_bar, torch::kFloat64).to(torch::kFloat32));
+  // Not a buffer: derived from the run's normalization (set_skip_sigmas), so checkpoints and
+  // model files stay as they were.
+  skip_sd = torch::full({a.output_dim}, a.skip_sigma, torch::kFloat64);
+}
+
+void TorchStageNetworkImpl::set_skip_sigmas(const std::vector<double>& sd) {
+  if (sd.empty()) return;
+  TORCH_CHECK(static_cast<std::int64_t>(sd.size()) == skip_sd.numel(), "set_skip_sigmas: one σ per output");
+  skip_sd = torch::tensor(sd, torch::kFloat64);
 }
 
 torch::Tensor TorchStageNetworkImpl::prefix_tokens(const TorchConditions& c) {
@@ -135,11 +144,11 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
   merged = act(merged * (1 + scale) + shift, arch.activation);
   auto y = head->out->forward(merged + h);
   if (arch.skip_sigma > 0) {
-    const double s2 = arch.skip_sigma * arch.skip_sigma;
+    const auto sd = skip_sd.to(y.device()).view({1, 1, -1}), s2 = sd * sd;  // [1, 1, D]: skip_sigma or per dimension
     auto ab = alpha_bar.index_select(0, t).to(torch::kFloat64).view({-1, 1, 1});
     auto den = ab * s2 + 1 - ab;
     auto c_skip = (ab.sqrt() * s2 / den).to(torch::kFloat32);
-    auto c_out = (arch.skip_sigma * (1 - ab).sqrt() / den.sqrt()).to(torch::kFloat32);
+    auto c_out = (sd * (1 - ab).sqrt() / den.sqrt()).to(torch::kFloat32);
     y = c_skip * x_t + c_out * y;
   }
   return y;

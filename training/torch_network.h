@@ -70,6 +70,10 @@ struct TorchStageNetworkImpl : torch::nn::Module {
   TorchLengthHead length{nullptr};
   torch::Tensor positions, time_table;  // sinusoid tables (buffers, not exported)
   torch::Tensor alpha_bar;              // cosine schedule (buffer, not exported)
+  torch::Tensor skip_sd;                // the skip preconditioning's σ per output (not a buffer, not exported)
+  // Architecture::skip_per_dim: the σ of skip_sigmas (diffusion/model.h) for the run's
+  // normalization; empty leaves skip_sigma everywhere.
+  void set_skip_sigmas(const std::vector<double>& sd);
 
  private:
   torch::Tensor prefix_tokens(const TorchConditions& c);

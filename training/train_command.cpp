@@ -52,9 +52,14 @@ std::string duration(double s) {
 // --skip-sigma): the parameters are the same, only what the output means changes — the output
 // at low noise becomes x_t plus a small correction, where a plain x₀ predictor may have learnt to
 // ignore x_t (docs/design-notes.md) — and training adapts the head. Returns the initial model's
-// skip σ where it differed (the card says so), else −1.
-double warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json, const Normalization& norm,
-                  bool with_codebooks, bool skip_given = false) {
+// skip preconditioning in words where it differed (the card says so), else "".
+std::string skip_words(const Architecture& a) {
+  if (!(a.skip_sigma > 0)) return "none";
+  return a.skip_per_dim ? "per dimension" : fixed(a.skip_sigma, 2);
+}
+
+std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json,
+                       const Normalization& norm, bool with_codebooks, bool skip_given = false) {
   const SafetensorsFile f = read_safetensors(init);
   auto meta = [&](const std::string& key) {
     auto it = f.metadata.find(key);
@@ -63,14 +68,16 @@ double warm_start(torch::nn::Module& m, const fs::path& init, const std::string&
   // Compared as parsed, so files written before a field was added still match.
   const std::string theirs = with_codebooks ? vq_architecture_json(parse_vq_architecture(meta("waymark_model"), init.string()))
                                             : architecture_json(parse_architecture(meta("waymark_model"), init.string()));
-  double skip_changed = -1;
+  std::string skip_changed;
   if (theirs != arch_json && skip_given && !with_codebooks) {
     Architecture a = parse_architecture(meta("waymark_model"), init.string());
-    const double was = a.skip_sigma;
-    a.skip_sigma = parse_architecture(arch_json, "this run").skip_sigma;
+    const Architecture mine = parse_architecture(arch_json, "this run");
+    const std::string was = skip_words(a);
+    a.skip_sigma = mine.skip_sigma;
+    a.skip_per_dim = mine.skip_per_dim;
     if (architecture_json(a) == arch_json) skip_changed = was;
   }
-  if (theirs != arch_json && skip_changed < 0)
+  if (theirs != arch_json && skip_changed.empty())
     throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
                 " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff (--skip-sigma may differ)");
   // The normalization must be this run's: the same statistics within 0.1 % (features rebuilt
@@ -185,7 +192,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   torch::manual_seed(c.seed);
 
   std::string init_hash, init_steps;
-  double init_skip = -1;  // the initial model's skip σ where this run changed it
+  std::string init_skip;  // the initial model's skip preconditioning where this run changed it
   if (!c.init.empty()) {
     init_hash = fnv1a_hex(c.init);
     const SafetensorsFile f0 = read_safetensors(c.init);
@@ -225,18 +232,22 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     arch_text = vq_architecture_json(a);
   } else {
     Architecture a = stage_architecture(c.stage, c.d_model, c.layers, c.heads, c.ff);
+    if (c.skip_per_dim && !(c.skip_sigma > 0))
+      throw Error("--skip-per-dim needs --skip-sigma (the value of dimensions without a range, e.g. 0.33)");
     if (c.skip_sigma > 0) {
       if (gpt_stage) throw Error("--skip-sigma applies to the diffusion stages, not the GPT");
       a.skip_sigma = c.skip_sigma;
+      a.skip_per_dim = c.skip_per_dim;
     }
     TorchStageNetwork net(a, 0.1);
+    if (a.skip_per_dim) net->set_skip_sigmas(skip_sigmas(a, all.norm));
     for (const auto& p : net->parameters()) params += p.numel();
     if (!c.init.empty()) {
       init_skip = warm_start(*net, c.init, architecture_json(a), gpt_stage ? Normalization{} : all.norm, false,
                              c.skip_sigma > 0);
-      if (init_skip >= 0 && line)
-        line("train " + c.stage + ": warm start from " + c.init.string() + " with skip preconditioning " +
-             fixed(init_skip, 2) + " -> " + fixed(c.skip_sigma, 2) + " (the output head adapts)");
+      if (!init_skip.empty() && line)
+        line("train " + c.stage + ": warm start from " + c.init.string() + " with skip preconditioning " + init_skip +
+             " -> " + skip_words(a) + " (the output head adapts)");
     }
     if (gpt_stage) {
       const PartVqVae engine_vq = PartVqVae::load(c.vq);
@@ -322,9 +333,10 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
                                 (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") +
-                                (init_skip >= 0 ? ", its skip preconditioning " + fixed(init_skip, 2) + " changed to " +
-                                                      fixed(c.skip_sigma, 2)
-                                                : std::string()) +
+                                (init_skip.empty() ? std::string()
+                                                   : ", its skip preconditioning " + init_skip + " changed to " +
+                                                         (c.skip_per_dim ? std::string("per dimension")
+                                                                         : fixed(c.skip_sigma, 2))) +
                                 ") |\n")
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
        << " steps/s, " << (c.device == "cuda" ? "CUDA" : "CPU") << ", LibTorch " << TORCH_VERSION << ", "

@@ -87,6 +87,9 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
                    "Skip preconditioning of the denoiser with this data std (0 = off; 0.33 suits SAMP)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10.0));
+  train->add_flag("--skip-per-dim", tc->skip_per_dim,
+                  "With --skip-sigma: each output dimension's own data std in the normalized space (from the "
+                  "features' ranges) instead of one value");
   train->add_option("--holdout", o.holdout, "Comma-separated take names kept out of training (validation)");
   train->add_option("--vq", tc->vq, "The trained goal_pose_vq model (for --stage goal_pose_gpt)");
   train->add_option("--checkpoint", tc->checkpoint, "Checkpoint folder (default OUT.ckpt)");

@@ -3,6 +3,7 @@
 // steps driven by either network with the same noise give the same samples.
 #include <gtest/gtest.h>
 
+#include "core/error.h"
 #include "core/safetensors.h"
 #include "diffusion/codes.h"
 #include "diffusion/model.h"
@@ -143,6 +144,69 @@ TEST_P(StageParity, EngineMatchesLibTorchOnForwardAndDdimSteps) {
 INSTANTIATE_TEST_SUITE_P(AllStages, StageParity,
                          ::testing::Values("milestone_points", "trajectory", "milestone_poses", "infilling",
                                            "goal_pose_gpt"));
+
+// Skip preconditioning per dimension: each output's σ from the normalization's range (2 / range),
+// the same in LibTorch and the engine read from the exported file; at t = 0 the output is x_t
+// itself (c_skip 1, c_out 0) and at mid noise a narrow dimension passes less of x_t than a wide one.
+TEST(StageParity, PerDimensionSkipFollowsTheNormalizationInBothEngines) {
+  torch::manual_seed(12);
+  Case c = make_case("infilling");
+  c.arch.skip_per_dim = true;
+  const int D = c.arch.input_dim;
+  Normalization n;
+  n.mean = Vecf::Zero(D);
+  n.std = Vecf::Ones(D);
+  n.min = Vecf::Constant(D, -1.0f);
+  n.max = Vecf::Ones(D);
+  for (int d = 0; d < D; ++d) n.max[d] = -1.0f + 2.0f / (0.02f + 0.7f * static_cast<float>(d % 10) / 9.0f);  // σ 0.02 … 0.72
+  const std::vector<double> sd = skip_sigmas(c.arch, n);
+  ASSERT_EQ(sd.size(), static_cast<std::size_t>(D));
+  EXPECT_NEAR(sd[0], 0.02, 1e-6);
+  EXPECT_NEAR(sd[9], 0.72, 1e-6);
+  TorchStageNetwork net(c.arch, 0.1);
+  net->set_skip_sigmas(sd);
+  net->eval();
+  const StageNetwork engine = StageNetwork::from_file(export_model_file(net, false, n), "per-dim");
+  auto x = torch::randn({c.batch, c.tokens, D}), sc = torch::zeros({c.batch, c.tokens, D});
+  auto t = torch::tensor({999, 200, 0}, torch::kInt64);
+  torch::Tensor ref;
+  {
+    torch::NoGradGuard ng;
+    ref = net->forward(x, sc, t, {}, c.tc);
+  }
+  const EncodedConditions enc = engine.encode(c.ec, c.batch, c.tokens);
+  const RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), {999, 200, 0}, c.batch, c.tokens, nullptr, &enc);
+  // (LibTorch's ᾱ is a float32 table, the engine's double: σ down to 0.02 make c_skip and c_out
+  // sensitive to that rounding, hence 3e-4 rather than the other stages' 1e-4.)
+  EXPECT_LT((out - to_matrix(ref)).cwiseAbs().maxCoeff(), 3e-4f);
+  // t = 0 (the third sample): x_t passes through where its noise (~0.006) is small against the
+  // dimension's σ (≥ 0.25 here), the network's own output scaled to ~0.
+  const RowMatrix xm = to_matrix(x);
+  for (int d = 0; d < D; ++d)
+    if (sd[static_cast<std::size_t>(d)] >= 0.25) {
+      EXPECT_LT((out.bottomRows(c.tokens).col(d) - xm.bottomRows(c.tokens).col(d)).cwiseAbs().maxCoeff(), 0.05f) << d;
+    }
+  // A uniform σ of 0.33 is another network: the per-dimension σ are used.
+  Architecture uniform = c.arch;
+  uniform.skip_per_dim = false;
+  TorchStageNetwork same(uniform, 0.1);
+  {
+    torch::NoGradGuard ng;
+    for (std::size_t i = 0; i < net->parameters().size(); ++i) same->parameters()[i].copy_(net->parameters()[i]);
+  }
+  same->eval();
+  torch::Tensor u;
+  {
+    torch::NoGradGuard ng;
+    u = same->forward(x, sc, t, {}, c.tc);
+  }
+  EXPECT_GT((to_matrix(u) - out).middleRows(c.tokens, c.tokens).cwiseAbs().maxCoeff(), 1e-2f);
+  // A file that asks for per-dimension σ without its normalization is refused by name.
+  SafetensorsFile bare = export_model_file(net);
+  EXPECT_THROW(StageNetwork::from_file(bare, "bare"), Error);
+  c.arch.skip_sigma = 0;
+  EXPECT_THROW(StageNetwork::random(c.arch, 1), Error);
+}
 
 TEST(StageParity, CausalGptOutputsIgnoreLaterCodesAndSamplingFollowsTheLogits) {
   torch::manual_seed(5);

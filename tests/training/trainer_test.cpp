@@ -580,7 +580,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run(warm + " --d-model 16 --skip-sigma 0.3 -o " + (dir / "s/trajectory.safetensors").string(), &out), 0)
       << out;
-  EXPECT_NE(out.find("with skip preconditioning 0.00 -> 0.30"), std::string::npos) << out;
+  EXPECT_NE(out.find("with skip preconditioning none -> 0.30"), std::string::npos) << out;
   {
     const SafetensorsFile a = read_safetensors(dir / "m/trajectory.safetensors");
     const SafetensorsFile b = read_safetensors(dir / "s/trajectory.safetensors");
@@ -591,7 +591,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
     }
     EXPECT_NEAR(StageNetwork::load(dir / "s/trajectory.safetensors").architecture().skip_sigma, 0.3, 1e-9);
     const std::string scard = test::read_text(dir / "s/trajectory.md");
-    EXPECT_NE(scard.find("its skip preconditioning 0.00 changed to 0.30"), std::string::npos) << scard;
+    EXPECT_NE(scard.find("its skip preconditioning none changed to 0.30"), std::string::npos) << scard;
   }
   out.clear();
   EXPECT_EQ(run("--threads 1 train --stage trajectory --data " + (dir / "feat").string() +
