@@ -208,13 +208,18 @@ TEST(Trainer, FootDriftTermMeasuresHowFarPlantedFeetMoveInTheWorld) {
   EXPECT_THROW(foot_drift_loss(slide.pose.detach().slice(2, 0, 100), still.pose, still.frame, still.norm), Error);
 }
 
-TEST(Trainer, BoneTermMeasuresHowMuchEachBoneChangesLength) {
-  // An identity normalization (mean 0, std 1, range [−1, 1]): the values are metres.
+// An identity normalization of poses (mean 0, std 1, range [−1, 1]): the values are metres.
+Normalization identity_normalization() {
   Normalization id;
   id.mean = Vecf::Zero(kPoseDim);
   id.std = Vecf::Ones(kPoseDim);
   id.min = Vecf::Constant(kPoseDim, -1.0f);
   id.max = Vecf::Ones(kPoseDim);
+  return id;
+}
+
+TEST(Trainer, BoneTermMeasuresHowMuchEachBoneChangesLength) {
+  const Normalization id = identity_normalization();
   const int n = 12;
   torch::manual_seed(4);
   const auto target = torch::rand({2, n, kPoseDim});
@@ -280,11 +285,7 @@ torch::Tensor consistent_poses(int n, int joint = -1, double turn = 0, const Eig
 }
 
 TEST(Trainer, RotationPositionTermMeasuresBonesAwayFromWhereTheirParentsTurnThem) {
-  Normalization id;
-  id.mean = Vecf::Zero(kPoseDim);
-  id.std = Vecf::Ones(kPoseDim);
-  id.min = Vecf::Constant(kPoseDim, -1.0f);
-  id.max = Vecf::Ones(kPoseDim);
+  const Normalization id = identity_normalization();
   const int n = 6;
   const auto data = consistent_poses(n);
   // (The term's floor is 1e-5 m: the square root's guard.)
@@ -311,11 +312,7 @@ TEST(Trainer, RotationPositionTermMeasuresBonesAwayFromWhereTheirParentsTurnThem
 }
 
 TEST(Trainer, RotationFeetFollowThePelvisAndTheRotationsDownEachLeg) {
-  Normalization id;
-  id.mean = Vecf::Zero(kPoseDim);
-  id.std = Vecf::Ones(kPoseDim);
-  id.min = Vecf::Constant(kPoseDim, -1.0f);
-  id.max = Vecf::Ones(kPoseDim);
+  const Normalization id = identity_normalization();
   const int n = 6;
   const auto data = consistent_poses(n);
   auto joint = [](const torch::Tensor& x, int j) {
