@@ -6,8 +6,12 @@
 # while the libraries passed) with -Werror for other instruction sets than this machine's, so a
 # GCC warning that only one ISA's code path raises (GCC 12 reports false -Warray-bounds and
 # -Wmaybe-uninitialized positives inside Eigen's packet code that depend on -march) fails
-# here, not on a user's machine. Nothing is run: the binaries need that CPU.
-#   scripts/check-isa.sh [ARCH ...]   default: haswell (AVX2 + FMA) skylake-avx512
+# here, not on a user's machine. Nothing is run: the binaries need that CPU. x86-64-v4 is the
+# same AVX-512 set as skylake-avx512 with generic tuning, which prefers 512-bit vectors (as
+# -march=native does on AMD Zen 4) where skylake-avx512's tuning prefers 256: that false
+# warning in metrics_test.cpp appears with x86-64-v4 and not with skylake-avx512 (measured
+# 2026-12-21 on the file before its fix).
+#   scripts/check-isa.sh [ARCH ...]   default: haswell (AVX2 + FMA) skylake-avx512 x86-64-v4
 # Builds in build-isa-ARCH (Release, no benchmarks, viewer or trainer). An ARCH whose
 # vector extensions (the SSE/AVX/FMA/F16C macros Eigen chooses its packet code by) are this
 # machine's own is skipped: the main -Werror build (-march=native) compiled those code paths
@@ -15,7 +19,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 archs=("$@")
-if [ ${#archs[@]} -eq 0 ]; then archs=(haswell skylake-avx512); fi
+if [ ${#archs[@]} -eq 0 ]; then archs=(haswell skylake-avx512 x86-64-v4); fi
 cxx=${CXX:-c++}
 vector_isa() { "$cxx" -march="$1" -dM -E -x c++ /dev/null | grep -oE '__(SSE[0-9_]*|SSSE3|AVX[0-9A-Z_]*|FMA|F16C)__' | sort | tr '\n' ' '; }
 native=$(vector_isa native)
