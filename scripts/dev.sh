@@ -3,7 +3,7 @@
 #   scripts/dev.sh demo   install what is missing, build, generate motions in the bundled cluttered room
 #   scripts/dev.sh test   install what is missing, build, run the whole test suite, then
 #                         compile the libraries for the other x86-64 instruction sets
-#                         (scripts/check-isa.sh: haswell and skylake-avx512, -Werror), build
+#                         (scripts/check-isa.sh: haswell, skylake-avx512 and x86-64-v4, -Werror), build
 #                         the stand-alone trainer alone and train a tiny plan with it
 #                         (scripts/train-device.sh --self-test: the GPU path, on this CPU), run
 #                         the libraries' tests again under ASan + UBSan (clang, build-asan;
