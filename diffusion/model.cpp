@@ -34,6 +34,7 @@ json arch_json_object(const Architecture& a) {
           {"causal", a.causal},
           {"skip_sigma", a.skip_sigma}};
   if (a.skip_per_dim) j["skip_per_dim"] = true;  // only when set: older files' text stays as it was
+  if (a.skip_posterior) j["skip_posterior"] = true;
   return j;
 }
 
@@ -77,6 +78,7 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     a.causal = j.value("causal", false);
     a.skip_sigma = j.value("skip_sigma", 0.0);
     a.skip_per_dim = j.value("skip_per_dim", false);
+    a.skip_posterior = j.value("skip_posterior", false);
   } catch (const json::exception& e) {
     throw Error(source + ": waymark_model has a field of the wrong type: " + e.what());
   }
@@ -91,6 +93,8 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     throw Error(source + ": waymark_model.skip_sigma needs equal input and output widths");
   if (a.skip_per_dim && !(a.skip_sigma > 0))
     throw Error(source + ": waymark_model.skip_per_dim needs skip_sigma > 0 (the value of dimensions without a range)");
+  if (a.skip_posterior && !(a.skip_sigma > 0))
+    throw Error(source + ": waymark_model.skip_posterior needs skip_sigma > 0 (the spread around the network's mean)");
   if (a.prefix_tokens() >= a.max_tokens) throw Error(source + ": max_tokens must exceed the prefix token count");
   const std::string act = j.value("activation", std::string("elu"));
   if (act == "elu")
@@ -429,7 +433,7 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
         const double sd = skip_sd_.empty() ? a.skip_sigma : skip_sd_[static_cast<std::size_t>(c)], s2 = sd * sd;
         const double den = ab * s2 + 1 - ab;
         c_skip[c] = static_cast<float>(std::sqrt(ab) * s2 / den);
-        c_out[c] = static_cast<float>(sd * std::sqrt(1 - ab) / std::sqrt(den));
+        c_out[c] = static_cast<float>(a.skip_posterior ? (1 - ab) / den : sd * std::sqrt(1 - ab) / std::sqrt(den));
       }
       const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
       y.middleRows(r0, tokens) = (x_t.middleRows(r0, tokens).array().rowwise() * c_skip.array() +

@@ -57,6 +57,14 @@ struct Architecture {
   // is the optimal linear denoiser of each dimension (narrow ones no longer pass on noise
   // that the network must cancel); skip_sigma for dimensions without a range.
   bool skip_per_dim = false;
+  // With skip_sigma: the Gaussian posterior mean instead of Karras's c_out — F is the prior
+  // mean of x₀ given the conditions and skip_sigma (or each dimension's σ) the spread around
+  // it, so c_skip = √ᾱσ²/(ᾱσ² + 1 − ᾱ) and c_out = 1 − √ᾱ·c_skip. A network that predicts the
+  // conditional mean (one that ignores x_t) keeps its output at high noise, and the skip's
+  // noise is the optimal linear filter's, not Karras's unit-variance target that F must
+  // cancel dimension by dimension through its d_model-wide tokens. σ is then the residual
+  // spread given the conditions (e.g. 0.07), not the data's std.
+  bool skip_posterior = false;
   int format_version = 1;
 
   int prefix_tokens() const { return static_cast<int>(prefix.size()); }

@@ -148,7 +148,7 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
     auto ab = alpha_bar.index_select(0, t).to(torch::kFloat64).view({-1, 1, 1});
     auto den = ab * s2 + 1 - ab;
     auto c_skip = (ab.sqrt() * s2 / den).to(torch::kFloat32);
-    auto c_out = (sd * (1 - ab).sqrt() / den.sqrt()).to(torch::kFloat32);
+    auto c_out = (arch.skip_posterior ? (1 - ab) / den : sd * (1 - ab).sqrt() / den.sqrt()).to(torch::kFloat32);
     y = c_skip * x_t + c_out * y;
   }
   return y;

@@ -55,7 +55,8 @@ std::string duration(double s) {
 // skip preconditioning in words where it differed (the card says so), else "".
 std::string skip_words(const Architecture& a) {
   if (!(a.skip_sigma > 0)) return "none";
-  return a.skip_per_dim ? "per dimension" : fixed(a.skip_sigma, 2);
+  return (a.skip_per_dim ? std::string("per dimension") : fixed(a.skip_sigma, 2)) +
+         (a.skip_posterior ? ", posterior" : "");
 }
 
 std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json,
@@ -75,6 +76,7 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
     const std::string was = skip_words(a);
     a.skip_sigma = mine.skip_sigma;
     a.skip_per_dim = mine.skip_per_dim;
+    a.skip_posterior = mine.skip_posterior;
     if (architecture_json(a) == arch_json) skip_changed = was;
   }
   if (theirs != arch_json && skip_changed.empty())
@@ -234,10 +236,13 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     Architecture a = stage_architecture(c.stage, c.d_model, c.layers, c.heads, c.ff);
     if (c.skip_per_dim && !(c.skip_sigma > 0))
       throw Error("--skip-per-dim needs --skip-sigma (the value of dimensions without a range, e.g. 0.33)");
+    if (c.skip_posterior && !(c.skip_sigma > 0))
+      throw Error("--skip-posterior needs --skip-sigma (the spread around the network's mean, e.g. 0.07)");
     if (c.skip_sigma > 0) {
       if (gpt_stage) throw Error("--skip-sigma applies to the diffusion stages, not the GPT");
       a.skip_sigma = c.skip_sigma;
       a.skip_per_dim = c.skip_per_dim;
+      a.skip_posterior = c.skip_posterior;
     }
     TorchStageNetwork net(a, 0.1);
     if (a.skip_per_dim) net->set_skip_sigmas(skip_sigmas(a, all.norm));
@@ -336,7 +341,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                                 (init_skip.empty() ? std::string()
                                                    : ", its skip preconditioning " + init_skip + " changed to " +
                                                          (c.skip_per_dim ? std::string("per dimension")
-                                                                         : fixed(c.skip_sigma, 2))) +
+                                                                         : fixed(c.skip_sigma, 2)) +
+                                                         (c.skip_posterior ? ", posterior" : "")) +
                                 ") |\n")
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
        << " steps/s, " << (c.device == "cuda" ? "CUDA" : "CPU") << ", LibTorch " << TORCH_VERSION << ", "

@@ -90,6 +90,10 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
   train->add_flag("--skip-per-dim", tc->skip_per_dim,
                   "With --skip-sigma: each output dimension's own data std in the normalized space (from the "
                   "features' ranges) instead of one value");
+  train->add_flag("--skip-posterior", tc->skip_posterior,
+                  "With --skip-sigma: the Gaussian posterior form — the network gives the mean given the "
+                  "conditions, --skip-sigma the spread around it (e.g. 0.07); a warm start from a plain model "
+                  "keeps its output at high noise");
   train->add_option("--holdout", o.holdout, "Comma-separated take names kept out of training (validation)");
   train->add_option("--vq", tc->vq, "The trained goal_pose_vq model (for --stage goal_pose_gpt)");
   train->add_option("--checkpoint", tc->checkpoint, "Checkpoint folder (default OUT.ckpt)");

@@ -208,6 +208,73 @@ TEST(StageParity, PerDimensionSkipFollowsTheNormalizationInBothEngines) {
   EXPECT_THROW(StageNetwork::random(c.arch, 1), Error);
 }
 
+TEST(StageParity, PosteriorSkipIsTheGaussianPosteriorMeanAroundThePlainNetworksOutput) {
+  torch::manual_seed(13);
+  Case c = make_case("infilling");
+  Architecture plain = c.arch;
+  plain.skip_sigma = 0;
+  c.arch.skip_sigma = 0.05;
+  c.arch.skip_posterior = true;
+  const int D = c.arch.input_dim;
+  TorchStageNetwork net(c.arch, 0.1), same(plain, 0.1);
+  {
+    torch::NoGradGuard ng;
+    for (std::size_t i = 0; i < net->parameters().size(); ++i) same->parameters()[i].copy_(net->parameters()[i]);
+  }
+  net->eval();
+  same->eval();
+  const StageNetwork engine = StageNetwork::from_file(export_model_file(net), "posterior");
+  EXPECT_TRUE(engine.architecture().skip_posterior);
+  auto x = torch::randn({c.batch, c.tokens, D}), sc = torch::zeros({c.batch, c.tokens, D});
+  const std::vector<int> ts = {999, 200, 0};
+  const auto t = torch::tensor({999, 200, 0}, torch::kInt64);
+  torch::Tensor ref, f;
+  {
+    torch::NoGradGuard ng;
+    ref = net->forward(x, sc, t, {}, c.tc);
+    f = same->forward(x, sc, t, {}, c.tc);
+  }
+  const EncodedConditions enc = engine.encode(c.ec, c.batch, c.tokens);
+  const RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), ts, c.batch, c.tokens, nullptr, &enc);
+  EXPECT_LT((out - to_matrix(ref)).cwiseAbs().maxCoeff(), 3e-4f);
+  // Each sample is x̂₀ = c_skip·x_t + (1 − √ᾱ·c_skip)·F with c_skip = √ᾱσ²/(ᾱσ² + 1 − ᾱ), F the
+  // plain network with the same weights: F itself at t = 999, nearly x_t at t = 0 (c_out ≈ 0.02
+  // there against this random network's F of a few units).
+  const NoiseSchedule sch = NoiseSchedule::cosine(c.arch.train_steps);
+  const RowMatrix xm = to_matrix(x), fm = to_matrix(f);
+  for (int b = 0; b < c.batch; ++b) {
+    const double ab = sch.alpha_bar[static_cast<std::size_t>(ts[static_cast<std::size_t>(b)])], s2 = 0.05 * 0.05;
+    const double k = std::sqrt(ab) * s2 / (ab * s2 + 1 - ab);
+    const RowMatrix want = (k * xm.middleRows(b * c.tokens, c.tokens) +
+                            (1 - std::sqrt(ab) * k) * fm.middleRows(b * c.tokens, c.tokens))
+                               .cast<float>();
+    EXPECT_LT((out.middleRows(b * c.tokens, c.tokens) - want).cwiseAbs().maxCoeff(), 3e-4f) << ts[b];
+  }
+  EXPECT_LT((out.topRows(c.tokens) - fm.topRows(c.tokens)).cwiseAbs().maxCoeff(), 1e-3f);
+  EXPECT_LT((out.bottomRows(c.tokens) - xm.bottomRows(c.tokens)).cwiseAbs().maxCoeff(), 0.15f);
+  EXPECT_GT((out.bottomRows(c.tokens) - fm.bottomRows(c.tokens)).cwiseAbs().maxCoeff(), 0.5f);
+  // Karras's form with the same σ is another network; the field is written only when set and
+  // needs skip_sigma.
+  Architecture karras = c.arch;
+  karras.skip_posterior = false;
+  EXPECT_NE(architecture_json(c.arch).find("\"skip_posterior\":true"), std::string::npos);
+  EXPECT_EQ(architecture_json(karras).find("skip_posterior"), std::string::npos);
+  TorchStageNetwork kn(karras, 0.1);
+  {
+    torch::NoGradGuard ng;
+    for (std::size_t i = 0; i < net->parameters().size(); ++i) kn->parameters()[i].copy_(net->parameters()[i]);
+  }
+  kn->eval();
+  torch::Tensor k;
+  {
+    torch::NoGradGuard ng;
+    k = kn->forward(x, sc, t, {}, c.tc);
+  }
+  EXPECT_GT((to_matrix(k) - out).middleRows(c.tokens, c.tokens).cwiseAbs().maxCoeff(), 0.1f);
+  c.arch.skip_sigma = 0;
+  EXPECT_THROW(StageNetwork::random(c.arch, 1), Error);
+}
+
 TEST(StageParity, CausalGptOutputsIgnoreLaterCodesAndSamplingFollowsTheLogits) {
   torch::manual_seed(5);
   Case c = make_case("goal_pose_gpt");

@@ -590,6 +590,26 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
     const std::string scard = test::read_text(dir / "s/trajectory.md");
     EXPECT_NE(scard.find("its skip preconditioning none changed to 0.30"), std::string::npos) << scard;
   }
+  // The posterior form (a warm start keeps its output at high noise, diffusion/model.h) is
+  // named on the console and the card, and needs --skip-sigma.
+  out.clear();
+  ASSERT_EQ(run(warm + " --d-model 16 --skip-sigma 0.05 --skip-posterior -o " +
+                    (dir / "p/trajectory.safetensors").string(),
+                &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("with skip preconditioning none -> 0.05, posterior"), std::string::npos) << out;
+  {
+    const Architecture pa = StageNetwork::load(dir / "p/trajectory.safetensors").architecture();
+    EXPECT_TRUE(pa.skip_posterior);
+    EXPECT_NEAR(pa.skip_sigma, 0.05, 1e-9);
+    const std::string pcard = test::read_text(dir / "p/trajectory.md");
+    EXPECT_NE(pcard.find("its skip preconditioning none changed to 0.05, posterior"), std::string::npos) << pcard;
+  }
+  out.clear();
+  EXPECT_NE(run(warm + " --d-model 16 --skip-posterior -o " + (dir / "p2/trajectory.safetensors").string(), &out), 0);
+  EXPECT_NE(out.find("--skip-posterior needs --skip-sigma"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "p2/trajectory.safetensors"));
   out.clear();
   EXPECT_EQ(run("--threads 1 train --stage trajectory --data " + (dir / "feat").string() +
                     " --steps 1 --batch 4 --layers 1 --heads 2 --d-model 16 --init " +
