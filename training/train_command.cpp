@@ -205,6 +205,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   SafetensorsFile file;
   TrainResult r;
   std::optional<PoseTerms> foot;  // infilling with held-out takes
+  std::vector<int> sweep_t;       // diffusion stages with held-out takes: validation_loss_by_t
+  std::vector<double> sweep;
   std::string arch_text;
   std::int64_t params = 0;
   if (vq_stage) {
@@ -279,6 +281,10 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       const StageData train_on = train.to(device), val_on = val.to(device);
       r = train_diffusion_stage(net, train_on, val.size() ? &val_on : nullptr, o);
       if (c.stage == "infilling" && val.size()) foot = validation_pose_terms(net, val_on, o.seed + 7);
+      if (val.size()) {
+        sweep_t = noise_sweep_steps(net->arch.train_steps);
+        sweep = validation_loss_by_t(net, val_on, sweep_t, o.seed + 11);
+      }
     }
     file = export_model_file(net, !c.f32, gpt_stage ? Normalization{} : all.norm);
     arch_text = architecture_json(a);
@@ -353,6 +359,11 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << " (held-out takes"
        << (r.validation_loss_raw >= 0 ? "; the last step's weights: " + fixed(r.validation_loss_raw, 4) : std::string())
        << ") |\n";
+  if (!sweep.empty()) {
+    card << "| validation loss by noise step | ";
+    for (std::size_t i = 0; i < sweep.size(); ++i) card << (i ? ", " : "t = ") << sweep_t[i] << ": " << fixed(sweep[i], 4);
+    card << " (x̂₀ of the held-out samples noised to t; a flat row: the network ignores x_t) |\n";
+  }
   if (foot)
     card << "| planted-foot drift | " << fixed(100 * foot->foot_drift, 2)
          << " cm per 5 frames on the held-out takes (x̂₀ at the validation draws of t; the takes themselves: "
@@ -400,6 +411,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   summary.final_loss = r.final_loss;
   summary.validation_loss = r.validation_loss;
   summary.validation_loss_raw = r.validation_loss_raw;
+  for (std::size_t i = 0; i < sweep.size(); ++i) summary.validation_loss_by_t.emplace_back(sweep_t[i], sweep[i]);
   if (foot) {
     summary.validation_foot_drift = foot->foot_drift;
     summary.validation_bone_error = foot->bone_error;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/error.h"
@@ -80,6 +81,7 @@ struct TrainSummary {
   double validation_bone_error = -1;                         // infilling: metres per bone (trainer.h); −1 none
   double validation_fk_error = -1;                           // infilling: metres per bone (trainer.h); −1 none
   double validation_rotation_foot_drift = -1;                // infilling: metres per 5 frames (trainer.h); −1 none
+  std::vector<std::pair<int, double>> validation_loss_by_t;  // diffusion stages: (t, L1), trainer.h; empty none
 };
 
 // Runs the command; `line` gets progress lines (may be empty). Throws Error.

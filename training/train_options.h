@@ -129,6 +129,8 @@ inline TrainCommand train_command_of(const TrainCliOptions& o, int argc, char** 
 // `--json`'s summary.
 inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSummary& s) {
   auto round6 = [](double v) { return std::round(v * 1e6) / 1e6; };
+  nlohmann::json by_t = nlohmann::json::object();
+  for (const auto& [t, v] : s.validation_loss_by_t) by_t[std::to_string(t)] = round6(v);
   return {{"model", s.model.string()},
           {"card", s.card.string()},
           {"stage", c.stage},
@@ -149,6 +151,7 @@ inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSumma
           {"validation_rotation_foot_drift", s.validation_rotation_foot_drift >= 0
                                                  ? nlohmann::json(round6(s.validation_rotation_foot_drift))
                                                  : nlohmann::json()},
+          {"validation_loss_by_t", s.validation_loss_by_t.empty() ? nlohmann::json() : by_t},
           {"seconds", std::round(s.seconds * 10) / 10}};
 }
 

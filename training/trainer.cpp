@@ -171,14 +171,16 @@ struct Loop {
 };
 
 // x̂₀ of one batch at random t (training mode decides dropout).
+// fixed_t ≥ 0: every sample at that step instead of a random one.
 torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                          double cond_dropout, bool self_cond_allowed, double t_power,
-                         TorchConditions* used = nullptr) {
+                         TorchConditions* used = nullptr, int fixed_t = -1) {
   const auto B = b.x.size(0);
   const auto T = net->arch.train_steps;
   // Drawn on the CPU (the same numbers on any device), then moved to the data's device.
-  auto t = (t_power == 1.0 ? torch::randint(T, {B}, torch::kInt64)
-                           : (torch::rand({B}).pow(t_power) * T).floor().clamp(0, T - 1).to(torch::kInt64))
+  auto t = (fixed_t >= 0      ? torch::full({B}, fixed_t, torch::kInt64)
+            : t_power == 1.0 ? torch::randint(T, {B}, torch::kInt64)
+                             : (torch::rand({B}).pow(t_power) * T).floor().clamp(0, T - 1).to(torch::kInt64))
                .to(b.x.device());
   auto ab = alpha_bar.index_select(0, t).view({-1, 1, 1});
   auto noisy = ab.sqrt() * b.x + (1 - ab).sqrt() * torch::randn_like(b.x);
@@ -443,6 +445,40 @@ double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64
   }
   if (was_training) net->train();
   return count ? sum / static_cast<double>(count) : 0;
+}
+
+std::vector<int> noise_sweep_steps(int train_steps) {
+  std::vector<int> out;
+  for (int t : {0, 100, 200, 400, 700, 999}) {
+    const int s = std::min(train_steps - 1, static_cast<int>(std::lround(t * (train_steps - 1) / 999.0)));
+    if (out.empty() || s > out.back()) out.push_back(s);
+  }
+  return out;
+}
+
+std::vector<double> validation_loss_by_t(TorchStageNetwork& net, const StageData& data, const std::vector<int>& steps,
+                                         std::uint64_t seed) {
+  torch::NoGradGuard ng;
+  const bool was_training = net->is_training();
+  net->eval();
+  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
+  std::vector<double> out;
+  for (int t : steps) {
+    if (t < 0 || t >= net->arch.train_steps) throw Error("validation_loss_by_t: step " + std::to_string(t) + " out of range");
+    torch::manual_seed(seed);  // the same noise at every t
+    double sum = 0;
+    std::int64_t count = 0;
+    for (std::int64_t i = 0; i < data.size(); i += 64) {
+      const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
+      const StageData b = data.select(idx);
+      const auto pred = predict_x0(net, b, alpha_bar, 0.0, false, 1.0, nullptr, t);
+      sum += masked_l1(pred, b.x, b.pad).item<double>() * static_cast<double>(idx.size(0));
+      count += idx.size(0);
+    }
+    out.push_back(count ? sum / static_cast<double>(count) : 0);
+  }
+  if (was_training) net->train();
+  return out;
 }
 
 TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train, const StageData* val,

@@ -143,6 +143,16 @@ struct PoseTerms {
 };
 PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 
+// The validation loss at fixed noise steps: x̂₀'s L1 on `data` with every sample noised to t
+// (the same noise at each t; no self-conditioning), one value per step. A network that reads
+// x_t errs far less at t = 0 than at the last step; one that ignores x_t gives a flat row —
+// it returns the mean given the conditions whatever x_t says (docs/design-notes.md).
+std::vector<double> validation_loss_by_t(TorchStageNetwork& net, const StageData& data, const std::vector<int>& steps,
+                                         std::uint64_t seed);
+// The steps of that sweep: 0, 100, 200, 400, 700 and 999 of a 1000-step schedule (scaled to
+// another length, duplicates dropped).
+std::vector<int> noise_sweep_steps(int train_steps);
+
 // The tiny fixed-data form used by tests: x0 [N, tokens, input_dim] without conditions.
 std::vector<double> train_denoiser(TorchStageNetwork& net, const torch::Tensor& x0, const TrainOptions& options);
 

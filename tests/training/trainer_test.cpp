@@ -123,6 +123,39 @@ TEST(Trainer, ConditionedDiffusionWithLengthHeadLearnsAndResumes) {
   EXPECT_EQ(test::read_text(dir / "ckpt/step.txt"), "400\n");
 }
 
+TEST(Trainer, NoiseSweepIsFlatForANetworkThatIgnoresXtAndFallsForOneThatReadsIt) {
+  EXPECT_EQ(noise_sweep_steps(1000), (std::vector<int>{0, 100, 200, 400, 700, 999}));
+  EXPECT_EQ(noise_sweep_steps(50), (std::vector<int>{0, 5, 10, 20, 34, 49}));
+  EXPECT_EQ(noise_sweep_steps(3), (std::vector<int>{0, 1, 2}));
+  torch::manual_seed(2);
+  const StageData d = synthetic(false);
+  const std::vector<int> ts = noise_sweep_steps(1000);
+  // x_t and t cut off (input and time weights zero): the same x̂₀ at every t, a flat row.
+  TorchStageNetwork blind(small_arch(false), 0.0);
+  {
+    torch::NoGradGuard ng;
+    blind->input->weight.zero_();
+    blind->time->linear2->weight.zero_();
+    blind->time->linear2->bias.zero_();
+  }
+  const std::vector<double> flat = validation_loss_by_t(blind, d, ts, 5);
+  ASSERT_EQ(flat.size(), ts.size());
+  for (double v : flat) EXPECT_NEAR(v, flat[0], 1e-6 * flat[0]);
+  EXPECT_GT(flat[0], 0.05);
+  // The posterior skip passes x_t at low noise: far below its own error at t = 999.
+  Architecture a = small_arch(false);
+  a.skip_sigma = 0.05;
+  a.skip_posterior = true;
+  TorchStageNetwork reads(a, 0.0);
+  const std::vector<double> by_t = validation_loss_by_t(reads, d, ts, 5);
+  std::printf("  x̂₀ L1 by t, x_t cut off: %.4f .. %.4f; posterior skip: %.4f (t 0) .. %.4f (t 999)\n", flat.front(),
+              flat.back(), by_t.front(), by_t.back());
+  EXPECT_LT(by_t.front(), 0.1 * by_t.back());
+  EXPECT_LT(by_t[1], by_t.back());
+  EXPECT_EQ(validation_loss_by_t(reads, d, ts, 5), by_t);  // the same draws for a seed
+  EXPECT_THROW(validation_loss_by_t(reads, d, {1000}, 5), Error);
+}
+
 // An infilling window built with the representation's own code: the root walks a curve while
 // turning; each foot is planted at a fixed world place for half the window (contact label 1)
 // and swings (label 0) for the other half.
@@ -653,6 +686,9 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   EXPECT_NE(out.find("\"validation_loss_raw\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_fk_error\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_rotation_foot_drift\":"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"validation_loss_by_t\":{\"0\":"), std::string::npos) << out;
+  EXPECT_NE(fcard.find("| validation loss by noise step | t = 0: "), std::string::npos) << fcard;
+  EXPECT_NE(fcard.find(", 999: "), std::string::npos) << fcard;
   out.clear();
   // The infilling-only terms on other stages: refused, nothing written.
   for (const auto& [stage, flag] : std::vector<std::pair<std::string, std::string>>{
