@@ -35,6 +35,7 @@ json arch_json_object(const Architecture& a) {
           {"skip_sigma", a.skip_sigma}};
   if (a.skip_per_dim) j["skip_per_dim"] = true;  // only when set: older files' text stays as it was
   if (a.skip_posterior) j["skip_posterior"] = true;
+  if (a.input_gate > 0) j["input_gate"] = a.input_gate;
   return j;
 }
 
@@ -79,6 +80,7 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     a.skip_sigma = j.value("skip_sigma", 0.0);
     a.skip_per_dim = j.value("skip_per_dim", false);
     a.skip_posterior = j.value("skip_posterior", false);
+    a.input_gate = j.value("input_gate", 0.0);
   } catch (const json::exception& e) {
     throw Error(source + ": waymark_model has a field of the wrong type: " + e.what());
   }
@@ -93,6 +95,7 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     throw Error(source + ": waymark_model.skip_sigma needs equal input and output widths");
   if (a.skip_per_dim && !(a.skip_sigma > 0))
     throw Error(source + ": waymark_model.skip_per_dim needs skip_sigma > 0 (the value of dimensions without a range)");
+  if (!(a.input_gate >= 0 && a.input_gate < 100)) throw Error(source + ": waymark_model.input_gate out of range");
   if (a.skip_posterior && !(a.skip_sigma > 0))
     throw Error(source + ": waymark_model.skip_posterior needs skip_sigma > 0 (the spread around the network's mean)");
   if (a.prefix_tokens() >= a.max_tokens) throw Error(source + ": max_tokens must exceed the prefix token count");
@@ -375,6 +378,14 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
     in.resize(x_t.rows(), 2 * a.input_dim);
     in << x_t, self_cond;
   }
+  if (a.input_gate > 0)
+    for (int b = 0; b < batch; ++b) {
+      const std::size_t tb = static_cast<std::size_t>(t[static_cast<std::size_t>(b)]);
+      if (tb >= alpha_bar_.size()) throw Error("model: diffusion step out of range");
+      const double ab = alpha_bar_[tb], s2 = a.input_gate * a.input_gate;
+      in.block(static_cast<Eigen::Index>(b) * tokens, 0, tokens, a.input_dim) *=
+          static_cast<float>(std::sqrt(ab) * s2 / (ab * s2 + 1 - ab));
+    }
   // Time embedding: sinusoid row t -> Linear -> SiLU -> Linear, computed once per call.
   RowMatrix temb(batch, a.d_model);
   for (int b = 0; b < batch; ++b) {

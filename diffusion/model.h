@@ -65,6 +65,12 @@ struct Architecture {
   // cancel dimension by dimension through its d_model-wide tokens. σ is then the residual
   // spread given the conditions (e.g. 0.07), not the data's std.
   bool skip_posterior = false;
+  // > 0: x_t enters the network scaled by √ᾱσ²/(ᾱσ² + 1 − ᾱ) with σ = input_gate (the Wiener gain
+  // of data of that std; ≈1 at t = 0, ≈0 at pure noise), the self-condition as it is. Without it
+  // the input layer is linear in x_t at every t, so over uniform t it mostly passes noise into
+  // the tokens and training shrinks its x_t weights (measured on the shipped models: below
+  // their initial scale) until the network ignores x_t. 0: x_t as it is.
+  double input_gate = 0;
   int format_version = 1;
 
   int prefix_tokens() const { return static_cast<int>(prefix.size()); }

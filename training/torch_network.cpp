@@ -127,7 +127,13 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
                                              const TorchConditions& c) {
   const auto batch = x_t.size(0), tokens = x_t.size(1);
   const int P = arch.prefix_tokens();
-  auto in = arch.self_condition ? torch::cat({x_t, self_cond}, -1) : x_t;
+  auto gated = x_t;
+  if (arch.input_gate > 0) {
+    const double s2 = arch.input_gate * arch.input_gate;
+    auto ab = alpha_bar.index_select(0, t).to(torch::kFloat64).view({-1, 1, 1});
+    gated = x_t * (ab.sqrt() * s2 / (ab * s2 + 1 - ab)).to(torch::kFloat32);
+  }
+  auto in = arch.self_condition ? torch::cat({gated, self_cond}, -1) : gated;
   auto temb = time->linear2->forward(torch::silu(time->linear1->forward(time_table.index_select(0, t))));
   auto emb = input->forward(in);  // [batch, tokens, d]
   if (arch.frame_cond > 0) emb = emb + frame_cond->forward(c.frame);

@@ -54,9 +54,10 @@ std::string duration(double s) {
 // ignore x_t (docs/design-notes.md) — and training adapts the head. Returns the initial model's
 // skip preconditioning in words where it differed (the card says so), else "".
 std::string skip_words(const Architecture& a) {
-  if (!(a.skip_sigma > 0)) return "none";
+  const std::string gate = a.input_gate > 0 ? ", input gate " + fixed(a.input_gate, 2) : "";
+  if (!(a.skip_sigma > 0)) return "none" + gate;
   return (a.skip_per_dim ? std::string("per dimension") : fixed(a.skip_sigma, 2)) +
-         (a.skip_posterior ? ", posterior" : "");
+         (a.skip_posterior ? ", posterior" : "") + gate;
 }
 
 std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json,
@@ -77,11 +78,12 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
     a.skip_sigma = mine.skip_sigma;
     a.skip_per_dim = mine.skip_per_dim;
     a.skip_posterior = mine.skip_posterior;
+    a.input_gate = mine.input_gate;
     if (architecture_json(a) == arch_json) skip_changed = was;
   }
   if (theirs != arch_json && skip_changed.empty())
     throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
-                " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff (--skip-sigma may differ)");
+                " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff (--skip-sigma and --input-gate may differ)");
   // The normalization must be this run's: the same statistics within 0.1 % (features rebuilt
   // by a later version of the same code move a few of them in the fourth digit; a different
   // data set or augmentation moves them far more).
@@ -246,12 +248,16 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       a.skip_per_dim = c.skip_per_dim;
       a.skip_posterior = c.skip_posterior;
     }
+    if (c.input_gate > 0) {
+      if (gpt_stage) throw Error("--input-gate applies to the diffusion stages, not the GPT");
+      a.input_gate = c.input_gate;
+    }
     TorchStageNetwork net(a, 0.1);
     if (a.skip_per_dim) net->set_skip_sigmas(skip_sigmas(a, all.norm));
     for (const auto& p : net->parameters()) params += p.numel();
     if (!c.init.empty()) {
       init_skip = warm_start(*net, c.init, architecture_json(a), gpt_stage ? Normalization{} : all.norm, false,
-                             c.skip_sigma > 0);
+                             c.skip_sigma > 0 || c.input_gate > 0);
       if (!init_skip.empty() && line)
         line("train " + c.stage + ": warm start from " + c.init.string() + " with skip preconditioning " + init_skip +
              " -> " + skip_words(a) + " (the output head adapts)");
@@ -346,9 +352,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                                 (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") +
                                 (init_skip.empty() ? std::string()
                                                    : ", its skip preconditioning " + init_skip + " changed to " +
-                                                         (c.skip_per_dim ? std::string("per dimension")
-                                                                         : fixed(c.skip_sigma, 2)) +
-                                                         (c.skip_posterior ? ", posterior" : "")) +
+                                                         skip_words(parse_architecture(arch_text, "this run"))) +
                                 ") |\n")
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)
        << " steps/s, " << (c.device == "cuda" ? "CUDA" : "CPU") << ", LibTorch " << TORCH_VERSION << ", "

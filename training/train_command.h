@@ -31,6 +31,7 @@ struct TrainCommand {
   double skip_sigma = 0;                             // skip preconditioning (diffusion/model.h); 0 off
   bool skip_per_dim = false;  // with skip_sigma: each dimension's own data std (diffusion/model.h)
   bool skip_posterior = false;  // with skip_sigma: the Gaussian posterior form (diffusion/model.h)
+  double input_gate = 0;        // x_t scaled by the Wiener gain of this std (diffusion/model.h); 0 off
   double foot_loss = 0;                              // infilling: planted-foot term weight (trainer.h); 0 off
   double bone_loss = 0;                              // infilling: bone-length term weight (trainer.h); 0 off
   double fk_loss = 0;                                // infilling: rotation–position term weight (trainer.h); 0 off

@@ -90,6 +90,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
   train->add_flag("--skip-per-dim", tc->skip_per_dim,
                   "With --skip-sigma: each output dimension's own data std in the normalized space (from the "
                   "features' ranges) instead of one value");
+  train
+      ->add_option("--input-gate", tc->input_gate,
+                   "x_t enters the network scaled by the Wiener gain of data of this std (~1 at low noise, ~0 "
+                   "at pure noise; 0.33 suits SAMP; 0 = off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
   train->add_flag("--skip-posterior", tc->skip_posterior,
                   "With --skip-sigma: the Gaussian posterior form — the network gives the mean given the "
                   "conditions, --skip-sigma the spread around it (e.g. 0.07); a warm start from a plain model "

@@ -275,6 +275,48 @@ TEST(StageParity, PosteriorSkipIsTheGaussianPosteriorMeanAroundThePlainNetworksO
   EXPECT_THROW(StageNetwork::random(c.arch, 1), Error);
 }
 
+TEST(StageParity, InputGateLetsXtInAtLowNoiseAndKeepsItOutAtPureNoise) {
+  torch::manual_seed(14);
+  Case c = make_case("infilling");
+  Architecture plain = c.arch;
+  c.arch.input_gate = 0.33;
+  const int D = c.arch.input_dim;
+  TorchStageNetwork net(c.arch, 0.1), same(plain, 0.1);
+  {
+    torch::NoGradGuard ng;
+    for (std::size_t i = 0; i < net->parameters().size(); ++i) same->parameters()[i].copy_(net->parameters()[i]);
+  }
+  net->eval();
+  same->eval();
+  const StageNetwork engine = StageNetwork::from_file(export_model_file(net), "gate");
+  EXPECT_NEAR(engine.architecture().input_gate, 0.33, 1e-12);
+  const auto x = torch::randn({c.batch, c.tokens, D}), x2 = torch::randn({c.batch, c.tokens, D});
+  const auto sc = 0.5 * torch::randn({c.batch, c.tokens, D});
+  const std::vector<int> ts = {999, 200, 0};
+  const auto t = torch::tensor({999, 200, 0}, torch::kInt64);
+  torch::Tensor ref, ref2, f;
+  {
+    torch::NoGradGuard ng;
+    ref = net->forward(x, sc, t, {}, c.tc);
+    ref2 = net->forward(x2, sc, t, {}, c.tc);
+    f = same->forward(x, sc, t, {}, c.tc);
+  }
+  const EncodedConditions enc = engine.encode(c.ec, c.batch, c.tokens);
+  const RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), ts, c.batch, c.tokens, nullptr, &enc);
+  EXPECT_LT((out - to_matrix(ref)).cwiseAbs().maxCoeff(), 1e-4f);
+  const RowMatrix a = to_matrix(ref), b = to_matrix(ref2), p = to_matrix(f);
+  const auto rows = [&](const RowMatrix& m, int i) { return m.middleRows(i * c.tokens, c.tokens); };
+  // Pure noise: another x_t, the same output (the self-condition still counts).
+  EXPECT_LT((rows(a, 0) - rows(b, 0)).cwiseAbs().maxCoeff(), 1e-3f);
+  // t = 0: the gate is ~1, the ungated network's output; at t = 200 x_t counts, partly.
+  EXPECT_LT((rows(a, 2) - rows(p, 2)).cwiseAbs().maxCoeff(), 2e-3f);
+  EXPECT_GT((rows(a, 2) - rows(b, 2)).cwiseAbs().maxCoeff(), 0.1f);
+  EXPECT_GT((rows(a, 1) - rows(b, 1)).cwiseAbs().maxCoeff(), 0.05f);
+  EXPECT_GT((rows(a, 1) - rows(p, 1)).cwiseAbs().maxCoeff(), 0.01f);
+  EXPECT_NE(architecture_json(c.arch).find("\"input_gate\":0.33"), std::string::npos);
+  EXPECT_EQ(architecture_json(plain).find("input_gate"), std::string::npos);
+}
+
 TEST(StageParity, CausalGptOutputsIgnoreLaterCodesAndSamplingFollowsTheLogits) {
   torch::manual_seed(5);
   Case c = make_case("goal_pose_gpt");

@@ -640,6 +640,12 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
     EXPECT_NE(pcard.find("its skip preconditioning none changed to 0.05, posterior"), std::string::npos) << pcard;
   }
   out.clear();
+  ASSERT_EQ(run(warm + " --d-model 16 --input-gate 0.33 -o " + (dir / "g/trajectory.safetensors").string(), &out), 0)
+      << out;
+  EXPECT_NE(out.find("with skip preconditioning none -> none, input gate 0.33"), std::string::npos) << out;
+  EXPECT_NEAR(StageNetwork::load(dir / "g/trajectory.safetensors").architecture().input_gate, 0.33, 1e-9);
+  EXPECT_NE(test::read_text(dir / "g/trajectory.md").find("changed to none, input gate 0.33"), std::string::npos);
+  out.clear();
   EXPECT_NE(run(warm + " --d-model 16 --skip-posterior -o " + (dir / "p2/trajectory.safetensors").string(), &out), 0);
   EXPECT_NE(out.find("--skip-posterior needs --skip-sigma"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "p2/trajectory.safetensors"));
