@@ -10,7 +10,8 @@
 # same AVX-512 set as skylake-avx512 with generic tuning, which prefers 512-bit vectors (as
 # -march=native does on AMD Zen 4) where skylake-avx512's tuning prefers 256: that false
 # warning in metrics_test.cpp appears with x86-64-v4 and not with skylake-avx512 (measured
-# 2026-12-21 on the file before its fix).
+# 2026-12-21 on the file before its fix). With x86-64-v4 in the list, skylake-avx512 builds the
+# libraries only (the same vector macros, hence the same Eigen packet code, in the tests).
 #   scripts/check-isa.sh [ARCH ...]   default: haswell (AVX2 + FMA) skylake-avx512 x86-64-v4
 # Builds in build-isa-ARCH (Release, no benchmarks, viewer or trainer). An ARCH whose
 # vector extensions (the SSE/AVX/FMA/F16C macros Eigen chooses its packet code by) are this
@@ -34,10 +35,18 @@ for arch in "${archs[@]}"; do
   cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DWAYMARK_ARCH="$arch" -DWAYMARK_WERROR=ON \
     -DWAYMARK_BUILD_TESTS=ON -DWAYMARK_BUILD_BENCH=OFF -DWAYMARK_VIEWER=OFF -DWAYMARK_TRAINING=OFF > "$dir.configure.log" 2>&1 ||
     { cat "$dir.configure.log"; exit 1; }
-  if ! cmake --build "$dir" -j "${WAYMARK_JOBS:-2}" --target waymark_pipeline $tests > "$dir.log" 2>&1; then
+  # skylake-avx512 has x86-64-v4's vector macros (the same Eigen packet code) with Intel's
+  # 256-bit tuning: its libraries are built, its tests left to x86-64-v4 (CI time; ~2.5 min).
+  targets="waymark_pipeline $tests"
+  what="every library and library test"
+  if [ "$arch" = skylake-avx512 ] && [[ " ${archs[*]} " == *" x86-64-v4 "* ]]; then
+    targets=waymark_pipeline
+    what="every library (its tests: x86-64-v4)"
+  fi
+  if ! cmake --build "$dir" -j "${WAYMARK_JOBS:-2}" --target $targets > "$dir.log" 2>&1; then
     grep -E "error|warning" "$dir.log" | head -40 || true
     echo "check-isa: -march=$arch: the build fails with -Werror (full log: $dir.log)" >&2
     exit 1
   fi
-  echo "check-isa: -march=$arch: every library and library test compiles warning-free ($(( $(date +%s) - start )) s)"
+  echo "check-isa: -march=$arch: $what compiles warning-free ($(( $(date +%s) - start )) s)"
 done

@@ -260,7 +260,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                              c.skip_sigma > 0 || c.input_gate > 0);
       if (!init_skip.empty() && line)
         line("train " + c.stage + ": warm start from " + c.init.string() + " with skip preconditioning " + init_skip +
-             " -> " + skip_words(a) + " (the output head adapts)");
+             " -> " + skip_words(a) + " (training adapts the network)");
     }
     if (gpt_stage) {
       const PartVqVae engine_vq = PartVqVae::load(c.vq);
