@@ -156,6 +156,25 @@ TEST(Trainer, NoiseSweepIsFlatForANetworkThatIgnoresXtAndFallsForOneThatReadsIt)
   EXPECT_THROW(validation_loss_by_t(reads, d, {1000}, 5), Error);
 }
 
+TEST(Trainer, PlainNetworkLearnsToReadXtWhereTheConditionLeavesTheDataOpen) {
+  // Half of each sample is set by the condition, half is random (a sign per sample): x̂₀ can
+  // only get that half from x_t, so a network that learnt anything from x_t errs far less at
+  // t = 0 than at pure noise.
+  torch::manual_seed(3);
+  StageData d = synthetic(false);
+  const auto sign = torch::randint(2, {96, 1, 1}).to(torch::kFloat32) * 2 - 1;
+  d.x = d.x * torch::cat({torch::ones({96, 1, 2}), sign.expand({96, 1, 2})}, 2).expand({96, 6, 4});
+  TorchStageNetwork net(small_arch(false), 0.0);
+  TrainOptions o;
+  o.steps = 250;
+  o.batch = 32;
+  o.lr = 2e-3;
+  train_diffusion_stage(net, d, nullptr, o);
+  const std::vector<double> by_t = validation_loss_by_t(net, d, noise_sweep_steps(1000), 9);
+  std::printf("  x̂₀ L1 by t: %.4f %.4f %.4f %.4f %.4f %.4f\n", by_t[0], by_t[1], by_t[2], by_t[3], by_t[4], by_t[5]);
+  EXPECT_LT(by_t[0], 0.5 * by_t.back());
+}
+
 // An infilling window built with the representation's own code: the root walks a curve while
 // turning; each foot is planted at a fixed world place for half the window (contact label 1)
 // and swings (label 0) for the other half.
