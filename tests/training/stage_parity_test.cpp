@@ -69,6 +69,17 @@ double worst_unpadded(const RowMatrix& a, const RowMatrix& b, const std::vector<
   return w;
 }
 
+// The no-grad forward of an `arch` network holding `from`'s weights (architectures that differ
+// only in their skip or input gate have the same parameters).
+torch::Tensor forward_with_weights_of(TorchStageNetwork& from, const Architecture& arch, const torch::Tensor& x,
+                                      const torch::Tensor& sc, const torch::Tensor& t, const TorchConditions& c) {
+  TorchStageNetwork n(arch, 0.1);
+  torch::NoGradGuard ng;
+  for (std::size_t i = 0; i < from->parameters().size(); ++i) n->parameters()[i].copy_(from->parameters()[i]);
+  n->eval();
+  return n->forward(x, sc, t, {}, c);
+}
+
 class StageParity : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(StageParity, EngineMatchesLibTorchOnForwardAndDdimSteps) {
@@ -189,17 +200,7 @@ TEST(StageParity, PerDimensionSkipFollowsTheNormalizationInBothEngines) {
   // A uniform σ of 0.33 is another network: the per-dimension σ are used.
   Architecture uniform = c.arch;
   uniform.skip_per_dim = false;
-  TorchStageNetwork same(uniform, 0.1);
-  {
-    torch::NoGradGuard ng;
-    for (std::size_t i = 0; i < net->parameters().size(); ++i) same->parameters()[i].copy_(net->parameters()[i]);
-  }
-  same->eval();
-  torch::Tensor u;
-  {
-    torch::NoGradGuard ng;
-    u = same->forward(x, sc, t, {}, c.tc);
-  }
+  const torch::Tensor u = forward_with_weights_of(net, uniform, x, sc, t, c.tc);
   EXPECT_GT((to_matrix(u) - out).middleRows(c.tokens, c.tokens).cwiseAbs().maxCoeff(), 1e-2f);
   // A file that asks for per-dimension σ without its normalization is refused by name.
   SafetensorsFile bare = export_model_file(net);
@@ -216,24 +217,19 @@ TEST(StageParity, PosteriorSkipIsTheGaussianPosteriorMeanAroundThePlainNetworksO
   c.arch.skip_sigma = 0.05;
   c.arch.skip_posterior = true;
   const int D = c.arch.input_dim;
-  TorchStageNetwork net(c.arch, 0.1), same(plain, 0.1);
-  {
-    torch::NoGradGuard ng;
-    for (std::size_t i = 0; i < net->parameters().size(); ++i) same->parameters()[i].copy_(net->parameters()[i]);
-  }
+  TorchStageNetwork net(c.arch, 0.1);
   net->eval();
-  same->eval();
   const StageNetwork engine = StageNetwork::from_file(export_model_file(net), "posterior");
   EXPECT_TRUE(engine.architecture().skip_posterior);
   auto x = torch::randn({c.batch, c.tokens, D}), sc = torch::zeros({c.batch, c.tokens, D});
   const std::vector<int> ts = {999, 200, 0};
   const auto t = torch::tensor({999, 200, 0}, torch::kInt64);
-  torch::Tensor ref, f;
+  torch::Tensor ref;
   {
     torch::NoGradGuard ng;
     ref = net->forward(x, sc, t, {}, c.tc);
-    f = same->forward(x, sc, t, {}, c.tc);
   }
+  const torch::Tensor f = forward_with_weights_of(net, plain, x, sc, t, c.tc);
   const EncodedConditions enc = engine.encode(c.ec, c.batch, c.tokens);
   const RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), ts, c.batch, c.tokens, nullptr, &enc);
   EXPECT_LT((out - to_matrix(ref)).cwiseAbs().maxCoeff(), 3e-4f);
@@ -259,17 +255,7 @@ TEST(StageParity, PosteriorSkipIsTheGaussianPosteriorMeanAroundThePlainNetworksO
   karras.skip_posterior = false;
   EXPECT_NE(architecture_json(c.arch).find("\"skip_posterior\":true"), std::string::npos);
   EXPECT_EQ(architecture_json(karras).find("skip_posterior"), std::string::npos);
-  TorchStageNetwork kn(karras, 0.1);
-  {
-    torch::NoGradGuard ng;
-    for (std::size_t i = 0; i < net->parameters().size(); ++i) kn->parameters()[i].copy_(net->parameters()[i]);
-  }
-  kn->eval();
-  torch::Tensor k;
-  {
-    torch::NoGradGuard ng;
-    k = kn->forward(x, sc, t, {}, c.tc);
-  }
+  const torch::Tensor k = forward_with_weights_of(net, karras, x, sc, t, c.tc);
   EXPECT_GT((to_matrix(k) - out).middleRows(c.tokens, c.tokens).cwiseAbs().maxCoeff(), 0.1f);
   c.arch.skip_sigma = 0;
   EXPECT_THROW(StageNetwork::random(c.arch, 1), Error);
@@ -281,26 +267,21 @@ TEST(StageParity, InputGateLetsXtInAtLowNoiseAndKeepsItOutAtPureNoise) {
   Architecture plain = c.arch;
   c.arch.input_gate = 0.33;
   const int D = c.arch.input_dim;
-  TorchStageNetwork net(c.arch, 0.1), same(plain, 0.1);
-  {
-    torch::NoGradGuard ng;
-    for (std::size_t i = 0; i < net->parameters().size(); ++i) same->parameters()[i].copy_(net->parameters()[i]);
-  }
+  TorchStageNetwork net(c.arch, 0.1);
   net->eval();
-  same->eval();
   const StageNetwork engine = StageNetwork::from_file(export_model_file(net), "gate");
   EXPECT_NEAR(engine.architecture().input_gate, 0.33, 1e-12);
   const auto x = torch::randn({c.batch, c.tokens, D}), x2 = torch::randn({c.batch, c.tokens, D});
   const auto sc = 0.5 * torch::randn({c.batch, c.tokens, D});
   const std::vector<int> ts = {999, 200, 0};
   const auto t = torch::tensor({999, 200, 0}, torch::kInt64);
-  torch::Tensor ref, ref2, f;
+  torch::Tensor ref, ref2;
   {
     torch::NoGradGuard ng;
     ref = net->forward(x, sc, t, {}, c.tc);
     ref2 = net->forward(x2, sc, t, {}, c.tc);
-    f = same->forward(x, sc, t, {}, c.tc);
   }
+  const torch::Tensor f = forward_with_weights_of(net, plain, x, sc, t, c.tc);
   const EncodedConditions enc = engine.encode(c.ec, c.batch, c.tokens);
   const RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), ts, c.batch, c.tokens, nullptr, &enc);
   EXPECT_LT((out - to_matrix(ref)).cwiseAbs().maxCoeff(), 1e-4f);
