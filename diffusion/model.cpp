@@ -111,6 +111,11 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
 
 std::string architecture_json(const Architecture& a) { return arch_json_object(a).dump(); }
 
+double wiener_gain(double alpha_bar, double sigma) {
+  const double s2 = sigma * sigma;
+  return std::sqrt(alpha_bar) * s2 / (alpha_bar * s2 + 1 - alpha_bar);
+}
+
 std::vector<double> skip_sigmas(const Architecture& a, const Normalization& n) {
   if (!a.skip_per_dim) return {};
   if (n.mean.size() != a.output_dim)
@@ -378,14 +383,6 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
     in.resize(x_t.rows(), 2 * a.input_dim);
     in << x_t, self_cond;
   }
-  if (a.input_gate > 0)
-    for (int b = 0; b < batch; ++b) {
-      const std::size_t tb = static_cast<std::size_t>(t[static_cast<std::size_t>(b)]);
-      if (tb >= alpha_bar_.size()) throw Error("model: diffusion step out of range");
-      const double ab = alpha_bar_[tb], s2 = a.input_gate * a.input_gate;
-      in.block(static_cast<Eigen::Index>(b) * tokens, 0, tokens, a.input_dim) *=
-          static_cast<float>(std::sqrt(ab) * s2 / (ab * s2 + 1 - ab));
-    }
   // Time embedding: sinusoid row t -> Linear -> SiLU -> Linear, computed once per call.
   RowMatrix temb(batch, a.d_model);
   for (int b = 0; b < batch; ++b) {
@@ -396,6 +393,10 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
   temb = time1_.forward(temb, threads);
   silu_inplace(temb);
   temb = time2_.forward(temb, threads);
+  if (a.input_gate > 0)  // t was checked above
+    for (int b = 0; b < batch; ++b)
+      in.block(static_cast<Eigen::Index>(b) * tokens, 0, tokens, a.input_dim) *= static_cast<float>(
+          wiener_gain(alpha_bar_[static_cast<std::size_t>(t[static_cast<std::size_t>(b)])], a.input_gate));
 
   RowMatrix emb = input_.forward(in, threads);
   if (a.frame_cond > 0) emb += cond->frame;
@@ -441,10 +442,12 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
     for (int b = 0; b < batch; ++b) {
       const double ab = alpha_bar_[static_cast<std::size_t>(t[static_cast<std::size_t>(b)])];
       for (Eigen::Index c = 0; c < D; ++c) {
-        const double sd = skip_sd_.empty() ? a.skip_sigma : skip_sd_[static_cast<std::size_t>(c)], s2 = sd * sd;
-        const double den = ab * s2 + 1 - ab;
-        c_skip[c] = static_cast<float>(std::sqrt(ab) * s2 / den);
-        c_out[c] = static_cast<float>(a.skip_posterior ? (1 - ab) / den : sd * std::sqrt(1 - ab) / std::sqrt(den));
+        const double sd = skip_sd_.empty() ? a.skip_sigma : skip_sd_[static_cast<std::size_t>(c)];
+        const double k = wiener_gain(ab, sd);
+        c_skip[c] = static_cast<float>(k);
+        // Posterior: 1 − √ᾱ·c_skip; Karras: σ√(1 − ᾱ)/√(ᾱσ² + 1 − ᾱ).
+        c_out[c] = static_cast<float>(a.skip_posterior ? 1 - std::sqrt(ab) * k
+                                                       : sd * std::sqrt(1 - ab) / std::sqrt(ab * sd * sd + 1 - ab));
       }
       const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
       y.middleRows(r0, tokens) = (x_t.middleRows(r0, tokens).array().rowwise() * c_skip.array() +

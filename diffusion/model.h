@@ -68,8 +68,8 @@ struct Architecture {
   // > 0: x_t enters the network scaled by √ᾱσ²/(ᾱσ² + 1 − ᾱ) with σ = input_gate (the Wiener gain
   // of data of that std; ≈1 at t = 0, ≈0 at pure noise), the self-condition as it is. Without it
   // the input layer is linear in x_t at every t, so over uniform t it mostly passes noise into
-  // the tokens and training shrinks its x_t weights (measured on the shipped models: below
-  // their initial scale) until the network ignores x_t. 0: x_t as it is.
+  // the tokens and training shrinks its x_t weights (the shipped models' x_t weights: below the
+  // scale of the default initialization) until the network ignores x_t. 0: x_t as it is.
   double input_gate = 0;
   int format_version = 1;
 
@@ -110,6 +110,9 @@ Architecture parse_architecture(const std::string& json_text, const std::string&
 // Architecture::skip_per_dim: each output dimension's σ from the normalization (2 / range,
 // skip_sigma where a dimension has none); empty without skip_per_dim.
 std::vector<double> skip_sigmas(const Architecture& a, const Normalization& n);
+// √ᾱσ²/(ᾱσ² + 1 − ᾱ): the Wiener gain on x_t for data of std σ — the skip preconditioning's c_skip
+// and the input gate's factor (training/torch_network.cpp computes the same on tensors).
+double wiener_gain(double alpha_bar, double sigma);
 
 class StageNetwork {
  public:

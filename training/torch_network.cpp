@@ -127,12 +127,11 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
                                              const TorchConditions& c) {
   const auto batch = x_t.size(0), tokens = x_t.size(1);
   const int P = arch.prefix_tokens();
-  auto gated = x_t;
-  if (arch.input_gate > 0) {
-    const double s2 = arch.input_gate * arch.input_gate;
-    auto ab = alpha_bar.index_select(0, t).to(torch::kFloat64).view({-1, 1, 1});
-    gated = x_t * (ab.sqrt() * s2 / (ab * s2 + 1 - ab)).to(torch::kFloat32);
-  }
+  // ᾱ per sample [batch, 1, 1] (double) and the Wiener gain of diffusion/model.h on it.
+  const auto ab = alpha_bar.index_select(0, t).to(torch::kFloat64).view({-1, 1, 1});
+  const auto gain = [&](const torch::Tensor& sd) { return ab.sqrt() * sd * sd / (ab * sd * sd + 1 - ab); };
+  const auto gated =
+      arch.input_gate > 0 ? x_t * gain(torch::full({1}, arch.input_gate, torch::kFloat64)).to(torch::kFloat32) : x_t;
   auto in = arch.self_condition ? torch::cat({gated, self_cond}, -1) : gated;
   auto temb = time->linear2->forward(torch::silu(time->linear1->forward(time_table.index_select(0, t))));
   auto emb = input->forward(in);  // [batch, tokens, d]
@@ -150,12 +149,10 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
   merged = act(merged * (1 + scale) + shift, arch.activation);
   auto y = head->out->forward(merged + h);
   if (arch.skip_sigma > 0) {
-    const auto sd = skip_sd.to(y.device()).view({1, 1, -1}), s2 = sd * sd;  // [1, 1, D]: skip_sigma or per dimension
-    auto ab = alpha_bar.index_select(0, t).to(torch::kFloat64).view({-1, 1, 1});
-    auto den = ab * s2 + 1 - ab;
-    auto c_skip = (ab.sqrt() * s2 / den).to(torch::kFloat32);
-    auto c_out = (arch.skip_posterior ? (1 - ab) / den : sd * (1 - ab).sqrt() / den.sqrt()).to(torch::kFloat32);
-    y = c_skip * x_t + c_out * y;
+    const auto sd = skip_sd.to(y.device()).view({1, 1, -1});  // [1, 1, D]: skip_sigma or per dimension
+    const auto k = gain(sd);
+    const auto c_out = arch.skip_posterior ? 1 - ab.sqrt() * k : sd * (1 - ab).sqrt() / (ab * sd * sd + 1 - ab).sqrt();
+    y = k.to(torch::kFloat32) * x_t + c_out.to(torch::kFloat32) * y;
   }
   return y;
 }

@@ -48,11 +48,11 @@ std::string duration(double s) {
 // Warm start: copies the parameters of a model file written by `waymark train` for the same
 // stage and size into `m`, after checking that its architecture and feature normalization are
 // this run's (a different normalization would silently mean different inputs). The one
-// difference allowed is the skip preconditioning when this run asks for its own (`skip_given`:
-// --skip-sigma): the parameters are the same, only what the output means changes — the output
-// at low noise becomes x_t plus a small correction, where a plain x₀ predictor may have learnt to
-// ignore x_t (docs/design-notes.md) — and training adapts the head. Returns the initial model's
-// skip preconditioning in words where it differed (the card says so), else "".
+// difference allowed is the skip preconditioning and input gate when this run asks for its own
+// (`skip_given`: --skip-sigma or --input-gate): the parameters are the same, only what the
+// output (or the x_t input) means changes — where a plain x₀ predictor may have learnt to ignore
+// x_t (docs/design-notes.md) — and training adapts the network. Returns the initial model's
+// preconditioning in words (skip_words) where it differed (the card says so), else "".
 std::string skip_words(const Architecture& a) {
   const std::string gate = a.input_gate > 0 ? ", input gate " + fixed(a.input_gate, 2) : "";
   if (!(a.skip_sigma > 0)) return "none" + gate;
