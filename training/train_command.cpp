@@ -141,6 +141,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   const torch::Device device(c.device == "cuda" ? torch::kCUDA : torch::kCPU);
   const bool vq_stage = c.stage == "goal_pose_vq", gpt_stage = c.stage == "goal_pose_gpt";
   if (!vq_stage) (void)stage_layout(c.stage);  // unknown stage names fail before loading
+  if (c.frame_dropout > 0 && (vq_stage || stage_layout(c.stage).frame_cond == 0))
+    throw Error("--frame-dropout applies to the stages with per-token conditions (milestone_poses, infilling), not " +
+                c.stage);
   if (gpt_stage && c.vq.empty()) throw Error("train --stage goal_pose_gpt needs --vq (the trained goal_pose_vq file)");
   if (c.ema > 0 && (vq_stage || gpt_stage))
     throw Error("--ema applies to the diffusion stages, not " + c.stage);
@@ -175,6 +178,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.seed = c.seed;
   o.lr = c.lr > 0 ? c.lr : (vq_stage || gpt_stage ? 3e-4 : 1e-4);
   o.t_power = c.t_power;
+  o.frame_dropout = c.frame_dropout;
   o.foot_weight = c.foot_loss;
   o.bone_weight = c.bone_loss;
   o.fk_weight = c.fk_loss;
@@ -342,6 +346,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << c.seed << (r.first_step ? ", resumed at " + std::to_string(r.first_step) : std::string())
        << (c.lr_final != 1.0 ? ", cosine decay to lr x " + fixed(c.lr_final, 3) : std::string())
        << (c.warmup > 0 ? ", warm-up " + std::to_string(c.warmup) : std::string())
+       << (c.frame_dropout > 0 ? ", per-token conditions dropped " + fixed(100 * c.frame_dropout, 0) + " %"
+                               : std::string())
        << (c.foot_loss > 0 ? ", planted-foot term x " + fixed(c.foot_loss, 3) : std::string())
        << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string())
        << (c.fk_loss > 0 ? ", rotation-position term x " + fixed(c.fk_loss, 3) : std::string())

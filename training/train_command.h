@@ -28,6 +28,7 @@ struct TrainCommand {
   double lr_final = 1.0;                             // cosine decay to lr × this (1: constant)
   int warmup = 0;                                    // linear warm-up steps
   double t_power = 1.0;                              // diffusion step sampling (trainer.h)
+  double frame_dropout = 0;  // per-token conditions of a sample zeroed with this probability (trainer.h)
   double skip_sigma = 0;                             // skip preconditioning (diffusion/model.h); 0 off
   bool skip_per_dim = false;  // with skip_sigma: each dimension's own data std (diffusion/model.h)
   bool skip_posterior = false;  // with skip_sigma: the Gaussian posterior form (diffusion/model.h)

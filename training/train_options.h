@@ -53,6 +53,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.1, 10.0));
   train
+      ->add_option("--frame-dropout", tc->frame_dropout,
+                   "Milestone poses, infilling: zero a training sample's per-token conditions (each frame's "
+                   "state and env) with this probability, so the network learns to read x_t (0 = off, the paper's)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  train
       ->add_option("--foot-loss", tc->foot_loss,
                    "Infilling: add this weight x the planted-foot drift (metres a foot in contact moves over 5 "
                    "frames) to the loss (0 = off, the paper's loss)")

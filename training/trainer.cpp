@@ -39,6 +39,14 @@ void drop_conditions(TorchConditions& c, double p, std::int64_t batch) {
   if (c.frame.defined()) c.frame = c.frame * keep.view({-1, 1, 1});
 }
 
+// Zeroes only the per-token (frame) conditions of a sample with probability p (beyond the paper,
+// TrainOptions::frame_dropout). Draws nothing when p is 0, so runs without it keep their stream.
+void drop_frame_conditions(TorchConditions& c, double p, std::int64_t batch) {
+  if (p <= 0 || !c.frame.defined()) return;
+  auto keep = (torch::rand({batch}) >= p).to(torch::kFloat32).to(c.frame.device());
+  c.frame = c.frame * keep.view({-1, 1, 1});
+}
+
 torch::Tensor masked_l1(const torch::Tensor& pred, const torch::Tensor& x, const torch::Tensor& pad) {
   if (!pad.defined()) return torch::l1_loss(pred, x);
   auto w = (~pad).to(torch::kFloat32).unsqueeze(-1);  // [B, T, 1]
@@ -174,7 +182,7 @@ struct Loop {
 // fixed_t ≥ 0: every sample at that step instead of a random one.
 torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                          double cond_dropout, bool self_cond_allowed, double t_power,
-                         TorchConditions* used = nullptr, int fixed_t = -1) {
+                         TorchConditions* used = nullptr, int fixed_t = -1, double frame_dropout = 0) {
   const auto B = b.x.size(0);
   const auto T = net->arch.train_steps;
   // Drawn on the CPU (the same numbers on any device), then moved to the data's device.
@@ -187,6 +195,7 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
   if (b.pad.defined()) noisy = noisy.masked_fill(b.pad.unsqueeze(-1), 0.0);
   TorchConditions c = conditions_of(b);
   drop_conditions(c, cond_dropout, B);
+  drop_frame_conditions(c, frame_dropout, B);
   auto sc = torch::zeros_like(b.x);
   if (net->arch.self_condition && self_cond_allowed && torch::rand({1}).item<float>() < 0.5f) {
     torch::NoGradGuard ng;
@@ -201,9 +210,9 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
                                    double foot_weight = 0, double bone_weight = 0, double fk_weight = 0,
-                                   double fk_foot_weight = 0) {
+                                   double fk_foot_weight = 0, double frame_dropout = 0) {
   TorchConditions c;
-  const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c);
+  const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c, -1, frame_dropout);
   auto loss = masked_l1(pred, b.x, b.pad);
   if (net->arch.length_classes > 0 && b.length.defined())
     loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
@@ -492,7 +501,8 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
-                                     opt.foot_weight, opt.bone_weight, opt.fk_weight, opt.fk_foot_weight);
+                                     opt.foot_weight, opt.bone_weight, opt.fk_weight, opt.fk_foot_weight,
+                                     opt.frame_dropout);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

@@ -28,6 +28,12 @@ struct TrainOptions {
   int warmup = 0;
   double weight_decay = 0.01;  // AdamW (VQ-VAE, GPT)
   double cond_dropout = 0.1;
+  // Diffusion stages with per-token conditions (milestone poses, infilling), beyond the paper:
+  // the per-token conditions alone of a sample are zeroed with this probability (after the full
+  // dropout above), so that the network has to take from x_t what they would have told it — a
+  // network whose conditions leave little open learns to ignore x_t (docs/design-notes.md).
+  // 0 off.
+  double frame_dropout = 0;
   double length_weight = 1e-4;
   double beta = 0.1;  // VQ commitment
   // Diffusion step sampling: t = floor(T · u^t_power), u uniform. 1 is uniform; > 1 puts more

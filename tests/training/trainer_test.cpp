@@ -175,6 +175,34 @@ TEST(Trainer, PlainNetworkLearnsToReadXtWhereTheConditionLeavesTheDataOpen) {
   EXPECT_LT(by_t[0], 0.5 * by_t.back());
 }
 
+TEST(Trainer, FrameDropoutMakesTheNetworkTakeFromXtWhatThePerTokenConditionsWouldTell) {
+  // Each token is set by its own per-token condition. Trained with them, the network predicts
+  // from them even at pure noise; trained with every sample's per-token conditions dropped, it
+  // cannot, and learns to read x_t instead: far less error at t = 0 than at t = 999.
+  torch::manual_seed(4);
+  StageData d = synthetic(false);
+  d.frame = torch::rand({96, 6, 2}) * 2 - 1;
+  d.x = 0.8 * torch::cat({d.frame, -d.frame}, 2);
+  Architecture a = small_arch(false);
+  a.frame_cond = 2;
+  std::vector<double> by_t[2];
+  for (int dropped = 0; dropped < 2; ++dropped) {
+    torch::manual_seed(5);
+    TorchStageNetwork net(a, 0.0);
+    TrainOptions o;
+    o.steps = 250;
+    o.batch = 32;
+    o.lr = 2e-3;
+    o.frame_dropout = dropped;
+    train_diffusion_stage(net, d, nullptr, o);
+    by_t[dropped] = validation_loss_by_t(net, d, noise_sweep_steps(1000), 9);
+    std::printf("  per-token conditions %s: x̂₀ L1 %.4f (t 0) .. %.4f (t 999)\n", dropped ? "dropped" : "kept",
+                by_t[dropped].front(), by_t[dropped].back());
+  }
+  EXPECT_LT(by_t[0].back(), 0.5 * by_t[1].back());   // the kept conditions tell it at pure noise
+  EXPECT_LT(by_t[1].front(), 0.5 * by_t[1].back());  // without them, x_t does at low noise
+}
+
 // An infilling window built with the representation's own code: the root walks a curve while
 // turning; each foot is planted at a fixed world place for half the window (contact label 1)
 // and swings (label 0) for the other half.
@@ -694,7 +722,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run("--threads 1 train --stage infilling --data " + (dir / "feat").string() + " -o " +
                     (dir / "f/infilling.safetensors").string() +
-                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --fk-loss 3 --fk-foot-loss 4 --ema 0.9 --json",
+                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --fk-loss 3 --fk-foot-loss 4 --ema 0.9 --frame-dropout 0.3 --json",
                 &out),
             0)
       << out;
@@ -704,7 +732,8 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
                         "weights: moving average, decay 0.90000", "the last step's weights: ",
                         "rotation-position term x 3.000", "| rotation-position error | ",
                         "rotation planted-foot term x 4.000", "| planted-foot drift, rotations | ",
-                        "4.000 × the planted-foot drift of the feet the rotations place"})
+                        "4.000 × the planted-foot drift of the feet the rotations place",
+                        "per-token conditions dropped 30 %"})
     EXPECT_NE(fcard.find(s), std::string::npos) << s << "\n" << fcard;
   EXPECT_NE(out.find("\"validation_foot_drift\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_bone_error\":"), std::string::npos) << out;
@@ -726,6 +755,17 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
               3)
         << flag;
     EXPECT_NE(out.find(flag + " applies to --stage infilling"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  }
+  // --frame-dropout on stages without per-token conditions: refused, nothing written.
+  for (const std::string stage : {"trajectory", "milestone_points", "goal_pose_vq"}) {
+    out.clear();
+    EXPECT_EQ(run("train --stage " + stage + " --frame-dropout 0.3 --data " + (dir / "feat").string() + " -o " +
+                      (dir / "x.safetensors").string(),
+                  &out),
+              3)
+        << stage;
+    EXPECT_NE(out.find("--frame-dropout applies to the stages with per-token conditions"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
   }
   out.clear();
