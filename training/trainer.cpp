@@ -29,22 +29,17 @@ TorchConditions conditions_of(const StageData& b) {
   return c;
 }
 
-// Zeroes every condition of a sample with probability p (classifier-free guidance training).
-void drop_conditions(TorchConditions& c, double p, std::int64_t batch) {
-  if (p <= 0) return;
+// Zeroes every condition of a sample with probability p (classifier-free guidance training);
+// frame_only: the per-token (frame) conditions alone (TrainOptions::frame_dropout, beyond the
+// paper). Draws nothing when p is 0, so runs without it keep their random stream.
+void drop_conditions(TorchConditions& c, double p, std::int64_t batch, bool frame_only = false) {
+  if (p <= 0 || (frame_only && !c.frame.defined())) return;
   const auto device = c.prefix.empty() ? (c.frame.defined() ? c.frame.device() : torch::Device(torch::kCPU))
                                         : c.prefix.front().device();
   auto keep = (torch::rand({batch}) >= p).to(torch::kFloat32).to(device);
-  for (auto& t : c.prefix) t = t * keep.view({-1, 1});
+  if (!frame_only)
+    for (auto& t : c.prefix) t = t * keep.view({-1, 1});
   if (c.frame.defined()) c.frame = c.frame * keep.view({-1, 1, 1});
-}
-
-// Zeroes only the per-token (frame) conditions of a sample with probability p (beyond the paper,
-// TrainOptions::frame_dropout). Draws nothing when p is 0, so runs without it keep their stream.
-void drop_frame_conditions(TorchConditions& c, double p, std::int64_t batch) {
-  if (p <= 0 || !c.frame.defined()) return;
-  auto keep = (torch::rand({batch}) >= p).to(torch::kFloat32).to(c.frame.device());
-  c.frame = c.frame * keep.view({-1, 1, 1});
 }
 
 torch::Tensor masked_l1(const torch::Tensor& pred, const torch::Tensor& x, const torch::Tensor& pad) {
@@ -195,7 +190,7 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
   if (b.pad.defined()) noisy = noisy.masked_fill(b.pad.unsqueeze(-1), 0.0);
   TorchConditions c = conditions_of(b);
   drop_conditions(c, cond_dropout, B);
-  drop_frame_conditions(c, frame_dropout, B);
+  drop_conditions(c, frame_dropout, B, true);
   auto sc = torch::zeros_like(b.x);
   if (net->arch.self_condition && self_cond_allowed && torch::rand({1}).item<float>() < 0.5f) {
     torch::NoGradGuard ng;
