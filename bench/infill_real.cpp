@@ -11,7 +11,10 @@
 // infilling network plants feet when its conditions are real (so raw sliding in `generate`
 // comes from what the earlier stages hand it); sliding near `generate --raw`'s says the
 // network itself does not. (Each window on its own: `generate` blends overlapping windows.)
-// The last lines compare the sampled shins' mean length with the takes', how far the two feet
+// The last lines compare the frame-to-frame jitter of the sampled ankles and feet with the takes'
+// (how far each lies from the midpoint of the frames before and after) and give the sampled
+// sliding once a centred 5-frame average has smoothed the joints (what is left is a glide, not
+// jitter), the sampled shins' mean length with the takes', how far the two feet
 // are apart in height on the walking frames (a stepping gait lifts one: the real takes' figure;
 // feet that glide stay level), and how far a second draw (seed + 1) lies from the first
 // against how far the first lies from the take, over the joints of the frames between the
@@ -122,6 +125,9 @@ int run(int argc, char** argv) {
   double slide_gen = 0, slide_real = 0, slide_fk = 0, slide_fit = 0;
   // The legs' proportions: a loss on the feet alone can move ankles off their shins.
   double shin_gen = 0, shin_real = 0;
+  // Frame-to-frame jitter of the ankles and feet (cm off the midpoint of their neighbouring
+  // frames), sampled and real, and the sampled sliding once a 5-frame average has taken it out.
+  double jitter_gen = 0, jitter_real = 0, slide_smoothed = 0;
   std::size_t shins = 0;
   // Feet apart in height on walking frames (ankles, cm), sampled and real; the draws' spread.
   double lift_gen = 0, lift_real = 0, draw_gap = 0, take_gap = 0;
@@ -216,6 +222,23 @@ int run(int argc, char** argv) {
       const std::vector<GlobalPose> gen_fk = forward_kinematics(clip_from_joints(gen, kFps, RotationFit::None));
       const std::vector<GlobalPose> gen_fit = forward_kinematics(clip_from_joints(gen, kFps, RotationFit::Legs));
       const std::vector<GlobalPose> real = placed(&pose[s * kPoseDim], &root[s * 4], kInfillWindow);
+      std::vector<GlobalPose> gen_smooth = gen;
+      for (std::size_t i = 0; i < gen.size(); ++i)
+        for (std::size_t j = 0; j < kJoints; ++j) {
+          Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+          const std::size_t lo = i < 2 ? 0 : i - 2, hi = std::min(gen.size() - 1, i + 2);
+          for (std::size_t q = lo; q <= hi; ++q) sum += gen[q].position[j];
+          gen_smooth[i].position[j] = sum / static_cast<double>(hi - lo + 1);
+        }
+      // Frames kInfillContext + 1 … last (those measured below) have a neighbour on each side.
+      auto jitter = [](const std::vector<GlobalPose>& g, std::size_t i) {
+        double sum = 0;
+        for (int j : {kLeftAnkle, kLeftFoot, kRightAnkle, kRightFoot}) {
+          const auto ju = static_cast<std::size_t>(j);
+          sum += 100 * (g[i].position[ju] - 0.5 * (g[i - 1].position[ju] + g[i + 1].position[ju])).norm();
+        }
+        return sum / 4;
+      };
       for (int i = kInfillContext + 1; i < last; ++i)
         for (int j = 0; j < kJoints; ++j)
           for (int d = 0; d < 3; ++d) {
@@ -239,6 +262,9 @@ int run(int argc, char** argv) {
         sk += foot_slide_cm(gen_fk, static_cast<std::size_t>(i));
         sf += foot_slide_cm(gen_fit, static_cast<std::size_t>(i));
         const auto iu = static_cast<std::size_t>(i);
+        slide_smoothed += foot_slide_cm(gen_smooth, iu);
+        jitter_gen += jitter(gen, iu);
+        jitter_real += jitter(real, iu);
         lift_gen += std::abs(gen[iu].position[kLeftAnkle].y() - gen[iu].position[kRightAnkle].y());
         lift_real += std::abs(real[iu].position[kLeftAnkle].y() - real[iu].position[kRightAnkle].y());
         ++m;
@@ -262,6 +288,11 @@ int run(int argc, char** argv) {
             << (walked ? slide_fk / static_cast<double>(walked) : 0.0) << std::setw(16)
             << (walked ? slide_fit / static_cast<double>(walked) : 0.0) << std::setw(14)
             << (walked ? slide_real / static_cast<double>(walked) : 0.0) << "\n";
+  const double per_walked = walked ? 1.0 / static_cast<double>(walked) : 0.0;
+  std::cout << "ankles and feet off the midpoint of their neighbouring frames, walking frames: sampled "
+            << std::setprecision(2) << jitter_gen * per_walked << " cm, real " << jitter_real * per_walked
+            << " cm; the sampled joints' sliding after a 5-frame average: " << std::setprecision(3)
+            << slide_smoothed * per_walked << " cm/frame\n";
   std::cout << "shin (knee to ankle), mean over every window frame: sampled " << std::setprecision(1)
             << (shins ? 100 * shin_gen / static_cast<double>(shins) : 0.0) << " cm, real "
             << (shins ? 100 * shin_real / static_cast<double>(shins) : 0.0) << " cm\n";

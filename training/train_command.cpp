@@ -153,6 +153,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     if (weight > 0 && c.stage != "infilling")
       throw Error(std::string(flag) + " applies to --stage infilling (its frames are whole poses with contact labels), not " +
                   c.stage);
+  if (c.velocity_loss > 0 && c.stage != "trajectory" && c.stage != "infilling")
+    throw Error("--velocity-loss applies to the stages whose tokens are consecutive frames (trajectory, infilling), not " +
+                c.stage);
   if (line) line("train " + c.stage + ": reading " + c.data.string());
   // A warm start on other features of the same kind (mirror-augmented, rebuilt) keeps the
   // initial model's normalization, so its weights still read the inputs they were trained on.
@@ -183,6 +186,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.bone_weight = c.bone_loss;
   o.fk_weight = c.fk_loss;
   o.fk_foot_weight = c.fk_foot_loss;
+  o.velocity_weight = c.velocity_loss;
   o.ema_decay = c.ema;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
@@ -352,6 +356,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string())
        << (c.fk_loss > 0 ? ", rotation-position term x " + fixed(c.fk_loss, 3) : std::string())
        << (c.fk_foot_loss > 0 ? ", rotation planted-foot term x " + fixed(c.fk_foot_loss, 3) : std::string())
+       << (c.velocity_loss > 0 ? ", velocity term x " + fixed(c.velocity_loss, 3) : std::string())
        << (c.ema > 0 ? ", weights: moving average, decay " + fixed(c.ema, 5) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
@@ -383,7 +388,10 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
          << "| rotation-position error | " << fixed(100 * foot->fk_error, 2)
          << " cm per bone: each bone of x̂₀ from where its parent's predicted rotation puts it |\n"
          << "| planted-foot drift, rotations | " << fixed(100 * foot->rotation_foot_drift, 2)
-         << " cm per 5 frames: the feet x̂₀'s rotations place down each leg from its pelvis (the BVH's feet) |\n";
+         << " cm per 5 frames: the feet x̂₀'s rotations place down each leg from its pelvis (the BVH's feet) |\n"
+         << "| foot jitter | " << fixed(100 * foot->foot_jitter, 2)
+         << " cm: ankles and feet of x̂₀ off the midpoint of their neighbouring frames (the takes themselves: "
+         << fixed(100 * foot->foot_jitter_of_data, 2) << " cm) |\n";
   if (file.metadata.count("waymark_codes_used"))
     card << "| codes used per part | " << file.metadata["waymark_codes_used"] << " of " << kCodesPerSlot << " |\n";
   card << "\nLosses: diffusion stages L1 on x̂₀ in the normalized space (+ 1e-4 × length cross-entropy for "
@@ -398,6 +406,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                                     " × the planted-foot drift of the feet the rotations place, in metres (infilling, "
                                     "training/trainer.h)"
                               : std::string())
+       << (c.velocity_loss > 0 ? "; + " + fixed(c.velocity_loss, 3) +
+                                     " × the L1 of the frame-to-frame differences, normalized (training/trainer.h)"
+                               : std::string())
        << "); VQ-VAE reconstruction L1; GPT code cross-entropy.\n\n"
        << "License: a model trained on SAMP (`../shared/data/samp`) inherits SAMP's non-commercial research "
           "terms.\n";
@@ -427,6 +438,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     summary.validation_bone_error = foot->bone_error;
     summary.validation_fk_error = foot->fk_error;
     summary.validation_rotation_foot_drift = foot->rotation_foot_drift;
+    summary.validation_foot_jitter = foot->foot_jitter;
   }
   summary.seconds = secs;
   return summary;

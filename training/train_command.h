@@ -37,6 +37,7 @@ struct TrainCommand {
   double bone_loss = 0;                              // infilling: bone-length term weight (trainer.h); 0 off
   double fk_loss = 0;                                // infilling: rotation–position term weight (trainer.h); 0 off
   double fk_foot_loss = 0;  // infilling: planted-foot term on the feet the rotations place (trainer.h); 0 off
+  double velocity_loss = 0;                          // trajectory, infilling: velocity term weight (trainer.h); 0 off
   double ema = 0;                                    // diffusion stages: weight moving-average decay; 0 off
   std::uint64_t seed = 0;
   std::vector<std::string> holdout;  // take names kept out of training (validation)
@@ -83,6 +84,7 @@ struct TrainSummary {
   double validation_bone_error = -1;                         // infilling: metres per bone (trainer.h); −1 none
   double validation_fk_error = -1;                           // infilling: metres per bone (trainer.h); −1 none
   double validation_rotation_foot_drift = -1;                // infilling: metres per 5 frames (trainer.h); −1 none
+  double validation_foot_jitter = -1;                        // infilling: metres (trainer.h foot_jitter); −1 none
   std::vector<std::pair<int, double>> validation_loss_by_t;  // diffusion stages: (t, L1), trainer.h; empty none
 };
 

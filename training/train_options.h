@@ -65,6 +65,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
   train
+      ->add_option("--velocity-loss", tc->velocity_loss,
+                   "Trajectory, infilling: add this weight x the L1 of the frame-to-frame differences (the "
+                   "prediction's against the data's, normalized) to the loss (0 = off, the paper's loss)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  train
       ->add_option("--ema", tc->ema,
                    "Diffusion stages: write the moving average of the weights with this decay (e.g. 0.999, "
                    "about the last 1000 steps) instead of the last step's (0 = off)")
@@ -163,6 +169,8 @@ inline nlohmann::json train_summary_json(const TrainCommand& c, const TrainSumma
           {"validation_rotation_foot_drift", s.validation_rotation_foot_drift >= 0
                                                  ? nlohmann::json(round6(s.validation_rotation_foot_drift))
                                                  : nlohmann::json()},
+          {"validation_foot_jitter",
+           s.validation_foot_jitter >= 0 ? nlohmann::json(round6(s.validation_foot_jitter)) : nlohmann::json()},
           {"validation_loss_by_t", s.validation_loss_by_t.empty() ? nlohmann::json() : by_t},
           {"seconds", std::round(s.seconds * 10) / 10}};
 }

@@ -205,7 +205,7 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
                                    double foot_weight = 0, double bone_weight = 0, double fk_weight = 0,
-                                   double fk_foot_weight = 0, double frame_dropout = 0) {
+                                   double fk_foot_weight = 0, double frame_dropout = 0, double velocity_weight = 0) {
   TorchConditions c;
   const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c, -1, frame_dropout);
   auto loss = masked_l1(pred, b.x, b.pad);
@@ -215,6 +215,7 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
   if (bone_weight > 0) loss = loss + bone_weight * bone_length_loss(pred, b.x, b.norm);
   if (fk_weight > 0) loss = loss + fk_weight * fk_consistency_loss(pred, b.x, b.norm);
   if (fk_foot_weight > 0) loss = loss + fk_foot_weight * rotation_foot_drift_loss(pred, b.x, b.frame, b.norm);
+  if (velocity_weight > 0) loss = loss + velocity_weight * velocity_loss(pred, b.x, b.pad);
   return loss;
 }
 
@@ -401,6 +402,22 @@ torch::Tensor rotation_foot_drift_loss(const torch::Tensor& pose, const torch::T
   return planted_drift(rotation_foot_positions(pose, target, norm), target, frame, norm);
 }
 
+torch::Tensor velocity_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& pad) {
+  if (pose.dim() != 3 || pose.sizes() != target.sizes())
+    throw Error("velocity_loss: pose and target must be the same [B, N, D] shape");
+  if (pose.size(1) < 2) return (pose * 0).sum();
+  const auto d = (pose.slice(1, 1) - pose.slice(1, 0, -1)) - (target.slice(1, 1) - target.slice(1, 0, -1));
+  if (!pad.defined()) return d.abs().mean();
+  auto w = (~(pad.slice(1, 1) | pad.slice(1, 0, -1))).to(torch::kFloat32).unsqueeze(-1);  // [B, N-1, 1]
+  return (d.abs() * w).sum() / (w.sum() * pose.size(2)).clamp_min(1);
+}
+
+torch::Tensor foot_jitter(const torch::Tensor& pose, const Normalization& norm) {
+  const auto p = joint_positions(pose, {kLeftAnkle, kLeftFoot, kRightAnkle, kRightFoot}, norm);  // [B, N, 4, 3]
+  if (p.size(1) < 3) return (p * 0).sum();
+  return (p.slice(1, 1, -1) - 0.5 * (p.slice(1, 0, -2) + p.slice(1, 2))).norm(2, -1).mean();
+}
+
 PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
   torch::NoGradGuard ng;
   const bool was_training = net->is_training();
@@ -419,6 +436,8 @@ PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, s
     r.bone_error += bone_length_loss(pred, b.x, b.norm).item<double>() * n;
     r.fk_error += fk_consistency_loss(pred, b.x, b.norm).item<double>() * n;
     r.rotation_foot_drift += rotation_foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
+    r.foot_jitter += foot_jitter(pred, b.norm).item<double>() * n;
+    r.foot_jitter_of_data += foot_jitter(b.x, b.norm).item<double>() * n;
     count += idx.size(0);
   }
   if (was_training) net->train();
@@ -428,6 +447,8 @@ PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, s
     r.bone_error /= static_cast<double>(count);
     r.fk_error /= static_cast<double>(count);
     r.rotation_foot_drift /= static_cast<double>(count);
+    r.foot_jitter /= static_cast<double>(count);
+    r.foot_jitter_of_data /= static_cast<double>(count);
   }
   return r;
 }
@@ -497,7 +518,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
                                      opt.foot_weight, opt.bone_weight, opt.fk_weight, opt.fk_foot_weight,
-                                     opt.frame_dropout);
+                                     opt.frame_dropout, opt.velocity_weight);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

@@ -50,6 +50,9 @@ struct TrainOptions {
   // Infilling only, beyond the paper: weight of the planted-foot term on the feet the rotations
   // place (rotation_foot_drift_loss below).
   double fk_foot_weight = 0;
+  // Stages whose tokens are consecutive frames (trajectory, infilling), beyond the paper: weight
+  // of the velocity term (velocity_loss below) added to the L1 loss; 0 off.
+  double velocity_weight = 0;
   // Diffusion stages: > 0 keeps a moving average of the parameters (ema ← d·ema + (1 − d)·θ
   // after each step, from the initial weights) and ends the run with it in the network — the
   // weights of most diffusion models' samples; the average lags the live weights by about
@@ -138,14 +141,30 @@ torch::Tensor rotation_foot_positions(const torch::Tensor& pose, const torch::Te
 torch::Tensor rotation_foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
                                        const Normalization& norm);
 
+// The velocity term (beyond the paper; motion-diffusion work's velocity loss): the L1 between
+// the frame-to-frame differences of `pose` and of `target` (x₀), in the normalized space, over
+// the pairs of neighbouring tokens that are both unpadded (`pad` [B, N] true at padding;
+// undefined: none). The L1 on x̂₀ alone leaves each frame's error free of its neighbours', so a
+// network's feet jitter frame to frame about where the data's move smoothly (the shipped
+// infilling model's ankles and feet lie 0.81 cm off the midpoint of their neighbours on the
+// held-out takes' walking frames, the takes' 0.22: bench/infill_real). Shapes as masked L1:
+// [B, N, D].
+torch::Tensor velocity_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& pad);
+
+// The feet's jitter: the mean distance, in metres, of the ankle and foot joints of `pose`
+// (denormalized, in each frame's root frame) from the midpoint of the same joint at the frames
+// before and after, over the interior frames. [B, N, 264] normalized.
+torch::Tensor foot_jitter(const torch::Tensor& pose, const Normalization& norm);
+
 // Validation losses (deterministic for a given seed; no gradient).
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 // The pose terms of x̂₀ on `data` (infilling), with the same draws of t and noise as
 // diffusion_loss for the seed, in metres: the planted-foot drift, that of the data itself (its
 // floor), the bone-length error, the rotation–position error and the planted-foot drift of the
-// feet the rotations place.
+// feet the rotations place, and the feet's jitter (x̂₀'s and the data's).
 struct PoseTerms {
   double foot_drift = 0, foot_drift_of_data = 0, bone_error = 0, fk_error = 0, rotation_foot_drift = 0;
+  double foot_jitter = 0, foot_jitter_of_data = 0;  // foot_jitter above, metres
 };
 PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 

@@ -335,6 +335,50 @@ TEST(Trainer, BoneTermMeasuresHowMuchEachBoneChangesLength) {
   EXPECT_THROW(bone_length_loss(target, target.slice(1, 0, 5), id), Error);
 }
 
+TEST(Trainer, VelocityTermMeasuresFrameToFrameDifferencesAndIgnoresAConstantOffset) {
+  const int n = 10, d = 6;
+  torch::manual_seed(5);
+  const auto target = torch::rand({2, n, d});
+  EXPECT_LT(velocity_loss(target, target, {}).item<double>(), 1e-7);
+  // A constant offset on every frame: the L1 sees it, the velocity term does not.
+  EXPECT_LT(velocity_loss(target + 0.4, target, {}).item<double>(), 1e-6);
+  // One frame of one dimension pushed by 0.3: two of the 2 x 9 x 6 differences change by 0.3.
+  auto bumped = target.clone();
+  bumped[0][4][2] += 0.3f;
+  bumped.set_requires_grad(true);
+  const auto loss = velocity_loss(bumped, target, {});
+  EXPECT_NEAR(loss.item<double>(), 2 * 0.3 / (2 * 9 * d), 1e-6);
+  loss.backward();
+  // The gradient: on the bumped value and its two neighbours in time, nowhere else.
+  const auto g = bumped.grad();
+  EXPECT_GT(g[0][4][2].abs().item<double>(), 0);
+  EXPECT_GT(g[0][3][2].abs().item<double>(), 0);
+  EXPECT_GT(g[0][5][2].abs().item<double>(), 0);
+  EXPECT_EQ(g.abs().sum().item<double>(),
+            (g[0][3][2].abs() + g[0][4][2].abs() + g[0][5][2].abs()).item<double>());
+  // Padding: a pair with a padded token counts nothing. The bump sits on the last real frame of
+  // the first sample (5 real frames): only its difference to frame 3 counts, over 4 + 9 pairs.
+  auto pad = torch::zeros({2, n}, torch::kBool);
+  pad[0].slice(0, 5).fill_(true);
+  const auto masked = velocity_loss(bumped.detach(), target, pad);
+  EXPECT_NEAR(masked.item<double>(), 0.3 / ((4 + 9) * d), 1e-6);
+  EXPECT_THROW(velocity_loss(target, target.slice(1, 0, 5), {}), Error);
+}
+
+TEST(Trainer, FootJitterIsZeroForSteadyFeetAndHalfTheBumpForOneFrameOff) {
+  const Normalization id = identity_normalization();
+  const int n = 8;
+  // Every joint on a straight line at constant speed: no jitter however fast.
+  auto x = torch::zeros({1, n, kPoseDim});
+  for (int t = 0; t < n; ++t)
+    for (int j = 0; j < kJoints; ++j) x[0][t][pose_offset(j, kPosePosition)] = 0.05f * static_cast<float>(t * (j + 1));
+  EXPECT_LT(foot_jitter(x, id).item<double>(), 1e-6);
+  // The left foot 2 cm up on one interior frame: that frame is 2 cm off its neighbours'
+  // midpoint, each neighbour 1 cm off its own; 4 cm over the 6 interior frames of 4 joints.
+  x[0][3][pose_offset(kLeftFoot, kPosePosition + 1)] += 0.02f;
+  EXPECT_NEAR(foot_jitter(x, id).item<double>(), 0.04 / (6 * 4), 1e-6);
+}
+
 // Poses whose joints follow their rotations exactly (as mocap's do): each joint at its parent
 // plus the parent's global rotation of a fixed offset; `turn` turns the rotation of `joint`
 // (not its position) by that many radians about a fixed axis. [1, n, 264], metres.
@@ -722,7 +766,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run("--threads 1 train --stage infilling --data " + (dir / "feat").string() + " -o " +
                     (dir / "f/infilling.safetensors").string() +
-                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --fk-loss 3 --fk-foot-loss 4 --ema 0.9 --frame-dropout 0.3 --json",
+                    " --steps 3 --batch 4 --d-model 16 --layers 1 --heads 2 --holdout table003 --foot-loss 1 --bone-loss 2 --fk-loss 3 --fk-foot-loss 4 --ema 0.9 --frame-dropout 0.3 --velocity-loss 5 --json",
                 &out),
             0)
       << out;
@@ -733,13 +777,15 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
                         "rotation-position term x 3.000", "| rotation-position error | ",
                         "rotation planted-foot term x 4.000", "| planted-foot drift, rotations | ",
                         "4.000 × the planted-foot drift of the feet the rotations place",
-                        "per-token conditions dropped 30 %"})
+                        "per-token conditions dropped 30 %", "velocity term x 5.000",
+                        "5.000 × the L1 of the frame-to-frame differences", "| foot jitter | "})
     EXPECT_NE(fcard.find(s), std::string::npos) << s << "\n" << fcard;
   EXPECT_NE(out.find("\"validation_foot_drift\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_bone_error\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_loss_raw\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_fk_error\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_rotation_foot_drift\":"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"validation_foot_jitter\":"), std::string::npos) << out;
   EXPECT_NE(out.find("\"validation_loss_by_t\":{\"0\":"), std::string::npos) << out;
   EXPECT_NE(fcard.find("| validation loss by noise step | t = 0: "), std::string::npos) << fcard;
   EXPECT_NE(fcard.find(", 999: "), std::string::npos) << fcard;
@@ -755,6 +801,18 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
               3)
         << flag;
     EXPECT_NE(out.find(flag + " applies to --stage infilling"), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
+  }
+  // --velocity-loss on stages whose tokens are not consecutive frames: refused, nothing written.
+  for (const std::string stage : {"milestone_points", "milestone_poses", "goal_pose_vq"}) {
+    out.clear();
+    EXPECT_EQ(run("train --stage " + stage + " --velocity-loss 1 --data " + (dir / "feat").string() + " -o " +
+                      (dir / "x.safetensors").string(),
+                  &out),
+              3)
+        << stage;
+    EXPECT_NE(out.find("--velocity-loss applies to the stages whose tokens are consecutive frames"), std::string::npos)
+        << out;
     EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
   }
   // --frame-dropout on stages without per-token conditions: refused, nothing written.
