@@ -803,27 +803,26 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
     EXPECT_NE(out.find(flag + " applies to --stage infilling"), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
   }
-  // --velocity-loss on stages whose tokens are not consecutive frames: refused, nothing written.
-  for (const std::string stage : {"milestone_points", "milestone_poses", "goal_pose_vq"}) {
+  // --velocity-loss on stages whose tokens are not consecutive frames, --frame-dropout on stages
+  // without per-token conditions: refused, nothing written.
+  struct Refusal {
+    std::string stage, option, message;
+  };
+  const std::string frames = "--velocity-loss applies to the stages whose tokens are consecutive frames",
+                    per_token = "--frame-dropout applies to the stages with per-token conditions";
+  for (const Refusal& r : std::vector<Refusal>{{"milestone_points", "--velocity-loss 1", frames},
+                                               {"milestone_poses", "--velocity-loss 1", frames},
+                                               {"goal_pose_vq", "--velocity-loss 1", frames},
+                                               {"trajectory", "--frame-dropout 0.3", per_token},
+                                               {"milestone_points", "--frame-dropout 0.3", per_token},
+                                               {"goal_pose_vq", "--frame-dropout 0.3", per_token}}) {
     out.clear();
-    EXPECT_EQ(run("train --stage " + stage + " --velocity-loss 1 --data " + (dir / "feat").string() + " -o " +
+    EXPECT_EQ(run("train --stage " + r.stage + " " + r.option + " --data " + (dir / "feat").string() + " -o " +
                       (dir / "x.safetensors").string(),
                   &out),
               3)
-        << stage;
-    EXPECT_NE(out.find("--velocity-loss applies to the stages whose tokens are consecutive frames"), std::string::npos)
-        << out;
-    EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
-  }
-  // --frame-dropout on stages without per-token conditions: refused, nothing written.
-  for (const std::string stage : {"trajectory", "milestone_points", "goal_pose_vq"}) {
-    out.clear();
-    EXPECT_EQ(run("train --stage " + stage + " --frame-dropout 0.3 --data " + (dir / "feat").string() + " -o " +
-                      (dir / "x.safetensors").string(),
-                  &out),
-              3)
-        << stage;
-    EXPECT_NE(out.find("--frame-dropout applies to the stages with per-token conditions"), std::string::npos) << out;
+        << r.stage << " " << r.option;
+    EXPECT_NE(out.find(r.message), std::string::npos) << out;
     EXPECT_FALSE(fs::exists(dir / "x.safetensors"));
   }
   out.clear();
