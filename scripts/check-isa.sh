@@ -10,7 +10,7 @@
 # same AVX-512 set as skylake-avx512 with generic tuning, which prefers 512-bit vectors (as
 # -march=native does on AMD Zen 4) where skylake-avx512's tuning prefers 256: that false
 # warning in metrics_test.cpp appears with x86-64-v4 and not with skylake-avx512 (measured
-# 2026-12-21 on the file before its fix). With x86-64-v4 in the list, skylake-avx512 builds the
+# 2026-12-21 on the file before its fix). Where x86-64-v4 is built, skylake-avx512 builds the
 # libraries only (the same vector macros, hence the same Eigen packet code, in the tests).
 #   scripts/check-isa.sh [ARCH ...]   default: haswell (AVX2 + FMA) skylake-avx512 x86-64-v4
 # Builds in build-isa-ARCH (Release, no benchmarks, viewer or trainer). An ARCH that compiles
@@ -21,7 +21,7 @@
 # extra AVX-512 extensions of a Zen 4 or Ice Lake do not count) and the same preferred vector
 # width (whether GCC vectorizes a plain loop with 512-bit registers: x86-64-v4 and -march=native
 # on AMD Zen 4 with GCC 12 do, skylake-avx512 and Intel's -march=native do not). On a Zen 4 CI
-# machine that skips x86-64-v4, whose one known warning (metrics_test.cpp, above) the native
+# machine this skips x86-64-v4, whose one known warning (metrics_test.cpp, above) the native
 # build raised too, and builds skylake-avx512's tests instead (about 4 minutes of CI).
 set -euo pipefail
 cd "$(dirname "$0")/.."
