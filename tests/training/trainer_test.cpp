@@ -350,12 +350,12 @@ TEST(Trainer, VelocityTermMeasuresFrameToFrameDifferencesAndIgnoresAConstantOffs
   EXPECT_NEAR(loss.item<double>(), 2 * 0.3 / (2 * 9 * d), 1e-6);
   loss.backward();
   // The gradient: on the bumped value and its two neighbours in time, nowhere else.
-  const auto g = bumped.grad();
+  auto g = bumped.grad().clone();
   EXPECT_GT(g[0][4][2].abs().item<double>(), 0);
   EXPECT_GT(g[0][3][2].abs().item<double>(), 0);
   EXPECT_GT(g[0][5][2].abs().item<double>(), 0);
-  EXPECT_EQ(g.abs().sum().item<double>(),
-            (g[0][3][2].abs() + g[0][4][2].abs() + g[0][5][2].abs()).item<double>());
+  g[0].slice(0, 3, 6).select(1, 2).zero_();
+  EXPECT_EQ(g.abs().sum().item<double>(), 0.0);
   // Padding: a pair with a padded token counts nothing. The bump sits on the last real frame of
   // the first sample (5 real frames): only its difference to frame 3 counts, over 4 + 9 pairs.
   auto pad = torch::zeros({2, n}, torch::kBool);
