@@ -23,10 +23,13 @@
 // error (L1, normalized space, frames between the milestones, no self-conditioning) given the
 // take's own poses noised to t = 0 … 999 — a network that reads x_t errs less at low t
 // (docs/design-notes.md: the first milestone-point model erred as much at t = 0 as at 200).
-//   build/bench/infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N]
+//   build/bench/infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--spacing P]
 //                           [--seed N] [--contacts real|on]
 // --contacts on sets both ankle labels of every frame to 1, as the shipped trajectory stage
-// predicts them (docs/benchmark/history.md, 2026-12-21, thirteenth session).
+// predicts them (docs/benchmark/history.md, 2026-12-21, thirteenth session). --spacing P
+// spaces the DDIM timesteps as ddim_timesteps does (2: more of them at low noise, where a
+// network that reads x_t would decide the fine detail); the shipped network, which reads
+// nothing from x_t, gives the same figures at 1 and 2 (1.190 and 1.187 cm/frame, 2026-12-23).
 #include <algorithm>
 #include <cstdlib>
 #include <exception>
@@ -52,7 +55,7 @@ namespace waymark {
 namespace {
 
 int usage() {
-  std::cerr << "usage: infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--seed N]\n"
+  std::cerr << "usage: infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--spacing P] [--seed N]\n"
                "                   [--contacts real|on]\n";
   return 2;
 }
@@ -81,12 +84,15 @@ std::vector<GlobalPose> placed(const float* pose, const float* root, std::size_t
 int run(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc), paths;
   int steps = 10;
+  double spacing = 1.0;
   std::uint64_t seed = 1;
   bool contacts_on = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
-    if ((args[i] == "--steps" || args[i] == "--seed" || args[i] == "--contacts") && i + 1 < args.size()) {
+    if ((args[i] == "--steps" || args[i] == "--seed" || args[i] == "--contacts" || args[i] == "--spacing") &&
+        i + 1 < args.size()) {
       const std::string k = args[i], v = args[++i];
       if (k == "--steps") steps = std::atoi(v.c_str());
+      if (k == "--spacing") spacing = std::atof(v.c_str());
       if (k == "--seed") seed = std::strtoull(v.c_str(), nullptr, 10);
       if (k == "--contacts") {
         if (v != "real" && v != "on") return usage();
@@ -98,7 +104,7 @@ int run(int argc, char** argv) {
       paths.push_back(args[i]);
     }
   }
-  if (paths.size() != 3 || steps < 1) return usage();
+  if (paths.size() != 3 || steps < 1 || !(spacing >= 1.0 && spacing <= 8.0)) return usage();
   const fs::path features = paths[0];
   std::set<std::string> wanted;
   {
@@ -179,8 +185,8 @@ int run(int argc, char** argv) {
     Conditions c;
     c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
     c.frame = rows_of(frame, kFrameCondDim);
-    const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps);
-    const RowMatrix x2 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o2, steps);
+    const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps, spacing);
+    const RowMatrix x2 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o2, steps, spacing);
     {
       RowMatrix x0(W * kInfillWindow, kPoseDim);
       for (int w = 0; w < W; ++w) {

@@ -28,14 +28,19 @@ NoiseSchedule NoiseSchedule::cosine(int steps, double s, double max_beta) {
   return n;
 }
 
-std::vector<int> ddim_timesteps(int train_steps, int sample_steps) {
+std::vector<int> ddim_timesteps(int train_steps, int sample_steps, double spacing) {
   if (sample_steps < 1 || sample_steps > train_steps)
     throw Error("DDIM steps must be between 1 and " + std::to_string(train_steps));
-  std::vector<int> ts;
+  if (!(spacing >= 1.0 && spacing <= 8.0)) throw Error("DDIM timestep spacing must be between 1 and 8");
   if (sample_steps == 1) return {train_steps - 1};
-  for (int k = 0; k < sample_steps; ++k)
-    ts.push_back(
-        static_cast<int>(std::lround((train_steps - 1) * (1.0 - static_cast<double>(k) / (sample_steps - 1)))));
+  std::vector<int> ts;
+  for (int k = 0; k < sample_steps; ++k) {
+    const double u = 1.0 - static_cast<double>(k) / (sample_steps - 1);
+    ts.push_back(static_cast<int>(std::lround((train_steps - 1) * (spacing == 1.0 ? u : std::pow(u, spacing)))));
+  }
+  // Rounding can give equal neighbours near 0 when spacing > 1: each step at least one
+  // above the next (the last is 0, the first T − 1 ≥ K − 1, so the order holds to the top).
+  for (int k = sample_steps - 2; k >= 0; --k) ts[k] = std::max(ts[k], ts[k + 1] + 1);
   return ts;
 }
 
@@ -54,7 +59,7 @@ RowMatrix ddim_sample(const Denoiser& model, const NoiseSchedule& sch, Eigen::In
   };
   RowMatrix x(rows, cols), z(rows, cols);
   noise(x, 0);  // step 0 of the stream: the initial noise
-  const std::vector<int> ts = ddim_timesteps(sch.steps, opt.steps);
+  const std::vector<int> ts = ddim_timesteps(sch.steps, opt.steps, opt.spacing);
   for (std::size_t k = 0; k < ts.size(); ++k) {
     const int t = ts[k];
     RowMatrix x0 = model(x, t);

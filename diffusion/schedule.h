@@ -19,9 +19,11 @@ struct NoiseSchedule {
   static NoiseSchedule cosine(int steps = 1000, double s = 0.008, double max_beta = 0.999);
 };
 
-// K timesteps evenly spaced from T−1 down to 0 (both ends included; K = 1 gives T−1 only),
-// e.g. T = 1000, K = 4: 999, 666, 333, 0.
-std::vector<int> ddim_timesteps(int train_steps, int sample_steps);
+// K timesteps from T−1 down to 0 (both ends included; K = 1 gives T−1 only): step k at
+// (T−1)·(1 − k/(K−1))^spacing, rounded, then made strictly decreasing. spacing 1 spaces them
+// evenly (T = 1000, K = 4: 999, 666, 333, 0); spacing > 1 puts more of them at low noise
+// (spacing 2: 999, 444, 111, 0), where a network that reads x_t decides the fine detail.
+std::vector<int> ddim_timesteps(int train_steps, int sample_steps, double spacing = 1.0);
 
 struct DdimOptions {
   int steps = 50;
@@ -34,6 +36,7 @@ struct DdimOptions {
   // hooked x̂₀, as the reference's DDIM — which hands most of the change back through ε̂ when
   // η is small (with η = 0, a guidance shift Δ moves x_t' by (√ᾱ' − √(1 − ᾱ')·√ᾱ / √(1 − ᾱ))·Δ).
   bool eps_from_prediction = true;
+  double spacing = 1.0;  // of the timesteps (ddim_timesteps); 1 = evenly spaced
 };
 
 // Predicts x̂₀ for a batch at timestep t: x_t (rows = samples × tokens) -> x̂₀ (same shape).

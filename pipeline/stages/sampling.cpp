@@ -34,7 +34,7 @@ std::uint64_t stream_id(int sample, int stage, int item) {
 
 RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, int batch, int tokens,
                        const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                       const GenerateOptions& o, const X0Hook& hook, double eta, int steps) {
+                       const GenerateOptions& o, const X0Hook& hook, double eta, int steps, double spacing) {
   const NoiseSchedule schedule = NoiseSchedule::cosine(net.architecture().train_steps);
   const int D = net.architecture().input_dim;
   // Self-conditioning input: the previous step's x̂₀ after clamping and the hook, so guided
@@ -51,6 +51,7 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   DdimOptions opt;
   opt.steps = steps;
   opt.eta = eta;
+  opt.spacing = spacing;
   opt.eps_from_prediction = o.eps_from_prediction;
   opt.seed = o.seed;
   opt.threads = o.threads;
@@ -59,11 +60,12 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
 
 RowMatrix sample_inpainted(const StageNetwork& net, const Conditions& c, int batch, int tokens,
                            const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o, int steps) {
+                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o, int steps,
+                           double spacing) {
   const EncodedConditions enc = net.encode(c, batch, tokens, o.threads);
   const RowMatrix fixed_n = net.normalization().normalize(fixed);
   X0Hook inpaint = [&](RowMatrix& x0, int) { blend_towards(x0, fixed_n, mask, 0.0); };
-  return net.normalization().denormalize(sample_stage(net, enc, batch, tokens, pad, ids, o, inpaint, o.pose_eta, steps));
+  return net.normalization().denormalize(sample_stage(net, enc, batch, tokens, pad, ids, o, inpaint, o.pose_eta, steps, spacing));
 }
 
 RowMatrix rows_of(const std::vector<Vec>& v, int dim) {

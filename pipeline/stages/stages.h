@@ -122,16 +122,19 @@ std::uint64_t stream_id(int sample, int stage, int item);
 
 // DDIM through one stage network (its own training schedule) with self-conditioning on the
 // previous x̂₀; `hook` edits x̂₀ (guidance, inpainting) before it is fed back. `eta`: the
-// stage's DDIM η (GenerateOptions::eta for the path stages, pose_eta for the pose stages).
+// stage's DDIM η (GenerateOptions::eta for the path stages, pose_eta for the pose stages);
+// `spacing` that of its timesteps (ddim_timesteps).
 RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, int batch, int tokens,
                        const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                       const GenerateOptions& o, const X0Hook& hook, double eta, int steps);
+                       const GenerateOptions& o, const X0Hook& hook, double eta, int steps, double spacing = 1.0);
 
 // A pose stage's run (milestone poses, infilling): DDIM with the rows of `mask` inpainted
-// with `fixed` (raw values; x̂₀ replaced there at every step), `steps` DDIM steps; returns the raw x̂₀.
+// with `fixed` (raw values; x̂₀ replaced there at every step), `steps` DDIM steps at timestep
+// `spacing`; returns the raw x̂₀.
 RowMatrix sample_inpainted(const StageNetwork& net, const Conditions& c, int batch, int tokens,
                            const std::vector<std::uint8_t>* pad, const std::vector<std::uint64_t>& ids,
-                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o, int steps);
+                           const RowMatrix& fixed, const RowMatrix& mask, const GenerateOptions& o, int steps,
+                           double spacing = 1.0);
 
 // Condition rows: one row per vector, as float.
 RowMatrix rows_of(const std::vector<Vec>& v, int dim);

@@ -43,6 +43,24 @@ TEST(Schedule, DdimTimestepsSpanTheSchedule) {
   EXPECT_THROW(ddim_timesteps(10, 11), Error);
 }
 
+TEST(Schedule, DdimTimestepSpacingPutsStepsAtLowNoiseAndKeepsThemDistinct) {
+  EXPECT_EQ(ddim_timesteps(1000, 4, 1.0), ddim_timesteps(1000, 4));
+  // 999 · (2/3)² = 444, 999 · (1/3)² = 111.
+  EXPECT_EQ(ddim_timesteps(1000, 4, 2.0), (std::vector<int>{999, 444, 111, 0}));
+  const std::vector<int> t = ddim_timesteps(1000, 10, 2.0);
+  EXPECT_EQ(t, (std::vector<int>{999, 789, 604, 444, 308, 197, 111, 49, 12, 0}));
+  // Near 0 rounding gives equal values (999 · (1/19)⁴ < 0.5): each step stays one above the next.
+  for (double p : {3.0, 4.0, 8.0}) {
+    const std::vector<int> u = ddim_timesteps(20, 20, p);
+    ASSERT_EQ(u.size(), 20u) << p;
+    EXPECT_EQ(u.front(), 19) << p;
+    EXPECT_EQ(u.back(), 0) << p;
+    for (std::size_t k = 1; k < u.size(); ++k) EXPECT_LT(u[k], u[k - 1]) << p << " step " << k;
+  }
+  EXPECT_THROW(ddim_timesteps(1000, 10, 0.5), Error);
+  EXPECT_THROW(ddim_timesteps(1000, 10, 9.0), Error);
+}
+
 TEST(Rng, CounterNoiseIsDeterministicNormalAndOrderFree) {
   double sum = 0, sq = 0;
   const int n = 200000;
