@@ -147,8 +147,8 @@ std::size_t place_seated_feet(MotionClip& clip, const std::vector<ActionWeights>
       const auto h = static_cast<std::size_t>(kHip[side]), k = static_cast<std::size_t>(kKnee[side]);
       const Eigen::Vector3d& hip = poses[t].position[h];
       const double thigh = (poses[t].position[k] - hip).norm();
-      const Eigen::Vector3d seated(hip.x() + f.x() * (thigh + o.knee_ahead), floor + ankle_height,
-                                   hip.z() + f.y() * (thigh + o.knee_ahead));
+      const double reach = thigh + o.knee_ahead[static_cast<std::size_t>(side)];
+      const Eigen::Vector3d seated(hip.x() + f.x() * reach, floor + ankle_height, hip.z() + f.y() * reach);
       const Eigen::Vector3d& now = poses[t].position[static_cast<std::size_t>(kAnkle[side])];
       solve_leg_ik(clip.skeleton, clip.frames[t], kHip[side], kKnee[side], kAnkle[side], (1.0 - w) * now + w * seated);
     }

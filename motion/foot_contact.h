@@ -103,7 +103,7 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
 
 // Feet on the floor while seated (issue 14, "poses that fit the object"): while the sit
 // weight is high, each ankle goes to the floor where a seated person's foot is — ahead of
-// its hip by the thigh's length plus `knee_ahead` along the body's facing, at the ankle's
+// its hip by the thigh's length plus its leg's `knee_ahead` along the body's facing, at the ankle's
 // standing height — blended in by the sit weight (none below 0.5, full from 0.8). Generated
 // seated legs often stretch a metre forward into whatever stands in front of the seat.
 // (Keeping the feet where they sat while the body gets up cut the office scene's obstacle
@@ -111,7 +111,9 @@ std::size_t place_pelvis_on_anchor(MotionClip& clip, const std::vector<ActionWei
 // Only frames first..last (inclusive) change. `generate` places them only for an interaction
 // whose generated legs hit an obstacle (pipeline/generate.cpp). Returns the frames changed.
 struct SeatedFeetOptions {
-  double knee_ahead = 0.05;  // m beyond the thigh: shins slope a little forward
+  // m beyond the thigh, left and right leg: shins slope a little forward (negative: feet
+  // tucked back nearer the seat).
+  std::array<double, 2> knee_ahead = {0.05, 0.05};
   double from = 0.5, full = 0.8;
   std::size_t first = 0, last = static_cast<std::size_t>(-1);
 };

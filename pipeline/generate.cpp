@@ -1,6 +1,7 @@
 #include "pipeline/generate.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 
@@ -97,26 +98,36 @@ constexpr double kStandingSoleHeight = 0.04;
 // can reach: every object but the task's target whose box is within kSeatedFeetReach of the
 // target's (an index of the whole scene took 0.5 s in the bundled room, most of it the sofa
 // the character sits on). Indexes (one per target object) and the body proxy are built once
-// per call, on first use.
+// per call, on first use. Where the feet placed under the knees still hit an obstacle in
+// front of the seat, one foot or both are tried tucked back (kSeatedKneeTucked: the ankle
+// nearer the seat, its shin sloping back, as people sit with a crate or a low table in front
+// of their chair), and the placement that hits least is taken, the fewer feet tucked on ties.
+// One foot at a time because the tuck moves the seated legs away from how people sit in SAMP:
+// on the benchmark's cluttered rooms both feet, tucked by 10 or 20 cm where that hit least,
+// took the obstacle frames from 1.76 to 1.46 % and raised FD from 40.1 to 41.0; by 10 cm at
+// most, 1.50 % and 40.4 (docs/benchmark/history.md, 2026-12-23).
 constexpr double kSeatedFeetReach = 1.5;  // m, horizontal gap between boxes
+constexpr double kSeatedKneeTucked = -0.10;  // SeatedFeetOptions::knee_ahead of a tucked foot
 class SeatedFeetJudge {
  public:
   SeatedFeetJudge(const Scene& scene, const GenerateOptions& o, TimingContext* timing)
       : scene_(scene), o_(o), timing_(timing) {}
 
-  // Whether placing the seated feet of task `task` (frames first..last of `sample`, the
-  // placements decided so far in it, before the foot lock) lowers the task's
-  // obstacle-penetrating frames in the cleaned-up motion.
-  bool helps(const GeneratedSample& sample, const GeneratedTask& task, int target) {
+  // Where to place the seated feet of task `task` (frames first..last of `sample`, the
+  // placements decided so far in it, before the foot lock): the knee_ahead per leg — both
+  // under the knees, then the left, the right or both tucked — whose placement has the
+  // fewest obstacle-penetrating frames in the cleaned-up motion of the task (the earlier on
+  // ties), if that is fewer than without placing them; else nothing.
+  std::optional<std::array<double, 2>> placement(const GeneratedSample& sample, const GeneratedTask& task, int target) {
     const std::size_t n = std::min(sample.clip.frames.size(), sample.actions.size());
     const auto first = static_cast<std::size_t>(task.first_frame);
     const std::size_t last = std::min(static_cast<std::size_t>(task.last_frame), n - 1);
     const SeatedFeetOptions sf = seated_feet_range(task);
     bool seated = false;
     for (std::size_t t = first; t <= last && !seated; ++t) seated = sample.actions[t][kSit] > sf.from;
-    if (!seated) return false;
+    if (!seated) return std::nullopt;
     const SceneIndex* index = index_near(target);
-    if (!index) return false;  // nothing within reach of the seat
+    if (!index) return std::nullopt;  // nothing within reach of the seat
     if (!body_) {
       ScopedTimer t(timing_, "body_proxy");
       body_ = build_body_proxy(sample.clip.skeleton, BodyShape{}, 2048, false);  // no volumes: checked without them
@@ -124,16 +135,29 @@ class SeatedFeetJudge {
     PenetrationOptions po;
     po.depth = po.volume = po.contacts = false;
     po.threads = o_.threads;
-    auto obstacle_frames = [&](bool place) {
+    auto obstacle_frames = [&](std::optional<std::array<double, 2>> knee_ahead) {
       MotionClip c = sample.clip;
-      if (place) place_seated_feet(c, sample.actions, scene_.file.floor, sf);
+      if (knee_ahead) {
+        SeatedFeetOptions at = sf;
+        at.knee_ahead = *knee_ahead;
+        place_seated_feet(c, sample.actions, scene_.file.floor, at);
+      }
       lock_foot_contacts(c, sample.contacts, scene_.file.floor, o_.foot);
       MotionClip part{c.skeleton, c.fps, {}};
       part.frames.assign(c.frames.begin() + static_cast<long>(first), c.frames.begin() + static_cast<long>(last) + 1);
       const PenetrationReport r = check_penetration(*index, part, *body_, {}, po);
       return std::count_if(r.frames.begin(), r.frames.end(), [](const FramePenetration& f) { return f.obstacle_ratio > 0; });
     };
-    return obstacle_frames(true) < obstacle_frames(false);
+    const double under = SeatedFeetOptions{}.knee_ahead[0], tuck = kSeatedKneeTucked;
+    const std::array<std::array<double, 2>, 4> tries = {{{under, under}, {tuck, under}, {under, tuck}, {tuck, tuck}}};
+    std::optional<std::array<double, 2>> best;
+    auto fewest = obstacle_frames(std::nullopt);
+    for (const auto& k : tries) {
+      if (fewest == 0) break;
+      const auto hits = obstacle_frames(k);
+      if (hits < fewest) fewest = hits, best = k;
+    }
+    return best;
   }
 
  private:
@@ -170,6 +194,7 @@ SeatedFeetOptions seated_feet_range(const GeneratedTask& task) {
   SeatedFeetOptions sf;
   sf.first = static_cast<std::size_t>(task.first_frame);
   sf.last = static_cast<std::size_t>(task.last_frame);
+  sf.knee_ahead = task.seated_knee_ahead;
   return sf;
 }
 
@@ -231,8 +256,14 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
                                  static_cast<std::size_t>(t.last_frame));
         for (GeneratedTask& t : out.tasks) {
           using SF = GenerateOptions::SeatedFeet;
-          t.seated_feet = o.seated_feet == SF::Always ||
-                          (o.seated_feet == SF::Auto && judge.helps(out, t, plan.tasks[static_cast<std::size_t>(t.task)].object));
+          if (o.seated_feet == SF::Always) {
+            t.seated_feet = true;
+          } else if (o.seated_feet == SF::Auto) {
+            const std::optional<std::array<double, 2>> k =
+                judge.placement(out, t, plan.tasks[static_cast<std::size_t>(t.task)].object);
+            t.seated_feet = k.has_value();
+            if (k) t.seated_knee_ahead = *k;
+          }
           if (t.seated_feet) place_seated_feet(out.clip, out.actions, scene.file.floor, seated_feet_range(t));
         }
         lock_foot_contacts(out.clip, out.contacts, scene.file.floor, o.foot);

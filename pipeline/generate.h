@@ -128,6 +128,9 @@ struct GeneratedTask {
   // Its seated feet were placed on the floor (place_seated_feet over its frames): always with
   // SeatedFeet::Always, with Auto where the placement hit the obstacles less (cleanup only).
   bool seated_feet = false;
+  // Where they were placed: each ankle (left, right) this far beyond the thigh's reach
+  // (SeatedFeetOptions::knee_ahead; Auto tucks one or both back where that hits the obstacles less).
+  std::array<double, 2> seated_knee_ahead = SeatedFeetOptions{}.knee_ahead;
 };
 
 // The place_seated_feet options of a task's frames.

@@ -147,6 +147,9 @@ json tasks_json(const GeneratedSample& smp, const SampleOutcome& outcome, const 
                      {"last_frame", gt.last_frame},
                      {"interaction_frame", gt.interaction_frame},
                      {"seated_feet_placed", gt.seated_feet},
+                     {"seated_knee_ahead_m", gt.seated_feet ? json({round_to(gt.seated_knee_ahead[0], 3),
+                                                                    round_to(gt.seated_knee_ahead[1], 3)})
+                                                           : json(nullptr)},
                      {"anchor",
                       {{"position",
                         {round_to(t.anchor.position.x(), 4), round_to(t.anchor.position.y(), 4),

@@ -179,14 +179,20 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
 }
 
 // Seated feet only where they help (GenerateOptions::SeatedFeet::Auto, the default): per
-// interaction, the motion is exactly the one with the feet placed (Always) or the one without
-// (Never), and the chosen one hits the obstacles in no more of the task's frames than the
-// other — placed only where that is strictly fewer. In the bundled cluttered room some
-// samples place them and some keep the network's legs; with nothing but the seat in the scene
-// (the armchair) the network's seated legs are kept. Measured with the shipped models (seed 1,
-// 4 samples, the room; 2026-12-18): placed in sample 0 (obstacle frames 20 vs 26), kept in 1–3
-// (27 vs 27, 0 vs 0, 4 vs 4); 2026-12-19 (η = 0, ε̂ from the network's x̂₀): kept in 0–2
-// (network's legs 17 vs placed 24, 6 vs 6, 17 vs 33), placed in 3 (18 vs 18 over the whole scene).
+// interaction, the motion is the one without the feet placed (Never), or the one with them
+// placed under the knees (Always), or — where those still hit an obstacle — with one foot or
+// both tucked 10 cm back nearer the seat (kSeatedKneeTucked in pipeline/generate.cpp); the
+// chosen one hits the obstacles in no more of the task's frames than the others, and a
+// placement is made only where that is strictly fewer than without one. In the bundled
+// cluttered room and with a crate 75 cm in front of a dining chair (the benchmark's office,
+// its other furniture left out) tucked feet hit less than both; with nothing but the seat in
+// the scene (the armchair) the network's seated legs are kept. Measured with the shipped
+// models (seed 1, 4 samples; obstacle frames as chosen / under the knees / the network's
+// legs), 2026-12-23: the room, both feet tucked in samples 0 and 3 (20 / 24 / 23, 14 / 19 /
+// 27), the right in 1 (40 / 58 / 57), the left in 2 (1 / 5 / 5) — before the tuck (2026-12-19)
+// the network's legs were kept in three of the four; the chair and crate, both in 0 (27 / 32 /
+// 221), the left in 1 (0 / 1 / 216), the right in 2 (40 / 41 / 127), under the knees in 3
+// (0 / 0 / 180).
 TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
   const ModelSet set = ModelSet::load(models());
   auto three = [&](const Scene& scene) {
@@ -212,19 +218,35 @@ TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
     }
     return true;
   };
-  {
-    const Scene room = load_scene(example("cluttered_room"));
-    const auto [aut, always, never] = three(room);
-    const SceneIndex index = build_scene_index(room, 0.05, 2);
+  const std::array<double, 2> under_knees = SeatedFeetOptions{}.knee_ahead;
+  // Checks the three modes' samples in `scene`; returns how many were tucked (placed nearer
+  // the seat) and hit strictly less than both other motions over the whole scene.
+  auto check = [&](const Scene& scene) {
+    const auto [aut, always, never] = three(scene);
+    const SceneIndex index = build_scene_index(scene, 0.05, 2);
     const BodyProxy body = build_body_proxy(aut.samples[0].clip.skeleton);
-    int placed = 0, kept = 0;
+    int tucked_better = 0;
     for (std::size_t s = 0; s < aut.samples.size(); ++s) {
       const GeneratedSample& a = aut.samples[s];
-      ASSERT_EQ(a.tasks.size(), 1u);
+      EXPECT_EQ(a.tasks.size(), 1u);
+      if (a.tasks.size() != 1) continue;
       const bool on = a.tasks[0].seated_feet;
+      const std::array<double, 2> k = a.tasks[0].seated_knee_ahead;
+      const bool tucked = on && k != under_knees;
       EXPECT_TRUE(always.samples[s].tasks[0].seated_feet);
+      EXPECT_EQ(always.samples[s].tasks[0].seated_knee_ahead, under_knees);
       EXPECT_FALSE(never.samples[s].tasks[0].seated_feet);
-      EXPECT_TRUE(same_frames(a.clip, (on ? always : never).samples[s].clip)) << s;
+      if (tucked) {
+        for (int side = 0; side < 2; ++side) {
+          // Each foot under its knee or tucked 10 cm short of the thigh's reach.
+          const double ks = k[static_cast<std::size_t>(side)];
+          EXPECT_TRUE(ks == under_knees[0] || std::abs(ks + 0.10) < 1e-12) << s << " " << ks;
+        }
+        EXPECT_FALSE(same_frames(a.clip, always.samples[s].clip)) << s;
+        EXPECT_FALSE(same_frames(a.clip, never.samples[s].clip)) << s;
+      } else {
+        EXPECT_TRUE(same_frames(a.clip, (on ? always : never).samples[s].clip)) << s;
+      }
       auto hits = [&](const GeneratedSample& g) {
         PenetrationOptions po;
         po.depth = po.volume = po.contacts = false;
@@ -233,20 +255,29 @@ TEST(Generate, SeatedFeetArePlacedOnlyWhereTheyHitLessOfTheScene) {
         const PenetrationReport rep = check_penetration(index, g.clip, body, {}, po);
         return std::count_if(rep.frames.begin(), rep.frames.end(), [](const FramePenetration& f) { return f.obstacle_ratio > 0; });
       };
-      const long with = hits(always.samples[s]), without = hits(never.samples[s]);
-      std::printf("  sample %zu: obstacle frames placed %ld, network's legs %ld -> %s\n", s, with, without,
-                  on ? "placed" : "kept");
+      const long mine = hits(a), with = hits(always.samples[s]), without = hits(never.samples[s]);
+      std::printf("  sample %zu: obstacle frames %ld as chosen, under the knees %ld, network's legs %ld -> %s %.2f %.2f\n",
+                  s, mine, with, without, on ? "placed" : "kept", on ? k[0] : 0.0, on ? k[1] : 0.0);
       // The judge counts only the objects within reach of the seat (SeatedFeetJudge): there a
       // placement must hit strictly less; over the whole scene it hits no more (a tie happens:
       // 18 vs 18 frames in sample 3 with the sampler of 2026-12-19).
-      if (on)
-        EXPECT_LE(with, without) << s;
-      else
-        EXPECT_LE(without, with) << s;
-      (on ? placed : kept) += 1;
+      EXPECT_LE(mine, with) << s;
+      EXPECT_LE(mine, without) << s;
+      tucked_better += tucked && mine < with && mine < without;
     }
-    EXPECT_GT(placed, 0);
-    EXPECT_GT(kept, 0);
+    return tucked_better;
+  };
+  {
+    EXPECT_GT(check(load_scene(example("cluttered_room"))), 0);
+  }
+  {
+    test::TempDir dir;
+    const std::string meshes = (test::source_dir() / "examples/meshes").string();
+    test::write_text(dir / "s.json", R"({"waymark_scene": 1, "objects": [
+      {"name": "chair", "mesh": ")" + meshes + R"(/chair.obj", "position": [0.9, 0, 1.0], "target": true, "action": "sit"},
+      {"name": "crate", "mesh": ")" + meshes + R"(/box_small.obj", "position": [1.2, 0, 2.0]}],
+      "start": {"position": [0.1, 4.2], "facing_deg": 180}, "end": {"position": [2.7, 3.4]}})");
+    EXPECT_GT(check(load_scene(dir / "s.json")), 0);  // the crate is hit less with the feet tucked
   }
   {
     const Scene armchair = load_scene(example("armchair"));
