@@ -476,7 +476,8 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
       ->check(CLI::Range(0.0, 90.0));
   gen->add_option("--seated-feet", go.seated_feet,
                   "Seated feet on the floor in front of the seat: auto (only where the generated legs hit an "
-                  "obstacle and the placement hits less), always, never")
+                  "obstacle and the placement hits less; a foot tucked back where that hits less still), always, "
+                  "never")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, GenerateOptions::SeatedFeet>{{"auto", GenerateOptions::SeatedFeet::Auto},
                                                              {"always", GenerateOptions::SeatedFeet::Always},
