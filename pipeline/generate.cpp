@@ -104,8 +104,9 @@ constexpr double kStandingSoleHeight = 0.04;
 // of their chair), and the placement that hits least is taken, the fewer feet tucked on ties.
 // One foot at a time because the tuck moves the seated legs away from how people sit in SAMP:
 // on the benchmark's cluttered rooms both feet, tucked by 10 or 20 cm where that hit least,
-// took the obstacle frames from 1.76 to 1.46 % and raised FD from 40.1 to 41.0; by 10 cm at
-// most, 1.50 % and 40.4 (docs/benchmark/history.md, 2026-12-23).
+// took the obstacle frames from 1.76 to 1.46 % and raised FD from 40.1 to 41.0; both by 10 cm
+// at most, 1.50 % and 40.4; one foot or both by 10 cm (this rule), 1.47 % and 40.4
+// (docs/benchmark/history.md, 2026-12-23).
 constexpr double kSeatedFeetReach = 1.5;  // m, horizontal gap between boxes
 constexpr double kSeatedKneeTucked = -0.10;  // SeatedFeetOptions::knee_ahead of a tucked foot
 class SeatedFeetJudge {
