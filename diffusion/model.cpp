@@ -1,5 +1,6 @@
 #include "diffusion/model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -36,6 +37,11 @@ json arch_json_object(const Architecture& a) {
   if (a.skip_per_dim) j["skip_per_dim"] = true;  // only when set: older files' text stays as it was
   if (a.skip_posterior) j["skip_posterior"] = true;
   if (a.input_gate > 0) j["input_gate"] = a.input_gate;
+  if (a.xt_kernel > 0) {
+    j["xt_kernel"] = a.xt_kernel;
+    j["xt_kernel_buckets"] = a.xt_kernel_buckets;
+    if (a.xt_kernel_mix) j["xt_kernel_mix"] = true;
+  }
   return j;
 }
 
@@ -81,6 +87,9 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     a.skip_per_dim = j.value("skip_per_dim", false);
     a.skip_posterior = j.value("skip_posterior", false);
     a.input_gate = j.value("input_gate", 0.0);
+    a.xt_kernel = j.value("xt_kernel", 0);
+    a.xt_kernel_buckets = j.value("xt_kernel_buckets", 8);
+    a.xt_kernel_mix = j.value("xt_kernel_mix", false);
   } catch (const json::exception& e) {
     throw Error(source + ": waymark_model has a field of the wrong type: " + e.what());
   }
@@ -98,6 +107,15 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
   if (!(a.input_gate >= 0 && a.input_gate < 100)) throw Error(source + ": waymark_model.input_gate out of range");
   if (a.skip_posterior && !(a.skip_sigma > 0))
     throw Error(source + ": waymark_model.skip_posterior needs skip_sigma > 0 (the spread around the network's mean)");
+  if (a.xt_kernel < 0 || a.xt_kernel > 32)
+    throw Error(source + ": waymark_model.xt_kernel must lie in 0..32 (frames each side)");
+  if (a.xt_kernel > 0 && (a.xt_kernel_buckets < 2 || a.xt_kernel_buckets > 64))
+    throw Error(source + ": waymark_model.xt_kernel_buckets must lie in 2..64");
+  if (a.xt_kernel > 0 && a.input_dim != a.output_dim)
+    throw Error(source + ": waymark_model.xt_kernel needs equal input and output widths");
+  if (a.xt_kernel_mix && a.xt_kernel == 0) throw Error(source + ": waymark_model.xt_kernel_mix needs xt_kernel > 0");
+  if (a.xt_kernel > 0 && a.skip_sigma > 0)
+    throw Error(source + ": waymark_model.xt_kernel and skip_sigma cannot be combined");
   if (a.prefix_tokens() >= a.max_tokens) throw Error(source + ": max_tokens must exceed the prefix token count");
   const std::string act = j.value("activation", std::string("elu"));
   if (act == "elu")
@@ -114,6 +132,21 @@ std::string architecture_json(const Architecture& a) { return arch_json_object(a
 double wiener_gain(double alpha_bar, double sigma) {
   const double s2 = sigma * sigma;
   return std::sqrt(alpha_bar) * s2 / (alpha_bar * s2 + 1 - alpha_bar);
+}
+
+std::vector<double> xt_kernel_weights(const Architecture& a, int t) {
+  const int nb = a.xt_kernel_buckets;
+  std::vector<double> w(static_cast<std::size_t>(nb), 0.0);
+  const double T1 = a.train_steps - 1;
+  auto center = [&](int b) { return T1 * (static_cast<double>(b) / (nb - 1)) * (static_cast<double>(b) / (nb - 1)); };
+  const double tt = std::clamp(static_cast<double>(t), 0.0, T1);
+  int b = 0;
+  while (b < nb - 2 && center(b + 1) < tt) ++b;
+  const double c0 = center(b), c1 = center(b + 1);
+  const double u = c1 > c0 ? std::clamp((tt - c0) / (c1 - c0), 0.0, 1.0) : 0.0;
+  w[static_cast<std::size_t>(b)] = 1 - u;
+  w[static_cast<std::size_t>(b + 1)] = u;
+  return w;
 }
 
 std::vector<double> skip_sigmas(const Architecture& a, const Normalization& n) {
@@ -204,6 +237,11 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
   n.merge_ = r.linear("head.merge", d, 2 * d);
   n.film_ = r.linear("head.film", 2 * d, d);
   n.out_ = r.linear("head.out", a.output_dim, d);
+  if (a.xt_kernel > 0) n.xt_kernel_ = r.tensor("head.xt_kernel", {a.xt_kernel_buckets, 2 * a.xt_kernel + 1, a.output_dim});
+  if (a.xt_kernel_mix) {
+    n.xt_kernel_in_ = r.tensor("head.xt_kernel_in", {a.output_dim, a.output_dim});
+    n.xt_kernel_out_ = r.tensor("head.xt_kernel_out", {a.output_dim, a.output_dim});
+  }
   for (int j = 0; j < a.prefix_tokens(); ++j)
     n.cond_.push_back(r.linear("cond." + std::to_string(j), d, a.prefix[static_cast<std::size_t>(j)]));
   if (a.frame_cond > 0) n.frame_cond_ = r.linear("frame_cond", d, a.frame_cond);
@@ -248,6 +286,11 @@ StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
   w.linear("head.merge", d, 2 * d);
   w.linear("head.film", 2 * d, d);
   w.linear("head.out", a.output_dim, d);
+  if (a.xt_kernel > 0) w.tensor("head.xt_kernel", {a.xt_kernel_buckets, 2 * a.xt_kernel + 1, a.output_dim}, 0.05);
+  if (a.xt_kernel_mix) {
+    w.tensor("head.xt_kernel_in", {a.output_dim, a.output_dim}, 1.0 / std::sqrt(static_cast<double>(a.output_dim)));
+    w.tensor("head.xt_kernel_out", {a.output_dim, a.output_dim}, 1.0 / std::sqrt(static_cast<double>(a.output_dim)));
+  }
   for (int j = 0; j < a.prefix_tokens(); ++j)
     w.linear("cond." + std::to_string(j), d, a.prefix[static_cast<std::size_t>(j)]);
   if (a.frame_cond > 0) w.linear("frame_cond", d, a.frame_cond);
@@ -289,6 +332,12 @@ SafetensorsFile StageNetwork::to_file(bool f16) const {
   w.linear("head.merge", merge_);
   w.linear("head.film", film_);
   w.linear("head.out", out_);
+  if (arch_.xt_kernel > 0)
+    w.tensor("head.xt_kernel", xt_kernel_.data(), {arch_.xt_kernel_buckets, 2 * arch_.xt_kernel + 1, arch_.output_dim});
+  if (arch_.xt_kernel_mix) {
+    w.tensor("head.xt_kernel_in", xt_kernel_in_.data(), {arch_.output_dim, arch_.output_dim});
+    w.tensor("head.xt_kernel_out", xt_kernel_out_.data(), {arch_.output_dim, arch_.output_dim});
+  }
   for (std::size_t j = 0; j < cond_.size(); ++j) w.linear("cond." + std::to_string(j), cond_[j]);
   if (arch_.frame_cond > 0) w.linear("frame_cond", frame_cond_);
   if (arch_.length_classes > 0) {
@@ -453,6 +502,36 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
       y.middleRows(r0, tokens) = (x_t.middleRows(r0, tokens).array().rowwise() * c_skip.array() +
                                   y.middleRows(r0, tokens).array().rowwise() * c_out.array())
                                      .matrix();
+    }
+  }
+  if (a.xt_kernel > 0) {
+    const int R = a.xt_kernel, taps = 2 * R + 1, nb = a.xt_kernel_buckets;
+    const Eigen::Index D = y.cols();
+    RowMatrix K(taps, D), r(tokens, D);
+    for (int b = 0; b < batch; ++b) {
+      const int tb = t[static_cast<std::size_t>(b)];
+      const std::vector<double> w = xt_kernel_weights(a, tb);
+      K.setZero();
+      for (int k = 0; k < nb; ++k)
+        if (w[static_cast<std::size_t>(k)] != 0)
+          K += static_cast<float>(w[static_cast<std::size_t>(k)]) * xt_kernel_.middleRows(static_cast<Eigen::Index>(k) * taps, taps);
+      const Eigen::Index r0 = static_cast<Eigen::Index>(b) * tokens;
+      const float sab = static_cast<float>(std::sqrt(alpha_bar_[static_cast<std::size_t>(tb)]));
+      r = x_t.middleRows(r0, tokens) - sab * y.middleRows(r0, tokens);
+      if (key_padding)
+        for (int i = 0; i < tokens; ++i)
+          if ((*key_padding)[static_cast<std::size_t>(r0 + i)]) r.row(i).setZero();
+      if (a.xt_kernel_mix) r = (r * xt_kernel_in_.transpose()).eval();  // z = r·Aᵀ
+      RowMatrix f = RowMatrix::Zero(tokens, D);
+      for (int i = 0; i < tokens; ++i)
+        for (int k = 0; k < taps; ++k) {
+          const int src = i + k - R;
+          if (src >= 0 && src < tokens) f.row(i).array() += K.row(k).array() * r.row(src).array();
+        }
+      if (a.xt_kernel_mix)
+        y.middleRows(r0, tokens) += f * xt_kernel_out_.transpose();
+      else
+        y.middleRows(r0, tokens) += f;
     }
   }
   return y;

@@ -71,6 +71,22 @@ struct Architecture {
   // the tokens and training shrinks its x_t weights (the shipped models' x_t weights: below the
   // scale of the default initialization) until the network ignores x_t. 0: x_t as it is.
   double input_gate = 0;
+  // > 0: a learned temporal posterior step after the head (an x₀ predictor that reads x_t at
+  // full width, which its d_model-wide tokens cannot): x̂₀ = F + Σ_k K_t[k] ⊙ r[n + k − R] with
+  // r = x_t − √ᾱ·F (0 outside the window and on padding), R = xt_kernel, so each output
+  // dimension is F plus a filter of its own x_t residual over 2R + 1 frames. K_t interpolates
+  // linearly between xt_kernel_buckets tables (head.xt_kernel, [buckets, 2R + 1, output_dim])
+  // at steps (T − 1)·(b / (buckets − 1))², denser at low noise. Zero tables give F exactly, so a
+  // plain model warm-starts into one (training/train_command.cpp). Needs input_dim == output_dim;
+  // not with skip_sigma (both are ways to read x_t).
+  int xt_kernel = 0;
+  int xt_kernel_buckets = 8;
+  // With xt_kernel: the residual is filtered in a learned basis instead of dimension by
+  // dimension — z = r·Aᵀ (head.xt_kernel_in, [D, D]), the tables filter z, and the filtered z
+  // comes back through head.xt_kernel_out ([D, D]): the Gaussian posterior mean of residuals
+  // whose dimensions are correlated (a body's joints move together), which a per-dimension
+  // filter treats as independent. Both start as the identity (the per-dimension kernel).
+  bool xt_kernel_mix = false;
   int format_version = 1;
 
   int prefix_tokens() const { return static_cast<int>(prefix.size()); }
@@ -113,6 +129,9 @@ std::vector<double> skip_sigmas(const Architecture& a, const Normalization& n);
 // √ᾱσ²/(ᾱσ² + 1 − ᾱ): the Wiener gain on x_t for data of std σ — the skip preconditioning's c_skip
 // and the input gate's factor (training/torch_network.cpp computes the same on tensors).
 double wiener_gain(double alpha_bar, double sigma);
+// Architecture::xt_kernel: the weight of each of the xt_kernel_buckets tables at step t (two
+// neighbours non-zero, summing to 1); the trainer computes the same through this function.
+std::vector<double> xt_kernel_weights(const Architecture& a, int t);
 
 class StageNetwork {
  public:
@@ -154,6 +173,8 @@ class StageNetwork {
   Architecture arch_;
   Normalization norm_;
   Linear input_, time1_, time2_, merge_, film_, out_, frame_cond_, length_out_;
+  RowMatrix xt_kernel_;  // Architecture::xt_kernel: [buckets · (2R + 1), output_dim] (else empty)
+  RowMatrix xt_kernel_in_, xt_kernel_out_;  // Architecture::xt_kernel_mix: [D, D] each (else empty)
   std::vector<Linear> cond_;
   Vecf length_token_;
   std::vector<DecoderLayer> layers_;

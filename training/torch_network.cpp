@@ -43,10 +43,16 @@ TorchTimeEmbeddingImpl::TorchTimeEmbeddingImpl(int d) {
   linear2 = register_module("linear2", torch::nn::Linear(d, d));
 }
 
-TorchHeadImpl::TorchHeadImpl(int d, int o) {
+TorchHeadImpl::TorchHeadImpl(int d, int o, int buckets, int taps, bool mix) {
   merge = register_module("merge", torch::nn::Linear(2 * d, d));
   film = register_module("film", torch::nn::Linear(d, 2 * d));
   out = register_module("out", torch::nn::Linear(d, o));
+  // Zero: the network starts as the plain x₀ predictor it may be warm-started from.
+  if (buckets > 0) xt_kernel = register_parameter("xt_kernel", torch::zeros({buckets, taps, o}));
+  if (buckets > 0 && mix) {
+    xt_kernel_in = register_parameter("xt_kernel_in", torch::eye(o));
+    xt_kernel_out = register_parameter("xt_kernel_out", torch::eye(o));
+  }
 }
 
 TorchLengthHeadImpl::TorchLengthHeadImpl(int d, int classes) {
@@ -64,7 +70,8 @@ TorchStageNetworkImpl::TorchStageNetworkImpl(const Architecture& a, double dropo
     layer->dropout->options.p(dropout);
     layers->push_back(layer);
   }
-  head = register_module("head", TorchHead(a.d_model, a.output_dim));
+  head = register_module("head", TorchHead(a.d_model, a.output_dim, a.xt_kernel > 0 ? a.xt_kernel_buckets : 0,
+                                           2 * a.xt_kernel + 1, a.xt_kernel_mix));
   cond = register_module("cond", torch::nn::ModuleList());
   for (int d : a.prefix) cond->push_back(torch::nn::Linear(d, a.d_model));
   if (a.frame_cond > 0) frame_cond = register_module("frame_cond", torch::nn::Linear(a.frame_cond, a.d_model));
@@ -153,6 +160,24 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
     const auto k = gain(sd);
     const auto c_out = arch.skip_posterior ? 1 - ab.sqrt() * k : sd * (1 - ab).sqrt() / (ab * sd * sd + 1 - ab).sqrt();
     y = k.to(torch::kFloat32) * x_t + c_out.to(torch::kFloat32) * y;
+  }
+  if (arch.xt_kernel > 0) {  // diffusion/model.cpp: F + Σ_k K_t[k] ⊙ r[n + k − R], r = x_t − √ᾱ·F
+    const int R = arch.xt_kernel, taps = 2 * R + 1, nb = arch.xt_kernel_buckets;
+    const auto tc = t.to(torch::kCPU).contiguous();
+    std::vector<float> w;
+    for (std::int64_t b = 0; b < batch; ++b)
+      for (double v : xt_kernel_weights(arch, static_cast<int>(tc[b].item<std::int64_t>())))
+        w.push_back(static_cast<float>(v));
+    const auto lam = torch::tensor(w).view({batch, nb}).to(y.device());
+    const auto K = lam.matmul(head->xt_kernel.view({nb, -1})).view({batch, taps, -1});  // [batch, taps, D]
+    auto r = x_t - ab.sqrt().to(torch::kFloat32) * y;
+    if (key_padding.defined()) r = r.masked_fill(key_padding.unsqueeze(-1), 0.0);
+    if (arch.xt_kernel_mix) r = r.matmul(head->xt_kernel_in.t());
+    const auto rp = torch::constant_pad_nd(r, {0, 0, R, R});  // [batch, tokens + 2R, D]
+    auto corr = torch::zeros_like(y);
+    for (int k = 0; k < taps; ++k) corr = corr + rp.slice(1, k, k + tokens) * K.select(1, k).unsqueeze(1);
+    if (arch.xt_kernel_mix) corr = corr.matmul(head->xt_kernel_out.t());
+    y = y + corr;
   }
   return y;
 }

@@ -32,8 +32,11 @@ struct TorchTimeEmbeddingImpl : torch::nn::Module {
 TORCH_MODULE(TorchTimeEmbedding);
 
 struct TorchHeadImpl : torch::nn::Module {
-  TorchHeadImpl(int d, int out);
+  // kernel_rows > 0: Architecture::xt_kernel's tables [buckets, taps, out] as `xt_kernel`, zero.
+  // mix: Architecture::xt_kernel_mix's `xt_kernel_in` and `xt_kernel_out` [out, out], identity.
+  TorchHeadImpl(int d, int out, int buckets = 0, int taps = 0, bool mix = false);
   torch::nn::Linear merge{nullptr}, film{nullptr}, out{nullptr};
+  torch::Tensor xt_kernel, xt_kernel_in, xt_kernel_out;
 };
 TORCH_MODULE(TorchHead);
 

@@ -55,9 +55,13 @@ std::string duration(double s) {
 // preconditioning in words (skip_words) where it differed (the card says so), else "".
 std::string skip_words(const Architecture& a) {
   const std::string gate = a.input_gate > 0 ? ", input gate " + fixed(a.input_gate, 2) : "";
-  if (!(a.skip_sigma > 0)) return "none" + gate;
+  const std::string kernel = a.xt_kernel > 0 ? ", x_t kernel of " + std::to_string(2 * a.xt_kernel + 1) + " frames × " +
+                                                  std::to_string(a.xt_kernel_buckets) + " noise levels" +
+                                                  (a.xt_kernel_mix ? " in a learned basis" : "")
+                                            : "";
+  if (!(a.skip_sigma > 0)) return "none" + gate + kernel;
   return (a.skip_per_dim ? std::string("per dimension") : fixed(a.skip_sigma, 2)) +
-         (a.skip_posterior ? ", posterior" : "") + gate;
+         (a.skip_posterior ? ", posterior" : "") + gate + kernel;
 }
 
 std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json,
@@ -71,19 +75,38 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
   const std::string theirs = with_codebooks ? vq_architecture_json(parse_vq_architecture(meta("waymark_model"), init.string()))
                                             : architecture_json(parse_architecture(meta("waymark_model"), init.string()));
   std::string skip_changed;
-  if (theirs != arch_json && skip_given && !with_codebooks) {
+  // Parameters this run adds to the initial model's: the x_t kernel's tables (zero, the plain
+  // model's output) or its basis (identity, the per-dimension kernel); they keep their start.
+  std::vector<std::string> added;
+  if (theirs != arch_json && !with_codebooks) {
     Architecture a = parse_architecture(meta("waymark_model"), init.string());
     const Architecture mine = parse_architecture(arch_json, "this run");
     const std::string was = skip_words(a);
-    a.skip_sigma = mine.skip_sigma;
-    a.skip_per_dim = mine.skip_per_dim;
-    a.skip_posterior = mine.skip_posterior;
-    a.input_gate = mine.input_gate;
-    if (architecture_json(a) == arch_json) skip_changed = was;
+    if (a.xt_kernel == 0 && mine.xt_kernel > 0) {
+      a.xt_kernel = mine.xt_kernel;
+      a.xt_kernel_buckets = mine.xt_kernel_buckets;
+      added.push_back("head.xt_kernel");
+    }
+    if (!a.xt_kernel_mix && mine.xt_kernel_mix) {
+      a.xt_kernel_mix = true;
+      added.push_back("head.xt_kernel_in");
+      added.push_back("head.xt_kernel_out");
+    }
+    if (skip_given) {
+      a.skip_sigma = mine.skip_sigma;
+      a.skip_per_dim = mine.skip_per_dim;
+      a.skip_posterior = mine.skip_posterior;
+      a.input_gate = mine.input_gate;
+      if (architecture_json(a) == arch_json) skip_changed = was;
+    }
+    if (architecture_json(a) != arch_json) added.clear();
+    if (!added.empty()) skip_changed = was;
   }
   if (theirs != arch_json && skip_changed.empty())
     throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
-                " vs " + arch_json + "); pass the same --d-model/--layers/--heads/--ff (--skip-sigma and --input-gate may differ)");
+                " vs " + arch_json +
+                "); pass the same --d-model/--layers/--heads/--ff (--skip-sigma and --input-gate may differ, and "
+                "--xt-kernel may be added)");
   // The normalization must be this run's: the same statistics within 0.1 % (features rebuilt
   // by a later version of the same code move a few of them in the fourth digit; a different
   // data set or augmentation moves them far more).
@@ -112,7 +135,8 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
     dst.copy_(torch::from_blob(v.data(), dst.sizes(), torch::kFloat32));
     ++used;
   };
-  for (auto& p : m.named_parameters()) copy(p.key(), p.value());
+  for (auto& p : m.named_parameters())
+    if (std::find(added.begin(), added.end(), p.key()) == added.end()) copy(p.key(), p.value());
   if (with_codebooks)
     for (auto& b : m.named_buffers())
       if (b.key() == "codebooks") copy(b.key(), b.value());
@@ -188,6 +212,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.fk_foot_weight = c.fk_foot_loss;
   o.velocity_weight = c.velocity_loss;
   o.ema_decay = c.ema;
+  o.xt_kernel_lr_scale = c.xt_kernel_lr;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
@@ -260,6 +285,14 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       if (gpt_stage) throw Error("--input-gate applies to the diffusion stages, not the GPT");
       a.input_gate = c.input_gate;
     }
+    if (c.xt_kernel_mix && c.xt_kernel == 0) throw Error("--xt-kernel-mix needs --xt-kernel (its frames each side)");
+    if (c.xt_kernel > 0) {
+      if (gpt_stage) throw Error("--xt-kernel applies to the diffusion stages, not the GPT");
+      a.xt_kernel = c.xt_kernel;
+      a.xt_kernel_buckets = c.xt_kernel_buckets;
+      a.xt_kernel_mix = c.xt_kernel_mix;
+      parse_architecture(architecture_json(a), "--xt-kernel");  // its checks (equal widths, no --skip-sigma)
+    }
     TorchStageNetwork net(a, 0.1);
     if (a.skip_per_dim) net->set_skip_sigmas(skip_sigmas(a, all.norm));
     for (const auto& p : net->parameters()) params += p.numel();
@@ -267,7 +300,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       init_skip = warm_start(*net, c.init, architecture_json(a), gpt_stage ? Normalization{} : all.norm, false,
                              c.skip_sigma > 0 || c.input_gate > 0);
       if (!init_skip.empty() && line)
-        line("train " + c.stage + ": warm start from " + c.init.string() + " with skip preconditioning " + init_skip +
+        line("train " + c.stage + ": warm start from " + c.init.string() + " with output preconditioning " + init_skip +
              " -> " + skip_words(a) + " (training adapts the network)");
     }
     if (gpt_stage) {

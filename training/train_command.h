@@ -33,6 +33,10 @@ struct TrainCommand {
   bool skip_per_dim = false;  // with skip_sigma: each dimension's own data std (diffusion/model.h)
   bool skip_posterior = false;  // with skip_sigma: the Gaussian posterior form (diffusion/model.h)
   double input_gate = 0;        // x_t scaled by the Wiener gain of this std (diffusion/model.h); 0 off
+  int xt_kernel = 0;            // the x_t kernel's frames each side (diffusion/model.h); 0 off
+  int xt_kernel_buckets = 8;    // its noise-level tables
+  bool xt_kernel_mix = false;   // filtered in a learned basis (diffusion/model.h)
+  double xt_kernel_lr = 100;    // its learning rate as a multiple of --lr (trainer.h)
   double foot_loss = 0;                              // infilling: planted-foot term weight (trainer.h); 0 off
   double bone_loss = 0;                              // infilling: bone-length term weight (trainer.h); 0 off
   double fk_loss = 0;                                // infilling: rotation–position term weight (trainer.h); 0 off

@@ -108,6 +108,25 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
                    "at pure noise; 0.33 suits SAMP; 0 = off)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10.0));
+  train
+      ->add_option("--xt-kernel", tc->xt_kernel,
+                   "Diffusion stages of frames: a learned filter of x_t over this many frames each side added to "
+                   "the output (x̂₀ = F + K_t * (x_t − √ᾱ F)); zero at the start, so --init may be a plain model; "
+                   "0 = off")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 32));
+  train->add_option("--xt-kernel-buckets", tc->xt_kernel_buckets, "With --xt-kernel: noise levels it has tables for")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 64));
+  train->add_flag("--xt-kernel-mix", tc->xt_kernel_mix,
+                  "With --xt-kernel: filter the residual in a learned basis (starting as the identity) instead of "
+                  "dimension by dimension; --init may be a model with the per-dimension kernel");
+  train
+      ->add_option("--xt-kernel-lr", tc->xt_kernel_lr,
+                   "With --xt-kernel: its learning rate as a multiple of --lr (its tables start at zero and "
+                   "reach ~1 at low noise)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10000.0));
   train->add_flag("--skip-posterior", tc->skip_posterior,
                   "With --skip-sigma: the Gaussian posterior form — the network gives the mean given the "
                   "conditions, --skip-sigma the spread around it (e.g. 0.07); a warm start from a plain model "

@@ -134,8 +134,10 @@ struct Loop {
       if (opt.time_limit_s > 0) u = std::max(u, std::min(1.0, elapsed() / opt.time_limit_s));
       lr *= opt.lr_final_ratio + (1 - opt.lr_final_ratio) * 0.5 * (1 + std::cos(3.14159265358979323846 * u));
     }
-    for (auto& g : optimizer.param_groups()) g.options().set_lr(lr);
+    for (std::size_t i = 0; i < optimizer.param_groups().size(); ++i)
+      optimizer.param_groups()[i].options().set_lr(lr * (i < group_scale.size() ? group_scale[i] : 1.0));
   }
+  std::vector<double> group_scale;  // each parameter group's learning rate as a multiple of opt.lr
 
   void after_step(int step, double loss) {
     if (!ema.empty()) {
@@ -511,8 +513,16 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
   if (!train.x.defined() || train.x.dim() != 3 || train.x.size(2) != net->arch.input_dim)
     throw Error("train: data must be [samples, tokens, " + std::to_string(net->arch.input_dim) + "]");
   const auto alpha_bar = alpha_bar_table(net->arch.train_steps, train.x.device());
-  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(opt.lr));
+  // The x_t kernel's tables (zero at the start) in their own group, at their own rate.
+  std::vector<torch::Tensor> rest, kernel;
+  for (const auto& p : net->named_parameters())
+    (p.key().rfind("head.xt_kernel", 0) == 0 ? kernel : rest).push_back(p.value());
+  std::vector<torch::optim::OptimizerParamGroup> groups{torch::optim::OptimizerParamGroup(rest)};
+  if (!kernel.empty())
+    groups.emplace_back(kernel, std::make_unique<torch::optim::AdamOptions>(opt.lr * opt.xt_kernel_lr_scale));
+  torch::optim::Adam adam(groups, torch::optim::AdamOptions(opt.lr));
   Loop loop(opt, *net, adam);
+  loop.group_scale = {1.0, opt.xt_kernel_lr_scale};
   net->train();
   for (int step = loop.start; loop.more(step); ++step) {
     const StageData b = train.select(batch_index(train.size(), opt.batch));

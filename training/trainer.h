@@ -58,6 +58,9 @@ struct TrainOptions {
   // weights of most diffusion models' samples; the average lags the live weights by about
   // 1 / (1 − d) steps. 0: the last step's weights.
   double ema_decay = 0;
+  // Diffusion stages with Architecture::xt_kernel: the learning rate of its tables as a multiple
+  // of lr (its own Adam parameter group; the schedule scales both alike).
+  double xt_kernel_lr_scale = 1;
   std::uint64_t seed = 0;
   int progress_every = 50;
   std::function<void(int step, int steps, double loss, double steps_per_s)> progress;

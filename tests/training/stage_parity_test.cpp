@@ -298,6 +298,120 @@ TEST(StageParity, InputGateLetsXtInAtLowNoiseAndKeepsItOutAtPureNoise) {
   EXPECT_EQ(architecture_json(plain).find("input_gate"), std::string::npos);
 }
 
+TEST(StageParity, XtKernelAddsAFilteredResidualOfXtAroundThePlainOutputInBothEngines) {
+  torch::manual_seed(15);
+  Case c = make_case("infilling");
+  c.arch.skip_sigma = 0;
+  Architecture plain = c.arch;
+  c.arch.xt_kernel = 2;
+  c.arch.xt_kernel_buckets = 4;
+  // The tables' weights by step: one table at its own step, two neighbours between, summing to 1.
+  const double c1 = (c.arch.train_steps - 1) / 9.0;  // (T − 1)·(1/3)²
+  EXPECT_EQ(xt_kernel_weights(c.arch, 0), (std::vector<double>{1, 0, 0, 0}));
+  EXPECT_EQ(xt_kernel_weights(c.arch, c.arch.train_steps - 1), (std::vector<double>{0, 0, 0, 1}));
+  const std::vector<double> mid = xt_kernel_weights(c.arch, static_cast<int>(c1 / 2));
+  EXPECT_NEAR(mid[0] + mid[1], 1.0, 1e-12);
+  EXPECT_NEAR(mid[0], 1 - static_cast<int>(c1 / 2) / c1, 1e-12);
+  EXPECT_EQ(mid[2] + mid[3], 0.0);
+  const int D = c.arch.input_dim, T = c.tokens, R = 2;
+  TorchStageNetwork net(c.arch, 0.1);
+  net->eval();
+  // Zero tables (as trained from a plain model): the plain network's output, exactly.
+  const auto x = torch::randn({c.batch, T, D}), sc = 0.3 * torch::randn({c.batch, T, D});
+  const std::vector<int> ts = {999, 200, 3};
+  const auto t = torch::tensor({999, 200, 3}, torch::kInt64);
+  TorchStageNetwork pn(plain, 0.1);
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : pn->named_parameters()) p.value().copy_(net->named_parameters()[p.key()]);
+  }
+  pn->eval();
+  torch::Tensor f, zero, ref;
+  {
+    torch::NoGradGuard ng;
+    f = pn->forward(x, sc, t, {}, c.tc);
+    zero = net->forward(x, sc, t, {}, c.tc);
+    net->head->xt_kernel.copy_(0.3 * torch::randn_like(net->head->xt_kernel));
+    ref = net->forward(x, sc, t, {}, c.tc);
+  }
+  EXPECT_EQ((zero - f).abs().max().item<float>(), 0.0f);
+  const StageNetwork engine = StageNetwork::from_file(export_model_file(net), "kernel");
+  EXPECT_EQ(engine.architecture().xt_kernel, 2);
+  const EncodedConditions enc = engine.encode(c.ec, c.batch, T);
+  const RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), ts, c.batch, T, nullptr, &enc);
+  EXPECT_LT((out - to_matrix(ref)).cwiseAbs().maxCoeff(), 3e-4f);
+  // Each output row is F plus Σ_k K_t[k] ⊙ (x_t − √ᾱF) of the frame k − R away (none beyond the window).
+  const NoiseSchedule sch = NoiseSchedule::cosine(c.arch.train_steps);
+  const RowMatrix xm = to_matrix(x), fm = to_matrix(f), tables = to_matrix(net->head->xt_kernel.detach());
+  double worst = 0, moved = 0;
+  for (int b = 0; b < c.batch; ++b) {
+    const double ab = sch.alpha_bar[static_cast<std::size_t>(ts[static_cast<std::size_t>(b)])];
+    const std::vector<double> w = xt_kernel_weights(c.arch, ts[static_cast<std::size_t>(b)]);
+    for (int i = 0; i < T; ++i) {
+      Eigen::RowVectorXd want = fm.row(b * T + i).cast<double>();
+      for (int k = 0; k < 2 * R + 1; ++k) {
+        const int m = i + k - R;
+        if (m < 0 || m >= T) continue;
+        for (int q = 0; q < 4; ++q)
+          want += w[static_cast<std::size_t>(q)] *
+                  (tables.row(q * (2 * R + 1) + k).cast<double>().array() *
+                   (xm.row(b * T + m).cast<double>() - std::sqrt(ab) * fm.row(b * T + m).cast<double>()).array())
+                      .matrix();
+      }
+      worst = std::max(worst, (out.row(b * T + i).cast<double>() - want).cwiseAbs().maxCoeff());
+      moved = std::max(moved, (out.row(b * T + i) - fm.row(b * T + i)).cwiseAbs().maxCoeff() * 1.0);
+    }
+  }
+  EXPECT_LT(worst, 3e-4);
+  EXPECT_GT(moved, 0.1);
+  // Padded frames give nothing to their neighbours: the same in both engines.
+  auto pad = torch::zeros({c.batch, T}, torch::kBool);
+  pad.index_put_({1, torch::indexing::Slice(T - 10, T)}, true);
+  std::vector<std::uint8_t> epad(static_cast<std::size_t>(c.batch * T), 0);
+  for (int i = T - 10; i < T; ++i) epad[static_cast<std::size_t>(T + i)] = 1;
+  torch::Tensor refp;
+  {
+    torch::NoGradGuard ng;
+    refp = net->forward(x, sc, t, pad, c.tc);
+  }
+  const RowMatrix outp = engine.forward(to_matrix(x), to_matrix(sc), ts, c.batch, T, &epad, &enc);
+  EXPECT_LT(worst_unpadded(outp, to_matrix(refp), epad), 3e-4);
+  // In a learned basis: z = r·Aᵀ filtered, then ·Bᵀ — the same in both engines; with A = B = I
+  // the per-dimension kernel above.
+  Architecture mixed = c.arch;
+  mixed.xt_kernel_mix = true;
+  TorchStageNetwork mn(mixed, 0.1);
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : net->named_parameters()) mn->named_parameters()[p.key()].copy_(p.value());
+  }
+  mn->eval();
+  torch::Tensor ident, mref;
+  {
+    torch::NoGradGuard ng;
+    ident = mn->forward(x, sc, t, {}, c.tc);
+    mn->head->xt_kernel_in.add_(0.2 * torch::randn_like(mn->head->xt_kernel_in));
+    mn->head->xt_kernel_out.add_(0.2 * torch::randn_like(mn->head->xt_kernel_out));
+    mref = mn->forward(x, sc, t, {}, c.tc);
+  }
+  EXPECT_LT((ident - ref).abs().max().item<float>(), 1e-5f);
+  EXPECT_GT((mref - ref).abs().max().item<float>(), 0.05f);
+  const StageNetwork mengine = StageNetwork::from_file(export_model_file(mn), "mixed");
+  EXPECT_TRUE(mengine.architecture().xt_kernel_mix);
+  const RowMatrix mout = mengine.forward(to_matrix(x), to_matrix(sc), ts, c.batch, T, nullptr, &enc);
+  EXPECT_LT((mout - to_matrix(mref)).cwiseAbs().maxCoeff(), 3e-4f);
+  // The field is written only when set; the engine refuses it with other widths or a skip.
+  EXPECT_EQ(architecture_json(plain).find("xt_kernel"), std::string::npos);
+  EXPECT_NE(architecture_json(c.arch).find("\"xt_kernel\":2"), std::string::npos);
+  Architecture bad = c.arch;
+  bad.skip_sigma = 0.05;
+  EXPECT_THROW(parse_architecture(architecture_json(bad), "bad"), Error);
+  bad = c.arch;
+  bad.output_dim = D + 1;
+  EXPECT_THROW(parse_architecture(architecture_json(bad), "bad"), Error);
+  EXPECT_THROW(parse_architecture("{\"xt_kernel_mix\":true," + architecture_json(plain).substr(1), "bad"), Error);
+}
+
 TEST(StageParity, CausalGptOutputsIgnoreLaterCodesAndSamplingFollowsTheLogits) {
   torch::manual_seed(5);
   Case c = make_case("goal_pose_gpt");

@@ -175,6 +175,41 @@ TEST(Trainer, PlainNetworkLearnsToReadXtWhereTheConditionLeavesTheDataOpen) {
   EXPECT_LT(by_t[0], 0.5 * by_t.back());
 }
 
+TEST(Trainer, XtKernelReadsXtWhereTheTransformerCannot) {
+  // As above, half of each sample only x_t can tell; the transformer's x_t input is cut off
+  // (its input layer zero and frozen), so only the kernel's path reads x_t: with it the error at
+  // t = 0 falls far below the one at pure noise, without it the sweep stays flat.
+  auto by_t_of = [](int kernel) {
+    torch::manual_seed(3);
+    StageData d = synthetic(false);
+    const auto sign = torch::randint(2, {96, 1, 1}).to(torch::kFloat32) * 2 - 1;
+    d.x = d.x * torch::cat({torch::ones({96, 1, 2}), sign.expand({96, 1, 2})}, 2).expand({96, 6, 4});
+    Architecture a = small_arch(false);
+    a.xt_kernel = kernel;
+    a.xt_kernel_buckets = 4;
+    TorchStageNetwork net(a, 0.0);
+    {
+      torch::NoGradGuard ng;
+      net->input->weight.zero_();
+      net->input->bias.zero_();
+    }
+    net->input->weight.set_requires_grad(false);
+    net->input->bias.set_requires_grad(false);
+    TrainOptions o;
+    o.steps = 250;
+    o.batch = 32;
+    o.lr = 2e-3;
+    o.xt_kernel_lr_scale = 10;
+    train_diffusion_stage(net, d, nullptr, o);
+    return validation_loss_by_t(net, d, noise_sweep_steps(1000), 9);
+  };
+  const std::vector<double> with = by_t_of(1), without = by_t_of(0);
+  std::printf("  x̂₀ L1 by t with the kernel: %.4f .. %.4f; without: %.4f .. %.4f\n", with.front(), with.back(),
+              without.front(), without.back());
+  EXPECT_LT(with.front(), 0.5 * with.back());
+  EXPECT_GT(without.front(), 0.9 * without.back());
+}
+
 TEST(Trainer, FrameDropoutMakesTheNetworkTakeFromXtWhatThePerTokenConditionsWouldTell) {
   // Each token is set by its own per-token condition. Trained with them, the network predicts
   // from them even at pure noise; trained with every sample's per-token conditions dropped, it
@@ -701,7 +736,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run(warm + " --d-model 16 --skip-sigma 0.3 -o " + (dir / "s/trajectory.safetensors").string(), &out), 0)
       << out;
-  EXPECT_NE(out.find("with skip preconditioning none -> 0.30"), std::string::npos) << out;
+  EXPECT_NE(out.find("with output preconditioning none -> 0.30"), std::string::npos) << out;
   {
     const SafetensorsFile a = read_safetensors(dir / "m/trajectory.safetensors");
     const SafetensorsFile b = read_safetensors(dir / "s/trajectory.safetensors");
@@ -722,7 +757,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
                 &out),
             0)
       << out;
-  EXPECT_NE(out.find("with skip preconditioning none -> 0.05, posterior"), std::string::npos) << out;
+  EXPECT_NE(out.find("with output preconditioning none -> 0.05, posterior"), std::string::npos) << out;
   {
     const Architecture pa = StageNetwork::load(dir / "p/trajectory.safetensors").architecture();
     EXPECT_TRUE(pa.skip_posterior);
@@ -733,9 +768,42 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
   out.clear();
   ASSERT_EQ(run(warm + " --d-model 16 --input-gate 0.33 -o " + (dir / "g/trajectory.safetensors").string(), &out), 0)
       << out;
-  EXPECT_NE(out.find("with skip preconditioning none -> none, input gate 0.33"), std::string::npos) << out;
+  EXPECT_NE(out.find("with output preconditioning none -> none, input gate 0.33"), std::string::npos) << out;
   EXPECT_NEAR(StageNetwork::load(dir / "g/trajectory.safetensors").architecture().input_gate, 0.33, 1e-9);
   EXPECT_NE(test::read_text(dir / "g/trajectory.md").find("changed to none, input gate 0.33"), std::string::npos);
+  // The x_t kernel may be added on a warm start: every initial tensor kept, its tables start at
+  // zero (the plain model's output); going back to a plain network from it is refused.
+  out.clear();
+  ASSERT_EQ(run(warm + " --d-model 16 --xt-kernel 2 --xt-kernel-buckets 3 -o " +
+                    (dir / "k/trajectory.safetensors").string(),
+                &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("with output preconditioning none -> none, x_t kernel of 5 frames × 3 noise levels"),
+            std::string::npos)
+      << out;
+  {
+    const SafetensorsFile a = read_safetensors(dir / "m/trajectory.safetensors");
+    const SafetensorsFile b = read_safetensors(dir / "k/trajectory.safetensors");
+    EXPECT_EQ(b.tensors.size(), a.tensors.size() + 1);
+    for (const auto& [name, t] : a.tensors) {
+      const std::vector<float> x = t.to_float(), y = b.at(name, "kernel").to_float();
+      ASSERT_EQ(x.size(), y.size()) << name;
+      for (std::size_t i = 0; i < x.size(); ++i) ASSERT_NEAR(x[i], y[i], 1e-6) << name;
+    }
+    const std::vector<float> k = b.at("head.xt_kernel", "kernel").to_float();
+    const Architecture ka = StageNetwork::load(dir / "k/trajectory.safetensors").architecture();
+    EXPECT_EQ(ka.xt_kernel, 2);
+    EXPECT_EQ(k.size(), static_cast<std::size_t>(3 * 5 * ka.output_dim));
+    for (float v : k) EXPECT_LT(std::abs(v), 1e-6f);
+  }
+  out.clear();
+  EXPECT_EQ(run("--threads 1 train --stage trajectory --data " + (dir / "feat").string() +
+                    " --steps 1 --batch 4 --layers 1 --heads 2 --d-model 16 --init " +
+                    (dir / "k/trajectory.safetensors").string() + " -o " + (dir / "k2/trajectory.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("another architecture"), std::string::npos) << out;
   out.clear();
   EXPECT_NE(run(warm + " --d-model 16 --skip-posterior -o " + (dir / "p2/trajectory.safetensors").string(), &out), 0);
   EXPECT_NE(out.find("--skip-posterior needs --skip-sigma"), std::string::npos) << out;
