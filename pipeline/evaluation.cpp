@@ -141,6 +141,17 @@ MotionSetMetrics metrics_of(const SetData& s) {
   return m;
 }
 
+// Σ of the columns' unbiased variances: the trace of their covariance, without forming it.
+double total_variance(const Eigen::MatrixXd& rows, const std::vector<Eigen::Index>& cols) {
+  if (rows.rows() < 2) return 0;
+  double s = 0;
+  for (Eigen::Index c : cols) {
+    const auto col = rows.col(c).array();
+    s += (col - col.mean()).square().sum() / static_cast<double>(rows.rows() - 1);
+  }
+  return s;
+}
+
 // The feature columns of each FdPart (motion/representation.cpp, fd_feature).
 std::vector<std::pair<std::string, std::vector<Eigen::Index>>> fd_part_columns() {
   std::vector<std::pair<std::string, std::vector<Eigen::Index>>> parts = {
@@ -211,6 +222,8 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
       rep.fd_parts[p].name = parts[p].first;
       rep.fd_parts[p].dims = static_cast<int>(parts[p].second.size());
       const std::vector<Eigen::Index> cols = parts[p].second;
+      rep.fd_parts[p].generated_variance = total_variance(gen.fd_rows, cols);
+      rep.fd_parts[p].reference_variance = total_variance(ref.fd_rows, cols);
       if (!same)  // a set against itself: 0, as the whole
         fds.push_back([&, p, cols] {
           const Gaussian fit = fit_gaussian(columns_of(gen.fd_rows, cols)), r = fit_gaussian(columns_of(ref.fd_rows, cols));

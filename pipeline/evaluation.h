@@ -32,6 +32,9 @@ struct FdPart {
   double generated = 0;        // against the reference, as MotionSetMetrics::fd
   double generated_mean = 0;   // of it, the means' term (as MotionSetMetrics::fd_mean)
   double reference_halves = 0;  // the floor: even against odd takes of the reference
+  // Total variance (trace of the covariance) of the block in each set: a generated set whose
+  // motion is the average of what people do (too little variation) shows a smaller one.
+  double generated_variance = 0, reference_variance = 0;
 };
 
 struct EvalReport {

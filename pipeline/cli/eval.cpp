@@ -59,7 +59,9 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
                                     {"dims", p.dims},
                                     {"generated", round_to(p.generated, 4)},
                                     {"generated_mean", round_to(p.generated_mean, 4)},
-                                    {"reference_halves", round_to(p.reference_halves, 4)}});
+                                    {"reference_halves", round_to(p.reference_halves, 4)},
+                                    {"generated_variance", round_to(p.generated_variance, 4)},
+                                    {"reference_variance", round_to(p.reference_variance, 4)}});
                  return parts;
                }()}};
     out << j.dump() << "\n";
@@ -100,11 +102,13 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
   out << "  FD between the even and odd takes of the reference: " << std::setprecision(3) << r.fd_reference_halves
       << "\n";
   if (!r.fd_parts.empty()) {
-    out << "  FD by part of the features (each block alone; generated, of it the means' term, and the even/odd floor):\n";
+    out << "  FD by part of the features (each block alone; generated, of it the means' term, the even/odd floor; "
+           "total variance generated / reference):\n";
     for (const FdPart& p : r.fd_parts)
       out << "    " << std::left << std::setw(12) << p.name << std::right << std::setw(6) << p.dims << " dims"
           << std::setw(10) << std::setprecision(2) << p.generated << std::setw(10) << p.generated_mean << std::setw(10)
-          << p.reference_halves << "\n";
+          << p.reference_halves << std::setw(10) << std::setprecision(4) << p.generated_variance << " / "
+          << p.reference_variance << "\n";
   }
   return 0;
 }

@@ -356,6 +356,9 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
     dims += p["dims"].get<int>();
     EXPECT_EQ(p["generated"].get<double>(), 0.0) << p["part"];
     EXPECT_GT(p["reference_halves"].get<double>(), 0.0) << p["part"];
+    // Each block's total variance, the same set on both sides: the same positive figure.
+    EXPECT_GT(p["reference_variance"].get<double>(), 0.0) << p["part"];
+    EXPECT_EQ(p["generated_variance"], p["reference_variance"]) << p["part"];
   }
   EXPECT_EQ(dims, kFdDim);
   EXPECT_EQ(j["fd_parts"][2]["part"], "legs");
