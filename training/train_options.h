@@ -110,7 +110,7 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->check(CLI::Range(0.0, 10.0));
   train
       ->add_option("--xt-kernel", tc->xt_kernel,
-                   "Diffusion stages of frames: a learned filter of x_t over this many frames each side added to "
+                   "Diffusion stages: a learned filter of x_t over this many tokens each side added to "
                    "the output (x̂₀ = F + K_t * (x_t − √ᾱ F)); zero at the start, so --init may be a plain model; "
                    "0 = off")
       ->capture_default_str()
