@@ -47,12 +47,14 @@ std::string duration(double s) {
 
 // Warm start: copies the parameters of a model file written by `waymark train` for the same
 // stage and size into `m`, after checking that its architecture and feature normalization are
-// this run's (a different normalization would silently mean different inputs). The one
-// difference allowed is the skip preconditioning and input gate when this run asks for its own
-// (`skip_given`: --skip-sigma or --input-gate): the parameters are the same, only what the
-// output (or the x_t input) means changes — where a plain x₀ predictor may have learnt to ignore
-// x_t (docs/design-notes.md) — and training adapts the network. Returns the initial model's
-// preconditioning in words (skip_words) where it differed (the card says so), else "".
+// this run's (a different normalization would silently mean different inputs). The differences
+// allowed: the skip preconditioning and input gate when this run asks for its own (`skip_given`:
+// --skip-sigma or --input-gate): the parameters are the same, only what the output (or the x_t
+// input) means changes — where a plain x₀ predictor may have learnt to ignore x_t
+// (docs/design-notes.md) — and training adapts the network; and an x_t kernel (or its basis)
+// this run adds, whose new parameters keep their start (zero tables, identity basis). Returns the initial model's
+// preconditioning (skip, gate, x_t kernel) in words (skip_words) where it differed (the card says
+// so), else "".
 std::string skip_words(const Architecture& a) {
   const std::string gate = a.input_gate > 0 ? ", input gate " + fixed(a.input_gate, 2) : "";
   const std::string kernel = a.xt_kernel > 0 ? ", x_t kernel of " + std::to_string(2 * a.xt_kernel + 1) + " frames × " +
@@ -395,7 +397,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +
                                 (init_steps.empty() ? std::string() : ", " + init_steps + " steps before") +
                                 (init_skip.empty() ? std::string()
-                                                   : ", its skip preconditioning " + init_skip + " changed to " +
+                                                   : ", its output preconditioning " + init_skip + " changed to " +
                                                          skip_words(parse_architecture(arch_text, "this run"))) +
                                 ") |\n")
        << "| time | " << duration(secs) << " (" << fixed(r.losses.size() / std::max(r.seconds, 1e-9), 2)

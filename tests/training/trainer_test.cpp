@@ -747,7 +747,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
     }
     EXPECT_NEAR(StageNetwork::load(dir / "s/trajectory.safetensors").architecture().skip_sigma, 0.3, 1e-9);
     const std::string scard = test::read_text(dir / "s/trajectory.md");
-    EXPECT_NE(scard.find("its skip preconditioning none changed to 0.30"), std::string::npos) << scard;
+    EXPECT_NE(scard.find("its output preconditioning none changed to 0.30"), std::string::npos) << scard;
   }
   // The posterior form (a warm start keeps its output at high noise, diffusion/model.h) is
   // named on the console and the card, and needs --skip-sigma.
@@ -763,7 +763,7 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
     EXPECT_TRUE(pa.skip_posterior);
     EXPECT_NEAR(pa.skip_sigma, 0.05, 1e-9);
     const std::string pcard = test::read_text(dir / "p/trajectory.md");
-    EXPECT_NE(pcard.find("its skip preconditioning none changed to 0.05, posterior"), std::string::npos) << pcard;
+    EXPECT_NE(pcard.find("its output preconditioning none changed to 0.05, posterior"), std::string::npos) << pcard;
   }
   out.clear();
   ASSERT_EQ(run(warm + " --d-model 16 --input-gate 0.33 -o " + (dir / "g/trajectory.safetensors").string(), &out), 0)
