@@ -24,9 +24,13 @@
 // take's own poses noised to t = 0 … 999 — a network that reads x_t errs less at low t
 // (docs/design-notes.md: the first milestone-point model erred as much at t = 0 as at 200).
 //   build/bench/infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--spacing P]
-//                           [--seed N] [--contacts real|on]
+//                           [--seed N] [--contacts real|on|off|self|stride-real|stride-self]
 // --contacts on sets both ankle labels of every frame to 1, as the shipped trajectory stage
-// predicts them (docs/benchmark/history.md, 2026-12-21, thirteenth session). --spacing P
+// predicts them (docs/benchmark/history.md, 2026-12-21, thirteenth session); off sets them to
+// 0; self samples once with them on and then again with each ankle labelled from that first
+// draw's foot (low and slow, ContactThresholds); stride-self does the same with labels from
+// the first draw's stride (motion/foot_contact.h, stride_ankle_labels: what `generate
+// --ankle-labels stride` does), stride-real with labels from the take's own stride. --spacing P
 // spaces the DDIM timesteps as ddim_timesteps does (2: more of them at low noise, where a
 // network that reads x_t would decide the fine detail); the shipped network, which reads
 // nothing from x_t, gives the same figures at 1 and 2 (1.190 and 1.187 cm/frame, 2026-12-23).
@@ -44,6 +48,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/safetensors.h"
+#include "motion/foot_contact.h"
 #include "motion/metrics.h"
 #include "motion/rotation.h"
 #include "motion/stage_layout.h"
@@ -56,7 +61,7 @@ namespace {
 
 int usage() {
   std::cerr << "usage: infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--spacing P] [--seed N]\n"
-               "                   [--contacts real|on]\n";
+               "                   [--contacts real|on|off|self|stride-real|stride-self]\n";
   return 2;
 }
 
@@ -81,12 +86,14 @@ std::vector<GlobalPose> placed(const float* pose, const float* root, std::size_t
   return out;
 }
 
+
+
 int run(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc), paths;
   int steps = 10;
   double spacing = 1.0;
   std::uint64_t seed = 1;
-  bool contacts_on = false;
+  std::string contacts_mode = "real";
   for (std::size_t i = 0; i < args.size(); ++i) {
     if ((args[i] == "--steps" || args[i] == "--seed" || args[i] == "--contacts" || args[i] == "--spacing") &&
         i + 1 < args.size()) {
@@ -95,8 +102,8 @@ int run(int argc, char** argv) {
       if (k == "--spacing") spacing = std::atof(v.c_str());
       if (k == "--seed") seed = std::strtoull(v.c_str(), nullptr, 10);
       if (k == "--contacts") {
-        if (v != "real" && v != "on") return usage();
-        contacts_on = v == "on";
+        if (v != "real" && v != "on" && v != "off" && v != "self" && v != "stride-real" && v != "stride-self") return usage();
+        contacts_mode = v;
       }
     } else if (!args[i].empty() && args[i][0] == '-') {
       return usage();
@@ -174,7 +181,8 @@ int run(int argc, char** argv) {
       for (int i = 0; i < kInfillWindow; ++i) {
         const std::size_t u = s + static_cast<std::size_t>(i);
         Vec st = Eigen::Map<const Eigen::VectorXf>(&state[u * kStateDim], kStateDim).cast<double>();
-        if (contacts_on) st[kStateContacts + 3] = st[kStateContacts + 4] = 1.0;
+        if (contacts_mode == "on" || contacts_mode == "self") st[kStateContacts + 3] = st[kStateContacts + 4] = 1.0;
+        if (contacts_mode == "off") st[kStateContacts + 3] = st[kStateContacts + 4] = 0.0;
         frame.push_back(concat(st, Eigen::Map<const Eigen::VectorXf>(&env[u * kEnvDim], kEnvDim).cast<double>()));
       }
       fixed.row(w * kInfillWindow + kInfillContext) = pose_first.back().cast<float>().transpose();
@@ -185,6 +193,66 @@ int run(int argc, char** argv) {
     Conditions c;
     c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
     c.frame = rows_of(frame, kFrameCondDim);
+    if (contacts_mode == "stride-real" || contacts_mode == "stride-self") {
+      RowMatrix x1;
+      if (contacts_mode == "stride-self") {
+        for (std::size_t r = 0; r < frame.size(); ++r) frame[r][kStateContacts + 3] = frame[r][kStateContacts + 4] = 1.0;
+        c.frame = rows_of(frame, kFrameCondDim);
+        x1 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps, spacing);
+      }
+      for (int w = 0; w < W; ++w) {
+        const auto s0 = static_cast<std::size_t>(starts[mine[static_cast<std::size_t>(w)]]);
+        std::vector<float> xs(static_cast<std::size_t>(kInfillWindow) * kPoseDim);
+        for (int i = 0; i < kInfillWindow; ++i)
+          for (int d = 0; d < kPoseDim; ++d)
+            xs[static_cast<std::size_t>(i) * kPoseDim + static_cast<std::size_t>(d)] =
+                contacts_mode == "stride-self" ? x1(w * kInfillWindow + i, d)
+                                               : pose[(s0 + static_cast<std::size_t>(i)) * kPoseDim + static_cast<std::size_t>(d)];
+        std::vector<Vec> rows;
+        std::vector<Root> roots;
+        for (int i = 0; i < kInfillWindow; ++i) {
+          const auto iu = static_cast<std::size_t>(i);
+          rows.push_back(Eigen::Map<const Eigen::VectorXf>(&xs[iu * kPoseDim], kPoseDim).cast<double>());
+          const float* r = &root[(s0 + iu) * 4];
+          Root q;
+          q.position = {r[0], r[1]};
+          q.facing = Eigen::Vector2d(r[2], r[3]).normalized();
+          roots.push_back(q);
+        }
+        const auto lab = stride_ankle_labels(rows, roots, kFps);
+        for (int i = 0; i < kInfillWindow; ++i)
+          for (int side = 0; side < 2; ++side)
+            frame[static_cast<std::size_t>(w * kInfillWindow + i)][kStateContacts + 3 + side] =
+                lab[static_cast<std::size_t>(i)][static_cast<std::size_t>(side)];
+      }
+      c.frame = rows_of(frame, kFrameCondDim);
+    }
+    if (contacts_mode == "self") {
+      // A first pass with both ankles on (as the trajectory stage hands them), then each
+      // ankle's label from that pass's own foot: low (≤ 0.14 m) and slow (≤ 0.25 m/s),
+      // the thresholds of the data's labels (ContactThresholds), over the floor.
+      const RowMatrix x1 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps, spacing);
+      const ContactThresholds th;
+      for (int w = 0; w < W; ++w) {
+        const auto s0 = static_cast<std::size_t>(starts[mine[static_cast<std::size_t>(w)]]);
+        std::vector<float> xs(static_cast<std::size_t>(kInfillWindow) * kPoseDim);
+        for (int i = 0; i < kInfillWindow; ++i)
+          for (int d = 0; d < kPoseDim; ++d)
+            xs[static_cast<std::size_t>(i) * kPoseDim + static_cast<std::size_t>(d)] = x1(w * kInfillWindow + i, d);
+        const std::vector<GlobalPose> g = placed(xs.data(), &root[s0 * 4], kInfillWindow);
+        for (int i = 0; i < kInfillWindow; ++i) {
+          const auto iu = static_cast<std::size_t>(i);
+          const std::size_t lo = iu == 0 ? 0 : iu - 1, hi = std::min<std::size_t>(iu + 1, kInfillWindow - 1);
+          for (int side = 0; side < 2; ++side) {
+            const auto j = static_cast<std::size_t>(side == 0 ? kLeftAnkle : kRightAnkle);
+            const double speed = (g[hi].position[j] - g[lo].position[j]).norm() * kFps / static_cast<double>(hi - lo);
+            const bool on = g[iu].position[j].y() <= th.distance[3] && speed <= th.speed[3];
+            frame[static_cast<std::size_t>(w * kInfillWindow + i)][kStateContacts + 3 + side] = on ? 1.0 : 0.0;
+          }
+        }
+      }
+      c.frame = rows_of(frame, kFrameCondDim);
+    }
     const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps, spacing);
     const RowMatrix x2 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o2, steps, spacing);
     {

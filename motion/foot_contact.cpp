@@ -97,6 +97,43 @@ double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee
   return (ph + qh * (ankle_bent - ph) - target).norm();
 }
 
+std::vector<std::array<double, 2>> stride_ankle_labels(const std::vector<Vec>& poses, const std::vector<Root>& roots,
+                                                       double fps, const StrideLabelOptions& options) {
+  const std::size_t n = std::min(poses.size(), roots.size());
+  std::vector<std::array<double, 2>> out(n, {1.0, 1.0});
+  if (n < 3) return out;
+  const int lz = pose_offset(kLeftAnkle, kPosePosition + 2), rz = pose_offset(kRightAnkle, kPosePosition + 2);
+  std::vector<double> lead(n), smooth(n);
+  for (std::size_t t = 0; t < n; ++t) lead[t] = poses[t][lz] - poses[t][rz];  // root frame: z is the facing
+  for (std::size_t t = 0; t < n; ++t) {
+    const std::size_t lo = t < 2 ? 0 : t - 2, hi = std::min(t + 2, n - 1);
+    double sum = 0;
+    for (std::size_t q = lo; q <= hi; ++q) sum += lead[q];
+    smooth[t] = sum / static_cast<double>(hi - lo + 1);
+  }
+  // Strikes: (frame, side standing from there: 0 left, 1 right).
+  std::vector<std::pair<std::size_t, int>> strikes;
+  for (std::size_t t = 1; t + 1 < n; ++t) {
+    if (smooth[t] >= smooth[t - 1] && smooth[t] > smooth[t + 1] && smooth[t] > options.min_lead) strikes.emplace_back(t, 0);
+    if (smooth[t] <= smooth[t - 1] && smooth[t] < smooth[t + 1] && smooth[t] < -options.min_lead) strikes.emplace_back(t, 1);
+  }
+  for (std::size_t k = 0; k < strikes.size(); ++k) {
+    const std::size_t a = strikes[k].first, b = k + 1 < strikes.size() ? strikes[k + 1].first : n;
+    const auto overlap =
+        k > 0 ? static_cast<std::size_t>(options.overlap * static_cast<double>(a - strikes[k - 1].first)) : 0;
+    const auto swing = static_cast<std::size_t>(1 - strikes[k].second);
+    for (std::size_t t = std::min(a + overlap, b); t < b; ++t) out[t][swing] = 0.0;
+  }
+  if (!strikes.empty())
+    for (std::size_t t = 0; t < strikes[0].first; ++t) out[t][static_cast<std::size_t>(strikes[0].second)] = 0.0;
+  for (std::size_t t = 0; t < n; ++t) {
+    const std::size_t lo = t == 0 ? 0 : t - 1, hi = std::min(t + 1, n - 1);
+    const double speed = (roots[hi].position - roots[lo].position).norm() * fps / static_cast<double>(hi - lo);
+    if (speed < options.min_speed) out[t] = {1.0, 1.0};
+  }
+  return out;
+}
+
 double interaction_reach(double floor_distance) {
   return 1.0 - smoothstep((floor_distance - kInteractionReach) / (kInteractionFade - kInteractionReach));
 }

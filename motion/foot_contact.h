@@ -80,6 +80,26 @@ struct FootLockReport {
 double solve_leg_ik(const Skeleton& skeleton, PoseFrame& pose, int hip, int knee, int ankle,
                     const Eigen::Vector3d& target, const Eigen::Matrix3d* foot_rotation = nullptr);
 
+// Ankle labels from the stride (issue 14, raw sliding). The trajectory stage labels both
+// ankles planted on nearly every frame (its predictions sit at 0.85-0.95 for both feet while
+// walking: the mean of a gait whose phase it cannot know), and the infilling network, trained
+// on real labels that alternate, makes gliding feet from labels that never do. A first
+// infilling pass still makes legs that stride; from its poses (`poses`, root-frame rows of
+// kPoseDim, on `roots`) this reads the phase: the left ankle's lead over the right along the
+// facing, smoothed over 5 frames, peaks where the left foot strikes and dips where the right
+// one does (extrema beyond min_lead). A foot is planted from its strike until
+// overlap × the half cycle after the other foot's; before the first strike the foot that
+// strikes first swings. Both stand where the root is slower than min_speed (standing,
+// sitting, lying) — as the trajectory's labels say there. Returns {left, right} per frame,
+// 0 or 1 (kContactJoints 3 and 4).
+struct StrideLabelOptions {
+  double min_lead = 0.05;   // m: a stride's extremum (the data's strides: ±0.2-0.35 m)
+  double overlap = 0.2;     // of a half cycle: double support after a strike
+  double min_speed = 0.3;   // m/s, the root's speed below which both feet stand
+};
+std::vector<std::array<double, 2>> stride_ankle_labels(const std::vector<Vec>& poses, const std::vector<Root>& roots,
+                                                       double fps, const StrideLabelOptions& options = {});
+
 // How much a root at `floor_distance` metres from an interaction's anchor can be in that
 // interaction: 1 up to kInteractionReach, 0 beyond kInteractionFade, smooth between. Nobody
 // sits or lies on an object with the pelvis 1.5 m from its anchor.

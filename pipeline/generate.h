@@ -104,6 +104,16 @@ struct GenerateOptions {
   // before 2026-12-18); Never, the network's seated legs.
   enum class SeatedFeet { Auto, Always, Never };
   SeatedFeet seated_feet = SeatedFeet::Auto;
+  // The ankle labels motion infilling reads (pipeline/stages/motion_infilling.cpp): from the
+  // stride of a first infilling pass (motion/foot_contact.h, stride_ankle_labels; the stage
+  // runs twice), or the trajectory stage's (on for both feet on nearly every frame, as before
+  // 2026-12-24). The contact cleanup reads the trajectory stage's labels either way. Stride,
+  // shipped models, cluttered set at s = 0.5, seeds 1-4: FD 40.4 / 37.6 / 40.2 / 40.7 →
+  // 40.0 / 37.5 / 39.8 / 40.3, obstacle frames lower on every seed (mean 1.65 → 1.53 %),
+  // cleaned sliding 0.069 → 0.077 (mean), raw sliding 1.63 → 1.58 (docs/benchmark/history.md,
+  // twenty-second session).
+  enum class AnkleLabels { Trajectory, Stride };
+  AnkleLabels ankle_labels = AnkleLabels::Stride;
   PlanOptions plan;
   std::function<void(const std::string&)> progress;
 };

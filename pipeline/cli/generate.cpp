@@ -484,6 +484,14 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
                                                              {"never", GenerateOptions::SeatedFeet::Never}},
           CLI::ignore_case))
       ->default_str("auto");
+  gen->add_option("--ankle-labels", go.ankle_labels,
+                  "The ankle contact labels motion infilling reads: stride (default: from the stride of a first "
+                  "infilling pass; infilling runs twice) or trajectory (the trajectory stage's, nearly always on)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, GenerateOptions::AnkleLabels>{{"trajectory", GenerateOptions::AnkleLabels::Trajectory},
+                                                              {"stride", GenerateOptions::AnkleLabels::Stride}},
+          CLI::ignore_case))
+      ->default_str("stride");
   gen->add_option("--keep", o->keep,
                   "Best of N: write the K best of the --samples drawn (successful first, then obstacle frames + "
                   "5 x foot sliding)")

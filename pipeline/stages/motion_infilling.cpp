@@ -2,6 +2,9 @@
 // 61 frames between the milestones plus 15 frames of context on each side, the two
 // milestone poses inpainted at frames 15 and 75, each frame's state and env per token.
 // Consecutive windows share 31 frames, blended with weights ramping across the overlap.
+// With stride labels (the default, GenerateOptions::ankle_labels) the windows are sampled
+// twice: the second pass reads ankle contact labels from the first pass's stride.
+#include "motion/foot_contact.h"
 #include "motion/stage_layout.h"
 #include "pipeline/stages/stages.h"
 
@@ -71,23 +74,27 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
     if (legs[b].prev >= 0) next[static_cast<std::size_t>(legs[b].prev)] = static_cast<int>(b);
   // A window's frame conditions: the leg's own frames; beyond its ends the neighbour's at a
   // join, else the end frame's (clamped).
+  // The states the windows read: the trajectory stage's, then (ankle labels from the stride)
+  // the first pass's.
+  std::vector<std::vector<Vec>> states(legs.size());
+  for (std::size_t b = 0; b < legs.size(); ++b) states[b] = legs[b].states;
   auto frame_cond = [&](std::size_t b, long f) {
     const Leg& L = legs[b];
     const long n = static_cast<long>(L.roots.size());
     if (f < 0 && L.prev >= 0) {
       const Leg& P = legs[static_cast<std::size_t>(L.prev)];
       const long g = std::max(0L, static_cast<long>(P.roots.size()) - 1 + f);
-      return concat(P.states[static_cast<std::size_t>(g)], P.env[static_cast<std::size_t>(g)]);
+      return concat(states[static_cast<std::size_t>(L.prev)][static_cast<std::size_t>(g)], P.env[static_cast<std::size_t>(g)]);
     }
     if (f >= n && next[b] >= 0) {
       const Leg& N = legs[static_cast<std::size_t>(next[b])];
       const long g = std::min(static_cast<long>(N.roots.size()) - 1, f - n + 1);
-      return concat(N.states[static_cast<std::size_t>(g)], N.env[static_cast<std::size_t>(g)]);
+      return concat(states[static_cast<std::size_t>(next[b])][static_cast<std::size_t>(g)], N.env[static_cast<std::size_t>(g)]);
     }
     const auto c = static_cast<std::size_t>(std::clamp(f, 0L, n - 1));
-    return concat(L.states[c], L.env[c]);
+    return concat(states[b][c], L.env[c]);
   };
-  std::vector<Vec> pose_first, pose_last, grid, frame;
+  std::vector<Vec> pose_first, pose_last, grid;
   std::vector<std::pair<std::size_t, int>> wins;  // (leg, k)
   std::vector<std::uint64_t> ids;
   for (std::size_t b = 0; b < legs.size(); ++b) {
@@ -98,12 +105,13 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
       pose_first.push_back(L.milestone_poses[static_cast<std::size_t>(k)]);
       pose_last.push_back(L.milestone_poses[static_cast<std::size_t>(k + 1)]);
       grid.push_back(feats.grid(L.roots[static_cast<std::size_t>(k * kSegment)], L.object));
-      for (int i = 0; i < kInfillWindow; ++i) frame.push_back(frame_cond(b, static_cast<long>(k * kSegment - kInfillContext + i)));
     }
   }
   const int W = static_cast<int>(wins.size());
+  const bool stride = ctx.options.ankle_labels == GenerateOptions::AnkleLabels::Stride;
   ctx.say("generate: motion infilling (" + std::to_string(W) + " windows of " + std::to_string(kInfillWindow) +
-          " frames, " + std::to_string(ctx.options.infill_steps_or_default()) + " DDIM steps)");
+          " frames, " + std::to_string(ctx.options.infill_steps_or_default()) + " DDIM steps" +
+          (stride ? ", two passes: ankle labels from the first pass's stride" : "") + ")");
   RowMatrix fixed = RowMatrix::Zero(W * kInfillWindow, kPoseDim), mask = fixed;
   for (int w = 0; w < W; ++w) {
     const int first = w * kInfillWindow + kInfillContext, last = w * kInfillWindow + kInfillWindow - 1 - kInfillContext;
@@ -114,34 +122,67 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
   }
   Conditions c;
   c.prefix = {rows_of(pose_first, kPoseDim), rows_of(pose_last, kPoseDim), rows_of(grid, kObjectGridValues)};
-  c.frame = rows_of(frame, kFrameCondDim);
-  const RowMatrix x = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, ctx.options, ctx.options.infill_steps_or_default());
 
-  // Blend overlapping windows: weights ramp over the shared frames; frames covered once keep
-  // their window's values.
-  std::vector<std::vector<Vec>> acc(legs.size());
-  std::vector<std::vector<double>> wsum(legs.size());
-  for (std::size_t b = 0; b < legs.size(); ++b) {
-    acc[b].assign(legs[b].roots.size(), Vec::Zero(kPoseDim));
-    wsum[b].assign(legs[b].roots.size(), 0.0);
-  }
-  for (int w = 0; w < W; ++w) {
-    const auto [b, k] = wins[static_cast<std::size_t>(w)];
-    const long n = static_cast<long>(legs[b].roots.size());
-    for (int i = 0; i < kInfillWindow; ++i) {
-      const long f = static_cast<long>(k * kSegment - kInfillContext + i);
-      if (f < 0 || f >= n) continue;
-      const double ramp =
-          std::min({1.0, (i + 1.0) / kWindowOverlap, static_cast<double>(kInfillWindow - i) / kWindowOverlap});
-      acc[b][static_cast<std::size_t>(f)] += ramp * x.row(w * kInfillWindow + i).cast<double>().transpose();
-      wsum[b][static_cast<std::size_t>(f)] += ramp;
+  // One pass: every window sampled with the frame conditions of `states`, blended into each
+  // leg's poses.
+  auto run_pass = [&]() {
+    std::vector<Vec> frame;
+    frame.reserve(static_cast<std::size_t>(W) * kInfillWindow);
+    for (const auto& [b, k] : wins)
+      for (int i = 0; i < kInfillWindow; ++i) frame.push_back(frame_cond(b, static_cast<long>(k * kSegment - kInfillContext + i)));
+    c.frame = rows_of(frame, kFrameCondDim);
+    const RowMatrix x =
+        sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, ctx.options, ctx.options.infill_steps_or_default());
+
+    // Blend overlapping windows: weights ramp over the shared frames; frames covered once keep
+    // their window's values.
+    std::vector<std::vector<Vec>> acc(legs.size());
+    std::vector<std::vector<double>> wsum(legs.size());
+    for (std::size_t b = 0; b < legs.size(); ++b) {
+      acc[b].assign(legs[b].roots.size(), Vec::Zero(kPoseDim));
+      wsum[b].assign(legs[b].roots.size(), 0.0);
     }
+    for (int w = 0; w < W; ++w) {
+      const auto [b, k] = wins[static_cast<std::size_t>(w)];
+      const long n = static_cast<long>(legs[b].roots.size());
+      for (int i = 0; i < kInfillWindow; ++i) {
+        const long f = static_cast<long>(k * kSegment - kInfillContext + i);
+        if (f < 0 || f >= n) continue;
+        const double ramp =
+            std::min({1.0, (i + 1.0) / kWindowOverlap, static_cast<double>(kInfillWindow - i) / kWindowOverlap});
+        acc[b][static_cast<std::size_t>(f)] += ramp * x.row(w * kInfillWindow + i).cast<double>().transpose();
+        wsum[b][static_cast<std::size_t>(f)] += ramp;
+      }
+    }
+    for (std::size_t b = 0; b < legs.size(); ++b) {
+      Leg& L = legs[b];
+      const std::size_t n = L.roots.size();
+      L.poses.resize(n);
+      for (std::size_t f = 0; f < n; ++f) L.poses[f] = acc[b][f] / wsum[b][f];
+    }
+  };
+  run_pass();
+  if (stride) {
+    // The second pass reads ankle labels that alternate with the first pass's stride (its
+    // phase, so the milestone poses' steps and the labels agree). The legs' own contacts (the
+    // contact cleanup's) stay the trajectory stage's.
+    std::size_t one_foot = 0, all_frames = 0;
+    for (std::size_t b = 0; b < legs.size(); ++b) {
+      const auto labels = stride_ankle_labels(legs[b].poses, legs[b].roots, kFps);
+      for (const auto& l : labels) one_foot += l[0] + l[1] < 1.5 ? 1 : 0;
+      all_frames += labels.size();
+      for (std::size_t f = 0; f < labels.size() && f < states[b].size(); ++f) {
+        states[b][f][kStateContacts + 3] = labels[f][0];
+        states[b][f][kStateContacts + 4] = labels[f][1];
+      }
+    }
+    ctx.say("generate: ankle labels from the stride: one foot down on " +
+            std::to_string(all_frames ? 100 * one_foot / all_frames : 0) + " % of the frames");
+    run_pass();
   }
   for (std::size_t b = 0; b < legs.size(); ++b) {
     Leg& L = legs[b];
     const std::size_t n = L.roots.size();
-    L.poses.resize(n);
-    for (std::size_t f = 0; f < n; ++f) L.poses[f] = acc[b][f] / wsum[b][f];
     gaussian_smooth<Vec>(
         n, [&](std::size_t i) { return L.poses[i]; }, [&](std::size_t i, const Vec& s) { L.poses[i] = s; });
     for (std::size_t f = 0; f < std::min<std::size_t>(kEndPoseBlendFrames, n); ++f) {

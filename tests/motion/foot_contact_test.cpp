@@ -483,5 +483,86 @@ TEST(FootContact, RealMocapKeepsItsStandingFeetAndLegs) {
   EXPECT_LT(leg_turned, 11.0);
 }
 
+// A stride whose left ankle leads by 0.3 m cos(2π t / 46) (left strikes at 46, 92, …; right
+// ones half a cycle later) while the root walks at 1 m/s, then stands still.
+TEST(FootContact, StrideLabelsAlternateWithTheLeadingFootAndStandWhereTheRootStops) {
+  const std::size_t n = 200, walk = 150;
+  std::vector<Vec> poses(n, Vec::Zero(kPoseDim));
+  std::vector<Root> roots(n);
+  for (std::size_t t = 0; t < n; ++t) {
+    const double lead = 0.3 * std::cos(2 * M_PI * static_cast<double>(t) / 46.0);
+    poses[t][pose_offset(kLeftAnkle, kPosePosition + 2)] = 0.5 * lead;
+    poses[t][pose_offset(kRightAnkle, kPosePosition + 2)] = -0.5 * lead;
+    roots[t].position = {0.0, static_cast<double>(std::min(t, walk)) / 30.0};
+    roots[t].facing = {0.0, 1.0};
+  }
+  const auto labels = stride_ankle_labels(poses, roots, 30.0);
+  ASSERT_EQ(labels.size(), n);
+  // Left strikes at 46 and stands until a fifth of the half cycle after the right strike (69).
+  for (std::size_t t = 46; t < 69; ++t) EXPECT_EQ(labels[t][0], 1.0) << t;
+  for (std::size_t t = 52; t < 69; ++t) EXPECT_EQ(labels[t][1], 0.0) << t;  // the right foot swings
+  EXPECT_EQ(labels[47][1], 1.0);                                            // both stand just after the strike
+  for (std::size_t t = 75; t < 92; ++t) {
+    EXPECT_EQ(labels[t][0], 0.0) << t;
+    EXPECT_EQ(labels[t][1], 1.0) << t;
+  }
+  // Before the first strike (the right foot's, at 23) that foot swings in.
+  EXPECT_EQ(labels[10][1], 0.0);
+  EXPECT_EQ(labels[10][0], 1.0);
+  // Each foot stands about 60 % of the walk (half a cycle plus the double support), never
+  // both off; where the root stands still, both stand.
+  double left = 0, right = 0;
+  for (std::size_t t = 46; t < 138; ++t) {  // two whole cycles
+    left += labels[t][0], right += labels[t][1];
+    EXPECT_GT(labels[t][0] + labels[t][1], 0.5) << t;
+  }
+  EXPECT_NEAR(left / 92, 0.6, 0.03);
+  EXPECT_NEAR(right / 92, 0.6, 0.03);
+  for (std::size_t t = walk + 2; t < n; ++t) EXPECT_EQ(labels[t][0] + labels[t][1], 2.0) << t;
+  // Too small a stride (feet side by side) is standing, not walking: no foot swings.
+  for (auto& p : poses) p *= 0.1;
+  for (const auto& l : stride_ankle_labels(poses, roots, 30.0)) EXPECT_EQ(l[0] + l[1], 2.0);
+}
+
+// On real walking the stride's labels agree with the data's own (a low, slow ankle).
+TEST(FootContact, StrideLabelsOfRealWalkingAgreeWithTheDataLabels) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(test::shared_dir() / "data/samp/motions"))
+    if (e.path().extension() == ".bvh") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 70u);
+  std::size_t agree = 0, frames = 0, all_on = 0, on = 0;
+  for (std::size_t i = 0; i < files.size(); i += 5) {
+    const MotionClip clip = read_bvh(files[i]).clip;
+    const std::vector<GlobalPose> g = forward_kinematics(clip);
+    const std::vector<Root> roots = roots_of(g);
+    std::vector<Vec> rows;
+    for (std::size_t t = 0; t < g.size(); ++t) rows.push_back(pose_vector(g, roots, t, clip.fps));
+    const auto labels = stride_ankle_labels(rows, roots, clip.fps);
+    const std::vector<char> walks = walking_frames(g, clip.fps);
+    for (std::size_t t = 1; t + 1 < g.size(); ++t) {
+      if (!walks[t]) continue;
+      const auto data = contacts_at(g, t, clip.fps, [](const Eigen::Vector3d& p) { return std::max(0.0, p.y()); });
+      for (int side = 0; side < 2; ++side) {
+        agree += (data[3 + static_cast<std::size_t>(side)] > 0.5) == (labels[t][static_cast<std::size_t>(side)] > 0.5);
+        on += data[3 + static_cast<std::size_t>(side)] > 0.5;
+        ++frames;
+      }
+      all_on += data[3] > 0.5 && data[4] > 0.5;
+    }
+  }
+  ASSERT_GT(frames, 4000u);
+  const double rate = static_cast<double>(agree) / static_cast<double>(frames);
+  std::cout << "stride labels agree with the data's on " << 100 * rate << " % of " << frames
+            << " walking ankle-frames (both on in the data: " << 200.0 * static_cast<double>(all_on) / static_cast<double>(frames)
+            << " %)\n";
+  // Labels that are always on (the trajectory stage's) agree only where the data's are on.
+  const double on_rate = static_cast<double>(on) / static_cast<double>(frames);
+  std::cout << "labels always on would agree on " << 100 * on_rate << " %\n";
+  EXPECT_GT(rate, 0.75);
+  EXPECT_GT(rate, on_rate + 0.15);
+}
+
 }  // namespace
 }  // namespace waymark

@@ -780,9 +780,15 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
   // more often: the plants shift by a frame, the report's sliding 0.268 against 0.262), the
   // rest must not, and the report's figures agree (below). At the paper's milestone spacing
   // (1.5 m), where these were measured: at the default 1.0 m this seed's legs have more
-  // milestones and the raw motion's rounding grows to 2.5 cm at worst.
-  for (const char* flags : {"--raw", ""}) {
-    const fs::path lo = dir / (std::string("low") + flags), hi = dir / (std::string("high") + flags);
+  // milestones and the raw motion's rounding grows to 2.5 cm at worst. With ankle labels from
+  // the stride (the default) a millimetre can move a strike, and so a label, by a frame too:
+  // that raw motion differs by more than 2 cm on 7 of 481 frames (worst 3.0 cm); with the
+  // trajectory stage's labels only rounding is left.
+  const std::vector<std::string> runs = {"--raw --ankle-labels trajectory", "--raw", ""};
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    const std::string& flags = runs[r];
+    const std::string tag = r == 0 ? "-raw-trajectory" : r == 1 ? "--raw" : "";
+    const fs::path lo = dir / ("low" + tag), hi = dir / ("high" + tag);
     ASSERT_EQ(run(gen_args((dir / "low.json").string(), lo, std::string("--seed 4 -q --steps 4 --spacing 1.5 ") + flags)).rc, 0);
     ASSERT_EQ(run(gen_args((dir / "high.json").string(), hi, std::string("--seed 4 -q --steps 4 --spacing 1.5 ") + flags)).rc, 0);
     const MotionClip a = read_bvh(lo / "sample_000.bvh").clip, b = read_bvh(hi / "sample_000.bvh").clip;
@@ -799,8 +805,10 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
       worst = std::max(worst, frame_worst);
       off += frame_worst > 0.02;
     }
-    if (std::string(flags) == "--raw")
+    if (r == 0)
       EXPECT_LT(worst, 0.02) << "joints of the raised motion vs the low one + 0.3 m";
+    else if (r == 1)
+      EXPECT_LE(off, pa.size() / 30) << "frames whose joints differ by more than 2 cm (worst " << worst << " m)";
     else
       EXPECT_LE(off, pa.size() / 3) << "frames whose joints differ by more than 2 cm (worst " << worst << " m)";
   }
@@ -1223,6 +1231,36 @@ TEST(Generate, FitRotationsTurnsOnlyThePelvisAndLegs) {
   EXPECT_NE(bad.rc, 0);
   EXPECT_NE(bad.out.find("--fit-rotations"), std::string::npos) << bad.out;
   EXPECT_FALSE(fs::exists(dir / "c"));
+}
+
+// --ankle-labels stride (GenerateOptions::ankle_labels, the default): motion infilling runs
+// twice, the second pass reading ankle labels from the first pass's stride; against the
+// trajectory stage's labels the path stays the same and the poses change; the labels
+// alternate on much of the motion, and the run is deterministic.
+TEST(Generate, StrideAnkleLabelsRunInfillingTwiceOnTheSamePath) {
+  test::TempDir dir;
+  const CliRun a = run(gen_args(example("cluttered_room"), dir / "a", "--steps 2 --seed 3 --raw --ankle-labels trajectory"));
+  const CliRun b = run(gen_args(example("cluttered_room"), dir / "b", "--steps 2 --seed 3 --raw"));
+  const CliRun c = run("-q " + gen_args(example("cluttered_room"), dir / "c", "--steps 2 --seed 3 --raw --ankle-labels stride"));
+  ASSERT_EQ(a.rc, 0) << a.out;
+  ASSERT_EQ(b.rc, 0) << b.out;
+  ASSERT_EQ(c.rc, 0) << c.out;
+  EXPECT_EQ(nlohmann::json::parse(test::read_text(dir / "a/report.json"))["options"]["ankle_labels"], "trajectory");
+  EXPECT_EQ(nlohmann::json::parse(test::read_text(dir / "b/report.json"))["options"]["ankle_labels"], "stride");
+  EXPECT_NE(b.out.find("two passes"), std::string::npos) << b.out;
+  EXPECT_EQ(a.out.find("two passes"), std::string::npos) << a.out;
+  const std::string key = "one foot down on ";
+  const auto at = b.out.find(key);
+  ASSERT_NE(at, std::string::npos) << b.out;
+  EXPECT_GT(std::stoi(b.out.substr(at + key.size())), 20) << b.out;
+  EXPECT_EQ(nlohmann::json::parse(test::read_text(dir / "a/sample_000.json"))["root"],
+            nlohmann::json::parse(test::read_text(dir / "b/sample_000.json"))["root"]);
+  EXPECT_NE(test::read_text(dir / "a/sample_000.bvh"), test::read_text(dir / "b/sample_000.bvh"));
+  EXPECT_EQ(test::read_text(dir / "b/sample_000.bvh"), test::read_text(dir / "c/sample_000.bvh"));
+  const CliRun bad = run("-q " + gen_args(example("cluttered_room"), dir / "d", "--ankle-labels feet"));
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.out.find("--ankle-labels"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "d"));
 }
 
 }  // namespace
