@@ -72,12 +72,12 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
   std::vector<int> next(legs.size(), -1);
   for (std::size_t b = 0; b < legs.size(); ++b)
     if (legs[b].prev >= 0) next[static_cast<std::size_t>(legs[b].prev)] = static_cast<int>(b);
-  // A window's frame conditions: the leg's own frames; beyond its ends the neighbour's at a
-  // join, else the end frame's (clamped).
   // The states the windows read: the trajectory stage's, then (ankle labels from the stride)
-  // the first pass's.
+  // with the first pass's ankle labels.
   std::vector<std::vector<Vec>> states(legs.size());
   for (std::size_t b = 0; b < legs.size(); ++b) states[b] = legs[b].states;
+  // A window's frame conditions: the leg's own frames; beyond its ends the neighbour's at a
+  // join, else the end frame's (clamped).
   auto frame_cond = [&](std::size_t b, long f) {
     const Leg& L = legs[b];
     const long n = static_cast<long>(L.roots.size());
