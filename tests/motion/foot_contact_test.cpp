@@ -15,6 +15,15 @@ namespace {
 
 Eigen::Matrix3d rot_x(double deg) { return Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
 
+// The SAMP takes' BVH files, sorted (../shared/data must be there).
+std::vector<std::filesystem::path> samp_takes() {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(test::shared_dir() / "data/samp/motions"))
+    if (e.path().extension() == ".bvh") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
 // A standing pose with both knees a little bent (hips flexed forward, knees back), the feet
 // flat with the toe joints where real standing feet have them (SAMP: 1.3 cm below the floor).
 PoseFrame bent_pose(const Skeleton& sk) {
@@ -443,10 +452,7 @@ TEST(FootContact, SeatedPelvisOnTheAnchorAndFeetOnTheFloor) {
 // joints turned 14.0° (now 1.8 cm, 8.2°); SAMP's FD against itself became 5.9 (now 3.0).
 TEST(FootContact, RealMocapKeepsItsStandingFeetAndLegs) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(test::shared_dir() / "data/samp/motions"))
-    if (e.path().extension() == ".bvh") files.push_back(e.path());
-  std::sort(files.begin(), files.end());
+  const std::vector<std::filesystem::path> files = samp_takes();
   ASSERT_GE(files.size(), 70u);
   double ankle_moved = 0, leg_turned = 0;
   std::size_t standing = 0, leg_frames = 0;
@@ -527,10 +533,7 @@ TEST(FootContact, StrideLabelsAlternateWithTheLeadingFootAndStandWhereTheRootSto
 // On real walking the stride's labels agree with the data's own (a low, slow ankle).
 TEST(FootContact, StrideLabelsOfRealWalkingAgreeWithTheDataLabels) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(test::shared_dir() / "data/samp/motions"))
-    if (e.path().extension() == ".bvh") files.push_back(e.path());
-  std::sort(files.begin(), files.end());
+  const std::vector<std::filesystem::path> files = samp_takes();
   ASSERT_GE(files.size(), 70u);
   std::size_t agree = 0, frames = 0, all_on = 0, on = 0;
   for (std::size_t i = 0; i < files.size(); i += 5) {
