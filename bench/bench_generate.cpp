@@ -1,6 +1,7 @@
 // The whole hierarchy (`waymark generate` without the output writing) on the bundled
 // cluttered room: one sample, 1,081 frames at the default 1.0 m milestone spacing (841 at 1.5 m), with the shipped
-// models, at several DDIM step counts (infill: the infilling stage's own, 0 = steps). Per-stage times are counters (ms per run); peak_rss_mb is the process's peak
+// models, at several DDIM step counts (infill: the infilling stage's own, 0 = steps; stride: the ankle labels from
+// the stride, 1, the default, or the trajectory stage's, 0). Per-stage times are counters (ms per run); peak_rss_mb is the process's peak
 // resident memory so far. Goal on a 2-core machine: ≤ 7.13 s per motion (the paper's GPU time), then ≤ 1.5 s. Run:
 // build/bench/bench_generate --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -31,6 +32,7 @@ void BM_Generate(benchmark::State& state) {
   o.steps = static_cast<int>(state.range(0));
   o.infill_steps = static_cast<int>(state.range(1));
   o.samples = static_cast<int>(state.range(2));
+  o.ankle_labels = state.range(3) ? GenerateOptions::AnkleLabels::Stride : GenerateOptions::AnkleLabels::Trajectory;
   std::map<std::string, double> ms;
   std::size_t frames = 0;
   for (auto _ : state) {
@@ -46,10 +48,11 @@ void BM_Generate(benchmark::State& state) {
   state.counters["peak_rss_mb"] = static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 BENCHMARK(BM_Generate)
-    ->ArgsProduct({{10, 20, 25, 50}, {0}, {1}})
-    ->Args({10, 5, 1})
-    ->Args({25, 0, 4})
-    ->ArgNames({"steps", "infill", "samples"})
+    ->ArgsProduct({{10, 20, 25, 50}, {0}, {1}, {1}})
+    ->Args({10, 5, 1, 1})
+    ->Args({25, 0, 4, 1})
+    ->Args({10, 0, 1, 0})  // the trajectory stage's ankle labels: one infilling pass
+    ->ArgNames({"steps", "infill", "samples", "stride"})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 
