@@ -86,8 +86,6 @@ std::vector<GlobalPose> placed(const float* pose, const float* root, std::size_t
   return out;
 }
 
-
-
 int run(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc), paths;
   int steps = 10;
@@ -181,7 +179,9 @@ int run(int argc, char** argv) {
       for (int i = 0; i < kInfillWindow; ++i) {
         const std::size_t u = s + static_cast<std::size_t>(i);
         Vec st = Eigen::Map<const Eigen::VectorXf>(&state[u * kStateDim], kStateDim).cast<double>();
-        if (contacts_mode == "on" || contacts_mode == "self") st[kStateContacts + 3] = st[kStateContacts + 4] = 1.0;
+        // A first draw for self and stride-self reads both ankles on, as the trajectory stage hands them.
+        if (contacts_mode == "on" || contacts_mode == "self" || contacts_mode == "stride-self")
+          st[kStateContacts + 3] = st[kStateContacts + 4] = 1.0;
         if (contacts_mode == "off") st[kStateContacts + 3] = st[kStateContacts + 4] = 0.0;
         frame.push_back(concat(st, Eigen::Map<const Eigen::VectorXf>(&env[u * kEnvDim], kEnvDim).cast<double>()));
       }
@@ -195,11 +195,7 @@ int run(int argc, char** argv) {
     c.frame = rows_of(frame, kFrameCondDim);
     if (contacts_mode == "stride-real" || contacts_mode == "stride-self") {
       RowMatrix x1;
-      if (contacts_mode == "stride-self") {
-        for (std::size_t r = 0; r < frame.size(); ++r) frame[r][kStateContacts + 3] = frame[r][kStateContacts + 4] = 1.0;
-        c.frame = rows_of(frame, kFrameCondDim);
-        x1 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps, spacing);
-      }
+      if (contacts_mode == "stride-self") x1 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps, spacing);
       for (int w = 0; w < W; ++w) {
         const auto s0 = static_cast<std::size_t>(starts[mine[static_cast<std::size_t>(w)]]);
         std::vector<float> xs(static_cast<std::size_t>(kInfillWindow) * kPoseDim);
@@ -228,11 +224,10 @@ int run(int argc, char** argv) {
       c.frame = rows_of(frame, kFrameCondDim);
     }
     if (contacts_mode == "self") {
-      // A first pass with both ankles on (as the trajectory stage hands them), then each
-      // ankle's label from that pass's own foot: low (≤ 0.14 m) and slow (≤ 0.25 m/s),
-      // the thresholds of the data's labels (ContactThresholds), over the floor.
+      // A first pass with both ankles on, then each ankle's label from that pass's own foot by
+      // the data's rule (contacts_at: low and slow), over the floor.
       const RowMatrix x1 = sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, o, steps, spacing);
-      const ContactThresholds th;
+      const auto floor_distance = [](const Eigen::Vector3d& p) { return std::max(0.0, p.y()); };
       for (int w = 0; w < W; ++w) {
         const auto s0 = static_cast<std::size_t>(starts[mine[static_cast<std::size_t>(w)]]);
         std::vector<float> xs(static_cast<std::size_t>(kInfillWindow) * kPoseDim);
@@ -241,14 +236,9 @@ int run(int argc, char** argv) {
             xs[static_cast<std::size_t>(i) * kPoseDim + static_cast<std::size_t>(d)] = x1(w * kInfillWindow + i, d);
         const std::vector<GlobalPose> g = placed(xs.data(), &root[s0 * 4], kInfillWindow);
         for (int i = 0; i < kInfillWindow; ++i) {
-          const auto iu = static_cast<std::size_t>(i);
-          const std::size_t lo = iu == 0 ? 0 : iu - 1, hi = std::min<std::size_t>(iu + 1, kInfillWindow - 1);
-          for (int side = 0; side < 2; ++side) {
-            const auto j = static_cast<std::size_t>(side == 0 ? kLeftAnkle : kRightAnkle);
-            const double speed = (g[hi].position[j] - g[lo].position[j]).norm() * kFps / static_cast<double>(hi - lo);
-            const bool on = g[iu].position[j].y() <= th.distance[3] && speed <= th.speed[3];
-            frame[static_cast<std::size_t>(w * kInfillWindow + i)][kStateContacts + 3 + side] = on ? 1.0 : 0.0;
-          }
+          const auto on = contacts_at(g, static_cast<std::size_t>(i), kFps, floor_distance);
+          for (int side = 0; side < 2; ++side)
+            frame[static_cast<std::size_t>(w * kInfillWindow + i)][kStateContacts + 3 + side] = on[3 + static_cast<std::size_t>(side)];
         }
       }
       c.frame = rows_of(frame, kFrameCondDim);
