@@ -99,6 +99,31 @@ InteractionOutcome interaction_outcome(const std::vector<Root>& roots, const std
   return o;
 }
 
+const char* phase_name(MotionPhase p) {
+  switch (p) {
+    case MotionPhase::Approach: return "approach";
+    case MotionPhase::Interaction: return "interaction";
+    case MotionPhase::Leaving: return "leaving";
+  }
+  return "";
+}
+
+std::vector<MotionPhase> motion_phases(const std::vector<ActionWeights>& actions, std::size_t frames) {
+  std::vector<MotionPhase> out(frames, MotionPhase::Approach);
+  const std::size_t n = std::min(frames, actions.size());
+  double mx = 0;
+  for (std::size_t t = 0; t < n; ++t) mx = std::max(mx, interaction_weight(actions[t]));
+  if (mx <= 0) return out;
+  std::size_t first = n, last = 0;
+  for (std::size_t t = 0; t < n; ++t)
+    if (interaction_weight(actions[t]) >= 0.5 * mx) {
+      first = std::min(first, t);
+      last = t;
+    }
+  for (std::size_t t = first; t < frames; ++t) out[t] = t <= last ? MotionPhase::Interaction : MotionPhase::Leaving;
+  return out;
+}
+
 Gaussian fit_gaussian(const Eigen::MatrixXd& rows) {
   if (rows.rows() < 2) throw Error("fit_gaussian: need at least two samples");
   Gaussian g;

@@ -59,6 +59,15 @@ struct AnchorGoal {
 InteractionOutcome interaction_outcome(const std::vector<Root>& roots, const std::vector<ActionWeights>& actions,
                                        const std::optional<AnchorGoal>& anchor, bool leaves = true);
 
+// The phase of each of `frames` frames (FD by phase, as the paper's evaluation splits it):
+// approach before the interaction weight (sit + lie) first reaches half its maximum,
+// interaction from there to the last frame at or above half, leaving after it. A motion
+// whose weight never rises above 0, or that has no action weights, is all approach.
+enum class MotionPhase { Approach, Interaction, Leaving };
+constexpr int kMotionPhases = 3;
+const char* phase_name(MotionPhase p);  // "approach", "interaction", "leaving"
+std::vector<MotionPhase> motion_phases(const std::vector<ActionWeights>& actions, std::size_t frames);
+
 struct Gaussian {
   Eigen::VectorXd mean;
   Eigen::MatrixXd cov;  // unbiased (n − 1)

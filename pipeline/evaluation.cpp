@@ -30,6 +30,7 @@ struct SetData {
   std::vector<TakeEval> takes;
   Eigen::MatrixXd fd_rows;
   std::vector<int> fd_take;  // take of each FD row
+  std::vector<MotionPhase> fd_phase;  // phase of each FD row
 };
 
 SetData load_set(const fs::path& dir, const EvalOptions& opt,
@@ -76,9 +77,11 @@ SetData load_set(const fs::path& dir, const EvalOptions& opt,
   Eigen::Index row = 0;
   for (std::size_t i = 0; i < set.takes.size(); ++i) {
     const auto& t = set.takes[i];
+    const std::vector<MotionPhase> phases = motion_phases(t.actions, t.poses.size());
     for (std::size_t f = 0; f < t.poses.size(); f += static_cast<std::size_t>(opt.fd_stride)) {
       set.fd_rows.row(row++) = fd_feature(t.poses, t.roots, f).transpose();
       set.fd_take.push_back(static_cast<int>(i));
+      set.fd_phase.push_back(phases[f]);
     }
   }
   return set;
@@ -167,6 +170,16 @@ std::vector<std::pair<std::string, std::vector<Eigen::Index>>> fd_part_columns()
   return parts;
 }
 
+// The rows of `rows` whose index satisfies `keep`.
+Eigen::MatrixXd rows_where(const Eigen::MatrixXd& rows, const std::function<bool(Eigen::Index)>& keep) {
+  std::vector<Eigen::Index> idx;
+  for (Eigen::Index r = 0; r < rows.rows(); ++r)
+    if (keep(r)) idx.push_back(r);
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(idx.size()), rows.cols());
+  for (std::size_t i = 0; i < idx.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = rows.row(idx[i]);
+  return out;
+}
+
 Eigen::MatrixXd columns_of(const Eigen::MatrixXd& rows, const std::vector<Eigen::Index>& cols) {
   Eigen::MatrixXd out(rows.rows(), static_cast<Eigen::Index>(cols.size()));
   for (std::size_t c = 0; c < cols.size(); ++c) out.col(static_cast<Eigen::Index>(c)) = rows.col(cols[c]);
@@ -206,15 +219,10 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
       rep.generated.fd = frechet_gaussian_distance(fit, g);
       rep.generated.fd_mean = (fit.mean - g.mean).squaredNorm();
     });
-  std::vector<Eigen::Index> even, odd;
-  for (Eigen::Index r = 0; r < ref.fd_rows.rows(); ++r)
-    (ref.fd_take[static_cast<std::size_t>(r)] % 2 ? odd : even).push_back(r);
-  Eigen::MatrixXd a, b;
-  if (even.size() > 1 && odd.size() > 1) {
-    a.resize(static_cast<Eigen::Index>(even.size()), kFdDim);
-    b.resize(static_cast<Eigen::Index>(odd.size()), kFdDim);
-    for (std::size_t i = 0; i < even.size(); ++i) a.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(even[i]);
-    for (std::size_t i = 0; i < odd.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = ref.fd_rows.row(odd[i]);
+  auto ref_take_odd = [&](Eigen::Index r) { return ref.fd_take[static_cast<std::size_t>(r)] % 2 == 1; };
+  const Eigen::MatrixXd a = rows_where(ref.fd_rows, [&](Eigen::Index r) { return !ref_take_odd(r); }),
+                        b = rows_where(ref.fd_rows, ref_take_odd);
+  if (a.rows() > 1 && b.rows() > 1) {
     fds.push_back([&] { rep.fd_reference_halves = frechet_gaussian_distance(fit_gaussian(a), fit_gaussian(b)); });
     const auto parts = fd_part_columns();
     rep.fd_parts.resize(parts.size());
@@ -235,6 +243,34 @@ EvalReport evaluate(const fs::path& reference, const fs::path& generated, const 
             frechet_gaussian_distance(fit_gaussian(columns_of(a, cols)), fit_gaussian(columns_of(b, cols)));
       });
     }
+  }
+  // By phase: each set's rows of the phase against the reference's of the same phase.
+  rep.fd_phases.resize(kMotionPhases);
+  std::vector<Eigen::MatrixXd> gen_ph(kMotionPhases), ref_ph(kMotionPhases), even_ph(kMotionPhases),
+      odd_ph(kMotionPhases);
+  for (int p = 0; p < kMotionPhases; ++p) {
+    const auto ph = static_cast<MotionPhase>(p);
+    FdPhase& out = rep.fd_phases[static_cast<std::size_t>(p)];
+    out.name = phase_name(ph);
+    auto is = [ph](const SetData& s) {
+      return [&s, ph](Eigen::Index r) { return s.fd_phase[static_cast<std::size_t>(r)] == ph; };
+    };
+    gen_ph[p] = rows_where(gen.fd_rows, is(gen));
+    ref_ph[p] = rows_where(ref.fd_rows, is(ref));
+    even_ph[p] = rows_where(ref.fd_rows, [&](Eigen::Index r) { return is(ref)(r) && !ref_take_odd(r); });
+    odd_ph[p] = rows_where(ref.fd_rows, [&](Eigen::Index r) { return is(ref)(r) && ref_take_odd(r); });
+    out.generated_rows = static_cast<std::size_t>(gen_ph[p].rows());
+    out.reference_rows = static_cast<std::size_t>(ref_ph[p].rows());
+    if (!same && gen_ph[p].rows() > 1 && ref_ph[p].rows() > 1)
+      fds.push_back([&, p] {
+        rep.fd_phases[static_cast<std::size_t>(p)].generated =
+            frechet_gaussian_distance(fit_gaussian(gen_ph[p]), fit_gaussian(ref_ph[p]));
+      });
+    if (even_ph[p].rows() > 1 && odd_ph[p].rows() > 1)
+      fds.push_back([&, p] {
+        rep.fd_phases[static_cast<std::size_t>(p)].reference_halves =
+            frechet_gaussian_distance(fit_gaussian(even_ph[p]), fit_gaussian(odd_ph[p]));
+      });
   }
   stage("FD: " + std::to_string(fds.size()) + " distances between Gaussians of up to " + std::to_string(kFdDim) +
         " dimensions");

@@ -37,10 +37,22 @@ struct FdPart {
   double generated_variance = 0, reference_variance = 0;
 };
 
+// FD of the frames of one phase (motion/metrics.h, motion_phases: approach, interaction,
+// leaving) against the reference's frames of the same phase, on all the features: where in
+// the motion a set's distance lies. Smaller sets than the whole, so each is biased upward
+// more: read it against its own floor (the reference's even against odd takes, that phase).
+struct FdPhase {
+  std::string name;
+  std::size_t generated_rows = 0, reference_rows = 0;  // FD samples of the phase in each set
+  double generated = 0;         // 0 when a set has fewer than two samples of the phase
+  double reference_halves = 0;  // the floor
+};
+
 struct EvalReport {
   MotionSetMetrics reference, generated;
   double fd_reference_halves = 0;  // FD between the even and the odd takes of the reference
   std::vector<FdPart> fd_parts;
+  std::vector<FdPhase> fd_phases;  // approach, interaction, leaving
   std::vector<std::pair<std::string, std::string>> skipped;
 };
 

@@ -14,7 +14,8 @@
 #            target penetration beyond 3 cm; foot sliding on the frames that walk by
 #            geometry; feet below the floor; FD against all of SAMP with the floor of two
 #            real halves beside it, and FD by part of the features (trajectory, pelvis, legs,
-#            upper body) in a second table; APD motion / trajectory / pose; seconds per motion.
+#            upper body) and by phase (approach, interaction, leaving) in a second table;
+#            APD motion / trajectory / pose; seconds per motion.
 #            The real held-out takes under the same code (`waymark check` on their scenes)
 #            give the rows "real". At s = 0.5 (BEST_OF_LEVEL) two more rows per set: each
 #            scene's first sample (the models' own quality), best of N (`--keep 1`) and the
@@ -128,7 +129,8 @@ add_row "$(jq -cn --argjson a "$real" --argjson e "$self" '{s: "real", set: "hol
   frames: $a.frames, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target, below_floor_pct: $a.floor,
   foot_sliding_cm: $a.slide, fd_floor: $e.fd_reference_halves, fd_reference_frames: $e.reference.frames,
   foot_sliding_all_samp_cm: $e.reference.foot_sliding_cm, apd_motion: null, apd_trajectory_cm: null, apd_pose: null,
-  fd_parts: ($e.fd_parts | map({(.part): .reference_halves}) | add)}')"
+  fd_parts: ($e.fd_parts | map({(.part): .reference_halves}) | add),
+  fd_phases: ($e.fd_phases | map({(.phase): .reference_halves}) | add)}')"
 
 for s in $LEVELS; do
   for set in $SETS; do
@@ -145,7 +147,8 @@ for s in $LEVELS; do
       below_floor_pct: $a.floor, foot_sliding_cm: $a.slide, fd: $e.generated.fd, fd_floor: $e.fd_reference_halves,
       apd_motion: $e.generated.apd_motion, apd_trajectory_cm: $e.generated.apd_trajectory_cm,
       apd_pose: $e.generated.apd_pose, seconds_per_motion: $t,
-      fd_parts: ($e.fd_parts | map({(.part): .generated}) | add)}')"
+      fd_parts: ($e.fd_parts | map({(.part): .generated}) | add),
+      fd_phases: ($e.fd_phases | map({(.phase): .generated}) | add)}')"
     # The models' own quality (each scene's first sample) and best of N (`--keep 1` of the
     # same N samples) at the default guidance; FD and APD need more motions than one per scene.
     if [ "$s" = "${BEST_OF_LEVEL:-0.5}" ]; then
@@ -175,7 +178,8 @@ for s in $LEVELS; do
         re_deg: $a.re, pe_real_cm: $per, obstacle_pct: $a.obstacle, target_beyond_contact_pct: $a.target,
         below_floor_pct: $a.floor, foot_sliding_cm: $a.slide, fd: $e.generated.fd, fd_floor: $e.fd_reference_halves,
         apd_motion: $e.generated.apd_motion, apd_trajectory_cm: $e.generated.apd_trajectory_cm,
-        apd_pose: $e.generated.apd_pose, fd_parts: ($e.fd_parts | map({(.part): .generated}) | add)}')"
+        apd_pose: $e.generated.apd_pose, fd_parts: ($e.fd_parts | map({(.part): .generated}) | add),
+        fd_phases: ($e.fd_phases | map({(.phase): .generated}) | add)}')"
     fi
   done
 done
@@ -198,12 +202,14 @@ fmt='def f(d): if . == null then "–" else (. * pow(10; d) | round / pow(10; d)
   echo "| s | set | samples | success | PE (cm) | RE (°) | PE to the real place (cm) | obstacle frames | in the target > 3 cm | feet > 2 cm below the floor | foot sliding (cm/frame, walking) | FD (floor) | APD motion | APD trajectory (cm) | APD pose | s per motion |"
   echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
   jq -r "$fmt"' .rows[] | "| \(.s) | \(.set) | \(.samples) | \(.success_pct | f(0))\(if .success_pct == null then "" else " %" end) | \(.pe_cm | f(1)) | \(.re_deg | f(1)) | \(.pe_real_cm | f(1)) | \(.obstacle_pct | f(2)) % | \(.target_beyond_contact_pct | f(2)) % | \(.below_floor_pct | f(1)) % | \(.foot_sliding_cm | f(3)) | \(.fd | f(1)) (\(.fd_floor | f(1))) | \(.apd_motion | f(2)) | \(.apd_trajectory_cm | f(1)) | \(.apd_pose | f(2)) | \(.seconds_per_motion | f(2)) |"' "$OUT/benchmark.json"
-  # Where FD lies: each block of the features alone (`waymark eval`'s FD by part); the real
+  # Where FD lies: each block of the features alone (`waymark eval`'s FD by part), and all
+  # features on the frames of one phase against SAMP's frames of that phase (FD by phase:
+  # approach / interaction / leaving, split where sit + lie crosses half its peak); the real
   # row's figures are the floors (SAMP's even against its odd takes).
   echo
-  echo "| s | set | FD trajectory | FD pelvis | FD legs | FD upper body |"
-  echo "|---|---|---|---|---|---|"
-  jq -r "$fmt"' .rows[] | select(.fd_parts != null) | "| \(.s) | \(if .s == "real" then "floor (SAMP halves)" else .set end) | \(.fd_parts.trajectory | f(2)) | \(.fd_parts.pelvis | f(2)) | \(.fd_parts.legs | f(1)) | \(.fd_parts["upper body"] | f(1)) |"' "$OUT/benchmark.json"
+  echo "| s | set | FD trajectory | FD pelvis | FD legs | FD upper body | FD approach | FD interaction | FD leaving |"
+  echo "|---|---|---|---|---|---|---|---|---|"
+  jq -r "$fmt"' .rows[] | select(.fd_parts != null) | "| \(.s) | \(if .s == "real" then "floor (SAMP halves)" else .set end) | \(.fd_parts.trajectory | f(2)) | \(.fd_parts.pelvis | f(2)) | \(.fd_parts.legs | f(1)) | \(.fd_parts["upper body"] | f(1)) | \(.fd_phases.approach | f(1)) | \(.fd_phases.interaction | f(1)) | \(.fd_phases.leaving | f(1)) |"' "$OUT/benchmark.json"
 } > "$OUT/benchmark.md"
 cat "$OUT/benchmark.md"
 

@@ -63,6 +63,16 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
                                     {"generated_variance", round_to(p.generated_variance, 4)},
                                     {"reference_variance", round_to(p.reference_variance, 4)}});
                  return parts;
+               }()},
+              {"fd_phases", [&] {
+                 json phases = json::array();
+                 for (const FdPhase& p : r.fd_phases)
+                   phases.push_back({{"phase", p.name},
+                                     {"generated", round_to(p.generated, 4)},
+                                     {"generated_rows", p.generated_rows},
+                                     {"reference_halves", round_to(p.reference_halves, 4)},
+                                     {"reference_rows", p.reference_rows}});
+                 return phases;
                }()}};
     out << j.dump() << "\n";
     return 0;
@@ -109,6 +119,14 @@ int run_eval(const EvalCliOptions& o, const GlobalOptions& g, std::ostream& out,
           << std::setw(10) << std::setprecision(2) << p.generated << std::setw(10) << p.generated_mean << std::setw(10)
           << p.reference_halves << std::setw(10) << std::setprecision(4) << p.generated_variance << " / "
           << p.reference_variance << "\n";
+  }
+  if (!r.fd_phases.empty()) {
+    out << "  FD by phase (approach / interaction / leaving, split where sit + lie crosses half its peak; all features; "
+           "generated, the even/odd floor of that phase, FD samples generated / reference):\n";
+    for (const FdPhase& p : r.fd_phases)
+      out << "    " << std::left << std::setw(12) << p.name << std::right << std::setw(10) << std::setprecision(2)
+          << p.generated << std::setw(10) << p.reference_halves << std::setw(10) << p.generated_rows << " / "
+          << p.reference_rows << "\n";
   }
   return 0;
 }

@@ -71,6 +71,30 @@ TEST(Metrics, GoalErrorsAtTheMiddleOfTheInteraction) {
   EXPECT_FALSE(interaction_frame(std::vector<ActionWeights>(3, only(kWalk))).has_value());
 }
 
+// FD by phase splits a motion where the interaction weight (sit + lie) crosses half its peak.
+TEST(Metrics, MotionPhasesSplitWhereTheInteractionWeightCrossesHalfItsPeak) {
+  const double lie[9] = {0, 0.1, 0.3, 0.45, 0.9, 0.8, 0.46, 0.2, 0};
+  std::vector<ActionWeights> a(9);
+  for (int t = 0; t < 9; ++t) {
+    a[static_cast<std::size_t>(t)][kLie] = lie[t];
+    a[static_cast<std::size_t>(t)][kWalk] = 1 - lie[t];
+  }
+  using P = MotionPhase;
+  // Peak 0.9, half 0.45: frame 3 (exactly half) to frame 6 (0.46) interact.
+  EXPECT_EQ(motion_phases(a, 9), (std::vector<P>{P::Approach, P::Approach, P::Approach, P::Interaction,
+                                                 P::Interaction, P::Interaction, P::Interaction, P::Leaving,
+                                                 P::Leaving}));
+  // A dip below half between two high stretches stays interaction; frames beyond the weights leave.
+  a[5][kLie] = 0.1;
+  const auto p = motion_phases(a, 11);
+  EXPECT_EQ(p[5], P::Interaction);
+  EXPECT_EQ(p[10], P::Leaving);
+  // No interaction at all, or no weights: all approach.
+  EXPECT_EQ(motion_phases(std::vector<ActionWeights>(4, only(kWalk)), 4), std::vector<P>(4, P::Approach));
+  EXPECT_EQ(motion_phases({}, 3), std::vector<P>(3, P::Approach));
+  EXPECT_STREQ(phase_name(P::Leaving), "leaving");
+}
+
 TEST(Metrics, FrechetGaussianDistanceMatchesClosedForms) {
   Gaussian a, b;
   a.mean = Eigen::VectorXd::Zero(1);

@@ -363,6 +363,20 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   EXPECT_EQ(dims, kFdDim);
   EXPECT_EQ(j["fd_parts"][2]["part"], "legs");
   EXPECT_EQ(j["fd_parts"][2]["dims"], 13 * 8 * 6);
+  // FD by phase: each phase of a set against the same phase of itself is 0; the three
+  // phases' samples are all of the set's (SAMP takes sit or lie once: each phase has some).
+  ASSERT_EQ(j["fd_phases"].size(), 3u);
+  std::size_t rows = 0;
+  for (const auto& p : j["fd_phases"]) {
+    EXPECT_EQ(p["generated"].get<double>(), 0.0) << p["phase"];
+    EXPECT_EQ(p["generated_rows"], p["reference_rows"]) << p["phase"];
+    EXPECT_GT(p["reference_rows"].get<std::size_t>(), 10u) << p["phase"];
+    rows += p["reference_rows"].get<std::size_t>();
+  }
+  EXPECT_EQ(j["fd_phases"][1]["phase"], "interaction");
+  // Every 5th valid frame is an FD sample.
+  EXPECT_GE(rows * 5, j["generated"]["frames"].get<std::size_t>());
+  EXPECT_LT(rows * 5, j["generated"]["frames"].get<std::size_t>() + 5 * 3);
   // The FDs run in parallel on the threads: one thread gives the same report.
   CliRun one = run("-q --threads 1 eval --reference " + d + " --generated " + d + " --json");
   ASSERT_EQ(one.rc, 0) << one.out;
@@ -370,6 +384,7 @@ TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   CliRun t = run("eval --reference " + d + " --generated " + d);
   EXPECT_NE(t.out.find("foot sliding"), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("FD by part"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("FD by phase"), std::string::npos) << t.out;
   CliRun bad = run("eval --reference " + (dir / "nothing").string() + " --generated " + d);
   EXPECT_EQ(bad.rc, 3) << bad.out;
   EXPECT_NE(bad.out.find("not a dataset folder"), std::string::npos) << bad.out;
