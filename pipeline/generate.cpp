@@ -225,6 +225,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
   if (o.samples < 1) throw Error("--samples must be at least 1");
   if (o.steps < 1) throw Error("--steps must be at least 1");
   if (o.infill_steps < 0) throw Error("--infill-steps must be 0 (the --steps count) or more");
+  if (o.stride_pass_steps < 0) throw Error("--stride-pass-steps must be 0 (the infilling steps) or more");
 
   SamplePlans plans = plan_samples(scene, o, timing);
   SceneFeatures features;

@@ -8,6 +8,7 @@
 // same noise whatever else is in its batch, and the output is bit-identical for any thread
 // count. (Across different --samples counts a sample agrees only up to float rounding: its
 // rows fall into different fixed-size matrix-product blocks; measured: roots equal to 1e-4 m.)
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -114,6 +115,18 @@ struct GenerateOptions {
   // twenty-second session).
   enum class AnkleLabels { Trajectory, Stride };
   AnkleLabels ankle_labels = AnkleLabels::Stride;
+  // DDIM steps of the first infilling pass, the one the stride labels are read from (at most
+  // the infilling steps; 0: as many). That pass only has to give the gait's phase, and the
+  // infilling network reads next to nothing from x_t (docs/design-notes.md), so 2 steps give
+  // the labels of 10: benchmark at s = 0.5, seed 1, held out / cluttered, raw sliding 1.582 /
+  // 1.581 → 1.581 / 1.580, raw FD 37.2 / 40.0 → 37.2 / 40.1, FD 37.8 / 40.0 → 37.8 / 40.0,
+  // cleaned sliding 0.113 / 0.083 → 0.123 / 0.084; `bench_generate` infilling 1,061 → 555 ms
+  // for the bundled room (docs/benchmark/history.md, twenty-third session).
+  int stride_pass_steps = 2;
+  int stride_pass_steps_or_default() const {
+    const int n = infill_steps_or_default();
+    return stride_pass_steps > 0 ? std::min(stride_pass_steps, n) : n;
+  }
   PlanOptions plan;
   std::function<void(const std::string&)> progress;
 };

@@ -251,6 +251,8 @@ json generate_options_json(const GenerateOptions& o, int surface_points, const s
           {"t_stop", o.t_stop},
           {"foot_lock", o.foot_lock},
           {"ankle_labels", o.ankle_labels == GenerateOptions::AnkleLabels::Stride ? "stride" : "trajectory"},
+          {"stride_pass_steps", o.ankle_labels == GenerateOptions::AnkleLabels::Stride ? json(o.stride_pass_steps_or_default())
+                                                                                       : json(nullptr)},
           {"fit_rotations", o.fit_rotations == RotationFit::None ? "none" : o.fit_rotations == RotationFit::Legs ? "legs" : "all"},
           {"seated_feet", !o.foot_lock ? json(nullptr)
                           : o.seated_feet == GenerateOptions::SeatedFeet::Auto ? json("auto")

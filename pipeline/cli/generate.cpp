@@ -492,6 +492,11 @@ void add_generate(CLI::App& app, const GlobalOptions& g, const Io& io, std::vect
                                                               {"stride", GenerateOptions::AnkleLabels::Stride}},
           CLI::ignore_case))
       ->default_str("stride");
+  gen->add_option("--stride-pass-steps", go.stride_pass_steps,
+                  "DDIM steps of the first infilling pass, which the stride's ankle labels are read from (at most "
+                  "the infilling steps; 0: as many)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
   gen->add_option("--keep", o->keep,
                   "Best of N: write the K best of the --samples drawn (successful first, then obstacle frames + "
                   "5 x foot sliding)")

@@ -111,7 +111,10 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
   const bool stride = ctx.options.ankle_labels == GenerateOptions::AnkleLabels::Stride;
   ctx.say("generate: motion infilling (" + std::to_string(W) + " windows of " + std::to_string(kInfillWindow) +
           " frames, " + std::to_string(ctx.options.infill_steps_or_default()) + " DDIM steps" +
-          (stride ? ", two passes: ankle labels from the first pass's stride" : "") + ")");
+          (stride ? ", two passes: ankle labels from the stride of a first pass of " +
+                        std::to_string(ctx.options.stride_pass_steps_or_default()) + " steps"
+                  : "") +
+          ")");
   RowMatrix fixed = RowMatrix::Zero(W * kInfillWindow, kPoseDim), mask = fixed;
   for (int w = 0; w < W; ++w) {
     const int first = w * kInfillWindow + kInfillContext, last = w * kInfillWindow + kInfillWindow - 1 - kInfillContext;
@@ -125,14 +128,14 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
 
   // One pass: every window sampled with the frame conditions of `states`, blended into each
   // leg's poses.
-  auto run_pass = [&]() {
+  auto run_pass = [&](int steps) {
     std::vector<Vec> frame;
     frame.reserve(static_cast<std::size_t>(W) * kInfillWindow);
     for (const auto& [b, k] : wins)
       for (int i = 0; i < kInfillWindow; ++i) frame.push_back(frame_cond(b, static_cast<long>(k * kSegment - kInfillContext + i)));
     c.frame = rows_of(frame, kFrameCondDim);
     const RowMatrix x =
-        sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, ctx.options, ctx.options.infill_steps_or_default());
+        sample_inpainted(net, c, W, kInfillWindow, nullptr, ids, fixed, mask, ctx.options, steps);
 
     // Blend overlapping windows: weights ramp over the shared frames; frames covered once keep
     // their window's values.
@@ -161,7 +164,9 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
       for (std::size_t f = 0; f < n; ++f) L.poses[f] = acc[b][f] / wsum[b][f];
     }
   };
-  run_pass();
+  // With stride labels this first pass only gives the gait's phase: fewer steps
+  // (GenerateOptions::stride_pass_steps).
+  run_pass(stride ? ctx.options.stride_pass_steps_or_default() : ctx.options.infill_steps_or_default());
   if (stride) {
     // The second pass reads ankle labels that alternate with the first pass's stride (its
     // phase, so the milestone poses' steps and the labels agree). The legs' own contacts (the
@@ -178,7 +183,7 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
     }
     ctx.say("generate: ankle labels from the stride: one foot down on " +
             std::to_string(all_frames ? 100 * one_foot / all_frames : 0) + " % of the frames");
-    run_pass();
+    run_pass(ctx.options.infill_steps_or_default());
   }
   for (std::size_t b = 0; b < legs.size(); ++b) {
     Leg& L = legs[b];

@@ -1261,6 +1261,23 @@ TEST(Generate, StrideAnkleLabelsRunInfillingTwiceOnTheSamePath) {
   EXPECT_NE(bad.rc, 0);
   EXPECT_NE(bad.out.find("--ankle-labels"), std::string::npos) << bad.out;
   EXPECT_FALSE(fs::exists(dir / "d"));
+  // The first pass takes --stride-pass-steps (default 2, at most the infilling steps; 0: as
+  // many): 4 infilling steps with a first pass of 2 differ from a first pass of 4, and 0 is 4.
+  const std::string four = "--steps 4 --seed 3 --raw";
+  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "e", four)).rc, 0);
+  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "f", four + " --stride-pass-steps 0")).rc, 0);
+  ASSERT_EQ(run("-q " + gen_args(example("cluttered_room"), dir / "g", four + " --stride-pass-steps 4")).rc, 0);
+  auto opts = [&](const char* d) { return nlohmann::json::parse(test::read_text(dir / d / "report.json"))["options"]; };
+  EXPECT_EQ(opts("e")["stride_pass_steps"], 2);
+  EXPECT_EQ(opts("f")["stride_pass_steps"], 4);
+  EXPECT_EQ(opts("b")["stride_pass_steps"], 2);
+  EXPECT_TRUE(opts("a")["stride_pass_steps"].is_null());
+  EXPECT_NE(test::read_text(dir / "e/sample_000.bvh"), test::read_text(dir / "f/sample_000.bvh"));
+  EXPECT_EQ(test::read_text(dir / "f/sample_000.bvh"), test::read_text(dir / "g/sample_000.bvh"));
+  const CliRun neg = run("-q " + gen_args(example("cluttered_room"), dir / "h", "--stride-pass-steps -1"));
+  EXPECT_NE(neg.rc, 0);
+  EXPECT_NE(neg.out.find("--stride-pass-steps"), std::string::npos) << neg.out;
+  EXPECT_FALSE(fs::exists(dir / "h"));
 }
 
 }  // namespace
