@@ -1257,10 +1257,6 @@ TEST(Generate, StrideAnkleLabelsRunInfillingTwiceOnTheSamePath) {
             nlohmann::json::parse(test::read_text(dir / "b/sample_000.json"))["root"]);
   EXPECT_NE(test::read_text(dir / "a/sample_000.bvh"), test::read_text(dir / "b/sample_000.bvh"));
   EXPECT_EQ(test::read_text(dir / "b/sample_000.bvh"), test::read_text(dir / "c/sample_000.bvh"));
-  const CliRun bad = run("-q " + gen_args(example("cluttered_room"), dir / "d", "--ankle-labels feet"));
-  EXPECT_NE(bad.rc, 0);
-  EXPECT_NE(bad.out.find("--ankle-labels"), std::string::npos) << bad.out;
-  EXPECT_FALSE(fs::exists(dir / "d"));
   // The first pass takes --stride-pass-steps (default 2, at most the infilling steps; 0: as
   // many): 4 infilling steps with a first pass of 2 differ from a first pass of 4, and 0 is 4.
   const std::string four = "--steps 4 --seed 3 --raw";
@@ -1274,10 +1270,14 @@ TEST(Generate, StrideAnkleLabelsRunInfillingTwiceOnTheSamePath) {
   EXPECT_TRUE(opts("a")["stride_pass_steps"].is_null());
   EXPECT_NE(test::read_text(dir / "e/sample_000.bvh"), test::read_text(dir / "f/sample_000.bvh"));
   EXPECT_EQ(test::read_text(dir / "f/sample_000.bvh"), test::read_text(dir / "g/sample_000.bvh"));
-  const CliRun neg = run("-q " + gen_args(example("cluttered_room"), dir / "h", "--stride-pass-steps -1"));
-  EXPECT_NE(neg.rc, 0);
-  EXPECT_NE(neg.out.find("--stride-pass-steps"), std::string::npos) << neg.out;
-  EXPECT_FALSE(fs::exists(dir / "h"));
+  // Bad values are refused by name, with no output.
+  for (const auto& [out, flags, option] : std::vector<std::array<std::string, 3>>{
+           {"d", "--ankle-labels feet", "--ankle-labels"}, {"h", "--stride-pass-steps -1", "--stride-pass-steps"}}) {
+    const CliRun bad = run("-q " + gen_args(example("cluttered_room"), dir / out, flags));
+    EXPECT_NE(bad.rc, 0) << flags;
+    EXPECT_NE(bad.out.find(option), std::string::npos) << bad.out;
+    EXPECT_FALSE(fs::exists(dir / out)) << flags;
+  }
 }
 
 }  // namespace
