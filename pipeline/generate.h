@@ -121,7 +121,8 @@ struct GenerateOptions {
   // the labels of 10: benchmark at s = 0.5, seed 1, held out / cluttered, raw sliding 1.582 /
   // 1.581 → 1.581 / 1.580, raw FD 37.2 / 40.0 → 37.2 / 40.1, FD 37.8 / 40.0 → 37.8 / 40.0,
   // cleaned sliding 0.113 / 0.083 → 0.123 / 0.084; `bench_generate` infilling 1,061 → 555 ms
-  // for the bundled room (docs/benchmark/history.md, twenty-third session).
+  // for the bundled room, side by side beside a training run (docs/benchmark/history.md,
+  // twenty-third session).
   int stride_pass_steps = 2;
   int stride_pass_steps_or_default() const {
     const int n = infill_steps_or_default();
