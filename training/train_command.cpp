@@ -175,6 +175,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     throw Error("--ema applies to the diffusion stages, not " + c.stage);
   const std::pair<const char*, double> infilling_terms[] = {
       {"--foot-loss", c.foot_loss}, {"--bone-loss", c.bone_loss}, {"--fk-loss", c.fk_loss}, {"--fk-foot-loss", c.fk_foot_loss}};
+  if (c.foot_loss_min_speed > 0 && c.foot_loss <= 0)
+    throw Error("--foot-loss-min-speed gates the planted-foot term: it needs --foot-loss");
   for (const auto& [flag, weight] : infilling_terms)
     if (weight > 0 && c.stage != "infilling")
       throw Error(std::string(flag) + " applies to --stage infilling (its frames are whole poses with contact labels), not " +
@@ -209,6 +211,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.t_power = c.t_power;
   o.frame_dropout = c.frame_dropout;
   o.foot_weight = c.foot_loss;
+  o.foot_min_speed = c.foot_loss_min_speed;
   o.bone_weight = c.bone_loss;
   o.fk_weight = c.fk_loss;
   o.fk_foot_weight = c.fk_foot_loss;
@@ -388,6 +391,8 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.frame_dropout > 0 ? ", per-token conditions dropped " + fixed(100 * c.frame_dropout, 0) + " %"
                                : std::string())
        << (c.foot_loss > 0 ? ", planted-foot term x " + fixed(c.foot_loss, 3) : std::string())
+       << (c.foot_loss_min_speed > 0 ? " where the root moves at least " + fixed(c.foot_loss_min_speed, 2) + " m/s"
+                                     : std::string())
        << (c.bone_loss > 0 ? ", bone-length term x " + fixed(c.bone_loss, 3) : std::string())
        << (c.fk_loss > 0 ? ", rotation-position term x " + fixed(c.fk_loss, 3) : std::string())
        << (c.fk_foot_loss > 0 ? ", rotation planted-foot term x " + fixed(c.fk_foot_loss, 3) : std::string())

@@ -38,6 +38,7 @@ struct TrainCommand {
   bool xt_kernel_mix = false;   // filtered in a learned basis (diffusion/model.h)
   double xt_kernel_lr = 100;    // its learning rate as a multiple of --lr (trainer.h)
   double foot_loss = 0;                              // infilling: planted-foot term weight (trainer.h); 0 off
+  double foot_loss_min_speed = 0;  // infilling: the planted-foot term only where the root moves this fast (m/s)
   double bone_loss = 0;                              // infilling: bone-length term weight (trainer.h); 0 off
   double fk_loss = 0;                                // infilling: rotation–position term weight (trainer.h); 0 off
   double fk_foot_loss = 0;  // infilling: planted-foot term on the feet the rotations place (trainer.h); 0 off

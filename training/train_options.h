@@ -65,6 +65,12 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
   train
+      ->add_option("--foot-loss-min-speed", tc->foot_loss_min_speed,
+                   "Infilling: the planted-foot term only on frames whose root moves at least this fast (m/s; 0 = "
+                   "every planted frame; 0.1: the walks, not the seated feet)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
+  train
       ->add_option("--velocity-loss", tc->velocity_loss,
                    "Trajectory, infilling: add this weight x the L1 of the frame-to-frame differences (the "
                    "prediction's against the data's, normalized) to the loss (0 = off, the paper's loss)")

@@ -207,13 +207,14 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
                                    double foot_weight = 0, double bone_weight = 0, double fk_weight = 0,
-                                   double fk_foot_weight = 0, double frame_dropout = 0, double velocity_weight = 0) {
+                                   double fk_foot_weight = 0, double frame_dropout = 0, double velocity_weight = 0,
+                                   double foot_min_speed = 0) {
   TorchConditions c;
   const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c, -1, frame_dropout);
   auto loss = masked_l1(pred, b.x, b.pad);
   if (net->arch.length_classes > 0 && b.length.defined())
     loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
-  if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.x, b.frame, b.norm);
+  if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.x, b.frame, b.norm, foot_min_speed);
   if (bone_weight > 0) loss = loss + bone_weight * bone_length_loss(pred, b.x, b.norm);
   if (fk_weight > 0) loss = loss + fk_weight * fk_consistency_loss(pred, b.x, b.norm);
   if (fk_foot_weight > 0) loss = loss + fk_foot_weight * rotation_foot_drift_loss(pred, b.x, b.frame, b.norm);
@@ -321,7 +322,7 @@ void check_foot_inputs(const torch::Tensor& pose, const torch::Tensor& target, c
 // foot_drift_loss's measure (trainer.h) of foot positions `p` [B, N, 4, 3] (foot_joints, each in
 // its frame's root frame): the planted drift between frames 5 apart.
 torch::Tensor planted_drift(const torch::Tensor& p, const torch::Tensor& target, const torch::Tensor& frame,
-                            const Normalization& norm) {
+                            const Normalization& norm, double min_root_speed = 0) {
   const std::int64_t N = p.size(1), gap = kWindowStep;
   const auto zero = p.sum() * 0.0;
   if (N <= gap) return zero;
@@ -347,7 +348,10 @@ torch::Tensor planted_drift(const torch::Tensor& p, const torch::Tensor& target,
   std::vector<std::int64_t> side_cols(side, side + 4);
   const auto sidx = torch::tensor(side_cols, torch::kInt64).to(dev);
   const auto contact = frame.index_select(2, sidx).clamp(0, 1) * on_floor;  // [B, N, 4]
-  const auto w = contact.slice(1, 0, N - gap) * contact.slice(1, gap, N);
+  auto w = contact.slice(1, 0, N - gap) * contact.slice(1, gap, N);
+  // Only where the root moves at least min_root_speed between the two frames (m/s at 30 fps).
+  if (min_root_speed > 0)
+    w = w * ((rx.square() + rz.square()).sqrt() > min_root_speed * static_cast<double>(gap) / 30.0).to(p.scalar_type());
   return (w * d).sum() / w.sum().clamp_min(1e-6) + zero;
 }
 
@@ -372,9 +376,9 @@ torch::Tensor fk_consistency_loss(const torch::Tensor& pose, const torch::Tensor
 }
 
 torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
-                              const Normalization& norm) {
+                              const Normalization& norm, double min_root_speed) {
   check_foot_inputs(pose, target, frame, norm, "foot_drift_loss");
-  return planted_drift(joint_positions(pose, foot_joints(), norm), target, frame, norm);
+  return planted_drift(joint_positions(pose, foot_joints(), norm), target, frame, norm, min_root_speed);
 }
 
 torch::Tensor rotation_foot_positions(const torch::Tensor& pose, const torch::Tensor& target, const Normalization& norm) {
@@ -528,7 +532,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
                                      opt.foot_weight, opt.bone_weight, opt.fk_weight, opt.fk_foot_weight,
-                                     opt.frame_dropout, opt.velocity_weight);
+                                     opt.frame_dropout, opt.velocity_weight, opt.foot_min_speed);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

@@ -43,6 +43,10 @@ struct TrainOptions {
   // Infilling only, beyond the paper: weight of the planted-foot term (foot_drift_loss below)
   // added to the L1 loss; 0 off (the paper's loss).
   double foot_weight = 0;
+  // The planted-foot term only where the root moves at least this fast (m/s; foot_drift_loss's
+  // min_root_speed): 0 every planted frame; 0.1 the walks alone, where real stance feet stay
+  // put (seated people's feet do move, and the term would still a seated model's legs).
+  double foot_min_speed = 0;
   // Infilling only, beyond the paper: weight of the bone-length term (bone_length_loss below).
   double bone_weight = 0;
   // Infilling only, beyond the paper: weight of the rotation–position term (fk_consistency_loss).
@@ -110,8 +114,9 @@ torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x);
 // over those weights (0 when nothing is planted). `pose`, `target`: [B, 91, 264] normalized;
 // `frame`: [B, 91, 437] raw frame conditions.
 constexpr double kFootFloorHeight = 0.14;  // m, the ankle's contact distance of the labels
+// With min_root_speed > 0 (m/s) only the frame pairs whose root moves at least that fast count.
 torch::Tensor foot_drift_loss(const torch::Tensor& pose, const torch::Tensor& target, const torch::Tensor& frame,
-                              const Normalization& norm);
+                              const Normalization& norm, double min_root_speed = 0);
 
 // The bone-length term (beyond the paper): the mean over frames and the 21 bones of how far, in
 // metres, each bone of `pose` (parent to child joint position, denormalized with `norm`) is

@@ -319,6 +319,10 @@ TEST(Trainer, FootDriftTermMeasuresHowFarPlantedFeetMoveInTheWorld) {
   EXPECT_EQ(foot_drift_loss(slide.pose.detach(), raised.pose, slide.frame, slide.norm).item<double>(), 0.0);
   EXPECT_NEAR(foot_drift_loss(slide.pose.detach(), foot_window(0.0, 0.13).pose, slide.frame, slide.norm).item<double>(),
               0.05, 2e-4);
+  // Gated by the root's speed (it walks ~0.8 m/s here): below it every pair counts, above it none.
+  EXPECT_NEAR(foot_drift_loss(slide.pose.detach(), slide.pose.detach(), slide.frame, slide.norm, 0.5).item<double>(),
+              0.05, 2e-4);
+  EXPECT_EQ(foot_drift_loss(slide.pose.detach(), slide.pose.detach(), slide.frame, slide.norm, 1.2).item<double>(), 0.0);
   // Shapes other than infilling's are refused.
   EXPECT_THROW(foot_drift_loss(slide.pose.detach().slice(2, 0, 100), still.pose, still.frame, still.norm), Error);
 }
