@@ -46,6 +46,8 @@ struct TrainOptions {
   // The planted-foot term only where the root moves at least this fast (m/s; foot_drift_loss's
   // min_root_speed): 0 every planted frame; 0.1 the walks alone, where real stance feet stay
   // put (seated people's feet do move, and the term would still a seated model's legs).
+  // Measured (FW, 3,525 steps warm, docs/benchmark/history.md, twenty-third session): FD 38.3 /
+  // 41.2 against the shipped 37.8 / 40.0 — the seated feet were not why foot-term models lose FD.
   double foot_min_speed = 0;
   // Infilling only, beyond the paper: weight of the bone-length term (bone_length_loss below).
   double bone_weight = 0;
