@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "diffusion/schedule.h"
+#include "motion/dataset.h"
 #include "motion/representation.h"
 #include "motion/skeleton.h"
 #include "motion/stage_layout.h"
@@ -349,9 +350,9 @@ torch::Tensor planted_drift(const torch::Tensor& p, const torch::Tensor& target,
   const auto sidx = torch::tensor(side_cols, torch::kInt64).to(dev);
   const auto contact = frame.index_select(2, sidx).clamp(0, 1) * on_floor;  // [B, N, 4]
   auto w = contact.slice(1, 0, N - gap) * contact.slice(1, gap, N);
-  // Only where the root moves at least min_root_speed between the two frames (m/s at 30 fps).
+  // Only where the root moves at least min_root_speed between the two frames (m/s at the features' fps, kDatasetFps).
   if (min_root_speed > 0)
-    w = w * ((rx.square() + rz.square()).sqrt() > min_root_speed * static_cast<double>(gap) / 30.0).to(p.scalar_type());
+    w = w * ((rx.square() + rz.square()).sqrt() > min_root_speed * static_cast<double>(gap) / kDatasetFps).to(p.scalar_type());
   return (w * d).sum() / w.sum().clamp_min(1e-6) + zero;
 }
 
