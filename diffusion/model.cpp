@@ -42,6 +42,10 @@ json arch_json_object(const Architecture& a) {
     j["xt_kernel_buckets"] = a.xt_kernel_buckets;
     if (a.xt_kernel_mix) j["xt_kernel_mix"] = true;
   }
+  if (a.hypotheses > 1) {
+    j["hypotheses"] = a.hypotheses;
+    if (!a.hypothesis_weights.empty()) j["hypothesis_weights"] = a.hypothesis_weights;
+  }
   return j;
 }
 
@@ -90,6 +94,8 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
     a.xt_kernel = j.value("xt_kernel", 0);
     a.xt_kernel_buckets = j.value("xt_kernel_buckets", 8);
     a.xt_kernel_mix = j.value("xt_kernel_mix", false);
+    a.hypotheses = j.value("hypotheses", 1);
+    a.hypothesis_weights = j.value("hypothesis_weights", std::vector<double>{});
   } catch (const json::exception& e) {
     throw Error(source + ": waymark_model has a field of the wrong type: " + e.what());
   }
@@ -116,6 +122,18 @@ Architecture parse_architecture(const std::string& text, const std::string& sour
   if (a.xt_kernel_mix && a.xt_kernel == 0) throw Error(source + ": waymark_model.xt_kernel_mix needs xt_kernel > 0");
   if (a.xt_kernel > 0 && a.skip_sigma > 0)
     throw Error(source + ": waymark_model.xt_kernel and skip_sigma cannot be combined");
+  if (a.hypotheses < 1 || a.hypotheses > 16) throw Error(source + ": waymark_model.hypotheses must lie in 1..16");
+  if (a.hypotheses > 1 && (a.skip_sigma > 0 || a.xt_kernel > 0))
+    throw Error(source + ": waymark_model.hypotheses cannot be combined with skip_sigma or xt_kernel");
+  if (!a.hypothesis_weights.empty()) {
+    double sum = 0;
+    for (double w : a.hypothesis_weights) {
+      if (!(w >= 0 && w <= 1)) throw Error(source + ": waymark_model.hypothesis_weights must lie in [0, 1]");
+      sum += w;
+    }
+    if (static_cast<int>(a.hypothesis_weights.size()) != a.hypotheses || !(std::abs(sum - 1) < 1e-3))
+      throw Error(source + ": waymark_model.hypothesis_weights must be one weight per hypothesis, summing to 1");
+  }
   if (a.prefix_tokens() >= a.max_tokens) throw Error(source + ": max_tokens must exceed the prefix token count");
   const std::string act = j.value("activation", std::string("elu"));
   if (act == "elu")
@@ -147,6 +165,17 @@ std::vector<double> xt_kernel_weights(const Architecture& a, int t) {
   w[static_cast<std::size_t>(b)] = 1 - u;
   w[static_cast<std::size_t>(b + 1)] = u;
   return w;
+}
+
+int draw_hypothesis(const Architecture& a, double u) {
+  const int K = a.hypotheses;
+  if (K <= 1) return 0;
+  double c = 0;
+  for (int k = 0; k < K - 1; ++k) {
+    c += a.hypothesis_weights.empty() ? 1.0 / K : a.hypothesis_weights[static_cast<std::size_t>(k)];
+    if (u < c) return k;
+  }
+  return K - 1;
 }
 
 std::vector<double> skip_sigmas(const Architecture& a, const Normalization& n) {
@@ -236,7 +265,10 @@ StageNetwork StageNetwork::from_file(const SafetensorsFile& file, const std::str
   }
   n.merge_ = r.linear("head.merge", d, 2 * d);
   n.film_ = r.linear("head.film", 2 * d, d);
-  n.out_ = r.linear("head.out", a.output_dim, d);
+  n.out_ = r.linear("head.out", a.output_dim * a.hypotheses, d);
+  for (int k = 0; a.hypotheses > 1 && k < a.hypotheses; ++k)
+    n.hypothesis_out_.push_back({n.out_.weight.middleRows(static_cast<Eigen::Index>(k) * a.output_dim, a.output_dim),
+                                 n.out_.bias.segment(static_cast<Eigen::Index>(k) * a.output_dim, a.output_dim)});
   if (a.xt_kernel > 0) n.xt_kernel_ = r.tensor("head.xt_kernel", {a.xt_kernel_buckets, 2 * a.xt_kernel + 1, a.output_dim});
   if (a.xt_kernel_mix) {
     n.xt_kernel_in_ = r.tensor("head.xt_kernel_in", {a.output_dim, a.output_dim});
@@ -285,7 +317,7 @@ StageNetwork StageNetwork::random(const Architecture& a, std::uint64_t seed) {
   }
   w.linear("head.merge", d, 2 * d);
   w.linear("head.film", 2 * d, d);
-  w.linear("head.out", a.output_dim, d);
+  w.linear("head.out", a.output_dim * a.hypotheses, d);
   if (a.xt_kernel > 0) w.tensor("head.xt_kernel", {a.xt_kernel_buckets, 2 * a.xt_kernel + 1, a.output_dim}, 0.05);
   if (a.xt_kernel_mix) {
     w.tensor("head.xt_kernel_in", {a.output_dim, a.output_dim}, 1.0 / std::sqrt(static_cast<double>(a.output_dim)));
@@ -484,7 +516,36 @@ RowMatrix StageNetwork::forward(const RowMatrix& x_t, const RowMatrix& self_cond
       rows.row(r) = (rows.row(r).array() * (1.0f + scale.array()) + shift.array()).matrix();
   }
   activate(m, a.activation);
-  RowMatrix y = out_.forward(m + hf, threads);
+  RowMatrix y;
+  if (a.hypotheses > 1) {
+    // Each batch element through its own hypothesis' rows of the output layer: the elements of
+    // one hypothesis in one product, so where all take the same one the product is the single
+    // hypothesis model's, bit for bit.
+    const bool given = cond && !cond->hypothesis.empty();
+    if (given && cond->hypothesis.size() != static_cast<std::size_t>(batch))
+      throw Error("model " + a.stage + ": one hypothesis per batch element is needed");
+    const RowMatrix in_head = m + hf;
+    y.resize(in_head.rows(), a.output_dim);
+    for (int k = 0; k < a.hypotheses; ++k) {
+      std::vector<int> mine;
+      for (int b = 0; b < batch; ++b) {
+        const int hk = given ? cond->hypothesis[static_cast<std::size_t>(b)] : 0;
+        if (hk < 0 || hk >= a.hypotheses) throw Error("model " + a.stage + ": hypothesis out of range");
+        if (hk == k) mine.push_back(b);
+      }
+      if (mine.empty()) continue;
+      RowMatrix x(static_cast<Eigen::Index>(mine.size()) * tokens, a.d_model);
+      for (std::size_t i = 0; i < mine.size(); ++i)
+        x.middleRows(static_cast<Eigen::Index>(i) * tokens, tokens) =
+            in_head.middleRows(static_cast<Eigen::Index>(mine[i]) * tokens, tokens);
+      const RowMatrix out = hypothesis_out_[static_cast<std::size_t>(k)].forward(x, threads);
+      for (std::size_t i = 0; i < mine.size(); ++i)
+        y.middleRows(static_cast<Eigen::Index>(mine[i]) * tokens, tokens) =
+            out.middleRows(static_cast<Eigen::Index>(i) * tokens, tokens);
+    }
+  } else {
+    y = out_.forward(m + hf, threads);
+  }
   if (a.skip_sigma > 0) {
     const Eigen::Index D = y.cols();
     Eigen::RowVectorXf c_skip(D), c_out(D);

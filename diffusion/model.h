@@ -87,6 +87,15 @@ struct Architecture {
   // whose dimensions are correlated (a body's joints move together), which a per-dimension
   // filter treats as independent. Both start as the identity (the per-dimension kernel).
   bool xt_kernel_mix = false;
+  // > 1: the head gives this many hypotheses of x̂₀ (head.out is [hypotheses · output_dim, d]),
+  // trained winner-takes-all (each sample's loss on its nearest hypothesis, training/trainer.h),
+  // so each is the mean of a part of the data's spread around the conditions rather than of all
+  // of it — a network that ignores x_t still returns one committed motion per hypothesis, not
+  // the average of all. A sampler draws one per batch element (EncodedConditions::hypothesis)
+  // with the frequency it won in training (hypothesis_weights; empty: equal). Not with
+  // skip_sigma or xt_kernel.
+  int hypotheses = 1;
+  std::vector<double> hypothesis_weights;
   int format_version = 1;
 
   int prefix_tokens() const { return static_cast<int>(prefix.size()); }
@@ -112,6 +121,8 @@ struct EncodedConditions {
   int batch = 0, tokens = 0;
   RowMatrix prefix;  // [batch · P, d], batch-major
   RowMatrix frame;   // [batch · tokens, d] or empty
+  // Architecture::hypotheses > 1: the hypothesis each batch element takes (empty: the first).
+  std::vector<int> hypothesis;
 };
 
 struct DecoderLayer {
@@ -132,6 +143,9 @@ double wiener_gain(double alpha_bar, double sigma);
 // Architecture::xt_kernel: the weight of each of the xt_kernel_buckets tables at step t (two
 // neighbours non-zero, summing to 1); the trainer computes the same through this function.
 std::vector<double> xt_kernel_weights(const Architecture& a, int t);
+// Architecture::hypotheses: the hypothesis a uniform u in [0, 1) picks, with the probabilities
+// of hypothesis_weights (equal when empty); 0 for a single-hypothesis model.
+int draw_hypothesis(const Architecture& a, double u);
 
 class StageNetwork {
  public:
@@ -173,6 +187,7 @@ class StageNetwork {
   Architecture arch_;
   Normalization norm_;
   Linear input_, time1_, time2_, merge_, film_, out_, frame_cond_, length_out_;
+  std::vector<Linear> hypothesis_out_;  // Architecture::hypotheses > 1: out_'s rows of each (else empty)
   RowMatrix xt_kernel_;  // Architecture::xt_kernel: [buckets · (2R + 1), output_dim] (else empty)
   RowMatrix xt_kernel_in_, xt_kernel_out_;  // Architecture::xt_kernel_mix: [D, D] each (else empty)
   std::vector<Linear> cond_;

@@ -70,7 +70,7 @@ TorchStageNetworkImpl::TorchStageNetworkImpl(const Architecture& a, double dropo
     layer->dropout->options.p(dropout);
     layers->push_back(layer);
   }
-  head = register_module("head", TorchHead(a.d_model, a.output_dim, a.xt_kernel > 0 ? a.xt_kernel_buckets : 0,
+  head = register_module("head", TorchHead(a.d_model, a.output_dim * a.hypotheses, a.xt_kernel > 0 ? a.xt_kernel_buckets : 0,
                                            2 * a.xt_kernel + 1, a.xt_kernel_mix));
   cond = register_module("cond", torch::nn::ModuleList());
   for (int d : a.prefix) cond->push_back(torch::nn::Linear(d, a.d_model));
@@ -83,6 +83,8 @@ TorchStageNetworkImpl::TorchStageNetworkImpl(const Architecture& a, double dropo
   // Not a buffer: derived from the run's normalization (set_skip_sigmas), so checkpoints and
   // model files stay as they were.
   skip_sd = torch::full({a.output_dim}, a.skip_sigma, torch::kFloat64);
+  if (a.hypotheses > 1)
+    hypothesis_wins = register_buffer("hypothesis_wins", torch::full({a.hypotheses}, 1.0 / a.hypotheses));
 }
 
 void TorchStageNetworkImpl::set_skip_sigmas(const std::vector<double>& sd) {

@@ -57,7 +57,9 @@ struct TorchConditions {
 struct TorchStageNetworkImpl : torch::nn::Module {
   explicit TorchStageNetworkImpl(const Architecture& a, double dropout = 0.1);
   // x_t, self_cond: [batch, tokens, input_dim]; t: [batch] (int64); key_padding [batch,
-  // tokens] bool or undefined. Returns x̂₀ [batch, tokens, output_dim].
+  // tokens] bool or undefined. Returns x̂₀ [batch, tokens, output_dim]; with
+  // Architecture::hypotheses K > 1 every hypothesis, [batch, tokens, K · output_dim] (hypothesis
+  // k in columns k · output_dim …; training/trainer.h picks among them).
   torch::Tensor forward(const torch::Tensor& x_t, const torch::Tensor& self_cond, const torch::Tensor& t,
                         const torch::Tensor& key_padding = {}, const TorchConditions& cond = {});
   // Length logits [batch, classes] (masked classes −inf).
@@ -74,6 +76,9 @@ struct TorchStageNetworkImpl : torch::nn::Module {
   torch::Tensor positions, time_table;  // sinusoid tables (buffers, not exported)
   torch::Tensor alpha_bar;              // cosine schedule (buffer, not exported)
   torch::Tensor skip_sd;                // the skip preconditioning's σ per output (not a buffer, not exported)
+  // Architecture::hypotheses > 1: how often each hypothesis won, a moving average over training
+  // steps (buffer: kept by checkpoints; exported as the architecture's hypothesis_weights).
+  torch::Tensor hypothesis_wins;
   // Architecture::skip_per_dim: the σ of skip_sigmas (diffusion/model.h) for the run's
   // normalization; empty leaves skip_sigma everywhere.
   void set_skip_sigmas(const std::vector<double>& sd);

@@ -61,9 +61,10 @@ std::string skip_words(const Architecture& a) {
                                                   std::to_string(a.xt_kernel_buckets) + " noise levels" +
                                                   (a.xt_kernel_mix ? " in a learned basis" : "")
                                             : "";
-  if (!(a.skip_sigma > 0)) return "none" + gate + kernel;
+  const std::string hyp = a.hypotheses > 1 ? ", " + std::to_string(a.hypotheses) + " hypotheses" : "";
+  if (!(a.skip_sigma > 0)) return "none" + gate + kernel + hyp;
   return (a.skip_per_dim ? std::string("per dimension") : fixed(a.skip_sigma, 2)) +
-         (a.skip_posterior ? ", posterior" : "") + gate + kernel;
+         (a.skip_posterior ? ", posterior" : "") + gate + kernel + hyp;
 }
 
 std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json,
@@ -74,16 +75,27 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
     return it == f.metadata.end() ? std::string() : it->second;
   };
   // Compared as parsed, so files written before a field was added still match.
-  const std::string theirs = with_codebooks ? vq_architecture_json(parse_vq_architecture(meta("waymark_model"), init.string()))
-                                            : architecture_json(parse_architecture(meta("waymark_model"), init.string()));
+  // A model of several hypotheses matches without its win weights (this run counts its own).
+  auto without_weights = [](Architecture a) {
+    a.hypothesis_weights.clear();
+    return a;
+  };
+  const std::string theirs =
+      with_codebooks ? vq_architecture_json(parse_vq_architecture(meta("waymark_model"), init.string()))
+                     : architecture_json(without_weights(parse_architecture(meta("waymark_model"), init.string())));
+  int tile = 1;  // > 1: the head's output layer of a single-hypothesis model copied to each hypothesis
   std::string skip_changed;
   // Parameters this run adds to the initial model's: the x_t kernel's tables (zero, the plain
   // model's output) or its basis (identity, the per-dimension kernel); they keep their start.
   std::vector<std::string> added;
   if (theirs != arch_json && !with_codebooks) {
-    Architecture a = parse_architecture(meta("waymark_model"), init.string());
+    Architecture a = without_weights(parse_architecture(meta("waymark_model"), init.string()));
     const Architecture mine = parse_architecture(arch_json, "this run");
     const std::string was = skip_words(a);
+    if (a.hypotheses == 1 && mine.hypotheses > 1) {
+      a.hypotheses = mine.hypotheses;
+      if (architecture_json(a) == arch_json) tile = mine.hypotheses;
+    }
     if (a.xt_kernel == 0 && mine.xt_kernel > 0) {
       a.xt_kernel = mine.xt_kernel;
       a.xt_kernel_buckets = mine.xt_kernel_buckets;
@@ -103,12 +115,16 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
     }
     if (architecture_json(a) != arch_json) added.clear();
     if (!added.empty()) skip_changed = was;
+    if (tile > 1 && architecture_json(a) == arch_json)
+      skip_changed = was;
+    else
+      tile = 1;
   }
   if (theirs != arch_json && skip_changed.empty())
     throw Error(init.string() + ": --init model has another architecture than this run (" + meta("waymark_model") +
                 " vs " + arch_json +
                 "); pass the same --d-model/--layers/--heads/--ff (--skip-sigma and --input-gate may differ, and "
-                "--xt-kernel may be added)");
+                "--xt-kernel and --hypotheses may be added)");
   // The normalization must be this run's: the same statistics within 0.1 % (features rebuilt
   // by a later version of the same code move a few of them in the fourth digit; a different
   // data set or augmentation moves them far more).
@@ -130,6 +146,21 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
   std::size_t used = 0;
   auto copy = [&](const std::string& name, torch::Tensor dst) {
     const Tensor& t = f.at(name, init.string());
+    if (tile > 1 && (name == "head.out.weight" || name == "head.out.bias") &&
+        static_cast<std::int64_t>(t.numel()) * tile == dst.numel()) {
+      // Each hypothesis starts as the single one, with a little noise (1 % of the weights' spread)
+      // so that the winner-takes-all loss can tell them apart.
+      std::vector<float> v = t.to_float();
+      std::vector<std::int64_t> shape(dst.sizes().begin(), dst.sizes().end()), times(shape.size(), 1);
+      shape[0] /= tile;
+      times[0] = tile;
+      const auto one = torch::from_blob(v.data(), shape, torch::kFloat32).clone();
+      const auto tiled = one.repeat(times);
+      const double spread = name == "head.out.weight" ? one.std().item<double>() : 0.0;
+      dst.copy_(tiled + 0.01 * spread * torch::randn_like(tiled));
+      ++used;
+      return;
+    }
     if (static_cast<std::int64_t>(t.numel()) != dst.numel())
       throw Error(init.string() + ": tensor " + name + " has " + std::to_string(t.numel()) + " values, this run needs " +
                   std::to_string(dst.numel()));
@@ -218,6 +249,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.velocity_weight = c.velocity_loss;
   o.ema_decay = c.ema;
   o.xt_kernel_lr_scale = c.xt_kernel_lr;
+  o.wta_epsilon = c.wta_epsilon;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
@@ -298,7 +330,21 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       a.xt_kernel_mix = c.xt_kernel_mix;
       parse_architecture(architecture_json(a), "--xt-kernel");  // its checks (equal widths, no --skip-sigma)
     }
+    if (c.hypotheses > 1) {
+      if (gpt_stage) throw Error("--hypotheses applies to the diffusion stages, not the GPT");
+      a.hypotheses = c.hypotheses;
+      parse_architecture(architecture_json(a), "--hypotheses");  // its checks (not with --skip-sigma, --xt-kernel)
+    }
     TorchStageNetwork net(a, 0.1);
+    if (a.hypotheses > 1 && !c.init.empty()) {  // a model of as many hypotheses: its weights go on
+      const SafetensorsFile f0 = read_safetensors(c.init);
+      const auto it = f0.metadata.find("waymark_model");
+      const Architecture ia = it == f0.metadata.end() ? Architecture{} : parse_architecture(it->second, c.init.string());
+      if (ia.hypotheses == a.hypotheses && !ia.hypothesis_weights.empty()) {
+        torch::NoGradGuard ng;
+        net->hypothesis_wins.copy_(torch::tensor(ia.hypothesis_weights, torch::kFloat64).to(torch::kFloat32));
+      }
+    }
     if (a.skip_per_dim) net->set_skip_sigmas(skip_sigmas(a, all.norm));
     for (const auto& p : net->parameters()) params += p.numel();
     if (!c.init.empty()) {
@@ -338,6 +384,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
         sweep = validation_loss_by_t(net, val_on, sweep_t, o.seed + 11);
       }
     }
+    if (a.hypotheses > 1) net->arch.hypothesis_weights = a.hypothesis_weights = hypothesis_weights(net);
     file = export_model_file(net, !c.f32, gpt_stage ? Normalization{} : all.norm);
     arch_text = architecture_json(a);
   }
@@ -397,6 +444,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.fk_loss > 0 ? ", rotation-position term x " + fixed(c.fk_loss, 3) : std::string())
        << (c.fk_foot_loss > 0 ? ", rotation planted-foot term x " + fixed(c.fk_foot_loss, 3) : std::string())
        << (c.velocity_loss > 0 ? ", velocity term x " + fixed(c.velocity_loss, 3) : std::string())
+       << (c.hypotheses > 1 ? ", " + std::to_string(c.hypotheses) + " hypotheses, winner-takes-all with " +
+                                  fixed(c.wta_epsilon, 3) + " on their mean"
+                            : std::string())
        << (c.ema > 0 ? ", weights: moving average, decay " + fixed(c.ema, 5) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()
                           : "| warm start | `" + c.init.string() + "` (hash `" + init_hash + "`" +

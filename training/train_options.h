@@ -133,6 +133,19 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
                    "reach ~1 at low noise)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10000.0));
+  train
+      ->add_option("--hypotheses", tc->hypotheses,
+                   "Diffusion stages: the head gives this many hypotheses of x̂₀, trained winner-takes-all (each "
+                   "sample's loss on its nearest); sampling draws one per sample with the frequency it won. --init "
+                   "may be a model of one (its head is copied to each); 1 = off")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 16));
+  train
+      ->add_option("--wta-epsilon", tc->wta_epsilon,
+                   "With --hypotheses: the share of the loss on the mean over all hypotheses (so one that never "
+                   "wins still learns)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   train->add_flag("--skip-posterior", tc->skip_posterior,
                   "With --skip-sigma: the Gaussian posterior form — the network gives the mean given the "
                   "conditions, --skip-sigma the spread around it (e.g. 0.07); a warm start from a plain model "

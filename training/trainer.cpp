@@ -49,6 +49,50 @@ torch::Tensor masked_l1(const torch::Tensor& pred, const torch::Tensor& x, const
   return ((pred - x).abs() * w).sum() / (w.sum() * x.size(2)).clamp_min(1);
 }
 
+}  // namespace
+
+torch::Tensor hypotheses_of(const TorchStageNetwork& net, const torch::Tensor& pred) {
+  const auto K = net->arch.hypotheses;
+  return pred.view({pred.size(0), pred.size(1), K, pred.size(2) / K});
+}
+
+torch::Tensor pick_hypotheses(const torch::Tensor& all, const torch::Tensor& k) {
+  const auto idx = k.view({-1, 1, 1, 1}).expand({all.size(0), all.size(1), 1, all.size(3)});
+  return all.gather(2, idx).squeeze(2);
+}
+
+torch::Tensor hypothesis_l1(const torch::Tensor& all, const torch::Tensor& x, const torch::Tensor& pad) {
+  const auto e = (all - x.unsqueeze(2)).abs().mean(-1);  // [B, N, K]
+  if (!pad.defined()) return e.mean(1);
+  const auto w = (~pad).to(torch::kFloat32).unsqueeze(-1);  // [B, N, 1]
+  return (e * w).sum(1) / w.sum(1).clamp_min(1);
+}
+
+std::vector<double> hypothesis_weights(const TorchStageNetwork& net) {
+  const int K = net->arch.hypotheses;
+  if (K <= 1) return {1.0};
+  const auto w = net->hypothesis_wins.detach().to(torch::kCPU).to(torch::kFloat64).contiguous();
+  std::vector<double> v(w.data_ptr<double>(), w.data_ptr<double>() + K);
+  double sum = 0;
+  for (double& x : v) sum += x = std::max(x, 0.0);
+  for (double& x : v) x = sum > 0 ? x / sum : 1.0 / K;
+  return v;
+}
+
+namespace {
+
+// Each sample's hypothesis drawn with the network's weights ([B] int64 on `device`).
+torch::Tensor draw_hypotheses(const TorchStageNetwork& net, std::int64_t batch, const torch::Device& device) {
+  const std::vector<double> w = hypothesis_weights(net);
+  return torch::multinomial(torch::tensor(w, torch::kFloat64), batch, /*replacement=*/true).to(device);
+}
+
+// One x̂₀ per sample: the network's own where it has one hypothesis, else a drawn one.
+torch::Tensor sampled_x0(const TorchStageNetwork& net, const torch::Tensor& pred) {
+  if (net->arch.hypotheses <= 1) return pred;
+  return pick_hypotheses(hypotheses_of(net, pred), draw_hypotheses(net, pred.size(0), pred.device()));
+}
+
 struct Loop {
   const TrainOptions& opt;
   torch::nn::Module& module;
@@ -197,7 +241,7 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
   auto sc = torch::zeros_like(b.x);
   if (net->arch.self_condition && self_cond_allowed && torch::rand({1}).item<float>() < 0.5f) {
     torch::NoGradGuard ng;
-    sc = net->forward(noisy, sc, t, b.pad, c).clamp(-1, 1).detach();
+    sc = sampled_x0(net, net->forward(noisy, sc, t, b.pad, c)).clamp(-1, 1).detach();
   }
   auto pred = net->forward(noisy, sc, t, b.pad, c);
   if (used) *used = std::move(c);
@@ -209,10 +253,31 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
                                    double foot_weight = 0, double bone_weight = 0, double fk_weight = 0,
                                    double fk_foot_weight = 0, double frame_dropout = 0, double velocity_weight = 0,
-                                   double foot_min_speed = 0) {
+                                   double foot_min_speed = 0, double wta_epsilon = 0.05) {
   TorchConditions c;
-  const auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c, -1, frame_dropout);
-  auto loss = masked_l1(pred, b.x, b.pad);
+  auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c, -1, frame_dropout);
+  torch::Tensor loss;
+  if (net->arch.hypotheses > 1) {
+    // Training: relaxed winner-takes-all (TrainOptions::wta_epsilon), the wins counted; held
+    // out: the error of a hypothesis drawn with the weights, in expectation (what a sample errs).
+    const auto all = hypotheses_of(net, pred);
+    const auto err = hypothesis_l1(all, b.x, b.pad);  // [B, K]
+    const int K = net->arch.hypotheses;
+    torch::Tensor k;
+    if (net->is_training()) {
+      k = std::get<1>(err.detach().min(1));
+      loss = ((1 - wta_epsilon) * err.gather(1, k.unsqueeze(1)).squeeze(1) + wta_epsilon * err.mean(1)).mean();
+      torch::NoGradGuard ng;
+      net->hypothesis_wins.mul_(0.99).add_(torch::one_hot(k, K).to(torch::kFloat32).mean(0), 0.01);
+    } else {
+      const auto w = torch::tensor(hypothesis_weights(net), torch::kFloat64).to(torch::kFloat32).to(err.device());
+      loss = (err * w.unsqueeze(0)).sum(1).mean();
+      k = draw_hypotheses(net, pred.size(0), pred.device());
+    }
+    pred = pick_hypotheses(all, k);  // the pose terms below judge that hypothesis
+  } else {
+    loss = masked_l1(pred, b.x, b.pad);
+  }
   if (net->arch.length_classes > 0 && b.length.defined())
     loss = loss + length_weight * torch::cross_entropy_loss(net->length_logits(c), b.length);
   if (foot_weight > 0) loss = loss + foot_weight * foot_drift_loss(pred, b.x, b.frame, b.norm, foot_min_speed);
@@ -436,7 +501,7 @@ PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, s
   for (std::int64_t i = 0; i < data.size(); i += 64) {
     const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
     const StageData b = data.select(idx);
-    const auto pred = predict_x0(net, b, alpha_bar, 0.0, false, 1.0);
+    const auto pred = sampled_x0(net, predict_x0(net, b, alpha_bar, 0.0, false, 1.0));
     const auto n = static_cast<double>(idx.size(0));
     r.foot_drift += foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
     r.foot_drift_of_data += foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>() * n;
@@ -503,7 +568,7 @@ std::vector<double> validation_loss_by_t(TorchStageNetwork& net, const StageData
     for (std::int64_t i = 0; i < data.size(); i += 64) {
       const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
       const StageData b = data.select(idx);
-      const auto pred = predict_x0(net, b, alpha_bar, 0.0, false, 1.0, nullptr, t);
+      const auto pred = sampled_x0(net, predict_x0(net, b, alpha_bar, 0.0, false, 1.0, nullptr, t));
       sum += masked_l1(pred, b.x, b.pad).item<double>() * static_cast<double>(idx.size(0));
       count += idx.size(0);
     }
@@ -533,7 +598,7 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
                                      opt.foot_weight, opt.bone_weight, opt.fk_weight, opt.fk_foot_weight,
-                                     opt.frame_dropout, opt.velocity_weight, opt.foot_min_speed);
+                                     opt.frame_dropout, opt.velocity_weight, opt.foot_min_speed, opt.wta_epsilon);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

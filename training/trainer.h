@@ -67,6 +67,11 @@ struct TrainOptions {
   // Diffusion stages with Architecture::xt_kernel: the learning rate of its tables as a multiple
   // of lr (its own Adam parameter group; the schedule scales both alike).
   double xt_kernel_lr_scale = 1;
+  // Diffusion stages with Architecture::hypotheses K > 1: the relaxed winner-takes-all loss —
+  // each sample's L1 on its nearest hypothesis × (1 − ε) plus the mean over all K × ε (so a
+  // hypothesis that never wins still learns); the wins' moving average becomes the model's
+  // hypothesis_weights (hypothesis_weights below).
+  double wta_epsilon = 0.05;
   std::uint64_t seed = 0;
   int progress_every = 50;
   std::function<void(int step, int steps, double loss, double steps_per_s)> progress;
@@ -97,6 +102,15 @@ TrainResult train_vq(TorchPartVqVae& vq, const StageData& train, const StageData
 // `train.codes` must be set (see vq_codes).
 TrainResult train_gpt(TorchStageNetwork& gpt, const StageData& train, const StageData* validation,
                       const TrainOptions& options);
+
+// Architecture::hypotheses: the network's output [B, N, K · D] as [B, N, K, D] (K = 1 included).
+torch::Tensor hypotheses_of(const TorchStageNetwork& net, const torch::Tensor& pred);
+// Each sample's hypothesis k[b] of `all` [B, N, K, D]: [B, N, D].
+torch::Tensor pick_hypotheses(const torch::Tensor& all, const torch::Tensor& k);
+// The masked L1 of every hypothesis of every sample against x [B, N, D]: [B, K].
+torch::Tensor hypothesis_l1(const torch::Tensor& all, const torch::Tensor& x, const torch::Tensor& pad);
+// The hypotheses' probabilities: the network's win averages, normalized (K values summing to 1).
+std::vector<double> hypothesis_weights(const TorchStageNetwork& net);
 
 // The nearest-code indices [N, parts] of normalized goal poses.
 torch::Tensor vq_codes(TorchPartVqVae& vq, const torch::Tensor& x);

@@ -2,6 +2,8 @@
 // noise streams and condition rows.
 #include <algorithm>
 
+#include "core/error.h"
+#include "diffusion/rng.h"
 #include "pipeline/stages/stages.h"
 
 namespace waymark {
@@ -24,6 +26,12 @@ SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy,
   return f;
 }
 
+namespace {
+// The counter of a noise stream that draws a batch element's hypothesis: past any the DDIM
+// noise of a step uses (fill_normals counts values of that step's own stream from 0).
+constexpr std::uint64_t kHypothesisCounter = std::uint64_t{1} << 62;
+}  // namespace
+
 std::uint64_t stream_id(int sample, int stage, int item) {
   // 8 stage slots per sample (StageStream), 4096 items per stage (kItemsPerLeg per leg).
   constexpr std::uint64_t kStagesPerSample = 8, kItemsPerStage = 4096;
@@ -40,8 +48,22 @@ RowMatrix sample_stage(const StageNetwork& net, const EncodedConditions& enc, in
   // Self-conditioning input: the previous step's x̂₀ after clamping and the hook, so guided
   // or inpainted entries reach the network through it too (not only through x_t).
   RowMatrix sc = RowMatrix::Zero(static_cast<Eigen::Index>(batch) * tokens, D);
+  // A model of several hypotheses (diffusion/model.h): each batch element draws one, from its
+  // own noise stream's id, and keeps it through every step.
+  const Architecture& arch = net.architecture();
+  EncodedConditions drawn;
+  if (arch.hypotheses > 1) {
+    if (ids.size() != static_cast<std::size_t>(batch))
+      throw Error("model " + arch.stage + ": one noise stream per batch element is needed to draw its hypothesis");
+    drawn = enc;
+    drawn.hypothesis.resize(static_cast<std::size_t>(batch));
+    for (int b = 0; b < batch; ++b)
+      drawn.hypothesis[static_cast<std::size_t>(b)] =
+          draw_hypothesis(arch, counter_uniform(o.seed, ids[static_cast<std::size_t>(b)], kHypothesisCounter));
+  }
+  const EncodedConditions& use = arch.hypotheses > 1 ? drawn : enc;
   Denoiser d = [&](const RowMatrix& xt, int t) {
-    return net.forward(xt, sc, std::vector<int>(static_cast<std::size_t>(batch), t), batch, tokens, pad, &enc,
+    return net.forward(xt, sc, std::vector<int>(static_cast<std::size_t>(batch), t), batch, tokens, pad, &use,
                        o.threads);
   };
   X0Hook keep = [&](RowMatrix& x0, int t) {

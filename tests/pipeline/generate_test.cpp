@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <set>
 #include <sstream>
 #include <nlohmann/json.hpp>
@@ -16,6 +17,8 @@
 #include "collision/body.h"
 #include "collision/penetration.h"
 #include "core/error.h"
+#include "core/safetensors.h"
+#include "diffusion/model.h"
 #include "diffusion/rng.h"
 #include "motion/bvh.h"
 #include "motion/foot_contact.h"
@@ -1201,6 +1204,52 @@ TEST(Generate, InfillStepsChangeOnlyTheInfilledMotion) {
   EXPECT_NE(bad.rc, 0);
   EXPECT_NE(bad.out.find("--infill-steps"), std::string::npos) << bad.out;
   EXPECT_FALSE(fs::exists(dir / "c"));
+}
+
+// An infilling model of several hypotheses (diffusion/model.h): each window draws one with the
+// file's weights. Built from the shipped model — hypothesis 0 its head, 1 and 2 the same head
+// shifted — so that weights (1, 0, 0) must give the shipped motion byte for byte, and equal
+// weights another motion, the same on every run.
+TEST(Generate, AnInfillingModelOfSeveralHypothesesDrawsOneWithItsWeights) {
+  test::TempDir dir;
+  auto models_with = [&](const std::string& name, const std::vector<double>& weights) {
+    const fs::path m = dir / name;
+    fs::create_directories(m);
+    for (const auto& e : fs::directory_iterator(models()))
+      if (e.path().extension() == ".safetensors" && e.path().filename() != "infilling.safetensors")
+        fs::copy_file(e.path(), m / e.path().filename());
+    SafetensorsFile f = read_safetensors(models() / "infilling.safetensors");
+    Architecture a = parse_architecture(f.metadata.at("waymark_model"), "infilling");
+    ASSERT_EQ(a.hypotheses, 1);
+    a.hypotheses = 3;
+    a.hypothesis_weights = weights;
+    f.metadata["waymark_model"] = architecture_json(a);
+    const std::vector<float> w = f.at("head.out.weight", "infilling").to_float();
+    const std::vector<float> b = f.at("head.out.bias", "infilling").to_float();
+    std::vector<float> w3, b3;
+    for (int k = 0; k < 3; ++k) {
+      w3.insert(w3.end(), w.begin(), w.end());
+      for (float v : b) b3.push_back(v + 0.2f * static_cast<float>(k));
+    }
+    const auto D = static_cast<std::int64_t>(b.size());
+    f.tensors["head.out.weight"] = make_f32(w3, {3 * D, static_cast<std::int64_t>(w.size()) / D});
+    f.tensors["head.out.bias"] = make_f32(b3, {3 * D});
+    std::ofstream(m / "infilling.safetensors", std::ios::binary) << serialize_safetensors(f);
+  };
+  models_with("first", {1, 0, 0});
+  models_with("equal", {1.0 / 3, 1.0 / 3, 1.0 / 3});
+  auto gen = [&](const fs::path& m, const std::string& out) {
+    const CliRun r = run("-q generate " + example("armchair") + " -o " + (dir / out).string() + " --models " +
+                         m.string() + " --steps 2 --samples 2 --seed 5");
+    EXPECT_EQ(r.rc, 0) << r.out;
+    return test::read_text(dir / out / "sample_000.bvh") + test::read_text(dir / out / "sample_001.bvh");
+  };
+  const std::string shipped = gen(models(), "shipped"), first = gen(dir / "first", "f"),
+                    equal = gen(dir / "equal", "e"), again = gen(dir / "equal", "e2");
+  ASSERT_FALSE(shipped.empty());
+  EXPECT_TRUE(first == shipped);  // (EXPECT_TRUE: not the two BVH texts on failure)
+  EXPECT_FALSE(equal == shipped);
+  EXPECT_TRUE(equal == again);
 }
 
 // --fit-rotations legs (GenerateOptions::fit_rotations): the written pelvis and legs turn to

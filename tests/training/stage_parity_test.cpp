@@ -261,6 +261,72 @@ TEST(StageParity, PosteriorSkipIsTheGaussianPosteriorMeanAroundThePlainNetworksO
   EXPECT_THROW(StageNetwork::random(c.arch, 1), Error);
 }
 
+TEST(StageParity, EachBatchElementTakesItsOwnHypothesisInTheEngine) {
+  // A 3-hypothesis infilling network: the engine's output for batch element b with hypothesis
+  // k is LibTorch's columns k · D … of that element; no hypotheses given is the first; the
+  // weights travel in the file, and draw_hypothesis follows them.
+  torch::manual_seed(15);
+  Case c = make_case("infilling");
+  c.arch.skip_sigma = 0;  // hypotheses are not combined with the skip (parse_architecture)
+  c.arch.hypotheses = 3;
+  c.arch.hypothesis_weights = {0.5, 0.2, 0.3};
+  const int D = c.arch.input_dim;
+  TorchStageNetwork net(c.arch, 0.1);
+  net->eval();
+  const StageNetwork engine = StageNetwork::from_file(export_model_file(net), "hypotheses");
+  ASSERT_EQ(engine.architecture().hypotheses, 3);
+  ASSERT_EQ(engine.architecture().hypothesis_weights.size(), 3u);
+  EXPECT_NEAR(engine.architecture().hypothesis_weights[1], 0.2, 1e-12);
+  const auto x = torch::randn({c.batch, c.tokens, D}), sc = 0.5 * torch::randn({c.batch, c.tokens, D});
+  const auto t = torch::tensor({999, 200, 0}, torch::kInt64);
+  torch::Tensor all;
+  {
+    torch::NoGradGuard ng;
+    all = net->forward(x, sc, t, {}, c.tc);
+  }
+  ASSERT_EQ(all.size(2), 3 * D);
+  EncodedConditions enc = engine.encode(c.ec, c.batch, c.tokens);
+  const RowMatrix first = engine.forward(to_matrix(x), to_matrix(sc), {999, 200, 0}, c.batch, c.tokens, nullptr, &enc);
+  enc.hypothesis = {2, 0, 1};
+  const RowMatrix out = engine.forward(to_matrix(x), to_matrix(sc), {999, 200, 0}, c.batch, c.tokens, nullptr, &enc);
+  for (int b = 0; b < c.batch; ++b) {
+    const int k = enc.hypothesis[static_cast<std::size_t>(b)];
+    const RowMatrix want = to_matrix(all[b].slice(1, k * D, (k + 1) * D));
+    const RowMatrix want0 = to_matrix(all[b].slice(1, 0, D));
+    EXPECT_LT((out.middleRows(b * c.tokens, c.tokens) - want).cwiseAbs().maxCoeff(), 1e-4f) << "element " << b;
+    EXPECT_LT((first.middleRows(b * c.tokens, c.tokens) - want0).cwiseAbs().maxCoeff(), 1e-4f) << "element " << b;
+  }
+  EXPECT_GT((out - first).cwiseAbs().maxCoeff(), 1e-2f);  // the hypotheses differ
+  enc.hypothesis = {0, 3, 1};
+  EXPECT_THROW(engine.forward(to_matrix(x), to_matrix(sc), {999, 200, 0}, c.batch, c.tokens, nullptr, &enc), Error);
+  enc.hypothesis = {0, 1};
+  EXPECT_THROW(engine.forward(to_matrix(x), to_matrix(sc), {999, 200, 0}, c.batch, c.tokens, nullptr, &enc), Error);
+  // draw_hypothesis: the cumulative weights 0.5 | 0.7 | 1.
+  EXPECT_EQ(draw_hypothesis(c.arch, 0.0), 0);
+  EXPECT_EQ(draw_hypothesis(c.arch, 0.49), 0);
+  EXPECT_EQ(draw_hypothesis(c.arch, 0.51), 1);
+  EXPECT_EQ(draw_hypothesis(c.arch, 0.71), 2);
+  EXPECT_EQ(draw_hypothesis(c.arch, 0.999), 2);
+  Architecture equal = c.arch;
+  equal.hypothesis_weights.clear();
+  EXPECT_EQ(draw_hypothesis(equal, 0.34), 1);
+  EXPECT_EQ(draw_hypothesis(stage_architecture("infilling", 32, 2, 4, 64), 0.9), 0);
+  // Files that say something else are refused by name.
+  for (const char* bad : {"\"hypotheses\":0", "\"hypotheses\":17", "\"hypothesis_weights\":[0.5,0.5]",
+                          "\"hypothesis_weights\":[0.5,0.5,0.5]"}) {
+    std::string j = architecture_json(c.arch);
+    const std::string key = std::string(bad).substr(0, std::string(bad).find(':'));
+    const auto at = j.find(key);
+    ASSERT_NE(at, std::string::npos);
+    const auto end = key == "\"hypotheses\"" ? j.find(',', at) : j.find(']', at) + 1;
+    j.replace(at, end - at, bad);
+    EXPECT_THROW(parse_architecture(j, "bad.safetensors"), Error) << j;
+  }
+  Architecture skip = c.arch;
+  skip.skip_sigma = 0.33;
+  EXPECT_THROW(parse_architecture(architecture_json(skip), "skip"), Error);
+}
+
 TEST(StageParity, InputGateLetsXtInAtLowNoiseAndKeepsItOutAtPureNoise) {
   torch::manual_seed(14);
   Case c = make_case("infilling");

@@ -175,6 +175,61 @@ TEST(Trainer, PlainNetworkLearnsToReadXtWhereTheConditionLeavesTheDataOpen) {
   EXPECT_LT(by_t[0], 0.5 * by_t.back());
 }
 
+TEST(Trainer, HypothesesCommitToEachModeWhereOneHeadAveragesThem) {
+  // Half of each sample carries a random sign that nothing the network sees tells (its input
+  // layer, x_t and self-condition, is cut off): one head cannot tell the signs apart there and
+  // errs by about the data's size; two hypotheses trained winner-takes-all take one sign each,
+  // each winning about half of the samples, so for every sample one of them is close.
+  struct Outcome {
+    double nearest = 0, signed_half = 0, data = 0;  // L1 of the nearest hypothesis: all, the signed half; mean |x| there
+    std::vector<double> weights;
+  };
+  auto run = [](int K) {
+    torch::manual_seed(3);
+    StageData d = synthetic(false);
+    const auto sign = torch::randint(2, {96, 1, 1}).to(torch::kFloat32) * 2 - 1;
+    d.x = d.x * torch::cat({torch::ones({96, 1, 2}), sign.expand({96, 1, 2})}, 2).expand({96, 6, 4});
+    Architecture a = small_arch(false);
+    a.hypotheses = K;
+    TorchStageNetwork net(a, 0.0);
+    {
+      torch::NoGradGuard ng;
+      net->input->weight.zero_();
+      net->input->bias.zero_();
+    }
+    net->input->weight.set_requires_grad(false);
+    net->input->bias.set_requires_grad(false);
+    TrainOptions o;
+    o.steps = 300;
+    o.batch = 32;
+    o.lr = 2e-3;
+    train_diffusion_stage(net, d, nullptr, o);
+    torch::NoGradGuard ng;
+    net->eval();
+    const auto t = torch::full({96}, 500, torch::kInt64);
+    TorchConditions c;
+    c.prefix = d.prefix;
+    const auto all = hypotheses_of(net, net->forward(torch::randn_like(d.x), torch::zeros_like(d.x), t, {}, c));
+    Outcome r;
+    r.nearest = std::get<0>(hypothesis_l1(all, d.x, {}).min(1)).mean().item<double>();
+    r.signed_half =
+        std::get<0>(hypothesis_l1(all.slice(3, 2, 4), d.x.slice(2, 2, 4), {}).min(1)).mean().item<double>();
+    r.data = d.x.slice(2, 2, 4).abs().mean().item<double>();
+    r.weights = hypothesis_weights(net);
+    return r;
+  };
+  const Outcome one = run(1), two = run(2);
+  std::printf("  signed half (mean |x| %.3f): one head errs %.4f, the nearest of two %.4f; all: %.4f, %.4f; weights %.2f %.2f\n",
+              one.data, one.signed_half, two.signed_half, one.nearest, two.nearest, two.weights[0], two.weights[1]);
+  EXPECT_GT(one.signed_half, 0.6 * one.data);
+  EXPECT_LT(two.signed_half, 0.3 * one.signed_half);
+  EXPECT_LT(two.nearest, 0.5 * one.nearest);
+  EXPECT_GT(two.weights[0], 0.3);
+  EXPECT_GT(two.weights[1], 0.3);
+  EXPECT_NEAR(two.weights[0] + two.weights[1], 1.0, 1e-9);
+  ASSERT_EQ(one.weights.size(), 1u);
+}
+
 TEST(Trainer, XtKernelReadsXtWhereTheTransformerCannot) {
   // As above, half of each sample only x_t can tell; the transformer's x_t input is cut off
   // (its input layer zero and frozen), so only the kernel's path reads x_t: with it the error at
@@ -808,6 +863,51 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
                 &out),
             3);
   EXPECT_NE(out.find("another architecture"), std::string::npos) << out;
+  // Hypotheses added on a warm start: the single head's output layer copied to each (within its
+  // 1 % of noise, which tells them apart), everything else as it was; the file then warm-starts
+  // a run of as many hypotheses, and a run of one refuses it.
+  out.clear();
+  ASSERT_EQ(run(warm + " --d-model 16 --hypotheses 3 -o " + (dir / "h/trajectory.safetensors").string(), &out), 0)
+      << out;
+  EXPECT_NE(out.find("with output preconditioning none -> none, 3 hypotheses"), std::string::npos) << out;
+  {
+    const SafetensorsFile a = read_safetensors(dir / "m/trajectory.safetensors");
+    const SafetensorsFile b = read_safetensors(dir / "h/trajectory.safetensors");
+    ASSERT_EQ(a.tensors.size(), b.tensors.size());
+    for (const auto& [name, t] : a.tensors) {
+      const std::vector<float> x = t.to_float(), y = b.at(name, "hypotheses").to_float();
+      if (name != "head.out.weight" && name != "head.out.bias") {
+        ASSERT_EQ(x.size(), y.size()) << name;
+        for (std::size_t i = 0; i < x.size(); ++i) ASSERT_NEAR(x[i], y[i], 1e-6) << name;
+        continue;
+      }
+      ASSERT_EQ(3 * x.size(), y.size()) << name;
+      double spread = 0, differ = 0;
+      for (float v : x) spread = std::max(spread, static_cast<double>(std::abs(v)));
+      for (std::size_t k = 0; k < 3; ++k)
+        for (std::size_t i = 0; i < x.size(); ++i) {
+          ASSERT_NEAR(y[k * x.size() + i], x[i], 0.05 * spread + 1e-6) << name << " hypothesis " << k;
+          if (k) differ = std::max(differ, static_cast<double>(std::abs(y[k * x.size() + i] - y[i])));
+        }
+      if (name == "head.out.weight") {
+        EXPECT_GT(differ, 1e-4 * spread);
+      }
+    }
+    const Architecture ha = StageNetwork::load(dir / "h/trajectory.safetensors").architecture();
+    EXPECT_EQ(ha.hypotheses, 3);
+    ASSERT_EQ(ha.hypothesis_weights.size(), 3u);
+    EXPECT_NEAR(ha.hypothesis_weights[0] + ha.hypothesis_weights[1] + ha.hypothesis_weights[2], 1.0, 1e-9);
+    EXPECT_NE(test::read_text(dir / "h/trajectory.md").find("3 hypotheses, winner-takes-all"), std::string::npos);
+  }
+  const std::string from_h = "--threads 1 train --stage trajectory --data " + (dir / "feat").string() +
+                             " --steps 1 --batch 4 --layers 1 --heads 2 --d-model 16 --init " +
+                             (dir / "h/trajectory.safetensors").string();
+  out.clear();
+  EXPECT_EQ(run(from_h + " --hypotheses 3 -o " + (dir / "h2/trajectory.safetensors").string(), &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(run(from_h + " -o " + (dir / "h3/trajectory.safetensors").string(), &out), 3);
+  EXPECT_NE(out.find("another architecture"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "h3/trajectory.safetensors"));
   out.clear();
   EXPECT_NE(run(warm + " --d-model 16 --skip-posterior -o " + (dir / "p2/trajectory.safetensors").string(), &out), 0);
   EXPECT_NE(out.find("--skip-posterior needs --skip-sigma"), std::string::npos) << out;
