@@ -48,6 +48,26 @@ StageData synthetic(bool with_length) {
   return d;
 }
 
+// synthetic(false) with a random sign per sample on its last two values: half of each sample
+// that no condition tells.
+StageData signed_synthetic() {
+  StageData d = synthetic(false);
+  const auto sign = torch::randint(2, {96, 1, 1}).to(torch::kFloat32) * 2 - 1;
+  d.x = d.x * torch::cat({torch::ones({96, 1, 2}), sign.expand({96, 1, 2})}, 2).expand({96, 6, 4});
+  return d;
+}
+
+// The network's input layer (x_t and the self-condition) zero and frozen: it sees only its conditions.
+void cut_off_input(TorchStageNetwork& net) {
+  {
+    torch::NoGradGuard ng;
+    net->input->weight.zero_();
+    net->input->bias.zero_();
+  }
+  net->input->weight.set_requires_grad(false);
+  net->input->bias.set_requires_grad(false);
+}
+
 Architecture small_arch(bool length) {
   Architecture a;
   a.stage = "synthetic";
@@ -161,9 +181,7 @@ TEST(Trainer, PlainNetworkLearnsToReadXtWhereTheConditionLeavesTheDataOpen) {
   // only get that half from x_t, so a network that learnt anything from x_t errs far less at
   // t = 0 than at pure noise.
   torch::manual_seed(3);
-  StageData d = synthetic(false);
-  const auto sign = torch::randint(2, {96, 1, 1}).to(torch::kFloat32) * 2 - 1;
-  d.x = d.x * torch::cat({torch::ones({96, 1, 2}), sign.expand({96, 1, 2})}, 2).expand({96, 6, 4});
+  StageData d = signed_synthetic();
   TorchStageNetwork net(small_arch(false), 0.0);
   TrainOptions o;
   o.steps = 250;
@@ -186,19 +204,11 @@ TEST(Trainer, HypothesesCommitToEachModeWhereOneHeadAveragesThem) {
   };
   auto run = [](int K) {
     torch::manual_seed(3);
-    StageData d = synthetic(false);
-    const auto sign = torch::randint(2, {96, 1, 1}).to(torch::kFloat32) * 2 - 1;
-    d.x = d.x * torch::cat({torch::ones({96, 1, 2}), sign.expand({96, 1, 2})}, 2).expand({96, 6, 4});
+    StageData d = signed_synthetic();
     Architecture a = small_arch(false);
     a.hypotheses = K;
     TorchStageNetwork net(a, 0.0);
-    {
-      torch::NoGradGuard ng;
-      net->input->weight.zero_();
-      net->input->bias.zero_();
-    }
-    net->input->weight.set_requires_grad(false);
-    net->input->bias.set_requires_grad(false);
+    cut_off_input(net);
     TrainOptions o;
     o.steps = 300;
     o.batch = 32;
@@ -236,20 +246,12 @@ TEST(Trainer, XtKernelReadsXtWhereTheTransformerCannot) {
   // t = 0 falls far below the one at pure noise, without it the sweep stays flat.
   auto by_t_of = [](int kernel) {
     torch::manual_seed(3);
-    StageData d = synthetic(false);
-    const auto sign = torch::randint(2, {96, 1, 1}).to(torch::kFloat32) * 2 - 1;
-    d.x = d.x * torch::cat({torch::ones({96, 1, 2}), sign.expand({96, 1, 2})}, 2).expand({96, 6, 4});
+    StageData d = signed_synthetic();
     Architecture a = small_arch(false);
     a.xt_kernel = kernel;
     a.xt_kernel_buckets = 4;
     TorchStageNetwork net(a, 0.0);
-    {
-      torch::NoGradGuard ng;
-      net->input->weight.zero_();
-      net->input->bias.zero_();
-    }
-    net->input->weight.set_requires_grad(false);
-    net->input->bias.set_requires_grad(false);
+    cut_off_input(net);
     TrainOptions o;
     o.steps = 250;
     o.batch = 32;
