@@ -279,6 +279,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   std::optional<PoseTerms> foot;  // infilling with held-out takes
   std::vector<int> sweep_t;       // diffusion stages with held-out takes: validation_loss_by_t
   std::vector<double> sweep;
+  std::optional<HypothesisSpread> spread;  // diffusion stages of several hypotheses with held-out takes
   std::string arch_text;
   std::int64_t params = 0;
   if (vq_stage) {
@@ -379,6 +380,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
       const StageData train_on = train.to(device), val_on = val.to(device);
       r = train_diffusion_stage(net, train_on, val.size() ? &val_on : nullptr, o);
       if (c.stage == "infilling" && val.size()) foot = validation_pose_terms(net, val_on, o.seed + 7);
+      if (val.size() && a.hypotheses > 1) spread = hypothesis_spread(net, val_on, o.seed + 7);
       if (val.size()) {
         sweep_t = noise_sweep_steps(net->arch.train_steps);
         sweep = validation_loss_by_t(net, val_on, sweep_t, o.seed + 11);
@@ -464,6 +466,15 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << " (held-out takes"
        << (r.validation_loss_raw >= 0 ? "; the last step's weights: " + fixed(r.validation_loss_raw, 4) : std::string())
        << ") |\n";
+  if (spread) {
+    const Architecture ha = parse_architecture(arch_text, "this run");
+    card << "| hypotheses | " << ha.hypotheses << ", drawn with the weights ";
+    for (std::size_t k = 0; k < ha.hypothesis_weights.size(); ++k)
+      card << (k ? " / " : "") << fixed(ha.hypothesis_weights[k], 3);
+    card << " (how often each won in training); held out, at the validation draws of t: the nearest errs "
+         << fixed(spread->nearest, 4) << " (a drawn one: the validation loss), two of one sample lie "
+         << fixed(spread->apart, 4) << " apart (L1) |\n";
+  }
   if (!sweep.empty()) {
     card << "| validation loss by noise step | ";
     for (std::size_t i = 0; i < sweep.size(); ++i) card << (i ? ", " : "t = ") << sweep_t[i] << ": " << fixed(sweep[i], 4);

@@ -544,6 +544,39 @@ double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64
   return count ? sum / static_cast<double>(count) : 0;
 }
 
+HypothesisSpread hypothesis_spread(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
+  const int K = net->arch.hypotheses;
+  if (K <= 1) throw Error("hypothesis_spread: the network has one hypothesis");
+  torch::NoGradGuard ng;
+  const bool was_training = net->is_training();
+  net->eval();
+  torch::manual_seed(seed);
+  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
+  HypothesisSpread r;
+  std::int64_t count = 0;
+  for (std::int64_t i = 0; i < data.size(); i += 64) {
+    const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
+    const StageData b = data.select(idx);
+    const auto all = hypotheses_of(net, predict_x0(net, b, alpha_bar, 0.0, false, 1.0));
+    const auto n = static_cast<double>(idx.size(0));
+    r.nearest += std::get<0>(hypothesis_l1(all, b.x, b.pad).min(1)).mean().item<double>() * n;
+    double apart = 0;
+    for (int k = 1; k < K; ++k)
+      for (int j = 0; j < k; ++j) {
+        const auto one = all.select(2, j);
+        apart += hypothesis_l1(all.select(2, k).unsqueeze(2), one, b.pad).mean().item<double>();
+      }
+    r.apart += apart / (K * (K - 1) / 2) * n;
+    count += idx.size(0);
+  }
+  if (was_training) net->train();
+  if (count) {
+    r.nearest /= static_cast<double>(count);
+    r.apart /= static_cast<double>(count);
+  }
+  return r;
+}
+
 std::vector<int> noise_sweep_steps(int train_steps) {
   std::vector<int> out;
   for (int t : {0, 100, 200, 400, 700, 999}) {

@@ -182,6 +182,13 @@ torch::Tensor foot_jitter(const torch::Tensor& pose, const Normalization& norm);
 
 // Validation losses (deterministic for a given seed; no gradient).
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
+// Architecture::hypotheses > 1, with diffusion_loss's draws for the seed: the L1 of each sample's
+// nearest hypothesis (how well the K cover the data) and the mean L1 between two hypotheses of
+// one sample (how far apart they are; 0 when they all say the same).
+struct HypothesisSpread {
+  double nearest = 0, apart = 0;
+};
+HypothesisSpread hypothesis_spread(TorchStageNetwork& net, const StageData& data, std::uint64_t seed);
 // The pose terms of x̂₀ on `data` (infilling), with the same draws of t and noise as
 // diffusion_loss for the seed, in metres: the planted-foot drift, that of the data itself (its
 // floor), the bone-length error, the rotation–position error and the planted-foot drift of the

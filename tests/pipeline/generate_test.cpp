@@ -1207,12 +1207,13 @@ TEST(Generate, InfillStepsChangeOnlyTheInfilledMotion) {
 }
 
 // An infilling model of several hypotheses (diffusion/model.h): each window draws one with the
-// file's weights. Built from the shipped model — hypothesis 0 its head, 1 and 2 the same head
-// shifted — so that weights (1, 0, 0) must give the shipped motion byte for byte, and equal
+// file's weights. Built from the shipped model's first hypothesis (its only one, or the first of
+// its K): a file of that one alone, and files of 3 — the first that one, 1 and 2 the same
+// shifted — so that weights (1, 0, 0) must give the single one's motion byte for byte, and equal
 // weights another motion, the same on every run.
 TEST(Generate, AnInfillingModelOfSeveralHypothesesDrawsOneWithItsWeights) {
   test::TempDir dir;
-  auto models_with = [&](const std::string& name, const std::vector<double>& weights) {
+  auto models_with = [&](const std::string& name, int K, const std::vector<double>& weights) {
     const fs::path m = dir / name;
     fs::create_directories(m);
     for (const auto& e : fs::directory_iterator(models()))
@@ -1220,35 +1221,35 @@ TEST(Generate, AnInfillingModelOfSeveralHypothesesDrawsOneWithItsWeights) {
         fs::copy_file(e.path(), m / e.path().filename());
     SafetensorsFile f = read_safetensors(models() / "infilling.safetensors");
     Architecture a = parse_architecture(f.metadata.at("waymark_model"), "infilling");
-    ASSERT_EQ(a.hypotheses, 1);
-    a.hypotheses = 3;
-    a.hypothesis_weights = weights;
-    f.metadata["waymark_model"] = architecture_json(a);
     const std::vector<float> w = f.at("head.out.weight", "infilling").to_float();
     const std::vector<float> b = f.at("head.out.bias", "infilling").to_float();
-    std::vector<float> w3, b3;
-    for (int k = 0; k < 3; ++k) {
-      w3.insert(w3.end(), w.begin(), w.end());
-      for (float v : b) b3.push_back(v + 0.2f * static_cast<float>(k));
+    const auto D = static_cast<std::int64_t>(a.output_dim), d = static_cast<std::int64_t>(w.size() / b.size());
+    a.hypotheses = K;
+    a.hypothesis_weights = weights;
+    f.metadata["waymark_model"] = architecture_json(a);
+    std::vector<float> wk, bk;
+    for (int k = 0; k < K; ++k) {
+      wk.insert(wk.end(), w.begin(), w.begin() + D * d);  // the first hypothesis' rows
+      for (std::int64_t i = 0; i < D; ++i) bk.push_back(b[static_cast<std::size_t>(i)] + 0.2f * static_cast<float>(k));
     }
-    const auto D = static_cast<std::int64_t>(b.size());
-    f.tensors["head.out.weight"] = make_f32(w3, {3 * D, static_cast<std::int64_t>(w.size()) / D});
-    f.tensors["head.out.bias"] = make_f32(b3, {3 * D});
+    f.tensors["head.out.weight"] = make_f32(wk, {K * D, d});
+    f.tensors["head.out.bias"] = make_f32(bk, {K * D});
     std::ofstream(m / "infilling.safetensors", std::ios::binary) << serialize_safetensors(f);
   };
-  models_with("first", {1, 0, 0});
-  models_with("equal", {1.0 / 3, 1.0 / 3, 1.0 / 3});
-  auto gen = [&](const fs::path& m, const std::string& out) {
+  models_with("one", 1, {});
+  models_with("first", 3, {1, 0, 0});
+  models_with("equal", 3, {1.0 / 3, 1.0 / 3, 1.0 / 3});
+  auto gen = [&](const std::string& m, const std::string& out) {
     const CliRun r = run("-q generate " + example("armchair") + " -o " + (dir / out).string() + " --models " +
-                         m.string() + " --steps 2 --samples 2 --seed 5");
+                         (dir / m).string() + " --steps 2 --samples 2 --seed 5");
     EXPECT_EQ(r.rc, 0) << r.out;
     return test::read_text(dir / out / "sample_000.bvh") + test::read_text(dir / out / "sample_001.bvh");
   };
-  const std::string shipped = gen(models(), "shipped"), first = gen(dir / "first", "f"),
-                    equal = gen(dir / "equal", "e"), again = gen(dir / "equal", "e2");
-  ASSERT_FALSE(shipped.empty());
-  EXPECT_TRUE(first == shipped);  // (EXPECT_TRUE: not the two BVH texts on failure)
-  EXPECT_FALSE(equal == shipped);
+  const std::string one = gen("one", "o"), first = gen("first", "f"), equal = gen("equal", "e"),
+                    again = gen("equal", "e2");
+  ASSERT_FALSE(one.empty());
+  EXPECT_TRUE(first == one);  // (EXPECT_TRUE: not the two BVH texts on failure)
+  EXPECT_FALSE(equal == one);
   EXPECT_TRUE(equal == again);
 }
 

@@ -899,7 +899,10 @@ TEST(TrainCli, TrainsAStageFromDatasetFeaturesAndWritesItsModelCard) {
     EXPECT_EQ(ha.hypotheses, 3);
     ASSERT_EQ(ha.hypothesis_weights.size(), 3u);
     EXPECT_NEAR(ha.hypothesis_weights[0] + ha.hypothesis_weights[1] + ha.hypothesis_weights[2], 1.0, 1e-9);
-    EXPECT_NE(test::read_text(dir / "h/trajectory.md").find("3 hypotheses, winner-takes-all"), std::string::npos);
+    const std::string hcard = test::read_text(dir / "h/trajectory.md");
+    EXPECT_NE(hcard.find("3 hypotheses, winner-takes-all"), std::string::npos) << hcard;
+    EXPECT_NE(hcard.find("| hypotheses | 3, drawn with the weights "), std::string::npos) << hcard;
+    EXPECT_NE(hcard.find("the nearest errs "), std::string::npos) << hcard;
   }
   const std::string from_h = "--threads 1 train --stage trajectory --data " + (dir / "feat").string() +
                              " --steps 1 --batch 4 --layers 1 --heads 2 --d-model 16 --init " +
