@@ -250,6 +250,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   o.ema_decay = c.ema;
   o.xt_kernel_lr_scale = c.xt_kernel_lr;
   o.wta_epsilon = c.wta_epsilon;
+  o.wta_legs = c.wta_legs;
   o.lr_final_ratio = c.lr_final;
   o.warmup = c.warmup;
   o.checkpoint = c.checkpoint.empty() ? fs::path(c.out.string() + ".ckpt") : c.checkpoint;
@@ -447,7 +448,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << (c.fk_foot_loss > 0 ? ", rotation planted-foot term x " + fixed(c.fk_foot_loss, 3) : std::string())
        << (c.velocity_loss > 0 ? ", velocity term x " + fixed(c.velocity_loss, 3) : std::string())
        << (c.hypotheses > 1 ? ", " + std::to_string(c.hypotheses) + " hypotheses, winner-takes-all with " +
-                                  fixed(c.wta_epsilon, 3) + " on their mean"
+                                  fixed(c.wta_epsilon, 3) + " on their mean" +
+                                  (c.wta_legs > 0 ? ", the winner picked with the legs' error x " + fixed(c.wta_legs, 2)
+                                                  : std::string())
                             : std::string())
        << (c.ema > 0 ? ", weights: moving average, decay " + fixed(c.ema, 5) : std::string()) << ") |\n"
        << (c.init.empty() ? std::string()

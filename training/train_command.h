@@ -39,6 +39,7 @@ struct TrainCommand {
   double xt_kernel_lr = 100;    // its learning rate as a multiple of --lr (trainer.h)
   int hypotheses = 1;           // diffusion stages: x̂₀ hypotheses of the head (diffusion/model.h); 1 off
   double wta_epsilon = 0.05;    // with hypotheses: the relaxed winner-takes-all's share of the mean (trainer.h)
+  double wta_legs = 0;          // with hypotheses on poses: the legs' weight in picking the winner (trainer.h)
   double foot_loss = 0;                              // infilling: planted-foot term weight (trainer.h); 0 off
   double foot_loss_min_speed = 0;  // infilling: the planted-foot term only where the root moves this fast (m/s)
   double bone_loss = 0;                              // infilling: bone-length term weight (trainer.h); 0 off

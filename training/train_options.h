@@ -146,6 +146,13 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
                    "wins still learns)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
+  train
+      ->add_option("--wta-legs", tc->wta_legs,
+                   "With --hypotheses on a pose stage (infilling, milestone poses): the legs' (hips to feet) error "
+                   "weighted this much more in picking each sample's winner, so the hypotheses part by what the "
+                   "legs do; 0 = all values alike")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
   train->add_flag("--skip-posterior", tc->skip_posterior,
                   "With --skip-sigma: the Gaussian posterior form — the network gives the mean given the "
                   "conditions, --skip-sigma the spread around it (e.g. 0.07); a warm start from a plain model "

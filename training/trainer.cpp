@@ -248,12 +248,20 @@ torch::Tensor predict_x0(TorchStageNetwork& net, const StageData& b, const torch
   return pred;
 }
 
+// The pose columns of the hips, knees, ankles and feet (all 12 values of each; int64 on `device`).
+torch::Tensor leg_columns(const torch::Device& device) {
+  std::vector<std::int64_t> cols;
+  for (int j : {kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot})
+    for (int v = 0; v < kPoseJointDim; ++v) cols.push_back(pose_offset(j, v));
+  return torch::tensor(cols, torch::kInt64).to(device);
+}
+
 // One diffusion loss evaluation on a batch (training mode decides dropout).
 torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, const torch::Tensor& alpha_bar,
                                    double cond_dropout, double length_weight, bool self_cond_allowed, double t_power,
                                    double foot_weight = 0, double bone_weight = 0, double fk_weight = 0,
                                    double fk_foot_weight = 0, double frame_dropout = 0, double velocity_weight = 0,
-                                   double foot_min_speed = 0, double wta_epsilon = 0.05) {
+                                   double foot_min_speed = 0, double wta_epsilon = 0.05, double wta_legs = 0) {
   TorchConditions c;
   auto pred = predict_x0(net, b, alpha_bar, cond_dropout, self_cond_allowed, t_power, &c, -1, frame_dropout);
   torch::Tensor loss;
@@ -265,7 +273,11 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
     const int K = net->arch.hypotheses;
     torch::Tensor k;
     if (net->is_training()) {
-      k = std::get<1>(err.detach().min(1));
+      // The winner: the nearest over all values, the legs' error weighted in by wta_legs.
+      auto judge = err.detach();
+      if (wta_legs > 0) judge = judge + wta_legs * hypothesis_l1(all.detach().index_select(3, leg_columns(all.device())),
+                                                                 b.x.index_select(2, leg_columns(b.x.device())), b.pad);
+      k = std::get<1>(judge.min(1));
       loss = ((1 - wta_epsilon) * err.gather(1, k.unsqueeze(1)).squeeze(1) + wta_epsilon * err.mean(1)).mean();
       torch::NoGradGuard ng;
       net->hypothesis_wins.mul_(0.99).add_(torch::one_hot(k, K).to(torch::kFloat32).mean(0), 0.01);
@@ -613,6 +625,8 @@ std::vector<double> validation_loss_by_t(TorchStageNetwork& net, const StageData
 
 TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train, const StageData* val,
                                   const TrainOptions& opt) {
+  if (opt.wta_legs > 0 && (net->arch.hypotheses <= 1 || net->arch.output_dim != kPoseDim))
+    throw Error("--wta-legs needs several hypotheses (--hypotheses) on a pose stage (infilling, milestone poses)");
   if (!train.x.defined() || train.x.dim() != 3 || train.x.size(2) != net->arch.input_dim)
     throw Error("train: data must be [samples, tokens, " + std::to_string(net->arch.input_dim) + "]");
   const auto alpha_bar = alpha_bar_table(net->arch.train_steps, train.x.device());
@@ -631,7 +645,8 @@ TrainResult train_diffusion_stage(TorchStageNetwork& net, const StageData& train
     const StageData b = train.select(batch_index(train.size(), opt.batch));
     auto loss = diffusion_batch_loss(net, b, alpha_bar, opt.cond_dropout, opt.length_weight, true, opt.t_power,
                                      opt.foot_weight, opt.bone_weight, opt.fk_weight, opt.fk_foot_weight,
-                                     opt.frame_dropout, opt.velocity_weight, opt.foot_min_speed, opt.wta_epsilon);
+                                     opt.frame_dropout, opt.velocity_weight, opt.foot_min_speed, opt.wta_epsilon,
+                                     opt.wta_legs);
     adam.zero_grad();
     loss.backward();
     loop.set_lr(step);

@@ -72,6 +72,10 @@ struct TrainOptions {
   // hypothesis that never wins still learns); the wins' moving average becomes the model's
   // hypothesis_weights (hypothesis_weights below).
   double wta_epsilon = 0.05;
+  // With hypotheses on poses (264 values): the winner is the hypothesis nearest by the L1 over
+  // all values plus wta_legs × the L1 over the legs' (hips to feet) — so the hypotheses part
+  // by what the legs do; the loss stays the winner's L1 over all values. 0: all values alike.
+  double wta_legs = 0;
   std::uint64_t seed = 0;
   int progress_every = 50;
   std::function<void(int step, int steps, double loss, double steps_per_s)> progress;

@@ -240,6 +240,70 @@ TEST(Trainer, HypothesesCommitToEachModeWhereOneHeadAveragesThem) {
   ASSERT_EQ(one.weights.size(), 1u);
 }
 
+TEST(Trainer, WtaLegsPartsTheHypothesesByWhatTheLegsDo) {
+  // Poses (264 values) with two independent random signs nothing the network sees tells: a small
+  // one on a left-knee value and a large one on ten spine and arm values. Two hypotheses picked by
+  // the error over all values part by the large sign and leave the knee averaged; with the legs
+  // weighted in (--wta-legs) they part by the knee's sign instead.
+  struct Outcome {
+    double knee = 0, upper = 0;  // the nearest hypothesis' L1 on the knee value, on the ten others
+  };
+  const int knee = pose_offset(kLeftKnee, kPosePosition + 1);
+  std::vector<std::int64_t> upper_cols;
+  for (int j : {kSpine2, kSpine3, kNeck, kHead, kLeftShoulder})
+    for (int v : {kPosePosition, kPosePosition + 1}) upper_cols.push_back(pose_offset(j, v));
+  const auto upper = torch::tensor(upper_cols, torch::kInt64);
+  auto run = [&](double legs) {
+    torch::manual_seed(5);
+    StageData d;
+    d.stage = "synthetic";
+    d.prefix = {torch::rand({96, 3}) * 2 - 1};
+    d.x = torch::zeros({96, 6, kPoseDim});
+    const auto sign = [] { return (torch::randint(2, {96, 1}).to(torch::kFloat32) * 2 - 1).expand({96, 6}); };
+    d.x.select(2, knee).copy_(0.3 * sign());
+    d.x.index_copy_(2, upper, (0.6 * sign()).unsqueeze(2).expand({96, 6, 10}).contiguous());
+    for (int i = 0; i < 96; ++i) d.take.push_back("t" + std::to_string(i % 4));
+    Architecture a = small_arch(false);
+    a.input_dim = a.output_dim = kPoseDim;
+    a.hypotheses = 2;
+    TorchStageNetwork net(a, 0.0);
+    cut_off_input(net);
+    TrainOptions o;
+    o.steps = 300;
+    o.batch = 32;
+    o.lr = 2e-3;
+    o.wta_legs = legs;
+    train_diffusion_stage(net, d, nullptr, o);
+    torch::NoGradGuard ng;
+    net->eval();
+    TorchConditions c;
+    c.prefix = d.prefix;
+    const auto all = hypotheses_of(
+        net, net->forward(torch::randn_like(d.x), torch::zeros_like(d.x), torch::full({96}, 500, torch::kInt64), {}, c));
+    Outcome r;
+    r.knee = std::get<0>(hypothesis_l1(all.slice(3, knee, knee + 1), d.x.slice(2, knee, knee + 1), {}).min(1))
+                 .mean()
+                 .item<double>();
+    r.upper = std::get<0>(hypothesis_l1(all.index_select(3, upper), d.x.index_select(2, upper), {}).min(1))
+                  .mean()
+                  .item<double>();
+    return r;
+  };
+  const Outcome plain = run(0), legs = run(50);
+  std::printf("  nearest of two, knee (|x| 0.3) / upper body (0.6): by all values %.3f / %.3f, legs × 50 %.3f / %.3f\n",
+              plain.knee, plain.upper, legs.knee, legs.upper);
+  EXPECT_GT(plain.knee, 0.15);  // averaged: the knee's sign is not what parted them
+  EXPECT_LT(plain.upper, 0.2);  // each hypothesis took one sign of the large values
+  EXPECT_LT(legs.knee, 0.1);    // parted by the knee now
+  EXPECT_GT(legs.upper, 0.25);  // and the large values averaged (nearest of two: 0.39)
+  // Only with several hypotheses of a pose stage.
+  TorchStageNetwork single(small_arch(false), 0.0);
+  TrainOptions o;
+  o.steps = 1;
+  o.wta_legs = 1;
+  EXPECT_THROW(train_diffusion_stage(single, signed_synthetic(), nullptr, o), Error);
+}
+
 TEST(Trainer, XtKernelReadsXtWhereTheTransformerCannot) {
   // As above, half of each sample only x_t can tell; the transformer's x_t input is cut off
   // (its input layer zero and frozen), so only the kernel's path reads x_t: with it the error at
