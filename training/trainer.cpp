@@ -502,90 +502,77 @@ torch::Tensor foot_jitter(const torch::Tensor& pose, const Normalization& norm) 
   return (p.slice(1, 1, -1) - 0.5 * (p.slice(1, 0, -2) + p.slice(1, 2))).norm(2, -1).mean();
 }
 
-PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
+namespace {
+
+// The means over `data`, in batches of 64, of the n values `per_batch(batch, alpha_bar)` gives for
+// each batch (each weighted by its samples), the network in eval mode and the noise seeded: the
+// loop of every held-out measure below.
+template <class PerBatch>
+std::vector<double> held_out_means(TorchStageNetwork& net, const StageData& data, std::uint64_t seed, std::size_t n,
+                                   PerBatch per_batch) {
   torch::NoGradGuard ng;
   const bool was_training = net->is_training();
   net->eval();
   torch::manual_seed(seed);
   const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
-  PoseTerms r;
+  std::vector<double> sum(n, 0.0);
   std::int64_t count = 0;
   for (std::int64_t i = 0; i < data.size(); i += 64) {
     const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
-    const StageData b = data.select(idx);
-    const auto pred = sampled_x0(net, predict_x0(net, b, alpha_bar, 0.0, false, 1.0));
-    const auto n = static_cast<double>(idx.size(0));
-    r.foot_drift += foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
-    r.foot_drift_of_data += foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>() * n;
-    r.bone_error += bone_length_loss(pred, b.x, b.norm).item<double>() * n;
-    r.fk_error += fk_consistency_loss(pred, b.x, b.norm).item<double>() * n;
-    r.rotation_foot_drift += rotation_foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>() * n;
-    r.foot_jitter += foot_jitter(pred, b.norm).item<double>() * n;
-    r.foot_jitter_of_data += foot_jitter(b.x, b.norm).item<double>() * n;
+    const std::vector<double> v = per_batch(data.select(idx), alpha_bar);
+    for (std::size_t k = 0; k < n; ++k) sum[k] += v[k] * static_cast<double>(idx.size(0));
     count += idx.size(0);
   }
   if (was_training) net->train();
-  if (count) {
-    r.foot_drift /= static_cast<double>(count);
-    r.foot_drift_of_data /= static_cast<double>(count);
-    r.bone_error /= static_cast<double>(count);
-    r.fk_error /= static_cast<double>(count);
-    r.rotation_foot_drift /= static_cast<double>(count);
-    r.foot_jitter /= static_cast<double>(count);
-    r.foot_jitter_of_data /= static_cast<double>(count);
-  }
+  for (double& x : sum) x = count ? x / static_cast<double>(count) : 0.0;
+  return sum;
+}
+
+}  // namespace
+
+PoseTerms validation_pose_terms(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
+  const auto m = held_out_means(net, data, seed, 7, [&](const StageData& b, const torch::Tensor& alpha_bar) {
+    const auto pred = sampled_x0(net, predict_x0(net, b, alpha_bar, 0.0, false, 1.0));
+    return std::vector<double>{foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>(),
+                               foot_drift_loss(b.x, b.x, b.frame, b.norm).item<double>(),
+                               bone_length_loss(pred, b.x, b.norm).item<double>(),
+                               fk_consistency_loss(pred, b.x, b.norm).item<double>(),
+                               rotation_foot_drift_loss(pred, b.x, b.frame, b.norm).item<double>(),
+                               foot_jitter(pred, b.norm).item<double>(),
+                               foot_jitter(b.x, b.norm).item<double>()};
+  });
+  PoseTerms r;
+  r.foot_drift = m[0];
+  r.foot_drift_of_data = m[1];
+  r.bone_error = m[2];
+  r.fk_error = m[3];
+  r.rotation_foot_drift = m[4];
+  r.foot_jitter = m[5];
+  r.foot_jitter_of_data = m[6];
   return r;
 }
 
 double diffusion_loss(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
-  torch::NoGradGuard ng;
-  const bool was_training = net->is_training();
-  net->eval();
-  torch::manual_seed(seed);
-  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
-  double sum = 0;
-  std::int64_t count = 0;
-  for (std::int64_t i = 0; i < data.size(); i += 64) {
-    const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
-    const StageData b = data.select(idx);
-    sum +=
-        diffusion_batch_loss(net, b, alpha_bar, 0.0, 0.0, false, 1.0).item<double>() * static_cast<double>(idx.size(0));
-    count += idx.size(0);
-  }
-  if (was_training) net->train();
-  return count ? sum / static_cast<double>(count) : 0;
+  return held_out_means(net, data, seed, 1, [&](const StageData& b, const torch::Tensor& alpha_bar) {
+    return std::vector<double>{diffusion_batch_loss(net, b, alpha_bar, 0.0, 0.0, false, 1.0).item<double>()};
+  })[0];
 }
 
 HypothesisSpread hypothesis_spread(TorchStageNetwork& net, const StageData& data, std::uint64_t seed) {
   const int K = net->arch.hypotheses;
   if (K <= 1) throw Error("hypothesis_spread: the network has one hypothesis");
-  torch::NoGradGuard ng;
-  const bool was_training = net->is_training();
-  net->eval();
-  torch::manual_seed(seed);
-  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
-  HypothesisSpread r;
-  std::int64_t count = 0;
-  for (std::int64_t i = 0; i < data.size(); i += 64) {
-    const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
-    const StageData b = data.select(idx);
+  const auto m = held_out_means(net, data, seed, 2, [&](const StageData& b, const torch::Tensor& alpha_bar) {
     const auto all = hypotheses_of(net, predict_x0(net, b, alpha_bar, 0.0, false, 1.0));
-    const auto n = static_cast<double>(idx.size(0));
-    r.nearest += std::get<0>(hypothesis_l1(all, b.x, b.pad).min(1)).mean().item<double>() * n;
     double apart = 0;
     for (int k = 1; k < K; ++k)
-      for (int j = 0; j < k; ++j) {
-        const auto one = all.select(2, j);
-        apart += hypothesis_l1(all.select(2, k).unsqueeze(2), one, b.pad).mean().item<double>();
-      }
-    r.apart += apart / (K * (K - 1) / 2) * n;
-    count += idx.size(0);
-  }
-  if (was_training) net->train();
-  if (count) {
-    r.nearest /= static_cast<double>(count);
-    r.apart /= static_cast<double>(count);
-  }
+      for (int j = 0; j < k; ++j)
+        apart += hypothesis_l1(all.select(2, k).unsqueeze(2), all.select(2, j), b.pad).mean().item<double>();
+    return std::vector<double>{std::get<0>(hypothesis_l1(all, b.x, b.pad).min(1)).mean().item<double>(),
+                               apart / (K * (K - 1) / 2)};
+  });
+  HypothesisSpread r;
+  r.nearest = m[0];
+  r.apart = m[1];
   return r;
 }
 
@@ -600,26 +587,14 @@ std::vector<int> noise_sweep_steps(int train_steps) {
 
 std::vector<double> validation_loss_by_t(TorchStageNetwork& net, const StageData& data, const std::vector<int>& steps,
                                          std::uint64_t seed) {
-  torch::NoGradGuard ng;
-  const bool was_training = net->is_training();
-  net->eval();
-  const auto alpha_bar = alpha_bar_table(net->arch.train_steps, data.x.device());
   std::vector<double> out;
   for (int t : steps) {
     if (t < 0 || t >= net->arch.train_steps) throw Error("validation_loss_by_t: step " + std::to_string(t) + " out of range");
-    torch::manual_seed(seed);  // the same noise at every t
-    double sum = 0;
-    std::int64_t count = 0;
-    for (std::int64_t i = 0; i < data.size(); i += 64) {
-      const auto idx = torch::arange(i, std::min<std::int64_t>(i + 64, data.size()), torch::kInt64);
-      const StageData b = data.select(idx);
+    out.push_back(held_out_means(net, data, seed, 1, [&](const StageData& b, const torch::Tensor& alpha_bar) {
       const auto pred = sampled_x0(net, predict_x0(net, b, alpha_bar, 0.0, false, 1.0, nullptr, t));
-      sum += masked_l1(pred, b.x, b.pad).item<double>() * static_cast<double>(idx.size(0));
-      count += idx.size(0);
-    }
-    out.push_back(count ? sum / static_cast<double>(count) : 0);
+      return std::vector<double>{masked_l1(pred, b.x, b.pad).item<double>()};
+    })[0]);  // the same noise at every t
   }
-  if (was_training) net->train();
   return out;
 }
 
