@@ -68,6 +68,15 @@ void cut_off_input(TorchStageNetwork& net) {
   net->input->bias.set_requires_grad(false);
 }
 
+// The small tests' training: `steps` steps of batch 32 at lr 2e-3.
+TrainOptions quick_options(int steps) {
+  TrainOptions o;
+  o.steps = steps;
+  o.batch = 32;
+  o.lr = 2e-3;
+  return o;
+}
+
 Architecture small_arch(bool length) {
   Architecture a;
   a.stage = "synthetic";
@@ -104,10 +113,7 @@ TEST(Trainer, ConditionedDiffusionWithLengthHeadLearnsAndResumes) {
   }
   test::TempDir dir;
   TorchStageNetwork net(small_arch(true), 0.0);
-  TrainOptions o;
-  o.steps = 300;
-  o.batch = 32;
-  o.lr = 2e-3;
+  TrainOptions o = quick_options(300);
   o.length_weight = 0.1;  // large enough to move the head in a few hundred steps
   o.checkpoint = dir / "ckpt";
   o.checkpoint_every = 150;
@@ -183,10 +189,7 @@ TEST(Trainer, PlainNetworkLearnsToReadXtWhereTheConditionLeavesTheDataOpen) {
   torch::manual_seed(3);
   StageData d = signed_synthetic();
   TorchStageNetwork net(small_arch(false), 0.0);
-  TrainOptions o;
-  o.steps = 250;
-  o.batch = 32;
-  o.lr = 2e-3;
+  TrainOptions o = quick_options(250);
   train_diffusion_stage(net, d, nullptr, o);
   const std::vector<double> by_t = validation_loss_by_t(net, d, noise_sweep_steps(1000), 9);
   std::printf("  x̂₀ L1 by t: %.4f %.4f %.4f %.4f %.4f %.4f\n", by_t[0], by_t[1], by_t[2], by_t[3], by_t[4], by_t[5]);
@@ -209,10 +212,7 @@ TEST(Trainer, HypothesesCommitToEachModeWhereOneHeadAveragesThem) {
     a.hypotheses = K;
     TorchStageNetwork net(a, 0.0);
     cut_off_input(net);
-    TrainOptions o;
-    o.steps = 300;
-    o.batch = 32;
-    o.lr = 2e-3;
+    TrainOptions o = quick_options(300);
     train_diffusion_stage(net, d, nullptr, o);
     torch::NoGradGuard ng;
     net->eval();
@@ -268,10 +268,7 @@ TEST(Trainer, WtaLegsPartsTheHypothesesByWhatTheLegsDo) {
     a.hypotheses = 2;
     TorchStageNetwork net(a, 0.0);
     cut_off_input(net);
-    TrainOptions o;
-    o.steps = 300;
-    o.batch = 32;
-    o.lr = 2e-3;
+    TrainOptions o = quick_options(300);
     o.wta_legs = legs;
     train_diffusion_stage(net, d, nullptr, o);
     torch::NoGradGuard ng;
@@ -316,10 +313,7 @@ TEST(Trainer, XtKernelReadsXtWhereTheTransformerCannot) {
     a.xt_kernel_buckets = 4;
     TorchStageNetwork net(a, 0.0);
     cut_off_input(net);
-    TrainOptions o;
-    o.steps = 250;
-    o.batch = 32;
-    o.lr = 2e-3;
+    TrainOptions o = quick_options(250);
     o.xt_kernel_lr_scale = 10;
     train_diffusion_stage(net, d, nullptr, o);
     return validation_loss_by_t(net, d, noise_sweep_steps(1000), 9);
@@ -345,10 +339,7 @@ TEST(Trainer, FrameDropoutMakesTheNetworkTakeFromXtWhatThePerTokenConditionsWoul
   for (int dropped = 0; dropped < 2; ++dropped) {
     torch::manual_seed(5);
     TorchStageNetwork net(a, 0.0);
-    TrainOptions o;
-    o.steps = 250;
-    o.batch = 32;
-    o.lr = 2e-3;
+    TrainOptions o = quick_options(250);
     o.frame_dropout = dropped;
     train_diffusion_stage(net, d, nullptr, o);
     by_t[dropped] = validation_loss_by_t(net, d, noise_sweep_steps(1000), 9);
