@@ -275,8 +275,10 @@ torch::Tensor diffusion_batch_loss(TorchStageNetwork& net, const StageData& b, c
     if (net->is_training()) {
       // The winner: the nearest over all values, the legs' error weighted in by wta_legs.
       auto judge = err.detach();
-      if (wta_legs > 0) judge = judge + wta_legs * hypothesis_l1(all.detach().index_select(3, leg_columns(all.device())),
-                                                                 b.x.index_select(2, leg_columns(b.x.device())), b.pad);
+      if (wta_legs > 0) {
+        const auto legs = leg_columns(all.device());
+        judge = judge + wta_legs * hypothesis_l1(all.detach().index_select(3, legs), b.x.index_select(2, legs), b.pad);
+      }
       k = std::get<1>(judge.min(1));
       loss = ((1 - wta_epsilon) * err.gather(1, k.unsqueeze(1)).squeeze(1) + wta_epsilon * err.mean(1)).mean();
       torch::NoGradGuard ng;

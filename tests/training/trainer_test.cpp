@@ -242,7 +242,7 @@ TEST(Trainer, HypothesesCommitToEachModeWhereOneHeadAveragesThem) {
 
 TEST(Trainer, WtaLegsPartsTheHypothesesByWhatTheLegsDo) {
   // Poses (264 values) with two independent random signs nothing the network sees tells: a small
-  // one on a left-knee value and a large one on ten spine and arm values. Two hypotheses picked by
+  // one on a left-knee value and a large one on ten spine, neck, head and shoulder values. Two hypotheses picked by
   // the error over all values part by the large sign and leave the knee averaged; with the legs
   // weighted in (--wta-legs) they part by the knee's sign instead.
   struct Outcome {
@@ -293,12 +293,16 @@ TEST(Trainer, WtaLegsPartsTheHypothesesByWhatTheLegsDo) {
   EXPECT_LT(plain.upper, 0.2);  // each hypothesis took one sign of the large values
   EXPECT_LT(legs.knee, 0.1);    // parted by the knee now
   EXPECT_GT(legs.upper, 0.25);  // and the large values averaged (nearest of two: 0.39)
-  // Only with several hypotheses of a pose stage.
-  TorchStageNetwork single(small_arch(false), 0.0);
-  TrainOptions o;
-  o.steps = 1;
+  // Only with several hypotheses of a pose stage: refused for one hypothesis, and for two of a
+  // stage whose values are not a pose.
+  TrainOptions o = quick_options(1);
   o.wta_legs = 1;
+  TorchStageNetwork single(small_arch(false), 0.0);
   EXPECT_THROW(train_diffusion_stage(single, signed_synthetic(), nullptr, o), Error);
+  Architecture not_pose = small_arch(false);
+  not_pose.hypotheses = 2;
+  TorchStageNetwork two(not_pose, 0.0);
+  EXPECT_THROW(train_diffusion_stage(two, signed_synthetic(), nullptr, o), Error);
 }
 
 TEST(Trainer, XtKernelReadsXtWhereTheTransformerCannot) {
