@@ -19,9 +19,13 @@
 // feet that glide stay level), and how far a second draw (seed + 1) lies from the first
 // against how far the first lies from the take, over the joints of the frames between the
 // milestones — a network that samples little more than the mean of its conditions gives a
-// second draw much nearer the first than the take is. The very last line: the network's x̂₀
-// error (L1, normalized space, frames between the milestones, no self-conditioning) given the
-// take's own poses noised to t = 0 … 999 — a network that reads x_t errs less at low t
+// second draw much nearer the first than the take is. Then the sliding split in two, for the
+// BVH clip with the rotations as predicted (what `generate --raw` writes) and for the takes:
+// the slower foot's sliding (a stance foot that glides) and how often the lower foot — the one
+// the metric follows — is the slower one (a swing foot skimming below the stance foot). The
+// very last line: the network's x̂₀ error (L1, normalized space, frames between the
+// milestones, no self-conditioning) given the take's own poses noised to t = 0 … 999 — a
+// network that reads x_t errs less at low t
 // (docs/design-notes.md: the first milestone-point model erred as much at t = 0 as at 200).
 //   build/bench/infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--spacing P]
 //                           [--seed N] [--contacts real|on|off|self|stride-real|stride-self]
@@ -142,6 +146,19 @@ int run(int argc, char** argv) {
   std::size_t shins = 0;
   // Feet apart in height on walking frames (ankles, cm), sampled and real; the draws' spread.
   double lift_gen = 0, lift_real = 0, draw_gap = 0, take_gap = 0;
+  // The slower foot's sliding and the frames whose lower foot is the slower: BVH clip, takes.
+  double slower_fk = 0, slower_real = 0, lower_slower_fk = 0, lower_slower_real = 0;
+  const auto slower_foot = [](const std::vector<GlobalPose>& g, std::size_t i, double& slide, double& lower_is_slower) {
+    double v[2];
+    for (int side = 0; side < 2; ++side) {
+      const auto f = static_cast<std::size_t>(side == 0 ? kLeftFoot : kRightFoot);
+      const Eigen::Vector3d d = g[i].position[f] - g[i - 1].position[f];
+      v[side] = 100 * std::hypot(d.x(), d.z());
+    }
+    slide += std::min(v[0], v[1]);
+    const int lower = g[i].position[kLeftFoot].y() <= g[i].position[kRightFoot].y() ? 0 : 1;
+    lower_is_slower += v[lower] <= v[1 - lower] ? 1.0 : 0.0;
+  };
   std::size_t gap_frames = 0;
   const std::vector<int> sweep_t = {0, 25, 50, 100, 200, 400, 700, 999};
   std::vector<double> sweep_err(sweep_t.size(), 0.0);
@@ -331,6 +348,8 @@ int run(int argc, char** argv) {
         jitter_real += jitter(real, iu);
         lift_gen += std::abs(gen[iu].position[kLeftAnkle].y() - gen[iu].position[kRightAnkle].y());
         lift_real += std::abs(real[iu].position[kLeftAnkle].y() - real[iu].position[kRightAnkle].y());
+        slower_foot(gen_fk, iu, slower_fk, lower_slower_fk);
+        slower_foot(real, iu, slower_real, lower_slower_real);
         ++m;
       }
     }
@@ -363,6 +382,10 @@ int run(int argc, char** argv) {
   std::cout << "ankles apart in height, walking frames: sampled " << std::setprecision(2)
             << (walked ? 100 * lift_gen / static_cast<double>(walked) : 0.0) << " cm, real "
             << (walked ? 100 * lift_real / static_cast<double>(walked) : 0.0) << " cm\n";
+  std::cout << "the BVH's sliding split, walking frames: the slower foot slides " << std::setprecision(3)
+            << slower_fk * per_walked << " cm/frame (real " << slower_real * per_walked
+            << "), the lower foot is the slower on " << std::setprecision(1) << 100 * lower_slower_fk * per_walked
+            << " % (real " << 100 * lower_slower_real * per_walked << " %)\n";
   std::cout << "joints between the milestones: a second draw " << std::setprecision(2)
             << (gap_frames ? 100 * draw_gap / static_cast<double>(gap_frames) : 0.0)
             << " cm from the first, the take "
