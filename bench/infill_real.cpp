@@ -38,11 +38,24 @@
 // spaces the DDIM timesteps as ddim_timesteps does (2: more of them at low noise, where a
 // network that reads x_t would decide the fine detail); the shipped network, which reads
 // nothing from x_t, gives the same figures at 1 and 2 (1.190 and 1.187 cm/frame, 2026-12-23).
+// --chain real|generated runs the infilling stage itself (infill_motion) over legs cut from the
+// takes instead of one window at a time, with the take's milestone poses or with ones sampled by
+// the milestone-pose network (--milestone-model, models/milestone_poses.safetensors by default):
+// see run_chain. Between the two and the per-window figures, what the blending of windows and
+// what the generated milestone poses add to the raw sliding. --root-smooth SIGMA smooths the
+// takes' roots by a Gaussian of SIGMA frames first (motion/representation.h, smooth_roots; the
+// states' trajectory windows from them, the sampled joints placed on them), as `generate`
+// smooths its trajectory for an infilling model trained on smoothed roots; by default the
+// model's own `waymark_root_smoothing` (0 for a model trained on the pelvis as it is). Real
+// roots smoothed by 8 frames take the shipped model's BVH sliding from 1.04 to 1.40 cm/frame,
+// `generate --raw`'s level (docs/benchmark/history.md, twenty-seventh session).
 #include <algorithm>
 #include <cstdlib>
 #include <exception>
 #include <iomanip>
 #include <iostream>
+#include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -65,7 +78,10 @@ namespace {
 
 int usage() {
   std::cerr << "usage: infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] [--steps N] [--spacing P] [--seed N]\n"
-               "                   [--contacts real|on|off|self|stride-real|stride-self]\n";
+               "                   [--contacts real|on|off|self|stride-real|stride-self]\n"
+               "       infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] --chain real|generated\n"
+               "                   [--milestone-model MILESTONE_POSES.safetensors] [--steps N] [--seed N]\n"
+               "                   [--root-smooth SIGMA]\n";
   return 2;
 }
 
@@ -90,16 +106,180 @@ std::vector<GlobalPose> placed(const float* pose, const float* root, std::size_t
   return out;
 }
 
+// Frame i's slower foot's sliding (cm, added to `slide`) and whether the lower foot — the one
+// foot_slide_cm follows, by the same `≤` — is the slower (1 added to `lower_is_slower`).
+void slower_foot(const std::vector<GlobalPose>& g, std::size_t i, double& slide, double& lower_is_slower) {
+  double v[2];
+  for (int side = 0; side < 2; ++side) {
+    const auto f = static_cast<std::size_t>(side == 0 ? kLeftFoot : kRightFoot);
+    const Eigen::Vector3d d = g[i].position[f] - g[i - 1].position[f];
+    v[side] = 100 * std::hypot(d.x(), d.z());
+  }
+  slide += std::min(v[0], v[1]);
+  const int lower = g[i].position[kLeftFoot].y() <= g[i].position[kRightFoot].y() ? 0 : 1;
+  lower_is_slower += v[lower] <= v[1 - lower] ? 1.0 : 0.0;
+}
+
+// --chain: the takes' frames infilled as `generate` infills a leg. Each take from its first
+// window's first milestone on, milestones 60 frames apart for as long as a window starts 15
+// frames before one, cut into legs of up to kMaxMilestones milestones; each leg has the take's
+// roots, states (both ankle labels on, as the trajectory stage hands them), env and, per window,
+// the object grid the features file holds. Milestone poses: the take's own (real) or sampled by
+// the milestone-pose network from the take's start and goal poses and per-milestone conditions
+// (generated, sample_milestone_poses). Then infill_motion: windows, the stride pass, the
+// blending of overlapping windows, the smoothing and the ends' easing — everything `generate`
+// does after its trajectory. Measured on the BVH clip (rotations as predicted, what `generate
+// --raw` writes) over the frames that walk in the take.
+int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const SafetensorsFile& windows,
+              const StageNetwork& net, const StageNetwork* milestone_net, std::set<std::string> wanted,
+              const GenerateOptions& o, double root_smooth, const std::string& src) {
+  const std::vector<float> root = frames.at("root", src).to_float(), pose = frames.at("pose", src).to_float(),
+                           state = frames.at("state", src).to_float(), env = frames.at("env", src).to_float(),
+                           action = frames.at("actions", src).to_float();
+  const std::vector<std::int64_t> take_of = frames.at("take", src).to_int();
+  const std::vector<float> I = grids.at("I", "object_grids").to_float();
+  const std::vector<std::int64_t> starts = windows.at("window_start", "infilling").to_int(),
+                                  grid_index = windows.at("grid_index", "infilling").to_int();
+  const nlohmann::json takes = nlohmann::json::parse(frames.metadata.at("takes"));
+  auto row_of = [](const std::vector<float>& v, std::size_t row, int dim) {
+    return Eigen::Map<const Eigen::VectorXf>(&v[row * static_cast<std::size_t>(dim)], dim).cast<double>().eval();
+  };
+  auto root_of = [&](std::size_t row) {
+    Root q;
+    q.position = {root[4 * row], root[4 * row + 1]};
+    q.facing = Eigen::Vector2d(root[4 * row + 2], root[4 * row + 3]).normalized();
+    return q;
+  };
+  double slide_bvh = 0, slide_joints = 0, slide_real = 0, slower_bvh = 0, lower_slower_bvh = 0, slower_real = 0,
+         lower_slower_real = 0;
+  std::size_t walked = 0, leg_count = 0;
+  std::cout << "take                       legs  walking frames  sliding sampled  BVH, predicted  sliding real (cm/frame)\n";
+  for (std::size_t k = 0; k < takes.size(); ++k) {
+    const std::string name = takes[k]["name"];
+    if (!wanted.count(name)) continue;
+    wanted.erase(name);
+    const auto first = takes[k]["first_row"].get<std::size_t>(), n = takes[k]["frames"].get<std::size_t>();
+    const std::vector<char> walks = walking_frames(placed(&pose[first * kPoseDim], &root[first * 4], n), kFps);
+    std::map<std::int64_t, std::size_t> window_at;  // window start row → window
+    for (std::size_t w = 0; w < starts.size(); ++w)
+      if (static_cast<std::size_t>(take_of[static_cast<std::size_t>(starts[w])]) == k) window_at[starts[w]] = w;
+    if (window_at.empty()) continue;
+    // Milestone rows and the window of each segment.
+    const std::int64_t a0 = window_at.begin()->first + kInfillContext;
+    std::vector<std::size_t> seg_window;
+    while (window_at.count(a0 + kSegment * static_cast<std::int64_t>(seg_window.size()) - kInfillContext))
+      seg_window.push_back(window_at.at(a0 + kSegment * static_cast<std::int64_t>(seg_window.size()) - kInfillContext));
+    // The take's roots, or (--root-smooth) the same smoothed by a Gaussian: a path without the
+    // steps' sway and surge, as the trajectory stage's; states from them.
+    std::vector<Root> take_roots(n);
+    std::vector<ActionWeights> take_actions(n);
+    for (std::size_t f = 0; f < n; ++f) {
+      take_roots[f] = root_of(first + f);
+      for (int a = 0; a < kActions; ++a)
+        take_actions[f][static_cast<std::size_t>(a)] = action[(first + f) * kActions + static_cast<std::size_t>(a)];
+    }
+    smooth_roots(take_roots, root_smooth);
+    std::vector<Leg> legs;
+    for (std::size_t s0 = 0; s0 < seg_window.size(); s0 += kMaxMilestones - 1) {
+      const std::size_t segs = std::min<std::size_t>(kMaxMilestones - 1, seg_window.size() - s0);
+      if (segs < 2) break;  // a leg has at least three milestones (kMinMilestones)
+      Leg L;
+      L.sample = static_cast<int>(k);
+      L.index = static_cast<int>(legs.size());
+      L.K = static_cast<int>(segs + 1);
+      const auto m0 = static_cast<std::size_t>(a0) + s0 * kSegment;
+      for (std::size_t f = 0; f <= segs * kSegment; ++f) {
+        L.roots.push_back(take_roots[m0 + f - first]);
+        L.actions.push_back(take_actions[m0 + f - first]);
+        Vec st = row_of(state, m0 + f, kStateDim);
+        if (root_smooth > 0) st.head(kWindowDim) = trajectory_window(take_roots, take_actions, m0 + f - first);
+        st[kStateContacts + 3] = st[kStateContacts + 4] = 1.0;
+        L.states.push_back(st);
+        L.env.push_back(row_of(env, m0 + f, kEnvDim));
+      }
+      for (std::size_t q = 0; q < segs; ++q) {
+        const auto g = static_cast<std::size_t>(grid_index[seg_window[s0 + q]]);
+        L.window_grids.push_back(row_of(I, g, kObjectGridDim));
+      }
+      L.grid_start = L.window_grids.front();
+      L.start_pose = row_of(pose, m0, kPoseDim);
+      L.goal_pose = row_of(pose, m0 + segs * kSegment, kPoseDim);
+      if (!milestone_net)
+        for (std::size_t q = 0; q <= segs; ++q) L.milestone_poses.push_back(row_of(pose, m0 + q * kSegment, kPoseDim));
+      legs.push_back(std::move(L));
+    }
+    if (legs.empty()) continue;
+    const SceneFeatures no_scene;
+    const StageContext ctx{o, no_scene, nullptr};
+    if (milestone_net) sample_milestone_poses(*milestone_net, legs, ctx);
+    infill_motion(net, legs, ctx);
+    double sb = 0, sj = 0, sr = 0;
+    std::size_t m = 0;
+    for (std::size_t l = 0; l < legs.size(); ++l) {
+      const Leg& L = legs[l];
+      const std::size_t nf = L.roots.size(), m0 = static_cast<std::size_t>(a0) + l * (kMaxMilestones - 1) * kSegment;
+      std::vector<float> xs, rs;
+      for (std::size_t f = 0; f < nf; ++f) {
+        for (int d = 0; d < kPoseDim; ++d) xs.push_back(static_cast<float>(L.poses[f][d]));
+        rs.insert(rs.end(), {static_cast<float>(L.roots[f].position.x()), static_cast<float>(L.roots[f].position.y()),
+                             static_cast<float>(L.roots[f].facing.x()), static_cast<float>(L.roots[f].facing.y())});
+      }
+      const std::vector<GlobalPose> gen = placed(xs.data(), rs.data(), nf);
+      const std::vector<GlobalPose> gen_fk = forward_kinematics(clip_from_joints(gen, kFps, RotationFit::None));
+      const std::vector<GlobalPose> real = placed(&pose[m0 * kPoseDim], &root[m0 * 4], nf);
+      for (std::size_t i = 1; i < nf; ++i) {
+        if (!walks[m0 - first + i]) continue;
+        sb += foot_slide_cm(gen_fk, i);
+        sj += foot_slide_cm(gen, i);
+        sr += foot_slide_cm(real, i);
+        slower_foot(gen_fk, i, slower_bvh, lower_slower_bvh);
+        slower_foot(real, i, slower_real, lower_slower_real);
+        ++m;
+      }
+    }
+    std::cout << std::left << std::setw(24) << name << std::right << std::setw(7) << legs.size() << std::setw(16) << m
+              << std::fixed << std::setprecision(3) << std::setw(17) << (m ? sj / m : 0.0) << std::setw(16)
+              << (m ? sb / m : 0.0) << std::setw(14) << (m ? sr / m : 0.0) << "\n";
+    slide_bvh += sb;
+    slide_joints += sj;
+    slide_real += sr;
+    walked += m;
+    leg_count += legs.size();
+  }
+  for (const std::string& s : wanted) std::cerr << "infill_real: " << s << ": no such take in " << src << "\n";
+  const double per = walked ? 1.0 / static_cast<double>(walked) : 0.0;
+  std::cout << std::left << std::setw(24) << "all" << std::right << std::setw(7) << leg_count << std::setw(16)
+            << walked << std::fixed << std::setprecision(3) << std::setw(17) << slide_joints * per << std::setw(16)
+            << slide_bvh * per << std::setw(14) << slide_real * per << "\n";
+  std::cout << "the BVH's sliding split, walking frames: the slower foot slides " << slower_bvh * per
+            << " cm/frame (real " << slower_real * per << "), the lower foot is the slower on "
+            << std::setprecision(1) << 100 * lower_slower_bvh * per << " % (real " << 100 * lower_slower_real * per
+            << " %)\n";
+  return wanted.empty() ? 0 : 1;
+}
+
 int run(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc), paths;
   int steps = 10;
   double spacing = 1.0;
   std::uint64_t seed = 1;
   std::string contacts_mode = "real";
+  std::string chain, milestone_model = "models/milestone_poses.safetensors";
+  double root_smooth = -1;  // -1: the infilling model's own (root_smoothing_of)
   for (std::size_t i = 0; i < args.size(); ++i) {
-    if ((args[i] == "--steps" || args[i] == "--seed" || args[i] == "--contacts" || args[i] == "--spacing") &&
+    if ((args[i] == "--steps" || args[i] == "--seed" || args[i] == "--contacts" || args[i] == "--spacing" ||
+         args[i] == "--chain" || args[i] == "--milestone-model" || args[i] == "--root-smooth") &&
         i + 1 < args.size()) {
       const std::string k = args[i], v = args[++i];
+      if (k == "--chain") {
+        if (v != "real" && v != "generated") return usage();
+        chain = v;
+      }
+      if (k == "--milestone-model") milestone_model = v;
+      if (k == "--root-smooth") {
+        root_smooth = std::atof(v.c_str());
+        if (root_smooth < 0) return usage();
+      }
       if (k == "--steps") steps = std::atoi(v.c_str());
       if (k == "--spacing") spacing = std::atof(v.c_str());
       if (k == "--seed") seed = std::strtoull(v.c_str(), nullptr, 10);
@@ -113,6 +293,7 @@ int run(int argc, char** argv) {
       paths.push_back(args[i]);
     }
   }
+  if (root_smooth >= 0 && chain.empty()) return usage();
   if (paths.size() != 3 || steps < 1 || !(spacing >= 1.0 && spacing <= 8.0)) return usage();
   const fs::path features = paths[0];
   std::set<std::string> wanted;
@@ -137,6 +318,14 @@ int run(int argc, char** argv) {
   GenerateOptions o;
   o.seed = seed;
   o.threads = 0;
+  if (!chain.empty()) {
+    if (contacts_mode != "real" || spacing != 1.0 ) return usage();
+    if (root_smooth < 0) root_smooth = root_smoothing_of(net, paths[1]);
+    o.steps = steps;
+    const std::optional<StageNetwork> milestone_net =
+        chain == "generated" ? std::optional<StageNetwork>(StageNetwork::load(milestone_model)) : std::nullopt;
+    return run_chain(frames, grids, windows, net, milestone_net ? &*milestone_net : nullptr, wanted, o, root_smooth, src);
+  }
   double slide_gen = 0, slide_real = 0, slide_fk = 0, slide_fit = 0;
   // The legs' proportions: a loss on the feet alone can move ankles off their shins.
   double shin_gen = 0, shin_real = 0;
@@ -148,17 +337,6 @@ int run(int argc, char** argv) {
   double lift_gen = 0, lift_real = 0, draw_gap = 0, take_gap = 0;
   // The slower foot's sliding and the frames whose lower foot is the slower: BVH clip, takes.
   double slower_fk = 0, slower_real = 0, lower_slower_fk = 0, lower_slower_real = 0;
-  const auto slower_foot = [](const std::vector<GlobalPose>& g, std::size_t i, double& slide, double& lower_is_slower) {
-    double v[2];
-    for (int side = 0; side < 2; ++side) {
-      const auto f = static_cast<std::size_t>(side == 0 ? kLeftFoot : kRightFoot);
-      const Eigen::Vector3d d = g[i].position[f] - g[i - 1].position[f];
-      v[side] = 100 * std::hypot(d.x(), d.z());
-    }
-    slide += std::min(v[0], v[1]);
-    const int lower = g[i].position[kLeftFoot].y() <= g[i].position[kRightFoot].y() ? 0 : 1;
-    lower_is_slower += v[lower] <= v[1 - lower] ? 1.0 : 0.0;
-  };
   std::size_t gap_frames = 0;
   const std::vector<int> sweep_t = {0, 25, 50, 100, 200, 400, 700, 999};
   std::vector<double> sweep_err(sweep_t.size(), 0.0);

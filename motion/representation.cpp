@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/heading.h"
+#include "core/smoothing.h"
 #include "motion/rotation.h"
 
 namespace waymark {
@@ -35,6 +36,19 @@ std::vector<Root> roots_of(const std::vector<GlobalPose>& poses) {
   out.reserve(poses.size());
   for (const auto& p : poses) out.push_back(root_of(p));
   return out;
+}
+
+void smooth_roots(std::vector<Root>& roots, double sigma) {
+  if (!(sigma > 0)) return;
+  std::vector<Eigen::Vector4d> v(roots.size());
+  for (std::size_t i = 0; i < roots.size(); ++i) v[i] << roots[i].position, roots[i].facing;
+  gaussian_smooth<Eigen::Vector4d>(
+      v.size(), [&](std::size_t i) { return v[i]; }, [&](std::size_t i, const Eigen::Vector4d& s) { v[i] = s; },
+      sigma, static_cast<int>(std::ceil(3 * sigma)));
+  for (std::size_t i = 0; i < roots.size(); ++i) {
+    roots[i].position = v[i].head<2>();
+    if (v[i].tail<2>().norm() > 1e-9) roots[i].facing = v[i].tail<2>().normalized();
+  }
 }
 
 namespace {

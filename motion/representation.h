@@ -54,6 +54,9 @@ struct Root {
 // across = (left_hip − right_hip) + (left_shoulder − right_shoulder).
 Root root_of(const GlobalPose& pose);
 std::vector<Root> roots_of(const std::vector<GlobalPose>& poses);
+// Roots smoothed along the frames by a Gaussian of `sigma` frames (cut at ±3σ, the ends
+// clamped): positions, and facings renormalized (DatasetBuildOptions::root_smoothing).
+void smooth_roots(std::vector<Root>& roots, double sigma);
 
 // (x, z, fx, fz) of `r` seen from `ref`'s root frame.
 Eigen::Vector4d relative_root(const Root& ref, const Root& r);

@@ -53,6 +53,13 @@ struct TakeFeatures {
 
 FloorFrame frame_of(const Root& r) { return {r.position, r.facing}; }
 
+// DatasetBuildOptions::root_smoothing as the metadata holds it ("8", "7.5").
+std::string root_smoothing_text(double sigma) {
+  std::ostringstream s;
+  s << sigma;
+  return s.str();
+}
+
 void append(std::vector<float>& out, const Eigen::VectorXd& v) {
   for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(static_cast<float>(v[i]));
 }
@@ -85,6 +92,7 @@ TakeFeatures compute_take(const Take& take, const std::map<fs::path, std::pair<T
   if (mirror)
     for (GlobalPose& p : poses) p = mirrored(p);
   std::vector<Root> roots = roots_of(poses);
+  if (opt.root_smoothing > 0) smooth_roots(roots, opt.root_smoothing);
 
   auto distance = [&](const Eigen::Vector3d& p) { return std::min(df.at(p), p.y()); };
   tf.frames = n;
@@ -372,10 +380,13 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
   summary.data_hash = fnv1a_hex(inputs);
   // Mirrored features are other training data from the same files: another hash.
   if (opt.mirror) summary.data_hash = fnv1a_hex_of_text(summary.data_hash + "+mirrored");
+  if (opt.root_smoothing > 0)
+    summary.data_hash = fnv1a_hex_of_text(summary.data_hash + "+roots" + root_smoothing_text(opt.root_smoothing));
   const auto N = static_cast<std::int64_t>(root.size() / 4);
 
   std::map<std::string, std::string> meta = {
       {"waymark_features", "1"}, {"data_hash", summary.data_hash}, {"fps", "30"}, {"mirrored", opt.mirror ? "1" : "0"}};
+  if (opt.root_smoothing > 0) meta["root_smoothing"] = root_smoothing_text(opt.root_smoothing);
   std::vector<std::pair<std::string, SafetensorsFile>> files;
   {
     SafetensorsFile f;

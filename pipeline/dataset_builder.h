@@ -16,6 +16,11 @@ struct DatasetBuildOptions {
   int goal_pose_stride = 3;                          // frames between goal-pose samples
   int infill_stride = 30;                            // frames between infilling windows
   bool mirror = false;  // also each take reflected in x = 0, left and right swapped (NAME~mirrored)
+  // Roots smoothed by a Gaussian of this many frames (0: the pelvis as it is, root_of): the
+  // steps' sway and surge then lie in the poses (the pelvis off the root), not in the path
+  // (docs/design-notes.md, "A root without the steps' sway"). Recorded as
+  // `__metadata__.root_smoothing`, carried into the models trained on it.
+  double root_smoothing = 0;
   std::function<void(const std::string&)> progress;  // one line per take; may be empty
 };
 

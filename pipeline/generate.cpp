@@ -71,6 +71,7 @@ ModelSet ModelSet::load(const fs::path& dir) {
     const fs::path p = path_of(stage);
     *net = StageNetwork::load(p);
     check_layout(*net, stage, p.string());
+    if (stage == "infilling") m.root_smoothing = root_smoothing_of(*net, p.string());
   }
   return m;
 }
@@ -234,7 +235,7 @@ GenerateResult generate_motions(const Scene& scene, const ModelSet& models, cons
     features = scene_features(scene, plans.plans[0].map->occupancy, o.threads);
     features.inflated = &plans.plans[0].map->inflated;
   }
-  const StageContext ctx{o, features, timing};
+  const StageContext ctx{o, features, timing, models.root_smoothing};
   const std::vector<InteractionPoses> goal_poses = sample_goal_poses(models.vq, models.gpt, plans, ctx);
   const Vec standing = pose_theta(default_standing_pose());
   const std::optional<Vec> start_pose = o.start_pose ? std::optional<Vec>(pose_theta(*o.start_pose)) : std::nullopt;

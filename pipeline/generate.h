@@ -32,6 +32,9 @@ struct ModelSet {
   PartVqVae vq;
   StageNetwork gpt, points, trajectory, poses, infilling;
   std::vector<std::pair<std::string, std::string>> files;  // (name, FNV-1a hash)
+  // The infilling model's training roots' smoothing (root_smoothing_of): the trajectory is
+  // smoothed as much before infilling reads it.
+  double root_smoothing = 0;
   static ModelSet load(const std::filesystem::path& dir);
 };
 

@@ -76,6 +76,7 @@ StageData StageData::select(const torch::Tensor& index) const {
   o.stage = stage;
   o.norm = norm;
   o.data_hash = data_hash;
+  o.root_smoothing = root_smoothing;
   // `index` lives on the CPU (the take names are read through it); the tensors may not.
   const torch::Tensor cpu = index.to(torch::kCPU);
   const torch::Tensor on = x.defined() ? cpu.to(x.device()) : cpu;
@@ -149,6 +150,8 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage, const N
   d.stage = stage;
   auto it = f.metadata.find("data_hash");
   d.data_hash = it == f.metadata.end() ? "" : it->second;
+  it = f.metadata.find("root_smoothing");
+  d.root_smoothing = it == f.metadata.end() ? "" : it->second;
   const bool vq = stage == "goal_pose_vq";
   const StageLayout L = vq ? StageLayout{} : stage_layout(stage);
   std::vector<std::vector<float>> prefix(L.prefix.size());

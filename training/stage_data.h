@@ -22,6 +22,7 @@ struct StageData {
   std::vector<std::string> take;      // source take per sample
   Normalization norm;
   std::string data_hash;
+  std::string root_smoothing;  // __metadata__.root_smoothing of the features (empty: none)
 
   torch::Tensor codes;  // [N, 6] int64 (goal_pose_gpt, from the VQ-VAE)
 

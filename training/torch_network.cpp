@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/error.h"
 #include "diffusion/schedule.h"
 
 namespace waymark {
@@ -182,6 +183,36 @@ torch::Tensor TorchStageNetworkImpl::forward(const torch::Tensor& x_t, const tor
     y = y + corr;
   }
   return y;
+}
+
+void renormalize(TorchStageNetworkImpl& net, const Normalization& from, const Normalization& to) {
+  const Eigen::Index D = net.arch.output_dim;
+  if (net.arch.input_dim != D || from.mean.size() != D || to.mean.size() != D)
+    throw Error("renormalize: the statistics have " + std::to_string(from.mean.size()) + " and " +
+                std::to_string(to.mean.size()) + " dimensions, the network " + std::to_string(D));
+  auto affine = [](const Normalization& n, Eigen::Index d) {
+    const double range = n.max[d] - n.min[d] > 1e-8f ? static_cast<double>(n.max[d] - n.min[d]) : 1.0;
+    const double a = 2.0 / (range * n.std[d]);
+    return std::pair{a, -(static_cast<double>(n.mean[d]) / n.std[d] + n.min[d]) * 2.0 / range - 1.0};
+  };
+  std::vector<double> r(static_cast<std::size_t>(D)), c(r.size());
+  for (Eigen::Index d = 0; d < D; ++d) {
+    const auto [a0, b0] = affine(from, d);
+    const auto [a1, b1] = affine(to, d);
+    r[static_cast<std::size_t>(d)] = a1 / a0;
+    c[static_cast<std::size_t>(d)] = b1 - a1 / a0 * b0;
+  }
+  torch::NoGradGuard ng;
+  torch::Tensor ow = net.head->out->weight, ob = net.head->out->bias, iw = net.input->weight, ib = net.input->bias;
+  const auto rt = torch::tensor(r, torch::kFloat64).to(torch::kFloat32).to(ow.device());
+  const auto ct = torch::tensor(c, torch::kFloat64).to(torch::kFloat32).to(ow.device());
+  const std::int64_t H = ow.size(0) / D, inputs = iw.size(1) / D;
+  const auto rh = rt.repeat({H}), ch = ct.repeat({H});
+  ow.mul_(rh.unsqueeze(1));
+  ob.mul_(rh).add_(ch);
+  const auto ri = rt.repeat({inputs}), ci = ct.repeat({inputs});
+  ib.sub_(iw.matmul(ci / ri));
+  iw.div_(ri.unsqueeze(0));
 }
 
 namespace {

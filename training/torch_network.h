@@ -89,6 +89,16 @@ struct TorchStageNetworkImpl : torch::nn::Module {
 };
 TORCH_MODULE(TorchStageNetwork);
 
+// A network trained on features normalized by `from` carried over to `to` (`waymark train
+// --init-renormalize`): it then computes from inputs normalized by `to` what it computed from
+// the same raw inputs normalized by `from`. Each dimension's normalized value is affine in the
+// raw one (diffusion/model.h: n = A·raw + B), so n_to = r·n_from + c; the output rows of every
+// hypothesis become r·w and r·b + c, and the input layer's columns (x_t and the
+// self-conditioning x̂₀) w / r, its bias less Σ w·c / r. Exact without output preconditioning
+// (skip_sigma 0) and x_t kernel; with them a start that training adapts. The statistics must
+// have the network's width.
+void renormalize(TorchStageNetworkImpl& net, const Normalization& from, const Normalization& to);
+
 // Every parameter as F32 (or F16) under its module path, with the architecture metadata and
 // the normalization statistics (when given).
 SafetensorsFile export_model_file(TorchStageNetwork& net, bool f16 = false, const Normalization& norm = {});

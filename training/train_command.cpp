@@ -68,7 +68,8 @@ std::string skip_words(const Architecture& a) {
 }
 
 std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::string& arch_json,
-                       const Normalization& norm, bool with_codebooks, bool skip_given = false) {
+                       const Normalization& norm, bool with_codebooks, bool skip_given = false,
+                       bool renormalize_given = false) {
   const SafetensorsFile f = read_safetensors(init);
   auto meta = [&](const std::string& key) {
     auto it = f.metadata.find(key);
@@ -138,9 +139,11 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
         close = close && a->size() == b->size() &&
                 ((*a - *b).array().abs() <= 1e-3f * (1.0f + b->array().abs())).all();
     }
-    if (!close)
+    if (!close && !renormalize_given)
       throw Error(init.string() +
-                  ": --init model was trained on features with another normalization (rebuilt or augmented data?)");
+                  ": --init model was trained on features with another normalization (rebuilt or augmented data?"
+                  " --init-normalization keeps that model's, --init-renormalize carries its weights over to this data's)");
+    if (close) renormalize_given = false;
   }
   torch::NoGradGuard ng;
   std::size_t used = 0;
@@ -176,6 +179,14 @@ std::string warm_start(torch::nn::Module& m, const fs::path& init, const std::st
   if (used != f.tensors.size())
     throw Error(init.string() + ": --init model has " + std::to_string(f.tensors.size()) + " tensors, this run " +
                 std::to_string(used));
+  if (renormalize_given && !norm.empty()) {
+    if (meta("waymark_normalization").empty())
+      throw Error(init.string() + ": --init-renormalize: the model file records no feature normalization");
+    auto* net = dynamic_cast<TorchStageNetworkImpl*>(&m);
+    if (!net) throw Error(init.string() + ": --init-renormalize applies to the diffusion stages' networks");
+    renormalize(*net, parse_normalization(meta("waymark_normalization"), static_cast<int>(norm.mean.size()), init.string()),
+                norm);
+  }
   return skip_changed;
 }
 
@@ -218,9 +229,11 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   if (line) line("train " + c.stage + ": reading " + c.data.string());
   // A warm start on other features of the same kind (mirror-augmented, rebuilt) keeps the
   // initial model's normalization, so its weights still read the inputs they were trained on.
+  if (c.init_renormalize && c.init.empty()) throw Error("--init-renormalize needs --init (the model to carry over)");
   std::optional<Normalization> init_norm;
   if (c.init_normalization) {
     if (c.init.empty()) throw Error("--init-normalization needs --init (the model whose normalization to keep)");
+    if (c.init_renormalize) throw Error("--init-normalization and --init-renormalize exclude each other");
     const SafetensorsFile f0 = read_safetensors(c.init);
     const auto it = f0.metadata.find("waymark_normalization");
     if (it == f0.metadata.end() || it->second.empty())
@@ -351,7 +364,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
     for (const auto& p : net->parameters()) params += p.numel();
     if (!c.init.empty()) {
       init_skip = warm_start(*net, c.init, architecture_json(a), gpt_stage ? Normalization{} : all.norm, false,
-                             c.skip_sigma > 0 || c.input_gate > 0);
+                             c.skip_sigma > 0 || c.input_gate > 0, c.init_renormalize);
       if (!init_skip.empty() && line)
         line("train " + c.stage + ": warm start from " + c.init.string() + " with output preconditioning " + init_skip +
              " -> " + skip_words(a) + " (training adapts the network)");
@@ -396,6 +409,9 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
   for (const auto& h : c.holdout) holdout += (holdout.empty() ? "" : ",") + h;
   file.metadata["waymark_data_hash"] = all.data_hash;
   file.metadata["waymark_command"] = c.command_line;
+  // The roots the model was trained on (DatasetBuildOptions::root_smoothing): generation
+  // smooths its trajectory as much before this stage reads it.
+  if (!all.root_smoothing.empty()) file.metadata["waymark_root_smoothing"] = all.root_smoothing;
   const int steps_done = r.last_step;  // o.steps unless the time limit stopped the run
   file.metadata["waymark_train_steps"] = std::to_string(steps_done);
   if (!c.init.empty()) {

@@ -21,6 +21,7 @@ struct TrainCommand {
   std::filesystem::path checkpoint;     // folder; default OUT.ckpt
   std::filesystem::path init;           // warm start: a model file of the same stage and size
   bool init_normalization = false;      // normalize with the init model's statistics, not the data's
+  bool init_renormalize = false;        // the init model's weights carried over to the data's statistics
   int steps = 0;                        // 0: the stage's default
   int batch = 32;
   int d_model = 128, layers = 4, heads = 4, ff = 0;  // ff 0: 4 × d_model

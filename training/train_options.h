@@ -167,6 +167,9 @@ inline void add_train_options(CLI::App* train, TrainCliOptions& o) {
   train->add_flag("--init-normalization", tc->init_normalization,
                   "With --init: keep that model's feature normalization (a warm start on other features of the "
                   "same kind, e.g. `dataset build --mirror`)");
+  train->add_flag("--init-renormalize", tc->init_renormalize,
+                  "With --init: this data's own normalization, the init model's output and input layers carried over "
+                  "to it (a warm start on features of another kind, e.g. `dataset build --root-smoothing`)");
   train->add_option("--device", tc->device, "cpu, or cuda (a trainer built against a CUDA LibTorch)")
       ->capture_default_str()
       ->check(CLI::IsMember({"cpu", "cuda"}));

@@ -21,6 +21,7 @@ namespace {
 struct DatasetCliOptions {
   std::string data_dir, out_dir, bvh_units = "auto", joint_map;
   bool json = false, mirror = false;
+  double root_smoothing = 0;
 };
 
 // `dataset scene`: the situation of a mocap take as a scene file — its object (the target,
@@ -86,6 +87,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
   opt.bvh_units = o.bvh_units;
   opt.joint_map = o.joint_map;
   opt.mirror = o.mirror;
+  opt.root_smoothing = o.root_smoothing;
   const auto t0 = std::chrono::steady_clock::now();
   DatasetBuildSummary s = build_dataset(o.data_dir, o.out_dir, opt);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -95,6 +97,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
               {"frames", s.frames},
               {"data_hash", s.data_hash},
               {"mirrored", o.mirror},
+              {"root_smoothing", o.root_smoothing},
               {"files", s.files},
               {"seconds", round_to(secs, 2)}};
     for (const auto& [k, v] : s.samples) j["samples"][k] = v;
@@ -142,6 +145,10 @@ void add_dataset(CLI::App& app, const GlobalOptions& g, const Io& io, std::vecto
   dbuild->add_option("-o,--out", dso->out_dir, "Output folder for the feature files")->required();
   dbuild->add_flag("--mirror", dso->mirror,
                    "Mirror augmentation: also every take reflected left to right (NAME~mirrored, held out with NAME)");
+  dbuild->add_option("--root-smoothing", dso->root_smoothing,
+                     "Roots smoothed by a Gaussian of SIGMA frames: the steps' sway then lies in the poses (default 0: "
+                     "the pelvis as it is)")
+      ->check(CLI::Range(0.0, 30.0));
   dbuild->add_flag("--json", dso->json, "Machine-readable summary");
   CLI::App* dscene = dataset->add_subcommand("scene", "Write the scene of a take (its object, start and end)");
   dscene->add_option("TAKE", dsc->take, "The take's BVH (its .json sidecar beside it)")->required();

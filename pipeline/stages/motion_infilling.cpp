@@ -104,7 +104,8 @@ void infill_motion(const StageNetwork& net, std::vector<Leg>& legs, const StageC
       ids.push_back(stream_id(L.sample, kInfillingStream, L.index * kItemsPerLeg + k));
       pose_first.push_back(L.milestone_poses[static_cast<std::size_t>(k)]);
       pose_last.push_back(L.milestone_poses[static_cast<std::size_t>(k + 1)]);
-      grid.push_back(feats.grid(L.roots[static_cast<std::size_t>(k * kSegment)], L.object));
+      grid.push_back(L.window_grids.empty() ? feats.grid(L.roots[static_cast<std::size_t>(k * kSegment)], L.object)
+                                            : L.window_grids.at(static_cast<std::size_t>(k)));
     }
   }
   const int W = static_cast<int>(wins.size());

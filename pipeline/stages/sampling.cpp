@@ -1,6 +1,8 @@
 // What the diffusion stages share: the scene features, DDIM with self-conditioning, the
 // noise streams and condition rows.
 #include <algorithm>
+#include <exception>
+#include <string>
 
 #include "core/error.h"
 #include "diffusion/rng.h"
@@ -24,6 +26,22 @@ SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy,
     f.targets[t.object] = {&o.world, object_distance_field(o.world, o.checks.solid(), f.floor, threads)};
   }
   return f;
+}
+
+double root_smoothing_of(const StageNetwork& net, const std::string& src) {
+  const auto it = net.extra_metadata.find("waymark_root_smoothing");
+  if (it == net.extra_metadata.end()) return 0.0;
+  std::size_t used = 0;
+  double v = -1;
+  try {
+    v = std::stod(it->second, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != it->second.size() || !(v >= 0 && v <= 30))
+    throw Error(src + ": __metadata__.waymark_root_smoothing is \"" + it->second +
+                "\", not a number of frames from 0 to 30");
+  return v;
 }
 
 namespace {

@@ -55,11 +55,18 @@ struct SceneFeatures {
   Vec grid(const Root& r, int object) const;
 };
 SceneFeatures scene_features(const Scene& scene, const OccupancyGrid& occupancy, int threads);
+// A stage model's `__metadata__.waymark_root_smoothing` (0 when absent); a malformed value is
+// an error that names `src`.
+double root_smoothing_of(const StageNetwork& net, const std::string& src);
 
 struct StageContext {
   const GenerateOptions& options;
   const SceneFeatures& features;
   TimingContext* timing = nullptr;
+  // The trajectory's roots smoothed by a Gaussian of this many frames more (0: none), as the
+  // motion-infilling model's training roots were (its `waymark_root_smoothing`,
+  // DatasetBuildOptions::root_smoothing; root_smoothing_of).
+  double root_smoothing = 0;
   void say(const std::string& line) const {
     if (options.progress) options.progress(line);
   }
@@ -89,6 +96,9 @@ struct Leg {
   int K = 0;                          // milestones, ends included
   int hold = 0;                       // leave legs: milestones after the first still at the anchor
   Vec grid_start;                     // I in the start frame
+  // I at each infilling window's first milestone (K − 1 of them) where the caller has it
+  // (bench/infill_real: a features file's grids); empty: from the scene (SceneFeatures::grid).
+  std::vector<Vec> window_grids;
   // 2. milestone points
   std::vector<Root> milestones;
   std::vector<Vec> milestone_states;

@@ -296,6 +296,10 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
     }
     gaussian_smooth<Eigen::Vector4d>(
         n, [&](std::size_t i) { return v[i]; }, [&](std::size_t i, const Eigen::Vector4d& s) { v[i] = s; });
+    if (ctx.root_smoothing > 0)
+      gaussian_smooth<Eigen::Vector4d>(
+          n, [&](std::size_t i) { return v[i]; }, [&](std::size_t i, const Eigen::Vector4d& s) { v[i] = s; },
+          ctx.root_smoothing, static_cast<int>(std::ceil(3 * ctx.root_smoothing)));
     const Eigen::Vector4d d0 = packed(L.start) - v.front(), d1 = packed(L.goal) - v.back();
     for (std::size_t i = 0; i < n; ++i) {
       const double a0 = std::max(0.0, 1.0 - static_cast<double>(i) / kEndPinFrames);

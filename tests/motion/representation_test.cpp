@@ -80,6 +80,32 @@ TEST(Representation, PoseAndWindowAreInvariantToWhereAndWhichWayTheMotionHappens
   EXPECT_NEAR(trajectory_window(ra, act, 0).segment<4>(0).norm(), 1.0, 1e-12);
 }
 
+// smooth_roots: a straight walk at constant speed stays where it is away from its ends, a
+// sideways sway of a stride's period (0.8 s) is mostly taken out, facings stay unit vectors.
+TEST(Representation, SmoothRootsTakesOutTheSwayAndKeepsAStraightWalk) {
+  std::vector<Root> roots(121);
+  for (std::size_t t = 0; t < roots.size(); ++t) {
+    roots[t].position = {0.03 * std::sin(2 * M_PI * static_cast<double>(t) / 24.0), 0.04 * static_cast<double>(t)};
+    const double yaw = 0.2 * std::sin(2 * M_PI * static_cast<double>(t) / 24.0);
+    roots[t].facing = {std::sin(yaw), std::cos(yaw)};
+  }
+  std::vector<Root> s = roots;
+  smooth_roots(s, 8.0);
+  double sway = 0, along = 0, yaw = 0;
+  for (std::size_t t = 30; t + 30 < s.size(); ++t) {
+    sway = std::max(sway, std::abs(s[t].position.x()));
+    along = std::max(along, std::abs(s[t].position.y() - roots[t].position.y()));
+    yaw = std::max(yaw, std::abs(std::atan2(s[t].facing.x(), s[t].facing.y())));
+    EXPECT_NEAR(s[t].facing.norm(), 1.0, 1e-9);
+  }
+  EXPECT_LT(sway, 0.25 * 0.03);
+  EXPECT_LT(along, 1e-6);
+  EXPECT_LT(yaw, 0.25 * 0.2);
+  std::vector<Root> same = roots;
+  smooth_roots(same, 0.0);
+  EXPECT_EQ(same[17].position, roots[17].position);
+}
+
 TEST(Representation, ContactsNeedNearnessAndStillness) {
   MotionClip c = t_pose_clip(3, Eigen::Vector3d(0, 0, 0.0), 0);
   auto p = forward_kinematics(c);

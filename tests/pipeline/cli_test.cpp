@@ -271,6 +271,60 @@ TEST(Cli, DatasetBuildWritesEveryStageIdenticallyOnAnyThreadCount) {
     EXPECT_GT(s["samples"][st].get<int>(), 0) << st;
 }
 
+// --root-smoothing: the roots follow a smoothed path (less frame-to-frame change of their
+// velocity), the steps' sway moves into the poses (the pelvis off the root, up to a few cm;
+// exactly on it without smoothing), the world motion stays the same, and the features say so
+// (metadata, --json, another data hash).
+TEST(Cli, DatasetBuildRootSmoothingMovesTheStepsSwayIntoThePoses) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  test::TempDir dir;
+  copy_samp_subset(dir / "data");
+  CliRun a = run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "plain").string() + " --json");
+  ASSERT_EQ(a.rc, 0) << a.out;
+  CliRun b = run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "rs").string() +
+                 " --root-smoothing 8 --json");
+  ASSERT_EQ(b.rc, 0) << b.out;
+  const nlohmann::json ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  EXPECT_EQ(jb["root_smoothing"], 8.0);
+  EXPECT_EQ(ja["root_smoothing"], 0.0);
+  EXPECT_NE(jb["data_hash"], ja["data_hash"]);
+  EXPECT_EQ(jb["frames"], ja["frames"]);
+  const SafetensorsFile fa = read_safetensors(dir / "plain/frames.safetensors"),
+                        fb = read_safetensors(dir / "rs/frames.safetensors");
+  EXPECT_EQ(fb.metadata.at("root_smoothing"), "8");
+  EXPECT_EQ(fa.metadata.count("root_smoothing"), 0u);
+  EXPECT_EQ(read_safetensors(dir / "rs/infilling.safetensors").metadata.at("root_smoothing"), "8");
+  const std::vector<float> pa = fa.at("pose", "").to_float(), pb = fb.at("pose", "").to_float(),
+                           ra = fa.at("root", "").to_float(), rb = fb.at("root", "").to_float();
+  const std::size_t N = ra.size() / 4;
+  double off_a = 0, off_b = 0, world = 0, accel_a = 0, accel_b = 0;
+  for (std::size_t t = 0; t < N; ++t) {
+    const float* qa = &pa[t * kPoseDim + static_cast<std::size_t>(pose_offset(kPelvis, kPosePosition))];
+    const float* qb = &pb[t * kPoseDim + static_cast<std::size_t>(pose_offset(kPelvis, kPosePosition))];
+    off_a = std::max(off_a, static_cast<double>(std::hypot(qa[0], qa[2])));
+    off_b = std::max(off_b, static_cast<double>(std::hypot(qb[0], qb[2])));
+    // The pelvis in the world: the root plus its offset turned by the root's facing (right = (fz, −fx)).
+    const float* rt = &rb[4 * t];
+    const double wx = rt[0] + qb[0] * rt[3] + qb[2] * rt[2], wz = rt[1] - qb[0] * rt[2] + qb[2] * rt[3];
+    world = std::max(world, std::hypot(wx - ra[4 * t], wz - ra[4 * t + 1]));
+    if (t >= 2 && t + 1 < N)
+      for (int d = 0; d < 2; ++d) {
+        // (Rows of one take only: the first rows of a take follow the last of the one before.)
+        const double ea = ra[4 * t + d] - 2 * ra[4 * (t - 1) + d] + ra[4 * (t - 2) + d];
+        const double eb = rb[4 * t + d] - 2 * rb[4 * (t - 1) + d] + rb[4 * (t - 2) + d];
+        if (std::abs(ea) < 0.05) accel_a += ea * ea, accel_b += eb * eb;
+      }
+  }
+  EXPECT_LT(off_a, 1e-5);
+  EXPECT_GT(off_b, 0.01);
+  EXPECT_LT(off_b, 0.15);
+  EXPECT_LT(world, 1e-3);
+  EXPECT_LT(accel_b, 0.5 * accel_a);
+  CliRun bad = run("dataset build " + (dir / "data").string() + " -o " + (dir / "x").string() + " --root-smoothing -1");
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_FALSE(fs::exists(dir / "x"));
+}
+
 TEST(Cli, DatasetBuildMirrorAddsEveryTakeReflectedLeftToRight) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
   test::TempDir dir;

@@ -97,6 +97,28 @@ GuidanceFigures guidance_run(const fs::path& out, double s) {
   return f;
 }
 
+// The infilling model's root smoothing (its `waymark_root_smoothing`, from `dataset build
+// --root-smoothing`), which generation applies to its trajectory: absent is 0, a number is
+// itself, anything else an error that names the file.
+TEST(Stages, RootSmoothingOfReadsTheModelsMetadata) {
+  StageNetwork net;
+  EXPECT_EQ(root_smoothing_of(net, "m.safetensors"), 0.0);
+  net.extra_metadata["waymark_root_smoothing"] = "8";
+  EXPECT_EQ(root_smoothing_of(net, "m.safetensors"), 8.0);
+  net.extra_metadata["waymark_root_smoothing"] = "7.5";
+  EXPECT_EQ(root_smoothing_of(net, "m.safetensors"), 7.5);
+  for (const char* bad : {"eight", "8 frames", "-1", "99", ""}) {
+    net.extra_metadata["waymark_root_smoothing"] = bad;
+    try {
+      (void)root_smoothing_of(net, "m.safetensors");
+      ADD_FAILURE() << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("m.safetensors: __metadata__.waymark_root_smoothing"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 TEST(Generate, GuidanceKeepsMilestonesNearTheGuideAndCutsObstacleFrames) {
   test::TempDir dir;
   const GuidanceFigures guided = guidance_run(dir / "guided", 0.25), free = guidance_run(dir / "free", 1.0);

@@ -688,6 +688,56 @@ double distance(const std::vector<torch::Tensor>& a, const std::vector<torch::Te
   return std::sqrt(d);
 }
 
+// renormalize (`train --init-renormalize`) carries a network over to other statistics: given
+// the same raw inputs, each normalized by its own statistics, the carried-over network's raw
+// output is the original's, every hypothesis; without it the two differ.
+TEST(Trainer, RenormalizeKeepsWhatTheNetworkComputesInRawUnits) {
+  torch::manual_seed(5);
+  Architecture a = small_arch(false);
+  a.hypotheses = 2;
+  TorchStageNetwork before(a, 0.0), after(a, 0.0);
+  {
+    torch::NoGradGuard ng;
+    auto src = before->named_parameters();
+    for (auto& p : after->named_parameters()) p.value().copy_(src[p.key()]);
+  }
+  auto stats = [](float shift) {
+    Normalization n;
+    n.mean = Vecf(4);
+    n.std = n.min = n.max = n.mean;
+    n.mean << 0.1f + shift, -0.3f, 2.0f, 0.0f;
+    n.std << 0.5f, 1.5f + shift, 0.2f, 1.0f;
+    n.min << -2.0f, -1.0f - shift, -3.0f, 0.0f;
+    n.max << 2.0f + shift, 1.5f, 1.0f, 0.0f;  // the last: no spread (range 1, as a constant dimension)
+    return n;
+  };
+  const Normalization from = stats(0), to = stats(0.7f);
+  renormalize(*after, from, to);
+  before->eval();
+  after->eval();
+  const int B = 8, T = 6, D = 4;
+  RowMatrix raw_xt = RowMatrix::Random(B * T, D), raw_sc = RowMatrix::Random(B * T, D);
+  auto tensor = [&](const RowMatrix& m) {
+    return torch::from_blob(const_cast<float*>(m.data()), {B, T, D}, torch::kFloat32).clone();
+  };
+  auto rows = [&](const torch::Tensor& y, int h) {
+    const torch::Tensor part = y.slice(2, h * D, (h + 1) * D).contiguous();
+    return RowMatrix(Eigen::Map<const RowMatrix>(part.data_ptr<float>(), B * T, D));
+  };
+  TorchConditions c;
+  c.prefix = {torch::rand({B, 3})};
+  const auto t = torch::full({B}, 300, torch::kInt64);
+  torch::NoGradGuard ng;
+  const auto y0 = before->forward(tensor(from.normalize(raw_xt)), tensor(from.normalize(raw_sc)), t, {}, c);
+  const auto y1 = after->forward(tensor(to.normalize(raw_xt)), tensor(to.normalize(raw_sc)), t, {}, c);
+  const auto y1_unmapped = before->forward(tensor(to.normalize(raw_xt)), tensor(to.normalize(raw_sc)), t, {}, c);
+  for (int h = 0; h < 2; ++h) {
+    const RowMatrix r0 = from.denormalize(rows(y0, h)), r1 = to.denormalize(rows(y1, h));
+    EXPECT_LT((r0 - r1).cwiseAbs().maxCoeff(), 1e-3f * (1.0f + r0.cwiseAbs().maxCoeff())) << "hypothesis " << h;
+    EXPECT_GT((r0 - to.denormalize(rows(y1_unmapped, h))).cwiseAbs().maxCoeff(), 0.05f) << "hypothesis " << h;
+  }
+}
+
 TEST(Trainer, MovingAverageWeightsLagTheLastStepsAndResume) {
   const auto init = tiny_run(0, 0), last = tiny_run(0, 40);
   const double moved = distance(init, last);
@@ -1109,6 +1159,55 @@ TEST(TrainCli, WarmStartOnMirroredFeaturesKeepsTheInitialNormalization) {
                 &out),
             3);
   EXPECT_NE(out.find("--init-normalization needs --init"), std::string::npos) << out;
+}
+
+// Features of roots smoothed along the frames (`dataset build --root-smoothing`): their
+// statistics differ, so a warm start refuses them and names --init-renormalize, which carries
+// the weights over to the data's own normalization (a fresh run's); the smoothing goes into the
+// model (`waymark_root_smoothing`, which generation reads); the flag needs --init and excludes
+// --init-normalization.
+TEST(TrainCli, WarmStartOnRootSmoothedFeaturesRenormalizesAndCarriesTheSmoothing) {
+  if (!fs::exists(fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions")) GTEST_SKIP() << "needs ../shared/data/samp";
+  test::TempDir dir;
+  three_take_features(dir.path());
+  if (HasFatalFailure()) return;
+  std::string out;
+  ASSERT_EQ(run("-q dataset build " + (dir / "data").string() + " --root-smoothing 8 -o " + (dir / "rs").string(), &out),
+            0)
+      << out;
+  const std::string base = "--threads 1 train --stage infilling --steps 2 --batch 4 --d-model 16 --layers 1 --heads 2 ";
+  ASSERT_EQ(run(base + "--data " + (dir / "feat").string() + " -o " + (dir / "m/infilling.safetensors").string(), &out),
+            0)
+      << out;
+  EXPECT_EQ(StageNetwork::load(dir / "m/infilling.safetensors").extra_metadata.count("waymark_root_smoothing"), 0u);
+  const std::string warm =
+      base + "--data " + (dir / "rs").string() + " --init " + (dir / "m/infilling.safetensors").string();
+  out.clear();
+  EXPECT_EQ(run(warm + " -o " + (dir / "refused/infilling.safetensors").string(), &out), 3);
+  EXPECT_NE(out.find("--init-renormalize"), std::string::npos) << out;
+  out.clear();
+  ASSERT_EQ(run(warm + " --init-renormalize -o " + (dir / "carried/infilling.safetensors").string(), &out), 0) << out;
+  ASSERT_EQ(run(base + "--data " + (dir / "rs").string() + " -o " + (dir / "own/infilling.safetensors").string(), &out),
+            0)
+      << out;
+  const StageNetwork carried = StageNetwork::load(dir / "carried/infilling.safetensors"),
+                     own = StageNetwork::load(dir / "own/infilling.safetensors");
+  EXPECT_EQ(normalization_json(carried.normalization()), normalization_json(own.normalization()));
+  EXPECT_NE(normalization_json(carried.normalization()),
+            normalization_json(StageNetwork::load(dir / "m/infilling.safetensors").normalization()));
+  EXPECT_EQ(carried.extra_metadata.at("waymark_root_smoothing"), "8");
+  EXPECT_EQ(own.extra_metadata.at("waymark_root_smoothing"), "8");
+  out.clear();
+  EXPECT_EQ(run(base + "--data " + (dir / "rs").string() + " --init-renormalize -o " +
+                    (dir / "x/infilling.safetensors").string(),
+                &out),
+            3);
+  EXPECT_NE(out.find("--init-renormalize needs --init"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(run(warm + " --init-renormalize --init-normalization -o " + (dir / "x/infilling.safetensors").string(), &out),
+            3);
+  EXPECT_NE(out.find("exclude each other"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "x/infilling.safetensors"));
 }
 
 // The GPU path, on the CPU: `dataset pack` gives the trainer the same samples (within the
