@@ -203,6 +203,40 @@ TEST(Generate, FootCleanupIsOnByDefaultAndRawTurnsItOff) {
   EXPECT_LT(a["samples"][0]["pe_cm"].get<double>(), 2.0);
 }
 
+// An infilling model trained on smoothed roots (ModelSet::root_smoothing, from its
+// `waymark_root_smoothing`) gets a trajectory smoothed as much: the roots' frame-to-frame
+// change of velocity falls, the legs' ends (start, anchor, end) stay where they were.
+TEST(Generate, TrajectoryIsSmoothedAsTheInfillingModelsRootsWere) {
+  ModelSet set = ModelSet::load(models());
+  const Scene scene = load_scene(example("armchair"));
+  GenerateOptions o;
+  o.samples = 2;
+  o.seed = 2;
+  o.threads = 2;
+  o.foot_lock = false;
+  set.root_smoothing = 0;
+  const GenerateResult plain = generate_motions(scene, set, o);
+  set.root_smoothing = 8;
+  const GenerateResult smooth = generate_motions(scene, set, o);
+  ASSERT_EQ(plain.samples.size(), smooth.samples.size());
+  for (std::size_t s = 0; s < plain.samples.size(); ++s) {
+    const std::vector<Root>&a = plain.samples[s].roots, &b = smooth.samples[s].roots;
+    ASSERT_EQ(a.size(), b.size());
+    double ea = 0, eb = 0;
+    for (std::size_t t = 2; t < a.size(); ++t) {
+      ea += (a[t].position - 2 * a[t - 1].position + a[t - 2].position).squaredNorm();
+      eb += (b[t].position - 2 * b[t - 1].position + b[t - 2].position).squaredNorm();
+    }
+    std::printf("  sample %zu: root acceleration energy %.3g plain, %.3g smoothed (cm²/frame⁴ summed)\n", s, 1e4 * ea,
+                1e4 * eb);
+    EXPECT_LT(eb, 0.5 * ea) << s;
+    for (const GeneratedLeg& l : smooth.samples[s].legs)
+      for (const int f : {l.first_frame, l.first_frame + l.frames - 1})
+        EXPECT_LT((a[static_cast<std::size_t>(f)].position - b[static_cast<std::size_t>(f)].position).norm(), 1e-6)
+            << s << " frame " << f;
+  }
+}
+
 // Seated feet only where they help (GenerateOptions::SeatedFeet::Auto, the default): per
 // interaction, the motion is the one without the feet placed (Never), or the one with them
 // placed under the knees (Always), or — where those still hit an obstacle — with one foot or
