@@ -1197,6 +1197,7 @@ TEST(TrainCli, WarmStartOnRootSmoothedFeaturesRenormalizesAndCarriesTheSmoothing
             normalization_json(StageNetwork::load(dir / "m/infilling.safetensors").normalization()));
   EXPECT_EQ(carried.extra_metadata.at("waymark_root_smoothing"), "8");
   EXPECT_EQ(own.extra_metadata.at("waymark_root_smoothing"), "8");
+  EXPECT_NE(test::read_text(dir / "own/infilling.md").find("`waymark dataset build --root-smoothing 8`"), std::string::npos);
   out.clear();
   EXPECT_EQ(run(base + "--data " + (dir / "rs").string() + " --init-renormalize -o " +
                     (dir / "x/infilling.safetensors").string(),
