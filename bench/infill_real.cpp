@@ -120,6 +120,22 @@ void slower_foot(const std::vector<GlobalPose>& g, std::size_t i, double& slide,
   lower_is_slower += v[lower] <= v[1 - lower] ? 1.0 : 0.0;
 }
 
+// A take of the features file if it is one of `wanted` (then taken off it): its first row, its
+// frames, and which of them walk, judged on the whole real take (its standing height).
+struct TakeRows {
+  std::size_t first = 0, n = 0;
+  std::vector<char> walks;
+};
+std::optional<TakeRows> wanted_take(const nlohmann::json& take, std::set<std::string>& wanted,
+                                    const std::vector<float>& pose, const std::vector<float>& root) {
+  if (!wanted.erase(take["name"].get<std::string>())) return std::nullopt;
+  TakeRows t;
+  t.first = take["first_row"].get<std::size_t>();
+  t.n = take["frames"].get<std::size_t>();
+  t.walks = walking_frames(placed(&pose[t.first * kPoseDim], &root[t.first * 4], t.n), kFps);
+  return t;
+}
+
 // --chain: the takes' frames infilled as `generate` infills a leg. Each take from its first
 // window's first milestone on, milestones 60 frames apart for as long as a window starts 15
 // frames before one, cut into legs of up to kMaxMilestones milestones; each leg has the take's
@@ -156,10 +172,10 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
   std::cout << "take                       legs  walking frames  sliding sampled  BVH, predicted  sliding real (cm/frame)\n";
   for (std::size_t k = 0; k < takes.size(); ++k) {
     const std::string name = takes[k]["name"];
-    if (!wanted.count(name)) continue;
-    wanted.erase(name);
-    const auto first = takes[k]["first_row"].get<std::size_t>(), n = takes[k]["frames"].get<std::size_t>();
-    const std::vector<char> walks = walking_frames(placed(&pose[first * kPoseDim], &root[first * 4], n), kFps);
+    const std::optional<TakeRows> take_rows = wanted_take(takes[k], wanted, pose, root);
+    if (!take_rows) continue;
+    const std::size_t first = take_rows->first, n = take_rows->n;
+    const std::vector<char>& walks = take_rows->walks;
     std::map<std::int64_t, std::size_t> window_at;  // window start row → window
     for (std::size_t w = 0; w < starts.size(); ++w)
       if (static_cast<std::size_t>(take_of[static_cast<std::size_t>(starts[w])]) == k) window_at[starts[w]] = w;
@@ -347,11 +363,10 @@ int run(int argc, char** argv) {
   std::cout << "take                    windows  walking frames  sliding sampled  BVH, predicted     BVH, fitted  sliding real (cm/frame)\n";
   for (std::size_t k = 0; k < takes.size(); ++k) {
     const std::string name = takes[k]["name"];
-    if (!wanted.count(name)) continue;
-    wanted.erase(name);
-    const auto first = takes[k]["first_row"].get<std::size_t>(), n = takes[k]["frames"].get<std::size_t>();
-    // Which frames walk, judged on the whole real take (its standing height).
-    const std::vector<char> walks = walking_frames(placed(&pose[first * kPoseDim], &root[first * 4], n), kFps);
+    const std::optional<TakeRows> take_rows = wanted_take(takes[k], wanted, pose, root);
+    if (!take_rows) continue;
+    const std::size_t first = take_rows->first;
+    const std::vector<char>& walks = take_rows->walks;
     std::vector<std::size_t> mine;
     for (std::size_t w = 0; w < starts.size(); ++w)
       if (static_cast<std::size_t>(take_of[static_cast<std::size_t>(starts[w])]) == k) mine.push_back(w);
