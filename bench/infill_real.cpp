@@ -322,6 +322,19 @@ int run(int argc, char** argv) {
   const SafetensorsFile windows = read_safetensors(features / "infilling.safetensors");
   const SafetensorsFile grids = read_safetensors(features / "object_grids.safetensors");
   const std::string src = (features / "frames.safetensors").string();
+  const StageNetwork net = StageNetwork::load(paths[1]);
+
+  GenerateOptions o;
+  o.seed = seed;
+  o.threads = 0;
+  if (!chain.empty()) {
+    if (contacts_mode != "real" || spacing != 1.0) return usage();
+    if (root_smooth < 0) root_smooth = root_smoothing_of(net, paths[1]);
+    o.steps = steps;
+    const std::optional<StageNetwork> milestone_net =
+        chain == "generated" ? std::optional<StageNetwork>(StageNetwork::load(milestone_model)) : std::nullopt;
+    return run_chain(frames, grids, windows, net, milestone_net ? &*milestone_net : nullptr, wanted, o, root_smooth, src);
+  }
   const std::vector<float> root = frames.at("root", src).to_float(), pose = frames.at("pose", src).to_float(),
                            state = frames.at("state", src).to_float(), env = frames.at("env", src).to_float();
   const std::vector<std::int64_t> take_of = frames.at("take", src).to_int();
@@ -329,19 +342,6 @@ int run(int argc, char** argv) {
   const std::vector<std::int64_t> starts = windows.at("window_start", "infilling").to_int(),
                                   grid_index = windows.at("grid_index", "infilling").to_int();
   const nlohmann::json takes = nlohmann::json::parse(frames.metadata.at("takes"));
-  const StageNetwork net = StageNetwork::load(paths[1]);
-
-  GenerateOptions o;
-  o.seed = seed;
-  o.threads = 0;
-  if (!chain.empty()) {
-    if (contacts_mode != "real" || spacing != 1.0 ) return usage();
-    if (root_smooth < 0) root_smooth = root_smoothing_of(net, paths[1]);
-    o.steps = steps;
-    const std::optional<StageNetwork> milestone_net =
-        chain == "generated" ? std::optional<StageNetwork>(StageNetwork::load(milestone_model)) : std::nullopt;
-    return run_chain(frames, grids, windows, net, milestone_net ? &*milestone_net : nullptr, wanted, o, root_smooth, src);
-  }
   double slide_gen = 0, slide_real = 0, slide_fk = 0, slide_fit = 0;
   // The legs' proportions: a loss on the feet alone can move ankles off their shins.
   double shin_gen = 0, shin_real = 0;

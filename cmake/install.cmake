@@ -45,7 +45,8 @@ foreach(dir core scene planning motion collision diffusion pipeline)
     FILES_MATCHING PATTERN "*.h")
 endforeach()
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/waymark/models
-  FILES_MATCHING PATTERN "*.safetensors" PATTERN "*.md" PATTERN "*.ckpt" EXCLUDE)
+  FILES_MATCHING PATTERN "*.safetensors" PATTERN "*.md" PATTERN "*.ckpt" EXCLUDE
+  PATTERN "candidates" EXCLUDE)  # models the benchmark has not judged better (models/README.md)
 install(EXPORT WaymarkTargets NAMESPACE Waymark:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Waymark)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/WaymarkConfig.cmake.in
   ${CMAKE_BINARY_DIR}/WaymarkConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Waymark)

@@ -190,15 +190,15 @@ void renormalize(TorchStageNetworkImpl& net, const Normalization& from, const No
   if (net.arch.input_dim != D || from.mean.size() != D || to.mean.size() != D)
     throw Error("renormalize: the statistics have " + std::to_string(from.mean.size()) + " and " +
                 std::to_string(to.mean.size()) + " dimensions, the network " + std::to_string(D));
-  auto affine = [](const Normalization& n, Eigen::Index d) {
-    const double range = n.max[d] - n.min[d] > 1e-8f ? static_cast<double>(n.max[d] - n.min[d]) : 1.0;
-    const double a = 2.0 / (range * n.std[d]);
-    return std::pair{a, -(static_cast<double>(n.mean[d]) / n.std[d] + n.min[d]) * 2.0 / range - 1.0};
-  };
+  // Each statistics' A and B from the normalization itself: n(0) = B, n(1) − n(0) = A.
+  RowMatrix raw(2, D);
+  raw.row(0).setZero();
+  raw.row(1).setOnes();
+  const RowMatrix nf = from.normalize(raw), nt = to.normalize(raw);
   std::vector<double> r(static_cast<std::size_t>(D)), c(r.size());
   for (Eigen::Index d = 0; d < D; ++d) {
-    const auto [a0, b0] = affine(from, d);
-    const auto [a1, b1] = affine(to, d);
+    const double a0 = static_cast<double>(nf(1, d)) - nf(0, d), b0 = nf(0, d);
+    const double a1 = static_cast<double>(nt(1, d)) - nt(0, d), b1 = nt(0, d);
     r[static_cast<std::size_t>(d)] = a1 / a0;
     c[static_cast<std::size_t>(d)] = b1 - a1 / a0 * b0;
   }
