@@ -81,7 +81,8 @@ int usage() {
                "                   [--contacts real|on|off|self|stride-real|stride-self]\n"
                "       infill_real FEATURES_DIR INFILLING.safetensors TAKE[,TAKE...] --chain real|generated\n"
                "                   [--milestone-model MILESTONE_POSES.safetensors] [--steps N] [--seed N]\n"
-               "                   [--root-smooth SIGMA]\n";
+               "                   [--root-smooth SIGMA] [--trajectory-model TRAJECTORY.safetensors\n"
+               "                   [--trajectory-mix take-timing|take-course]]\n";
   return 2;
 }
 
@@ -136,6 +137,34 @@ std::optional<TakeRows> wanted_take(const nlohmann::json& take, std::set<std::st
   return t;
 }
 
+// `course` walked with the timing of `timing` (same length, milestones every kSegment frames):
+// within each segment, frame f lies where `course` has covered the fraction of its arc length
+// that `timing` has covered by f. Facing from `course` at the same place. Segments that hardly
+// move (under 5 cm either way) keep `course` as it is.
+std::vector<Root> retimed(const std::vector<Root>& course, const std::vector<Root>& timing) {
+  std::vector<Root> out = course;
+  for (std::size_t s0 = 0; s0 + kSegment < course.size(); s0 += kSegment) {
+    auto arcs = [&](const std::vector<Root>& r) {
+      std::vector<double> a(kSegment + 1, 0.0);
+      for (int f = 1; f <= kSegment; ++f)
+        a[static_cast<std::size_t>(f)] = a[static_cast<std::size_t>(f - 1)] +
+                                         (r[s0 + static_cast<std::size_t>(f)].position - r[s0 + static_cast<std::size_t>(f) - 1].position).norm();
+      return a;
+    };
+    const std::vector<double> ac = arcs(course), at = arcs(timing);
+    if (ac.back() < 0.05 || at.back() < 0.05) continue;
+    for (int f = 1; f < kSegment; ++f) {
+      const double want = at[static_cast<std::size_t>(f)] / at.back() * ac.back();
+      const auto it = std::upper_bound(ac.begin(), ac.end(), want);
+      const std::size_t j = std::clamp<std::size_t>(static_cast<std::size_t>(it - ac.begin()), 1, kSegment);
+      const double len = ac[j] - ac[j - 1];
+      const double u = len > 1e-9 ? std::clamp((want - ac[j - 1]) / len, 0.0, 1.0) : 0.0;
+      out[s0 + static_cast<std::size_t>(f)] = blend_roots(course[s0 + j - 1], course[s0 + j], u);
+    }
+  }
+  return out;
+}
+
 // --chain: the takes' frames infilled as `generate` infills a leg. Each take from its first
 // window's first milestone on, milestones 60 frames apart for as long as a window starts 15
 // frames before one, cut into legs of up to kMaxMilestones milestones; each leg has the take's
@@ -147,8 +176,9 @@ std::optional<TakeRows> wanted_take(const nlohmann::json& take, std::set<std::st
 // does after its trajectory. Measured on the BVH clip (rotations as predicted, what `generate
 // --raw` writes) over the frames that walk in the take.
 int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const SafetensorsFile& windows,
-              const StageNetwork& net, const StageNetwork* milestone_net, std::set<std::string> wanted,
-              const GenerateOptions& o, double root_smooth, const std::string& src) {
+              const StageNetwork& net, const StageNetwork* milestone_net, const StageNetwork* trajectory_net,
+              std::set<std::string> wanted, const GenerateOptions& o, double root_smooth, double model_smooth,
+              const std::string& mix, const std::string& src) {
   const std::vector<float> root = frames.at("root", src).to_float(), pose = frames.at("pose", src).to_float(),
                            state = frames.at("state", src).to_float(), env = frames.at("env", src).to_float(),
                            action = frames.at("actions", src).to_float();
@@ -169,6 +199,13 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
   double slide_bvh = 0, slide_joints = 0, slide_real = 0, slower_bvh = 0, lower_slower_bvh = 0, slower_real = 0,
          lower_slower_real = 0;
   std::size_t walked = 0, leg_count = 0;
+  // --trajectory-model: the generated trajectory against the take's roots (smoothed as they
+  // are given), over the walking frames: position (m) and speed (m/s) apart, rms; the mean
+  // speeds; the angle (degrees) between facing and the direction of travel where the root
+  // moves faster than kMovingSpeed.
+  constexpr double kMovingSpeed = 0.3;
+  double gap_position = 0, gap_speed = 0, speed_gen = 0, speed_take = 0, crab_gen = 0, crab_take = 0;
+  std::size_t moving_gen = 0, moving_take = 0;
   std::cout << "take                       legs  walking frames  sliding sampled  BVH, predicted  sliding real (cm/frame)\n";
   for (std::size_t k = 0; k < takes.size(); ++k) {
     const std::string name = takes[k]["name"];
@@ -195,6 +232,16 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
         take_actions[f][static_cast<std::size_t>(a)] = action[(first + f) * kActions + static_cast<std::size_t>(a)];
     }
     smooth_roots(take_roots, root_smooth);
+    // The interaction's place, for the trajectory stage's relabelling of seated frames far from
+    // it (interaction_reach): the root of the take's most seated or lying frame.
+    Eigen::Vector2d anchor = take_roots.front().position;
+    for (std::size_t f = 0, best = 0; f < n; ++f) {
+      const std::size_t b = best;
+      if (take_actions[f][kSit] + take_actions[f][kLie] > take_actions[b][kSit] + take_actions[b][kLie]) {
+        best = f;
+        anchor = take_roots[f].position;
+      }
+    }
     std::vector<Leg> legs;
     for (std::size_t s0 = 0; s0 < seg_window.size(); s0 += kMaxMilestones - 1) {
       const std::size_t segs = std::min<std::size_t>(kMaxMilestones - 1, seg_window.size() - s0);
@@ -204,7 +251,7 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
       L.index = static_cast<int>(legs.size());
       L.K = static_cast<int>(segs + 1);
       const auto m0 = static_cast<std::size_t>(a0) + s0 * kSegment;
-      for (std::size_t f = 0; f <= segs * kSegment; ++f) {
+      for (std::size_t f = 0; f <= segs * kSegment && !trajectory_net; ++f) {
         L.roots.push_back(take_roots[m0 + f - first]);
         L.actions.push_back(take_actions[m0 + f - first]);
         Vec st = row_of(state, m0 + f, kStateDim);
@@ -218,6 +265,20 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
         L.window_grids.push_back(row_of(I, g, kObjectGridDim));
       }
       L.grid_start = L.window_grids.front();
+      if (trajectory_net) {
+        // The trajectory stage's inputs: the take's milestones with their states and env.
+        for (std::size_t q = 0; q <= segs; ++q) {
+          const std::size_t f = m0 + q * kSegment;
+          L.milestones.push_back(take_roots[f - first]);
+          Vec st = row_of(state, f, kStateDim);
+          if (root_smooth > 0) st.head(kWindowDim) = trajectory_window(take_roots, take_actions, f - first);
+          L.milestone_states.push_back(st);
+          L.milestone_env.push_back(row_of(env, f, kEnvDim));
+        }
+        L.start = L.milestones.front();
+        L.goal = L.milestones.back();
+        L.anchor = anchor;
+      }
       L.start_pose = row_of(pose, m0, kPoseDim);
       L.goal_pose = row_of(pose, m0 + segs * kSegment, kPoseDim);
       if (!milestone_net)
@@ -226,7 +287,79 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
     }
     if (legs.empty()) continue;
     const SceneFeatures no_scene;
-    const StageContext ctx{o, no_scene, nullptr};
+    StageContext ctx{o, no_scene, nullptr};
+    if (trajectory_net) {
+      ctx.root_smoothing = model_smooth;  // as `generate` smooths for this infilling model
+      complete_trajectories(*trajectory_net, legs, ctx);
+      for (std::size_t l = 0; l < legs.size(); ++l) {
+        Leg& L = legs[l];
+        const std::size_t m0 = static_cast<std::size_t>(a0) + l * (kMaxMilestones - 1) * kSegment;
+        if (!mix.empty()) {
+          double side = 1.0;
+          // --trajectory-mix: one trajectory's course walked with the other's timing, segment
+          // by segment (the fraction of the segment's arc length covered at each frame).
+          std::vector<Root> take_leg(take_roots.begin() + static_cast<std::ptrdiff_t>(m0 - first),
+                                     take_roots.begin() + static_cast<std::ptrdiff_t>(m0 - first + L.roots.size()));
+          const std::vector<Root>& course = mix == "take-timing" ? L.roots : take_leg;
+          const std::vector<Root>& timing = mix == "take-timing" ? take_leg : L.roots;
+          if (mix == "take-bent" || mix == "take-bent-turned") {
+            // The take's roots bent sideways between its milestones by 10 cm at each segment's
+            // middle (a half sine, to the left or right by segment), facing as the take's: does
+            // any course other than the take's own cost as much as the stage's?
+            std::mt19937 bend(static_cast<unsigned>(o.seed * 1000 + k * 10 + l));
+            for (std::size_t f = 0; f < L.roots.size(); ++f) {
+              if (f % kSegment == 0 && bend() % 2) side = -side;
+              const Eigen::Vector2d& fw = take_leg[f].facing;
+              L.roots[f] = take_leg[f];
+              L.roots[f].position += side * 0.10 * std::sin(M_PI * static_cast<double>(f % kSegment) / kSegment) *
+                                     Eigen::Vector2d(-fw.y(), fw.x());
+            }
+            // take-bent-turned: facing turned with the direction of travel where the take walks.
+            if (mix == "take-bent-turned") {
+              std::vector<Root> bent = L.roots;
+              for (std::size_t f = 1; f + 1 < L.roots.size(); ++f) {
+                const Eigen::Vector2d vt = take_leg[f + 1].position - take_leg[f - 1].position,
+                                      vb = bent[f + 1].position - bent[f - 1].position;
+                if (vt.norm() * kFps / 2 < kMovingSpeed) continue;
+                const double turn = std::atan2(vb.y(), vb.x()) - std::atan2(vt.y(), vt.x());
+                const Eigen::Vector2d& q = take_leg[f].facing;
+                L.roots[f].facing = Eigen::Rotation2Dd(turn) * q;
+              }
+            }
+          } else if (mix == "take-facing" || mix == "stage-facing") {
+            // One trajectory's positions with the other's facing.
+            for (std::size_t f = 0; f < L.roots.size(); ++f)
+              if (mix == "take-facing") L.roots[f].facing = take_leg[f].facing;
+              else L.roots[f].position = take_leg[f].position;
+          } else {
+            L.roots = retimed(course, timing);
+          }
+          L.states.clear();
+          for (std::size_t f = 0; f < L.roots.size(); ++f)
+            L.states.push_back(state_vector(trajectory_window(L.roots, L.actions, f), L.contacts[f]));
+        }
+        for (std::size_t f = 0; f < L.roots.size(); ++f) {
+          // env is the take's on the same frame (no scene here to read it from).
+          L.env.push_back(row_of(env, m0 + f, kEnvDim));
+          const std::size_t t = m0 + f - first;
+          if (f == 0 || !walks[t]) continue;
+          const Root &g = L.roots[f], &r = take_roots[t];
+          gap_position += (g.position - r.position).squaredNorm();
+          const Eigen::Vector2d vg = (g.position - L.roots[f - 1].position) * kFps,
+                                vr = (r.position - take_roots[t - 1].position) * kFps;
+          gap_speed += (vg.norm() - vr.norm()) * (vg.norm() - vr.norm());
+          speed_gen += vg.norm();
+          speed_take += vr.norm();
+          auto crab = [](const Eigen::Vector2d& v, const Root& q, double& sum, std::size_t& count) {
+            if (v.norm() <= kMovingSpeed) return;
+            sum += std::acos(std::clamp(v.normalized().dot(q.facing.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
+            ++count;
+          };
+          crab(vg, g, crab_gen, moving_gen);
+          crab(vr, r, crab_take, moving_take);
+        }
+      }
+    }
     if (milestone_net) sample_milestone_poses(*milestone_net, legs, ctx);
     infill_motion(net, legs, ctx);
     double sb = 0, sj = 0, sr = 0;
@@ -271,6 +404,13 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
             << " cm/frame (real " << slower_real * per << "), the lower foot is the slower on "
             << std::setprecision(1) << 100 * lower_slower_bvh * per << " % (real " << 100 * lower_slower_real * per
             << " %)\n";
+  if (trajectory_net)
+    std::cout << "the trajectory stage's roots against the take's, walking frames: " << std::setprecision(3)
+              << std::sqrt(gap_position * per) << " m apart (rms), speed " << speed_gen * per << " m/s (take "
+              << speed_take * per << "), " << std::sqrt(gap_speed * per) << " m/s apart (rms); facing off the "
+              << "direction of travel " << std::setprecision(1)
+              << (moving_gen ? crab_gen / static_cast<double>(moving_gen) : 0.0) << " degrees (take "
+              << (moving_take ? crab_take / static_cast<double>(moving_take) : 0.0) << ")\n";
   return wanted.empty() ? 0 : 1;
 }
 
@@ -280,11 +420,13 @@ int run(int argc, char** argv) {
   double spacing = 1.0;
   std::uint64_t seed = 1;
   std::string contacts_mode = "real";
-  std::string chain, milestone_model = "models/milestone_poses.safetensors";
-  double root_smooth = -1;  // -1: the infilling model's own (root_smoothing_of)
+  std::string chain, milestone_model = "models/milestone_poses.safetensors", trajectory_model, mix;
+  double root_smooth = -1;  // -1: what the infilling model's own needs beyond the features'
+  double trajectory_smooth = -1;  // -1: the infilling model's own
   for (std::size_t i = 0; i < args.size(); ++i) {
     if ((args[i] == "--steps" || args[i] == "--seed" || args[i] == "--contacts" || args[i] == "--spacing" ||
-         args[i] == "--chain" || args[i] == "--milestone-model" || args[i] == "--root-smooth") &&
+         args[i] == "--chain" || args[i] == "--milestone-model" || args[i] == "--root-smooth" ||
+         args[i] == "--trajectory-model" || args[i] == "--trajectory-mix" || args[i] == "--trajectory-smooth") &&
         i + 1 < args.size()) {
       const std::string k = args[i], v = args[++i];
       if (k == "--chain") {
@@ -292,6 +434,17 @@ int run(int argc, char** argv) {
         chain = v;
       }
       if (k == "--milestone-model") milestone_model = v;
+      if (k == "--trajectory-model") trajectory_model = v;
+      if (k == "--trajectory-smooth") {
+        trajectory_smooth = std::atof(v.c_str());
+        if (trajectory_smooth < 0) return usage();
+      }
+      if (k == "--trajectory-mix") {
+        if (v != "take-timing" && v != "take-course" && v != "take-facing" && v != "stage-facing" && v != "take-bent" &&
+            v != "take-bent-turned")
+          return usage();
+        mix = v;
+      }
       if (k == "--root-smooth") {
         root_smooth = std::atof(v.c_str());
         if (root_smooth < 0) return usage();
@@ -309,7 +462,8 @@ int run(int argc, char** argv) {
       paths.push_back(args[i]);
     }
   }
-  if (root_smooth >= 0 && chain.empty()) return usage();
+  if ((root_smooth >= 0 || !trajectory_model.empty()) && chain.empty()) return usage();
+  if (!mix.empty() && trajectory_model.empty()) return usage();
   if (paths.size() != 3 || steps < 1 || !(spacing >= 1.0 && spacing <= 8.0)) return usage();
   const fs::path features = paths[0];
   std::set<std::string> wanted;
@@ -329,11 +483,19 @@ int run(int argc, char** argv) {
   o.threads = 0;
   if (!chain.empty()) {
     if (contacts_mode != "real" || spacing != 1.0) return usage();
-    if (root_smooth < 0) root_smooth = root_smoothing_of(net, paths[1]);
+    // The model's smoothing (root_smoothing_of), less what the features file has already had
+    // (its `root_smoothing`, `waymark dataset build --root-smoothing`): none again.
+    const double model_smooth = trajectory_smooth >= 0 ? trajectory_smooth : root_smoothing_of(net, paths[1]);
+    const auto had = frames.metadata.find("root_smoothing");
+    const double features_smooth = had == frames.metadata.end() ? 0.0 : std::atof(had->second.c_str());
+    if (root_smooth < 0) root_smooth = features_smooth > 0 ? 0.0 : model_smooth;
     o.steps = steps;
     const std::optional<StageNetwork> milestone_net =
         chain == "generated" ? std::optional<StageNetwork>(StageNetwork::load(milestone_model)) : std::nullopt;
-    return run_chain(frames, grids, windows, net, milestone_net ? &*milestone_net : nullptr, wanted, o, root_smooth, src);
+    const std::optional<StageNetwork> trajectory_net =
+        trajectory_model.empty() ? std::nullopt : std::optional<StageNetwork>(StageNetwork::load(trajectory_model));
+    return run_chain(frames, grids, windows, net, milestone_net ? &*milestone_net : nullptr,
+                     trajectory_net ? &*trajectory_net : nullptr, wanted, o, root_smooth, model_smooth, mix, src);
   }
   const std::vector<float> root = frames.at("root", src).to_float(), pose = frames.at("pose", src).to_float(),
                            state = frames.at("state", src).to_float(), env = frames.at("env", src).to_float();

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
+#include <cctype>
 #include <cmath>
 
 #include "core/error.h"
@@ -110,11 +111,19 @@ GlobalPose mirrored(const GlobalPose& pose) {
   return out;
 }
 
-std::string unmirrored_take_name(const std::string& name) {
-  const std::string suffix = kMirroredTakeSuffix;
-  if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
-    return name.substr(0, name.size() - suffix.size());
-  return name;
+std::string source_take_name(const std::string& name) {
+  std::string out = name;
+  // ~bentN (one or more digits) at the end, then ~mirrored.
+  const std::string bent = kBentTakeSuffix;
+  std::size_t digits = 0;
+  while (digits < out.size() && std::isdigit(static_cast<unsigned char>(out[out.size() - 1 - digits]))) ++digits;
+  if (digits > 0 && out.size() > bent.size() + digits &&
+      out.compare(out.size() - digits - bent.size(), bent.size(), bent) == 0)
+    out.resize(out.size() - digits - bent.size());
+  const std::string mirrored = kMirroredTakeSuffix;
+  if (out.size() > mirrored.size() && out.compare(out.size() - mirrored.size(), mirrored.size(), mirrored) == 0)
+    out.resize(out.size() - mirrored.size());
+  return out;
 }
 
 std::vector<GlobalPose> forward_kinematics(const MotionClip& clip) {

@@ -86,10 +86,13 @@ extern const std::array<int, kJoints> kMirrorJoint;
 // joint takes its counterpart's place, rotations R -> M R M with M = diag(-1, 1, 1) (still
 // proper rotations: the 6D axes R·z and R·y are reflected like positions).
 GlobalPose mirrored(const GlobalPose& pose);
-// Mirror augmentation (`dataset build --mirror`) names each reflected take NAME~mirrored;
-// the trainer holds a take's mirror out with the take.
+// Mirror augmentation (`dataset build --mirror`) names each reflected take NAME~mirrored, bend
+// augmentation (`--bent-copies N`) its copies NAME~bent1 … NAME~bentN (NAME~mirrored~bent1 for
+// a mirror image's); the trainer holds every copy of a take out with the take.
 constexpr const char* kMirroredTakeSuffix = "~mirrored";
-std::string unmirrored_take_name(const std::string& name);
+constexpr const char* kBentTakeSuffix = "~bent";
+// The take a copy was made from: NAME for each of those names.
+std::string source_take_name(const std::string& name);
 std::vector<GlobalPose> forward_kinematics(const MotionClip& clip);
 
 // A clip on one skeleton from per-frame world joints, positions and rotations, such as the

@@ -15,6 +15,8 @@
 #include "core/packed_columns.h"
 #include "core/parallel.h"
 #include "core/safetensors.h"
+#include "core/smoothing.h"
+#include "diffusion/rng.h"
 #include "motion/dataset.h"
 #include "motion/metrics.h"
 #include "motion/representation.h"
@@ -53,11 +55,43 @@ struct TakeFeatures {
 
 FloorFrame frame_of(const Root& r) { return {r.position, r.facing}; }
 
-// DatasetBuildOptions::root_smoothing as the metadata holds it ("8", "7.5").
-std::string root_smoothing_text(double sigma) {
+// A number as the metadata holds it (root_smoothing "8", "7.5"; bend "0.08").
+std::string number_text(double sigma) {
   std::ostringstream s;
   s << sigma;
   return s.str();
+}
+
+// The bend augmentation's offsets are white noise smoothed by a Gaussian of this many frames
+// (then scaled to the asked rms over the take): about a second from one bend to the next.
+constexpr double kBendSigma = 20.0;
+
+// Roots moved by smooth random offsets (DatasetBuildOptions::bent_copies): sideways and along
+// each root's facing by `metres` rms, facing turned by `degrees` rms; a pure function of `seed`.
+void bend_roots(std::vector<Root>& roots, double metres, double degrees, std::uint64_t seed) {
+  const std::size_t n = roots.size();
+  if (n < 3) return;
+  std::vector<Eigen::Vector3d> w(n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) w[i][c] = counter_normal(seed, static_cast<std::uint64_t>(c), i);
+  gaussian_smooth<Eigen::Vector3d>(
+      n, [&](std::size_t i) { return w[i]; }, [&](std::size_t i, const Eigen::Vector3d& v) { w[i] = v; }, kBendSigma,
+      static_cast<int>(3 * kBendSigma));
+  Eigen::Vector3d ms = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& v : w) ms += v.cwiseProduct(v);
+  const Eigen::Vector3d scale = (ms / static_cast<double>(n)).cwiseSqrt().cwiseMax(1e-12).cwiseInverse();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d u = w[i].cwiseProduct(scale);
+    Root& r = roots[i];
+    const Eigen::Vector2d right(r.facing.y(), -r.facing.x());
+    r.position += metres * (u.x() * right + u.y() * r.facing);
+    r.facing = Eigen::Rotation2Dd(degrees * M_PI / 180.0 * u.z()) * r.facing;
+  }
+}
+
+// The name of a take's copy: NAME, NAME~mirrored, NAME~bent1, NAME~mirrored~bent1, …
+std::string copy_name(const std::string& take, bool mirror, int bent) {
+  return take + (mirror ? kMirroredTakeSuffix : "") + (bent > 0 ? kBentTakeSuffix + std::to_string(bent) : "");
 }
 
 void append(std::vector<float>& out, const Eigen::VectorXd& v) {
@@ -65,11 +99,12 @@ void append(std::vector<float>& out, const Eigen::VectorXd& v) {
 }
 
 // `mirror`: the take reflected in x = 0 (body, object and all), named with
-// kMirroredTakeSuffix; actions, valid ranges and the goal frame are the take's own.
+// kMirroredTakeSuffix; actions, valid ranges and the goal frame are the take's own. `bent` > 0:
+// the roots of bent copy number `bent` (bend_roots), named with kBentTakeSuffix.
 TakeFeatures compute_take(const Take& take, const std::map<fs::path, std::pair<TriangleMesh, bool>>& meshes,
-                          const DatasetBuildOptions& opt, bool mirror) {
+                          const DatasetBuildOptions& opt, bool mirror, int bent) {
   TakeFeatures tf;
-  tf.name = take.name + (mirror ? kMirroredTakeSuffix : "");
+  tf.name = copy_name(take.name, mirror, bent);
   if (!take.object || take.object->mesh.empty()) {
     tf.skip_reason = "no object mesh";
     return tf;
@@ -93,6 +128,10 @@ TakeFeatures compute_take(const Take& take, const std::map<fs::path, std::pair<T
     for (GlobalPose& p : poses) p = mirrored(p);
   std::vector<Root> roots = roots_of(poses);
   if (opt.root_smoothing > 0) smooth_roots(roots, opt.root_smoothing);
+  if (bent > 0) {
+    const std::string key = copy_name(take.name, mirror, bent);
+    bend_roots(roots, opt.bend, opt.bend_yaw, std::stoull(fnv1a_hex_of_text(key), nullptr, 16));
+  }
 
   auto distance = [&](const Eigen::Vector3d& p) { return std::min(df.at(p), p.y()); };
   tf.frames = n;
@@ -285,19 +324,22 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
       const bool solid = check_mesh(m).solid();
       meshes.emplace(t.object->mesh, std::make_pair(std::move(m), solid));
     }
-  // With mirroring, each take is followed by its mirror image (unit u = 2 i + 1).
-  const std::size_t copies = opt.mirror ? 2 : 1, units = read.takes.size() * copies;
+  // With mirroring, each take is followed by its mirror image (unit u = 2 i + 1); with bent
+  // copies, each of those by its bent copies.
+  const std::size_t bends = static_cast<std::size_t>(1 + std::max(0, opt.bent_copies));
+  const std::size_t copies = (opt.mirror ? 2 : 1) * bends, units = read.takes.size() * copies;
   std::vector<TakeFeatures> feats(units);
   std::mutex progress_mutex;
   std::size_t done = 0;
   parallel_chunks(units, opt.threads, [&](std::size_t b, std::size_t e, int) {
     for (std::size_t u = b; u < e; ++u) {
       const Take& take = read.takes[u / copies];
-      const bool mirror = u % copies == 1;
+      const bool mirror = (u % copies) / bends == 1;
+      const int bent = static_cast<int>(u % bends);
       try {
-        feats[u] = compute_take(take, meshes, opt, mirror);
+        feats[u] = compute_take(take, meshes, opt, mirror, bent);
       } catch (const Error& err) {
-        feats[u].name = take.name + (mirror ? kMirroredTakeSuffix : "");
+        feats[u].name = copy_name(take.name, mirror, bent);
         feats[u].skip_reason = err.what();
       }
       if (opt.progress) {
@@ -381,12 +423,21 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
   // Mirrored features are other training data from the same files: another hash.
   if (opt.mirror) summary.data_hash = fnv1a_hex_of_text(summary.data_hash + "+mirrored");
   if (opt.root_smoothing > 0)
-    summary.data_hash = fnv1a_hex_of_text(summary.data_hash + "+roots" + root_smoothing_text(opt.root_smoothing));
+    summary.data_hash = fnv1a_hex_of_text(summary.data_hash + "+roots" + number_text(opt.root_smoothing));
+  // Bent copies: "METRES,DEGREES" as the metadata holds them.
+  const std::string bend_text = number_text(opt.bend) + "," + number_text(opt.bend_yaw);
+  if (opt.bent_copies > 0)
+    summary.data_hash =
+        fnv1a_hex_of_text(summary.data_hash + "+bent" + std::to_string(opt.bent_copies) + "x" + bend_text);
   const auto N = static_cast<std::int64_t>(root.size() / 4);
 
   std::map<std::string, std::string> meta = {
       {"waymark_features", "1"}, {"data_hash", summary.data_hash}, {"fps", "30"}, {"mirrored", opt.mirror ? "1" : "0"}};
-  if (opt.root_smoothing > 0) meta["root_smoothing"] = root_smoothing_text(opt.root_smoothing);
+  if (opt.root_smoothing > 0) meta["root_smoothing"] = number_text(opt.root_smoothing);
+  if (opt.bent_copies > 0) {
+    meta["bent_copies"] = std::to_string(opt.bent_copies);
+    meta["bend"] = bend_text;
+  }
   std::vector<std::pair<std::string, SafetensorsFile>> files;
   {
     SafetensorsFile f;
@@ -502,6 +553,7 @@ DatasetBuildSummary build_dataset(const fs::path& data_dir, const fs::path& out_
   sj["data_dir"] = data_dir.filename().string();
   sj["data_hash"] = summary.data_hash;
   sj["mirrored"] = opt.mirror;
+  if (opt.bent_copies > 0) sj["bent_copies"] = opt.bent_copies;
   sj["takes"] = summary.takes;
   sj["frames"] = summary.frames;
   json samples = json::object();

@@ -21,6 +21,16 @@ struct DatasetBuildOptions {
   // (docs/design-notes.md, "A root without the steps' sway"). Recorded as
   // `__metadata__.root_smoothing`, carried into the models trained on it.
   double root_smoothing = 0;
+  // Bend augmentation: every take (and mirror image) also `bent_copies` more times with its
+  // roots moved off their path by a smooth random offset — sideways and along, `bend` metres
+  // rms, and its facing turned by `bend_yaw` degrees rms; offsets correlated over
+  // kBendSigma frames — while the body stays where it was, so the poses hold the difference
+  // (NAME~bent1 …, held out with NAME). For the motion-infilling model: feet that plant against
+  // any smooth root path, such as the trajectory stage's, not only the take's own
+  // (docs/design-notes.md, "Feet planted against any path"). Recorded as
+  // `__metadata__.bent_copies` and `bend`.
+  int bent_copies = 0;
+  double bend = 0.08, bend_yaw = 8.0;
   std::function<void(const std::string&)> progress;  // one line per take; may be empty
 };
 

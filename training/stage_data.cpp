@@ -108,7 +108,7 @@ StageData StageData::to(const torch::Device& device) const {
 std::pair<StageData, StageData> split_holdout(const StageData& d, const std::vector<std::string>& holdout) {
   std::vector<std::int64_t> a, b;
   for (std::size_t i = 0; i < d.take.size(); ++i)
-    (std::find(holdout.begin(), holdout.end(), unmirrored_take_name(d.take[i])) != holdout.end() ? b : a)
+    (std::find(holdout.begin(), holdout.end(), source_take_name(d.take[i])) != holdout.end() ? b : a)
         .push_back(static_cast<std::int64_t>(i));
   if (a.empty()) throw Error("--holdout leaves no training samples");
   return {d.select(torch::tensor(a, torch::kInt64)),

@@ -22,6 +22,8 @@ struct DatasetCliOptions {
   std::string data_dir, out_dir, bvh_units = "auto", joint_map;
   bool json = false, mirror = false;
   double root_smoothing = 0;
+  int bent_copies = 0;
+  double bend = 0.08, bend_yaw = 8.0;
 };
 
 // `dataset scene`: the situation of a mocap take as a scene file — its object (the target,
@@ -88,6 +90,9 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
   opt.joint_map = o.joint_map;
   opt.mirror = o.mirror;
   opt.root_smoothing = o.root_smoothing;
+  opt.bent_copies = o.bent_copies;
+  opt.bend = o.bend;
+  opt.bend_yaw = o.bend_yaw;
   const auto t0 = std::chrono::steady_clock::now();
   DatasetBuildSummary s = build_dataset(o.data_dir, o.out_dir, opt);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -98,6 +103,7 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
               {"data_hash", s.data_hash},
               {"mirrored", o.mirror},
               {"root_smoothing", o.root_smoothing},
+              {"bent_copies", o.bent_copies},
               {"files", s.files},
               {"seconds", round_to(secs, 2)}};
     for (const auto& [k, v] : s.samples) j["samples"][k] = v;
@@ -107,7 +113,13 @@ int run_dataset_build(const DatasetCliOptions& o, const GlobalOptions& g, std::o
     return 0;
   }
   if (g.quiet) return 0;
-  out << "built " << o.out_dir << " from " << s.takes << (o.mirror ? " takes (half of them mirror images)" : " takes")
+  const std::string bent =
+      o.bent_copies > 0 ? std::to_string(o.bent_copies) + " bent copies of each of " +
+                              std::to_string(s.takes / static_cast<std::size_t>(1 + o.bent_copies))
+                        : std::string();
+  out << "built " << o.out_dir << " from " << s.takes << " takes"
+      << (o.mirror ? " (half of them mirror images" + (bent.empty() ? "" : "; " + bent) + ")"
+                   : bent.empty() ? "" : " (" + bent + ")")
       << " (" << s.frames << " frames) in " << std::fixed
       << std::setprecision(1) << secs << " s, data hash " << s.data_hash << "\n";
   for (const auto& [k, v] : s.samples) out << "  " << std::left << std::setw(18) << k << v << " samples\n";
@@ -149,6 +161,17 @@ void add_dataset(CLI::App& app, const GlobalOptions& g, const Io& io, std::vecto
                      "Roots smoothed by a Gaussian of SIGMA frames: the steps' sway then lies in the poses (default 0: "
                      "the pelvis as it is)")
       ->check(CLI::Range(0.0, 30.0));
+  dbuild->add_option("--bent-copies", dso->bent_copies,
+                     "Bend augmentation: also N copies of every take with its roots moved off their path by a smooth "
+                     "random offset, the body where it was (NAME~bent1 ..., held out with NAME; for the motion-infilling "
+                     "model)")
+      ->check(CLI::Range(0, 8));
+  dbuild->add_option("--bend", dso->bend, "The bent copies' offset, metres rms (sideways and along)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.5));
+  dbuild->add_option("--bend-yaw", dso->bend_yaw, "The bent copies' facing turned, degrees rms")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 45.0));
   dbuild->add_flag("--json", dso->json, "Machine-readable summary");
   CLI::App* dscene = dataset->add_subcommand("scene", "Write the scene of a take (its object, start and end)");
   dscene->add_option("TAKE", dsc->take, "The take's BVH (its .json sidecar beside it)")->required();

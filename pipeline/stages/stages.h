@@ -98,7 +98,12 @@ struct Leg {
   Vec grid_start;                     // I in the start frame
   // I at each infilling window's first milestone (K − 1 of them) where the caller has it
   // (bench/infill_real: a features file's grids); empty: from the scene (SceneFeatures::grid).
+  // The trajectory stage reads the same grid for its segment k (I at the segment's first
+  // milestone).
   std::vector<Vec> window_grids;
+  // env at each milestone (K of them) where the caller has it (bench/infill_real: a features
+  // file's), for the trajectory stage's conditions; empty: from the scene (SceneFeatures::env).
+  std::vector<Vec> milestone_env;
   // 2. milestone points
   std::vector<Root> milestones;
   std::vector<Vec> milestone_states;

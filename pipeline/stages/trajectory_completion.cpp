@@ -164,9 +164,10 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
       const Root &a = L.milestones[static_cast<std::size_t>(k)], &e = L.milestones[static_cast<std::size_t>(k + 1)];
       first.push_back(concat(L.milestone_states[static_cast<std::size_t>(k)], relative_root(a, e)));
       last.push_back(concat(L.milestone_states[static_cast<std::size_t>(k + 1)], relative_root(e, a)));
-      grid.push_back(feats.grid(a, L.object));
-      env_first.push_back(feats.env(a));
-      env_last.push_back(feats.env(e));
+      const auto ku = static_cast<std::size_t>(k);
+      grid.push_back(L.window_grids.empty() ? feats.grid(a, L.object) : L.window_grids.at(ku));
+      env_first.push_back(L.milestone_env.empty() ? feats.env(a) : L.milestone_env.at(ku));
+      env_last.push_back(L.milestone_env.empty() ? feats.env(e) : L.milestone_env.at(ku + 1));
       segs.emplace_back(b, k);
       ids.push_back(stream_id(L.sample, kTrajectoryStream, L.index * kItemsPerLeg + k));
     }
@@ -327,10 +328,11 @@ void complete_trajectories(const StageNetwork& net, std::vector<Leg>& legs, cons
     gaussian_smooth<Vec>(
         n, [&](std::size_t i) { return Vec(Eigen::Map<const Vec>(L.actions[i].data(), kActions)); },
         [&](std::size_t i, const Vec& s) { L.actions[i] = normalized_actions(s); });
-    // States and env from the smoothed trajectory (the 13-sample windows recomputed).
+    // States and env from the smoothed trajectory (the 13-sample windows recomputed). Without
+    // an occupancy grid (bench/infill_real, on a features file's takes) the caller fills env.
     for (std::size_t i = 0; i < n; ++i) {
       L.states.push_back(state_vector(trajectory_window(L.roots, L.actions, i), L.contacts[i]));
-      L.env.push_back(feats.env(L.roots[i]));
+      if (feats.occupancy) L.env.push_back(feats.env(L.roots[i]));
     }
   }
   if (pushed) ctx.say("generate: " + std::to_string(pushed) + " walking roots pushed out of obstacles' inflation");

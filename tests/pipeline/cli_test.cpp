@@ -389,6 +389,87 @@ TEST(Cli, DatasetBuildMirrorAddsEveryTakeReflectedLeftToRight) {
   }
 }
 
+// --bent-copies: each take is followed by its bent copies, whose roots leave the take's path
+// by smooth offsets of the asked size (sideways and along: --bend metres rms each; facing
+// --bend-yaw degrees rms) while the body stays where it was in the world, and the features say
+// so (names, metadata, --json, another data hash).
+TEST(Cli, DatasetBuildBentCopiesMoveTheRootsNotTheBody) {
+  if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
+  test::TempDir dir;
+  copy_samp_subset(dir / "data");
+  CliRun a = run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "plain").string() + " --json");
+  ASSERT_EQ(a.rc, 0) << a.out;
+  CliRun b = run("-q dataset build " + (dir / "data").string() + " -o " + (dir / "bent").string() +
+                 " --bent-copies 2 --bend 0.06 --bend-yaw 10 --json");
+  ASSERT_EQ(b.rc, 0) << b.out;
+  const nlohmann::json ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  EXPECT_EQ(jb["takes"], 9);
+  EXPECT_EQ(jb["bent_copies"], 2);
+  EXPECT_EQ(jb["frames"].get<int>(), 3 * ja["frames"].get<int>());
+  EXPECT_NE(jb["data_hash"], ja["data_hash"]);
+  EXPECT_EQ(jb["samples"]["infilling"].get<int>(), 3 * ja["samples"]["infilling"].get<int>());
+  const SafetensorsFile f = read_safetensors(dir / "bent/frames.safetensors");
+  EXPECT_EQ(f.metadata.at("bent_copies"), "2");
+  EXPECT_EQ(f.metadata.at("bend"), "0.06,10");
+  const nlohmann::json takes = nlohmann::json::parse(f.metadata.at("takes"));
+  ASSERT_EQ(takes.size(), 9u);
+  const std::vector<float> pose = f.at("pose", "").to_float(), root = f.at("root", "").to_float();
+  // World position of joint j at row t: the root plus the joint's offset turned by the facing.
+  auto world = [&](std::size_t t, int j) {
+    const float* q = &pose[t * kPoseDim + static_cast<std::size_t>(pose_offset(j, kPosePosition))];
+    const float* r = &root[4 * t];
+    return Eigen::Vector3d(r[0] + q[0] * r[3] + q[2] * r[2], q[1], r[1] - q[0] * r[2] + q[2] * r[3]);
+  };
+  for (std::size_t k = 0; k < 9; k += 3) {
+    const std::string name = takes[k]["name"];
+    const std::size_t o = takes[k]["first_row"], n = takes[k]["frames"];
+    for (int c = 1; c <= 2; ++c) {
+      EXPECT_EQ(takes[k + static_cast<std::size_t>(c)]["name"], name + kBentTakeSuffix + std::to_string(c));
+      EXPECT_EQ(source_take_name(takes[k + static_cast<std::size_t>(c)]["name"]), name);
+      const std::size_t m = takes[k + static_cast<std::size_t>(c)]["first_row"];
+      double body = 0, along = 0, side = 0, yaw = 0, step = 0, steps = 0, copies_apart = 0;
+      for (std::size_t t = 0; t < n; ++t) {
+        for (int j : {kPelvis, kLeftFoot, kRightWrist}) body = std::max(body, (world(m + t, j) - world(o + t, j)).norm());
+        const Eigen::Vector2d d(root[4 * (m + t)] - root[4 * (o + t)], root[4 * (m + t) + 1] - root[4 * (o + t) + 1]);
+        const Eigen::Vector2d fw(root[4 * (o + t) + 2], root[4 * (o + t) + 3]), right(fw.y(), -fw.x());
+        along += d.dot(fw) * d.dot(fw);
+        side += d.dot(right) * d.dot(right);
+        const double turn = std::atan2(fw.x() * root[4 * (m + t) + 3] - fw.y() * root[4 * (m + t) + 2],
+                                       fw.dot(Eigen::Vector2d(root[4 * (m + t) + 2], root[4 * (m + t) + 3])));
+        yaw += turn * turn;
+        if (t > 0) {
+          const double s = std::hypot(d.x() - (root[4 * (m + t - 1)] - root[4 * (o + t - 1)]),
+                                      d.y() - (root[4 * (m + t - 1) + 1] - root[4 * (o + t - 1) + 1]));
+          step = std::max(step, s);
+          steps += s * s;
+        }
+        if (c == 2) {
+          const std::size_t m1 = takes[k + 1]["first_row"];
+          copies_apart += std::hypot(root[4 * (m + t)] - root[4 * (m1 + t)], root[4 * (m + t) + 1] - root[4 * (m1 + t) + 1]);
+        }
+      }
+      const double nn = static_cast<double>(n);
+      EXPECT_LT(body, 1e-3) << name << " copy " << c;  // the body where it was
+      EXPECT_NEAR(std::sqrt(along / nn), 0.06, 0.003) << name << " copy " << c;
+      EXPECT_NEAR(std::sqrt(side / nn), 0.06, 0.003) << name << " copy " << c;
+      EXPECT_NEAR(std::sqrt(yaw / nn) * 180 / M_PI, 10.0, 0.5) << name << " copy " << c;
+      // Smooth: the offset changes by 3–4 mm per frame rms (unsmoothed noise of this size would
+      // change by 8 cm); at most 2.5 cm where the take turns on the spot (the offset turns with
+      // the facing).
+      std::printf("  %s copy %d: offset change per frame %.4f m rms, %.4f m at most\n", name.c_str(), c,
+                  std::sqrt(steps / nn), step);
+      EXPECT_LT(std::sqrt(steps / nn), 0.006) << name << " copy " << c;
+      EXPECT_LT(step, 0.025) << name << " copy " << c;
+      if (c == 2) {
+        EXPECT_GT(copies_apart / nn, 0.02) << name << ": the two copies bend alike";
+      }
+    }
+  }
+  CliRun bad = run("dataset build " + (dir / "data").string() + " -o " + (dir / "x").string() + " --bent-copies -1");
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_FALSE(fs::exists(dir / "x"));
+}
+
 TEST(Cli, EvalOfRealMocapAgainstItselfGivesTheFloors) {
   if (!test::have_shared()) GTEST_SKIP() << "../shared/data is absent";
   test::TempDir dir;

@@ -28,6 +28,8 @@
 #include "motion/stage_layout.h"
 #include "pipeline/reports.h"
 #include "pipeline/stages/stages.h"
+#include "scene/features.h"
+#include "scene/voxelize.h"
 #include "test_util.h"
 
 namespace waymark {
@@ -235,6 +237,65 @@ TEST(Generate, TrajectoryIsSmoothedAsTheInfillingModelsRootsWere) {
         EXPECT_LT((a[static_cast<std::size_t>(f)].position - b[static_cast<std::size_t>(f)].position).norm(), 1e-6)
             << s << " frame " << f;
   }
+}
+
+// The trajectory stage reads the caller's env and object grids where a leg has them
+// (Leg::milestone_env, Leg::window_grids: bench/infill_real, on a features file's takes): the
+// same values as the scene's give the same trajectory, and without an occupancy grid the stage
+// leaves the per-frame env to the caller; other values give another trajectory.
+TEST(Stages, TrajectoryStageReadsTheCallersEnvAndGrids) {
+  const ModelSet set = ModelSet::load(models());
+  // An empty 6 × 6 m room: every env value that the scene gives is the sensor's free space.
+  const Aabb3 room{Eigen::Vector3d(-3, 0, -3), Eigen::Vector3d(3, 2, 3)};
+  const OccupancyGrid empty = voxelize({}, grid_around(room, 0.1, 0.0, 2.0), 1);
+  SceneFeatures with_scene;
+  with_scene.occupancy = &empty;
+  const SceneFeatures no_scene;
+  // A walk of 2 m along x in 4 s: three milestones 60 frames apart.
+  std::vector<Root> walk(2 * kSegment + 1);
+  std::vector<ActionWeights> actions(walk.size());
+  for (std::size_t f = 0; f < walk.size(); ++f) {
+    walk[f].position = {-1.0 + 2.0 * static_cast<double>(f) / (2.0 * kSegment), 0.0};
+    walk[f].facing = {1.0, 0.0};
+    actions[f] = {};
+    actions[f][kWalk] = 1.0;
+  }
+  auto leg = [&](double env_value, double grid_value) {
+    Leg L;
+    L.K = 3;
+    L.anchor = {5.0, 5.0};
+    for (int k = 0; k < 3; ++k) {
+      const auto f = static_cast<std::size_t>(k * kSegment);
+      L.milestones.push_back(walk[f]);
+      L.milestone_states.push_back(state_vector(trajectory_window(walk, actions, f), {}));
+      if (env_value >= 0) L.milestone_env.push_back(Vec::Constant(kEnvValues, env_value));
+    }
+    L.window_grids.assign(2, Vec::Constant(kObjectGridValues, grid_value));
+    L.start = walk.front();
+    L.goal = walk.back();
+    return std::vector<Leg>{L};
+  };
+  GenerateOptions o;
+  o.seed = 3;
+  o.threads = 1;
+  const Vec free_env = cylinder_sensor(empty, {walk[0].position, walk[0].facing, 0.0});
+  ASSERT_EQ(free_env.size(), kEnvValues);
+  ASSERT_LT((free_env - Vec::Constant(kEnvValues, free_env[0])).cwiseAbs().maxCoeff(), 1e-12);  // uniform
+  std::vector<Leg> a = leg(-1, 0.0), b = leg(free_env[0], 0.0), c = leg(free_env[0] + 1.0, 0.0),
+                   d = leg(free_env[0], 1.0);
+  complete_trajectories(set.trajectory, a, StageContext{o, with_scene, nullptr});
+  for (std::vector<Leg>* l : {&b, &c, &d}) complete_trajectories(set.trajectory, *l, StageContext{o, no_scene, nullptr});
+  ASSERT_EQ(a[0].roots.size(), walk.size());
+  EXPECT_EQ(a[0].env.size(), walk.size());
+  EXPECT_TRUE(b[0].env.empty());  // no scene: the caller fills env
+  auto apart = [&](const std::vector<Leg>& x) {
+    double m = 0;
+    for (std::size_t f = 0; f < walk.size(); ++f) m = std::max(m, (x[0].roots[f].position - a[0].roots[f].position).norm());
+    return m;
+  };
+  EXPECT_LT(apart(b), 1e-9);
+  EXPECT_GT(apart(c), 1e-4);  // another env
+  EXPECT_GT(apart(d), 1e-4);  // another grid
 }
 
 // Seated feet only where they help (GenerateOptions::SeatedFeet::Auto, the default): per

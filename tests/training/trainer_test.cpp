@@ -110,7 +110,17 @@ TEST(Trainer, ConditionedDiffusionWithLengthHeadLearnsAndResumes) {
     EXPECT_EQ(mv.size(), 24);
     auto [nt, nv] = split_holdout(m, {"t3~mirrored"});  // a name, not a pattern
     EXPECT_EQ(nv.size(), 0);
+    // So are its bent copies (dataset build --bent-copies), of the take and of its mirror.
+    StageData bent = d;
+    for (std::size_t i = 0; i < bent.take.size(); ++i)
+      bent.take[i] += i % 3 == 0 ? std::string(kMirroredTakeSuffix) + kBentTakeSuffix + "2" : i % 3 == 1 ? std::string(kBentTakeSuffix) + "13" : "";
+    auto [bt, bv] = split_holdout(bent, {"t3"});
+    EXPECT_EQ(bt.size(), 72);
+    EXPECT_EQ(bv.size(), 24);
   }
+  EXPECT_EQ(source_take_name("walk~bent"), "walk~bent");  // no copy number: a name of its own
+  EXPECT_EQ(source_take_name("walk~bent1x"), "walk~bent1x");
+  EXPECT_EQ(source_take_name("~bent1"), "~bent1");
   test::TempDir dir;
   TorchStageNetwork net(small_arch(true), 0.0);
   TrainOptions o = quick_options(300);
