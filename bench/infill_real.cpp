@@ -46,9 +46,22 @@
 // takes' roots by a Gaussian of SIGMA frames first (motion/representation.h, smooth_roots; the
 // states' trajectory windows from them, the sampled joints placed on them), as `generate`
 // smooths its trajectory for an infilling model trained on smoothed roots; by default the
-// model's own `waymark_root_smoothing` (0 for a model trained on the pelvis as it is). Real
+// model's own `waymark_root_smoothing` (0 for a model trained on the pelvis as it is), or none
+// where the features file's roots are smoothed already (its `root_smoothing`: a model trained
+// on them reads them as they are, with their poses). Real
 // roots smoothed by 8 frames take the shipped model's BVH sliding from 1.04 to 1.40 cm/frame,
 // `generate --raw`'s level (docs/benchmark/history.md, twenty-seventh session).
+// --trajectory-model TRAJECTORY.safetensors (with --chain): the roots between the takes'
+// milestones are the trajectory stage's (complete_trajectories on the take's milestones, their
+// states and env, the windows' object grids; smoothed by --trajectory-smooth SIGMA, by default
+// the infilling model's own smoothing, as `generate` does), and a last line says how far they lie
+// from the take's. --trajectory-mix then takes one part of each: take-timing (the stage's course
+// walked with the take's speed along it), take-course (the take's course with the stage's
+// timing), take-facing / stage-facing (the stage's positions with the take's facing / the
+// reverse), take-bent (the take's roots bent 10 cm sideways mid-segment, no stage) and
+// take-bent-turned (the same with the facing turned along). With the rs8 candidate on its own
+// features, 2026-12-24 (BVH sliding, seed 1): the take's roots 0.98, the stage's 1.33 (what
+// `generate --raw` gives), take-course 1.07, take-timing 1.31: the course, not the timing.
 #include <algorithm>
 #include <cstdlib>
 #include <exception>
@@ -204,7 +217,7 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
   // speeds; the angle (degrees) between facing and the direction of travel where the root
   // moves faster than kMovingSpeed.
   constexpr double kMovingSpeed = 0.3;
-  double gap_position = 0, gap_speed = 0, speed_gen = 0, speed_take = 0, crab_gen = 0, crab_take = 0;
+  double gap_position = 0, gap_facing = 0, gap_speed = 0, speed_gen = 0, speed_take = 0, crab_gen = 0, crab_take = 0;
   std::size_t moving_gen = 0, moving_take = 0;
   std::cout << "take                       legs  walking frames  sliding sampled  BVH, predicted  sliding real (cm/frame)\n";
   for (std::size_t k = 0; k < takes.size(); ++k) {
@@ -345,6 +358,8 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
           if (f == 0 || !walks[t]) continue;
           const Root &g = L.roots[f], &r = take_roots[t];
           gap_position += (g.position - r.position).squaredNorm();
+          const double turn = std::atan2(r.facing.x() * g.facing.y() - r.facing.y() * g.facing.x(), r.facing.dot(g.facing));
+          gap_facing += turn * turn;
           const Eigen::Vector2d vg = (g.position - L.roots[f - 1].position) * kFps,
                                 vr = (r.position - take_roots[t - 1].position) * kFps;
           gap_speed += (vg.norm() - vr.norm()) * (vg.norm() - vr.norm());
@@ -406,7 +421,9 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
             << " %)\n";
   if (trajectory_net)
     std::cout << "the trajectory stage's roots against the take's, walking frames: " << std::setprecision(3)
-              << std::sqrt(gap_position * per) << " m apart (rms), speed " << speed_gen * per << " m/s (take "
+              << std::sqrt(gap_position * per) << " m and " << std::setprecision(1)
+              << std::sqrt(gap_facing * per) * 180.0 / M_PI << " degrees apart (rms), speed " << std::setprecision(3)
+              << speed_gen * per << " m/s (take "
               << speed_take * per << "), " << std::sqrt(gap_speed * per) << " m/s apart (rms); facing off the "
               << "direction of travel " << std::setprecision(1)
               << (moving_gen ? crab_gen / static_cast<double>(moving_gen) : 0.0) << " degrees (take "
