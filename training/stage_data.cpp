@@ -77,6 +77,7 @@ StageData StageData::select(const torch::Tensor& index) const {
   o.norm = norm;
   o.data_hash = data_hash;
   o.root_smoothing = root_smoothing;
+  o.build_flags = build_flags;
   // `index` lives on the CPU (the take names are read through it); the tensors may not.
   const torch::Tensor cpu = index.to(torch::kCPU);
   const torch::Tensor on = x.defined() ? cpu.to(x.device()) : cpu;
@@ -152,6 +153,19 @@ StageData load_stage_data(const fs::path& dir, const std::string& stage, const N
   d.data_hash = it == f.metadata.end() ? "" : it->second;
   it = f.metadata.find("root_smoothing");
   d.root_smoothing = it == f.metadata.end() ? "" : it->second;
+  auto meta = [&](const char* key) {
+    const auto m = f.metadata.find(key);
+    return m == f.metadata.end() ? std::string() : m->second;
+  };
+  if (meta("mirrored") == "1") d.build_flags += " --mirror";
+  if (!d.root_smoothing.empty()) d.build_flags += " --root-smoothing " + d.root_smoothing;
+  if (!meta("bent_copies").empty()) {
+    const std::string bend = meta("bend");  // "METRES,DEGREES"
+    const std::size_t comma = bend.find(',');
+    d.build_flags += " --bent-copies " + meta("bent_copies");
+    if (comma != std::string::npos)
+      d.build_flags += " --bend " + bend.substr(0, comma) + " --bend-yaw " + bend.substr(comma + 1);
+  }
   const bool vq = stage == "goal_pose_vq";
   const StageLayout L = vq ? StageLayout{} : stage_layout(stage);
   std::vector<std::vector<float>> prefix(L.prefix.size());

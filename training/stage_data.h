@@ -23,6 +23,9 @@ struct StageData {
   Normalization norm;
   std::string data_hash;
   std::string root_smoothing;  // __metadata__.root_smoothing of the features (empty: none)
+  // The `dataset build` flags the features' metadata records (" --mirror --root-smoothing 8
+  // --bent-copies 2 --bend 0.08 --bend-yaw 8"; empty: none), for the model card.
+  std::string build_flags;
 
   torch::Tensor codes;  // [N, 6] int64 (goal_pose_gpt, from the VQ-VAE)
 

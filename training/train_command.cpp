@@ -441,7 +441,7 @@ TrainSummary run_train_command(const TrainCommand& c, const std::function<void(c
        << "| stage | `" << c.stage << "` |\n"
        << "| command | `" << c.command_line << "` |\n"
        << "| data | `" << c.data.string() << "` (feature files of `waymark dataset build"
-       << (all.root_smoothing.empty() ? "" : " --root-smoothing " + all.root_smoothing) << "`), data hash `"
+       << all.build_flags << "`), data hash `"
        << all.data_hash << "` |\n"
        << "| samples | " << train.size() << " training, " << val.size() << " held out |\n"
        << "| held-out takes | " << (holdout.empty() ? "none" : holdout) << " |\n"

@@ -7,9 +7,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/safetensors.h"
@@ -1169,6 +1171,40 @@ TEST(TrainCli, WarmStartOnMirroredFeaturesKeepsTheInitialNormalization) {
                 &out),
             3);
   EXPECT_NE(out.find("--init-normalization needs --init"), std::string::npos) << out;
+}
+
+// The model card names the `dataset build` flags its features were made with, as their
+// metadata records them (mirror, root smoothing, bent copies), and every copy of a held-out take
+// is held out with it.
+TEST(TrainCli, ModelCardNamesTheFeaturesBuildFlags) {
+  if (!fs::exists(fs::path(WAYMARK_SHARED_DIR) / "data/samp/motions")) GTEST_SKIP() << "needs ../shared/data/samp";
+  test::TempDir dir;
+  three_take_features(dir.path());
+  if (HasFatalFailure()) return;
+  std::string out;
+  ASSERT_EQ(run("-q dataset build " + (dir / "data").string() +
+                    " --mirror --root-smoothing 8 --bent-copies 1 --bend 0.05 -o " + (dir / "aug").string(),
+                &out),
+            0)
+      << out;
+  ASSERT_EQ(run("--threads 1 train --stage infilling --steps 2 --batch 4 --d-model 16 --layers 1 --heads 2 --data " +
+                    (dir / "aug").string() + " --holdout sofa001 -o " + (dir / "m/infilling.safetensors").string(),
+                &out),
+            0)
+      << out;
+  const std::string card = test::read_text(dir / "m/infilling.md");
+  EXPECT_NE(card.find("`waymark dataset build --mirror --root-smoothing 8 --bent-copies 1 --bend 0.05 --bend-yaw 8`"),
+            std::string::npos)
+      << card;
+  // sofa001, its mirror image and their bent copies: 4 of the 12 takes, all named after it.
+  const nlohmann::json takes =
+      nlohmann::json::parse(read_safetensors(dir / "aug/frames.safetensors").metadata.at("takes"));
+  ASSERT_EQ(takes.size(), 12u);
+  const std::size_t held = static_cast<std::size_t>(
+      std::count_if(takes.begin(), takes.end(), [](const nlohmann::json& t) {
+        return source_take_name(t["name"].get<std::string>()) == "sofa001";
+      }));
+  EXPECT_EQ(held, 4u);
 }
 
 // Features of roots smoothed along the frames (`dataset build --root-smoothing`): their
