@@ -897,9 +897,8 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
   // leg's IK with it: some frames differ more (measured: 17 of 481 with GCC -O3, 28 with clang
   // -O1 under ASan; 39, then 108 since the action labels the plan knows changed this seed's
   // motion; 149 with the infilling model of 2026-12-18, whose gait the plant thresholds cut
-  // more often: the plants shift by a frame, the report's sliding 0.268 against 0.262; 169
-  // with the infilling model trained on bent copies of 2026-12-24, whose raw motion still
-  // agrees within the bounds below), the rest must not, and the report's figures agree (below). At the paper's milestone spacing
+  // more often: the plants shift by a frame, the report's sliding 0.268 against 0.262), the
+  // rest must not, and the report's figures agree (below). At the paper's milestone spacing
   // (1.5 m), where these were measured: at the default 1.0 m this seed's legs have more
   // milestones and the raw motion's rounding grows to 2.5 cm at worst. With ankle labels from
   // the stride (the default) a millimetre can move a strike, and so a label, by a frame too:
@@ -931,7 +930,7 @@ TEST(Generate, ARaisedFloorGivesTheSameMotionHigherAndTheSameReport) {
     else if (r == 1)
       EXPECT_LE(off, pa.size() / 30) << "frames whose joints differ by more than 2 cm (worst " << worst << " m)";
     else
-      EXPECT_LE(off, 2 * pa.size() / 5) << "frames whose joints differ by more than 2 cm (worst " << worst << " m)";
+      EXPECT_LE(off, pa.size() / 3) << "frames whose joints differ by more than 2 cm (worst " << worst << " m)";
   }
   const MotionClip low = read_bvh(dir / "low/sample_000.bvh").clip, high = read_bvh(dir / "high/sample_000.bvh").clip;
   const std::vector<GlobalPose> pl = forward_kinematics(low), ph = forward_kinematics(high);
