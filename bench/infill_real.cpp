@@ -247,14 +247,10 @@ int run_chain(const SafetensorsFile& frames, const SafetensorsFile& grids, const
     smooth_roots(take_roots, root_smooth);
     // The interaction's place, for the trajectory stage's relabelling of seated frames far from
     // it (interaction_reach): the root of the take's most seated or lying frame.
-    Eigen::Vector2d anchor = take_roots.front().position;
-    for (std::size_t f = 0, best = 0; f < n; ++f) {
-      const std::size_t b = best;
-      if (take_actions[f][kSit] + take_actions[f][kLie] > take_actions[b][kSit] + take_actions[b][kLie]) {
-        best = f;
-        anchor = take_roots[f].position;
-      }
-    }
+    std::size_t seated = 0;
+    for (std::size_t f = 1; f < n; ++f)
+      if (take_actions[f][kSit] + take_actions[f][kLie] > take_actions[seated][kSit] + take_actions[seated][kLie]) seated = f;
+    const Eigen::Vector2d anchor = take_roots[seated].position;
     std::vector<Leg> legs;
     for (std::size_t s0 = 0; s0 < seg_window.size(); s0 += kMaxMilestones - 1) {
       const std::size_t segs = std::min<std::size_t>(kMaxMilestones - 1, seg_window.size() - s0);
